@@ -1,0 +1,1 @@
+"""The ``mbsim`` command line: a thin click layer; nothing imports it."""

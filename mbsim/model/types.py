@@ -1,0 +1,124 @@
+"""The resolved mechanism model: frozen, SI, fully defaulted.
+
+This is what the loader (:mod:`mbsim.model.loader`) produces and what every later stage
+(assembly, solver, results) consumes. Nothing here knows about YAML or JSON Schema.
+
+Conventions (format version 1, planar scenes):
+
+* The scene frame has x to the right and y up; gravity is a vector in that frame.
+* A hinge joins ``parent`` (``"ground"`` or a body) to ``child`` by a rigid massless rod of
+  ``length``. Its angle θ is the rod's direction from the parent point to the child, measured
+  from straight down (−y), counter-clockwise positive, so
+  ``child = pivot + length * (sin θ, −cos θ)`` and the rate is dθ/dt.
+* ``joints`` are ordered so that every joint's parent body is the child of an earlier joint
+  (a tree, ground first): a parent is always resolved before its children.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+GROUND = "ground"
+
+
+@dataclass(frozen=True)
+class Body:
+    """A planar point mass: two displacement and two momentum coordinates."""
+
+    name: str
+    mass: float  # kg
+    type: str = "point-mass"
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A hinge: parent point and child joined by a rigid massless rod.
+
+    ``at`` is the pivot in the scene frame when the parent is ground (m), else ``None``
+    (the pivot is the parent body's position).
+    """
+
+    name: str
+    parent: str  # a body name or GROUND
+    child: str  # a body name
+    length: float  # m
+    at: Optional[tuple[float, float]] = None
+    type: str = "hinge"
+
+
+@dataclass(frozen=True)
+class Section:
+    """A Poincaré section: ``joint``'s angle crosses ``angle`` (mod 2π) in ``direction``."""
+
+    name: str
+    joint: str
+    angle: float  # rad
+    direction: str  # "decreasing" | "increasing" | "both"
+    record: tuple[str, ...]  # joint names whose angle and rate are recorded
+
+
+@dataclass(frozen=True)
+class Simulation:
+    t_end: float  # s
+    dt: float  # s
+    tolerance: float  # relative Newton tolerance (see mbsim.solver)
+    max_iterations: int
+    t_start: float = 0.0  # s
+
+
+@dataclass(frozen=True)
+class Output:
+    every: int  # keep every k-th step
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """A consistent initial state, in both joint and body form.
+
+    Tuples are in model order: ``angle``/``rate`` follow ``Model.joints``;
+    ``position``/``velocity`` follow ``Model.bodies``.
+    """
+
+    angle: tuple[float, ...]  # rad
+    rate: tuple[float, ...]  # rad/s
+    position: tuple[tuple[float, float], ...]  # m
+    velocity: tuple[tuple[float, float], ...]  # m/s
+
+
+@dataclass(frozen=True)
+class Model:
+    """A validated, resolved mechanism in SI units."""
+
+    name: str
+    gravity: tuple[float, float]  # m/s^2
+    bodies: tuple[Body, ...]
+    joints: tuple[Joint, ...]
+    initial: InitialState
+    simulation: Simulation
+    output: Output
+    sections: tuple[Section, ...] = ()
+    description: str = ""
+    space: str = "planar"
+    format_version: int = 1
+    source_path: Optional[str] = None
+    source_text: str = field(default="", repr=False)
+
+    # -- lookups -----------------------------------------------------------------------
+    def body_index(self, name: str) -> int:
+        for i, b in enumerate(self.bodies):
+            if b.name == name:
+                return i
+        raise KeyError(name)
+
+    def joint_index(self, name: str) -> int:
+        for i, j in enumerate(self.joints):
+            if j.name == name:
+                return i
+        raise KeyError(name)
+
+    def with_simulation(self, **changes) -> "Model":
+        """A copy with some simulation settings changed (e.g. from the command line)."""
+        return replace(self, simulation=replace(self.simulation, **changes))
+
+    def with_output(self, **changes) -> "Model":
+        return replace(self, output=replace(self.output, **changes))
