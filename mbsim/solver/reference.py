@@ -1,0 +1,310 @@
+"""The reference marcher: the minimum-coordinate ODE of an open tree, integrated by scipy.
+
+This is the validation baseline for the HWP engine, as the seed paper compares HWP against
+its Eq. (13). The ODE (a generalisation of Eq. 13 to any open tree of hinged point masses, with
+gravity in any direction) and the exact multipliers ``λ`` are derived in
+:mod:`mbsim.kernels.tree_ode`; this module drives a scipy ``OdeSolver`` step by step and turns
+its dense output into the chunks of the :class:`~mbsim.solver.base.Marcher` contract.
+
+Design notes
+
+* The scipy solver class is stepped directly (never ``solve_ivp`` with ``t_eval``), so memory
+  stays constant for any run length. Each step's dense output is evaluated once, vectorised,
+  at every stored sample time inside the step and at a few interior points used to locate
+  section crossings.
+* Samples lie at ``t_start + (i * every) * dt`` for ``i = 0, 1, …`` (step ``i * every`` of a
+  fixed-step marcher with step ``dt``) and exactly at ``t_end`` as the last sample. The number
+  of steps is ``ceil((t_end − t_start) / dt)`` with a ``1e-9`` relative slack, so a ``t_end``
+  that is a multiple of ``dt`` up to rounding does not produce a sliver step.
+* The state is exact on the constraint manifold by construction: ``violation`` and ``mu`` are
+  zero and ``iterations`` is zero (there is no Newton solve).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.integrate
+from scipy.optimize import brentq
+
+from mbsim.errors import MbsimError, Problem
+from mbsim.kernels.tree_ode import tree_rhs, tree_samples
+from mbsim.model.types import GROUND, Model
+from mbsim.solver.base import FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher, Status
+
+__all__ = ["ReferenceMarcher", "TreeArrays", "tree_arrays"]
+
+INTEGRATORS = ("RK45", "DOP853", "Radau", "LSODA")
+ATOL_PER_RTOL = 1e-2  # default atol = 1e-2 * rtol: angles and rates are O(1) rad, rad/s
+SECTION_SUBPOINTS = 3  # interior points per step where section crossings are also looked for
+ROOT_RTOL = 1e-13  # relative time tolerance of a located crossing (brentq)
+ROOT_XTOL = 1e-15  # absolute time tolerance (s), for crossings near t = 0
+STEP_COUNT_SLACK = 1e-9  # (t_end - t_start) / dt within this of an integer counts as one
+
+
+@dataclass(frozen=True)
+class TreeArrays:
+    """The model's tree as plain arrays for :mod:`mbsim.kernels.tree_ode` (see there)."""
+
+    parent: np.ndarray  # (n,) int64, parent joint or -1
+    ancestor: np.ndarray  # (n, n) int64
+    child_body: np.ndarray  # (n,) int64
+    child_mass: np.ndarray  # (n,) kg
+    subtree_mass: np.ndarray  # (n,) kg
+    length: np.ndarray  # (n,) m
+    pivot: np.ndarray  # (n, 2) m, ground pivots (zeros elsewhere)
+    gravity: np.ndarray  # (2,) m/s^2
+
+    def rhs_args(self) -> tuple:
+        """Arguments after ``y`` of :func:`~mbsim.kernels.tree_ode.tree_rhs`."""
+        return (self.ancestor, self.subtree_mass, self.length, self.gravity)
+
+    def sample_args(self) -> tuple:
+        """Arguments after ``ys`` of :func:`~mbsim.kernels.tree_ode.tree_samples`."""
+        return (self.parent, self.ancestor, self.child_body, self.child_mass,
+                self.subtree_mass, self.length, self.pivot, self.gravity)
+
+
+def tree_arrays(model: Model) -> TreeArrays:
+    """Describe ``model`` as an open tree; raise :class:`MbsimError` if it is not one.
+
+    Every body must be the child of exactly one joint, and every joint's parent body the
+    child of an earlier joint (the order of ``Model.joints``).
+    """
+    n = len(model.joints)
+    problems = []
+    parent = np.full(n, -1, dtype=np.int64)
+    child_body = np.zeros(n, dtype=np.int64)
+    pivot = np.zeros((n, 2))
+    joint_of_body: dict[str, int] = {}
+    for j, joint in enumerate(model.joints):
+        where = f"joints.{joint.name}"
+        if joint.child in joint_of_body:
+            problems.append(Problem(
+                f"body {joint.child!r} is already the child of joint "
+                f"{model.joints[joint_of_body[joint.child]].name!r}",
+                "the reference solver handles open trees only (no closed loops)", path=where))
+        joint_of_body[joint.child] = j
+        child_body[j] = model.body_index(joint.child)
+        if joint.parent == GROUND:
+            if joint.at is None:
+                problems.append(Problem("a joint on ground needs a pivot", "set 'at'",
+                                        path=where))
+            else:
+                pivot[j] = joint.at
+        elif joint.parent in joint_of_body:
+            parent[j] = joint_of_body[joint.parent]
+        else:
+            problems.append(Problem(
+                f"parent body {joint.parent!r} is not the child of an earlier joint",
+                "order joints from ground outwards", path=where))
+    for body in model.bodies:
+        if body.name not in joint_of_body:
+            problems.append(Problem(
+                f"body {body.name!r} hangs from no joint",
+                "the reference solver needs every body attached by a hinge",
+                path=f"bodies.{body.name}"))
+    if problems:
+        raise MbsimError(problems)
+    ancestor = np.zeros((n, n), dtype=np.int64)
+    for j in range(n):
+        ancestor[j, j] = 1
+        if parent[j] >= 0:
+            ancestor[j] |= ancestor[parent[j]]
+    child_mass = np.array([model.bodies[b].mass for b in child_body], dtype=float)
+    return TreeArrays(parent=parent, ancestor=ancestor, child_body=child_body,
+                      child_mass=child_mass, subtree_mass=ancestor.T @ child_mass,
+                      length=np.array([jt.length for jt in model.joints], dtype=float),
+                      pivot=pivot, gravity=np.asarray(model.gravity, dtype=float))
+
+
+class ReferenceMarcher(Marcher):
+    """March a model by integrating its minimum-coordinate ODE with a scipy ``OdeSolver``.
+
+    Parameters
+    ----------
+    model : Model
+        An open tree (every body the child of exactly one hinge).
+    rtol : float
+        Relative tolerance of the integrator.
+    atol : float, optional
+        Absolute tolerance (rad, rad/s); default ``1e-2 * rtol``.
+    integrator : {"RK45", "DOP853", "Radau", "LSODA"}
+        The scipy ``OdeSolver`` class that is stepped.
+
+    Notes
+    -----
+    ``counters``: ``steps`` (integrator steps), ``nfev``, ``njev``, ``nlu`` (scipy's counts),
+    ``crossings``, and ``iterations = max_iterations = 0``, ``max_violation = 0.0`` (exact).
+    """
+
+    method = "reference"
+
+    def __init__(self, model: Model, *, rtol: float = 1e-12, atol: float | None = None,
+                 integrator: str = "DOP853"):
+        if integrator not in INTEGRATORS:
+            raise ValueError(f"integrator: {integrator!r} is not one of {', '.join(INTEGRATORS)}")
+        if not rtol > 0:
+            raise ValueError(f"rtol: must be > 0, got {rtol!r}")
+        atol = ATOL_PER_RTOL * rtol if atol is None else atol
+        if not atol > 0:
+            raise ValueError(f"atol: must be > 0, got {atol!r}")
+        self.model = model
+        self.rtol, self.atol, self.integrator = float(rtol), float(atol), integrator
+        self.tree = tree_arrays(model)
+        self.n = len(model.joints)
+        sim = model.simulation
+        self.t_start, self.t_end, self.dt = float(sim.t_start), float(sim.t_end), float(sim.dt)
+        self.every = int(model.output.every)
+        n_steps = max(1, math.ceil((self.t_end - self.t_start) / self.dt - STEP_COUNT_SLACK))
+        self.last_index = -(-n_steps // self.every)  # index of the sample at t_end
+        self._sections = [(model.joint_index(s.joint),
+                           float(s.angle), s.direction) for s in model.sections]
+        self.y0 = np.concatenate([np.asarray(model.initial.angle, dtype=float),
+                                  np.asarray(model.initial.rate, dtype=float)])
+        args = self.tree.rhs_args()
+        self._solver = getattr(scipy.integrate, integrator)(
+            lambda t, y: tree_rhs(y, *args), self.t_start, self.y0, self.t_end,
+            rtol=self.rtol, atol=self.atol)
+        self._dense = None  # dense output of the last step
+        self._y_old = self.y0.copy()  # state at the start of the last step
+        self._next = 1  # index of the next sample to return
+        self._pending: list[tuple[int, float, np.ndarray]] = []  # crossings not yet returned
+        self._status = Status(RUNNING)
+        self.counters = {"steps": 0, "nfev": 0, "njev": 0, "nlu": 0, "crossings": 0,
+                         "iterations": 0, "max_iterations": 0, "max_violation": 0.0}
+
+    # -- public contract -------------------------------------------------------------------
+    def initial_sample(self) -> Chunk:
+        """The state at ``t_start`` as a one-row chunk."""
+        return self._chunk(np.array([self.t_start]), self.y0[None, :])
+
+    def advance(self, n_samples: int) -> tuple[Chunk, Crossings, Status]:
+        """Step until ``n_samples`` samples are stored, ``t_end`` is reached or a failure."""
+        if n_samples < 1:
+            raise ValueError(f"n_samples: must be >= 1, got {n_samples!r}")
+        times: list[np.ndarray] = []
+        states: list[np.ndarray] = []
+        count = 0
+        while count < n_samples and not self._status.done:
+            if self._dense is not None:  # samples left inside the last step
+                hi = min(self._last_index_before(self._solver.t), self._next + n_samples - count)
+                if hi > self._next:
+                    t = self._sample_times(self._next, hi)
+                    times.append(t)
+                    states.append(self._dense(t).T)
+                    count += hi - self._next
+                    self._next = hi
+                    continue
+            if self._next > self.last_index:
+                self._status = Status(FINISHED)
+                break
+            count += self._step(n_samples - count, times, states)
+        if self._next > self.last_index and not self._status.done:
+            self._status = Status(FINISHED)
+        t = np.concatenate(times) if times else np.zeros(0)
+        y = np.concatenate(states) if states else np.zeros((0, 2 * self.n))
+        until = t[-1] if (len(t) and not self._status.done) else np.inf
+        return self._chunk(t, y), self._take_crossings(until), self._status
+
+    # -- stepping --------------------------------------------------------------------------
+    def _step(self, wanted: int, times: list, states: list) -> int:
+        """Take one integrator step; store up to ``wanted`` samples, find crossings.
+
+        Returns the number of samples stored (appended to ``times`` and ``states``).
+        """
+        solver = self._solver
+        message = solver.step()
+        self.counters["steps"] += 1
+        for key in ("nfev", "njev", "nlu"):
+            self.counters[key] = int(getattr(solver, key, 0))
+        if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
+            self._dense = None
+            self._status = Status(
+                FAILED, "integrator-failed",
+                f"the {self.integrator} integrator failed at t = {solver.t:.9g} s "
+                f"(t_end = {self.t_end:.9g} s): {message or 'non-finite state'}",
+                "loosen rtol/atol, or try integrator='Radau' or 'LSODA' for a stiff mechanism")
+            return 0
+        t_old, t_new = solver.t_old, solver.t
+        self._dense = dense = solver.dense_output()
+        hi = min(self._last_index_before(t_new), self._next + wanted)
+        t_samples = self._sample_times(self._next, hi)
+        t_grid = np.linspace(t_old, t_new, SECTION_SUBPOINTS + 2)[1:-1] if self._sections \
+            else np.zeros(0)
+        values = dense(np.concatenate([t_grid, t_samples])).T  # one vectorised evaluation
+        if len(t_samples):
+            times.append(t_samples)
+            states.append(values[len(t_grid):])
+            self._next = hi
+        if self._sections:
+            grid_t = np.concatenate([[t_old], t_grid, [t_new]])
+            grid_y = np.concatenate([self._y_old[None], values[:len(t_grid)], solver.y[None]])
+            self._find_crossings(dense, grid_t, grid_y)
+        self._y_old = solver.y.copy()
+        return len(t_samples)
+
+    def _find_crossings(self, dense, grid_t: np.ndarray, grid_y: np.ndarray) -> None:
+        """Locate every section level crossed between consecutive grid points of a step.
+
+        A crossing of ``angle + 2πk`` shows as a change of ``floor((θ − angle) / 2π)``; it is
+        then located on the dense output with ``brentq``.
+        """
+        for s, (j, angle, direction) in enumerate(self._sections):
+            k = np.floor((grid_y[:, j] - angle) / (2.0 * np.pi))
+            for i in np.flatnonzero(np.diff(k)):
+                k0, k1 = int(k[i]), int(k[i + 1])
+                if (k1 > k0 and direction == "decreasing") or (
+                        k1 < k0 and direction == "increasing"):
+                    continue
+                for level_k in range(min(k0, k1) + 1, max(k0, k1) + 1):
+                    level = angle + 2.0 * np.pi * level_k
+                    tc = _locate(lambda t: dense(t)[j] - level, grid_t[i], grid_t[i + 1])
+                    self._pending.append((s, tc, dense(tc)))
+
+    def _take_crossings(self, until: float) -> Crossings:
+        """Pop the pending crossings at or before ``until``, sorted by time."""
+        now = sorted((c for c in self._pending if c[1] <= until), key=lambda c: c[1])
+        self._pending = [c for c in self._pending if c[1] > until]
+        self.counters["crossings"] += len(now)
+        if not now:
+            return Crossings.empty(self.n)
+        y = np.array([c[2] for c in now])
+        return Crossings(np.array([c[0] for c in now], dtype=np.int64),
+                         np.array([c[1] for c in now]), y[:, :self.n], y[:, self.n:])
+
+    # -- samples ---------------------------------------------------------------------------
+    def _sample_times(self, lo: int, hi: int) -> np.ndarray:
+        """Times of samples ``lo ≤ i < hi``; the sample ``last_index`` is at ``t_end``."""
+        i = np.arange(lo, hi)
+        return np.where(i == self.last_index, self.t_end, self.t_start + (i * self.every) * self.dt)
+
+    def _last_index_before(self, t: float) -> int:
+        """One past the largest sample index whose time is ≤ ``t``."""
+        if t >= self.t_end:
+            return self.last_index + 1
+        i = int((t - self.t_start) / (self.every * self.dt)) + 1
+        while i > 0 and self._sample_times(i - 1, i)[0] > t:
+            i -= 1
+        while self._sample_times(i, i + 1)[0] <= t:
+            i += 1
+        return min(i, self.last_index + 1)
+
+    def _chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
+        """Assemble a chunk from times (m,) and states (m, 2n)."""
+        m, n = len(t), self.n
+        position, velocity, lam = tree_samples(np.ascontiguousarray(y), *self.tree.sample_args())
+        return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
+                     rate=y[:, n:].copy(), lam=lam, mu=np.zeros((m, n)),
+                     iterations=np.zeros(m, dtype=np.int64), violation=np.zeros(m))
+
+
+def _locate(f, a: float, b: float) -> float:
+    """Root of ``f`` on ``[a, b]``; the better end if rounding hides the sign change."""
+    fa, fb = f(a), f(b)
+    if fa == 0.0:
+        return a
+    if fa * fb > 0.0:
+        return a if abs(fa) < abs(fb) else b
+    return brentq(f, a, b, xtol=ROOT_XTOL, rtol=ROOT_RTOL)
