@@ -1,0 +1,65 @@
+"""``mbsim new``: write a commented starter mechanism file."""
+from __future__ import annotations
+
+import click
+
+
+@click.command(short_help="Write a starter mechanism file.")
+@click.argument("kind", type=click.Choice(["chain"]), default="chain")
+@click.option("--links", type=click.IntRange(1, 100), default=2, show_default=True,
+              help="Number of bodies in the chain.")
+@click.option("--mass", default="1 kg", show_default=True,
+              help="Mass of every body: a number (kg) or a unit string, e.g. '500 g'.")
+@click.option("--length", default="1 m", show_default=True,
+              help="Length of every rod: a number (m) or a unit string, e.g. '50 cm'.")
+@click.option("--angle", default="30 deg", show_default=True,
+              help="Initial angle of the first joint: a number (rad) or e.g. '30 deg'.")
+@click.option("-o", "--output", "output", type=click.Path(dir_okay=False), default=None,
+              help="File to write. Default: print to stdout.")
+@click.option("--force", is_flag=True, help="Overwrite the output file if it exists.")
+def command(kind: str, links: int, mass: str, length: str, angle: str,
+            output: str | None, force: bool) -> None:
+    """Write a commented starter mechanism file that validates and runs.
+
+    \b
+    Examples:
+      mbsim new chain --links 2 -o my_pendulum.yaml
+      mbsim new --links 3 --mass '500 g' --length '50 cm' --angle '90 deg' -o triple.yaml
+      mbsim new > pendulum.yaml
+
+    KIND is the kind of mechanism; 'chain' (the default) is a chain of point masses on
+    rigid rods hanging from a ground pivot at [0, 0], with gravity, a 10 s run and a
+    Poincare section on the first joint. Without -o the file goes to stdout. An existing
+    file is never overwritten unless --force is given.
+    """
+    import os
+    from pathlib import Path
+
+    from mbsim.model import schema as sch
+    from mbsim.model.starter import chain_text
+
+    for value, kind_, hint in ((mass, "mass", "--mass"), (length, "length", "--length"),
+                               (angle, "angle", "--angle")):
+        try:
+            si = sch.parse_quantity(_number_or_text(value), kind_)
+        except ValueError as exc:
+            raise click.BadParameter(str(exc), param_hint=hint)
+        if kind_ != "angle" and not si > 0:
+            raise click.BadParameter(f"{value} must be > 0", param_hint=hint)
+    name = Path(output).stem if output else ""
+    text = chain_text(links, mass=mass, length=length, angle=angle, name=name)
+    if output is None:
+        click.echo(text, nl=False)
+        return
+    if os.path.exists(output) and not force:
+        raise click.UsageError(f"{output} exists; give --force to overwrite it")
+    Path(output).write_text(text, encoding="utf-8")
+    click.echo(f"wrote {output} ({links} links); check it with: mbsim validate {output}",
+               err=True)
+
+
+def _number_or_text(value: str) -> float | str:
+    try:
+        return float(value)
+    except ValueError:
+        return value

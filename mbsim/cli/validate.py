@@ -1,0 +1,41 @@
+"""``mbsim validate``: check mechanism files without running them."""
+from __future__ import annotations
+
+import click
+
+
+@click.command(short_help="Check mechanism files.")
+@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=True))
+def command(files: tuple[str, ...]) -> None:
+    """Check mechanism files: YAML, schema, names, tree, initial state, time settings.
+
+    \b
+    Examples:
+      mbsim validate models/double_pendulum.yaml
+      mbsim validate models/*.yaml
+
+    Prints 'FILE: ok (N bodies, M joints, S sections)' for each valid file and, on
+    stderr, one line 'FILE:LINE:COL: key.path: what is wrong (what to do)' per problem
+    for each invalid one; every problem of a file is reported at once. Exits 0 when all
+    files are valid, 1 otherwise.
+    """
+    from mbsim.errors import MbsimError
+    from mbsim.model.loader import load_model
+
+    failed = False
+    for file in files:
+        try:
+            model = load_model(file)
+        except MbsimError as exc:
+            failed = True
+            click.echo(exc.format(), err=True)
+            continue
+        click.echo(f"{file}: ok ({_count(model.bodies, 'body', 'bodies')}, "
+                   f"{_count(model.joints, 'joint', 'joints')}, "
+                   f"{_count(model.sections, 'section', 'sections')})")
+    if failed:
+        raise SystemExit(1)
+
+
+def _count(items: tuple, one: str, many: str) -> str:
+    return f"{len(items)} {one if len(items) == 1 else many}"

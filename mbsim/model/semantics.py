@@ -1,0 +1,295 @@
+"""Semantic checks and resolution: from schema-valid SI data to a :class:`Model`.
+
+The schema checks the shape of a file; this module checks what it means: names resolve,
+the joints form one tree hanging from ground, initial conditions fit the rods, the time
+settings make sense. All problems are collected and reported at once.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from mbsim.errors import MbsimError, Problem
+from mbsim.model import schema as sch
+from mbsim.model.types import (GROUND, Body, InitialState, Joint, Model, Output, Section,
+                               Simulation)
+from mbsim.model.validation import suggest
+from mbsim.model.yamlsource import Source
+
+JOINT_FORM = ("angle", "rate")
+BODY_FORM = ("position", "velocity")
+
+
+def resolve_model(source: Source, data: dict[str, Any]) -> Model:
+    """Check defaulted SI ``data`` (from ``source``) and build the :class:`Model`.
+
+    Raises
+    ------
+    MbsimError
+        With every problem found.
+    """
+    checker = _Checker(source, data)
+    order = checker.check()
+    if checker.problems:
+        raise MbsimError(checker.problems)
+    initial = checker.initial_state(order)
+    if checker.problems:
+        raise MbsimError(checker.problems)
+    return _build(source, data, order, initial)
+
+
+class _Checker:
+    def __init__(self, source: Source, data: dict[str, Any]):
+        self.source = source
+        self.data = data
+        self.raw = source.data  # as written, before defaults
+        self.problems: list[Problem] = []
+        self.bodies: dict[str, dict] = data["bodies"]
+        self.joints: dict[str, dict] = data["joints"]
+
+    def add(self, path: tuple, message: str, hint: str = "", *, key: bool = False) -> None:
+        self.problems.append(self.source.problem(path, message, hint, key=key))
+
+    # -- structure --------------------------------------------------------------------
+    def check(self) -> list[str]:
+        """Run every check; return the joint names, parents first (stable in file order)."""
+        for name in self.joints:
+            if name in self.bodies:
+                self.add(("joints", name), f"'{name}' is already the name of a body",
+                         "names must be unique across bodies and joints", key=True)
+        for name, joint in self.joints.items():
+            self._check_joint(name, joint)
+        order = self._tree()
+        self._check_initial()
+        self._check_sections()
+        self._check_time()
+        return order
+
+    def _check_joint(self, name: str, joint: dict) -> None:
+        parent, child = joint["parent"], joint["child"]
+        path = ("joints", name)
+        if parent != GROUND and parent not in self.bodies:
+            self.add(path + ("parent",), f"unknown parent '{parent}'",
+                     suggest(parent, [GROUND, *self.bodies])
+                     or f"use 'ground' or a body: {', '.join(self.bodies)}")
+        if child == GROUND:
+            self.add(path + ("child",), "ground cannot be a child",
+                     "ground is fixed; make it the parent")
+        elif child not in self.bodies:
+            self.add(path + ("child",), f"unknown child '{child}'",
+                     suggest(child, self.bodies) or f"use a body: {', '.join(self.bodies)}")
+        elif child == parent:
+            self.add(path + ("child",), f"the joint joins '{child}' to itself",
+                     "a joint's child must differ from its parent")
+        if parent != GROUND and "at" in self.raw["joints"][name]:
+            self.add(path + ("at",), "'at' is only for a joint whose parent is ground",
+                     f"remove it: the pivot of this joint is its parent body '{parent}'",
+                     key=True)
+
+    def _tree(self) -> list[str]:
+        holders: dict[str, list[str]] = {b: [] for b in self.bodies}
+        for name, joint in self.joints.items():
+            if joint["child"] in holders:
+                holders[joint["child"]].append(name)
+        for body, names in holders.items():
+            if not names:
+                self.add(("bodies", body), f"body '{body}' is not connected to ground: no "
+                         "joint has it as its child", "add a joint with 'child: "
+                         f"{body}'", key=True)
+            for extra in names[1:]:
+                self.add(("joints", extra, "child"), f"body '{body}' is already the child "
+                         f"of joint '{names[0]}': closed loops are not supported yet in "
+                         "format 1", "each body is the child of exactly one joint")
+        order = self._parents_first()
+        reported: set[str] = set()
+        for name, joint in self.joints.items():
+            if name in order or name in reported or joint["parent"] not in self.bodies:
+                continue
+            loop = self._loop_from(name)
+            if loop:
+                reported.update(loop)
+                self.add(("joints", loop[0]), "joints " + ", ".join(loop) + " form a loop "
+                         "that never reaches ground", "one of the chain's joints needs "
+                         "'parent: ground'", key=True)
+            # else: the chain stops at a body no joint holds, reported above
+        return order
+
+    def _parents_first(self) -> list[str]:
+        """Joints reachable from ground, each after its parent's joint, else in file order."""
+        order: list[str] = []
+        placed = {GROUND}
+        names = list(self.joints)
+        progress = True
+        while progress:
+            progress = False
+            for name in names:
+                joint = self.joints[name]
+                if name not in order and joint["parent"] in placed \
+                        and joint["child"] not in placed and joint["child"] in self.bodies:
+                    order.append(name)
+                    placed.add(joint["child"])
+                    progress = True
+                    break  # restart: the earliest ready joint in file order goes next
+        return order
+
+    def _loop_from(self, name: str) -> list[str]:
+        """The joints of a loop reached by walking parents up from joint ``name``, or []."""
+        by_child = {}
+        for j, joint in self.joints.items():
+            by_child.setdefault(joint["child"], j)
+        seen: list[str] = []
+        current = name
+        while current is not None and current not in seen:
+            seen.append(current)
+            current = by_child.get(self.joints[current]["parent"])
+        if current is None:
+            return []
+        return sorted(seen[seen.index(current):], key=list(self.joints).index)
+
+    # -- initial, sections, time ---------------------------------------------------------
+    def _check_initial(self) -> None:
+        raw = self.raw.get("initial", {}) or {}
+        child_of = {j["child"]: n for n, j in self.joints.items()}
+        for key, entry in raw.items():
+            path = ("initial", key)
+            given = set(entry) if isinstance(entry, dict) else set()
+            if key in self.joints:
+                wrong = sorted(given & set(BODY_FORM))
+                if wrong:
+                    self.add(path + (wrong[0],), f"'{key}' is a joint: give its angle and "
+                             f"rate, not {' and '.join(wrong)}", "position and velocity are "
+                             f"for bodies (the child of '{key}' is "
+                             f"'{self.joints[key]['child']}')", key=True)
+                child = self.joints[key]["child"]
+                if child in raw and "position" in raw[child] and given & set(JOINT_FORM):
+                    self.add(path, f"both the angle of joint '{key}' and the position of "
+                             f"its child '{child}' are given", "give one or the other",
+                             key=True)
+            elif key in self.bodies:
+                wrong = sorted(given & set(JOINT_FORM))
+                if wrong:
+                    holder = child_of.get(key, "?")
+                    self.add(path + (wrong[0],), f"'{key}' is a body: give its position and "
+                             f"velocity, not {' and '.join(wrong)}", "angle and rate are for "
+                             f"joints (use 'initial.{holder}')", key=True)
+                elif "position" not in given:
+                    self.add(path, f"missing 'position' for body '{key}'",
+                             "body form needs 'position: [x, y]'", key=True)
+            else:
+                self.add(path, f"'{key}' is neither a joint nor a body",
+                         suggest(key, [*self.joints, *self.bodies])
+                         or "name a joint (angle, rate) or a body (position, velocity)",
+                         key=True)
+
+    def _check_sections(self) -> None:
+        for name, section in self.data.get("sections", {}).items():
+            path = ("sections", name)
+            if section["joint"] not in self.joints:
+                self.add(path + ("joint",), f"unknown joint '{section['joint']}'",
+                         suggest(section["joint"], self.joints)
+                         or f"use a joint: {', '.join(self.joints)}")
+            for i, joint in enumerate(section.get("record", [])):
+                if joint not in self.joints:
+                    self.add(path + ("record", i), f"unknown joint '{joint}'",
+                             suggest(joint, self.joints)
+                             or f"use a joint: {', '.join(self.joints)}")
+
+    def _check_time(self) -> None:
+        sim = self.data["simulation"]
+        span = sim["t_end"] - sim["t_start"]
+        if not span > 0:
+            self.add(("simulation", "t_end"), f"t_end = {sim['t_end']:g} s must be after "
+                     f"t_start = {sim['t_start']:g} s", "give a later t_end")
+        elif sim["dt"] > span:
+            self.add(("simulation", "dt"), f"dt = {sim['dt']:g} s is longer than the run "
+                     f"(t_end - t_start = {span:g} s)", "give a smaller dt or a later t_end")
+
+    # -- initial state ------------------------------------------------------------------
+    def initial_state(self, order: list[str]) -> InitialState:
+        """Joint angles and rates (``order``), body positions and velocities (file order).
+
+        Body-form entries are checked against the rods (schema's ``x-relative-tolerance``),
+        turned into angle and rate, and every position and velocity is then rebuilt from
+        angles and rates, so the state is consistent to round-off.
+        """
+        entries = self.data.get("initial", {})
+        tol = sch.resolve({"$ref": "#/$defs/initial_entry"})["x-relative-tolerance"]
+        blank = sch.apply_defaults({}, {"$ref": "#/$defs/initial_entry"})
+        pos: dict[str, tuple[float, float]] = {}
+        vel: dict[str, tuple[float, float]] = {}
+        angle: list[float] = []
+        rate: list[float] = []
+        for name in order:
+            joint = self.joints[name]
+            child, length = joint["child"], joint["length"]
+            if joint["parent"] == GROUND:
+                pivot, pivot_v = tuple(joint["at"]), (0.0, 0.0)
+            else:
+                pivot, pivot_v = pos[joint["parent"]], vel[joint["parent"]]
+            if "position" in entries.get(child, {}):
+                theta, omega = self._from_body(name, entries[child], pivot, pivot_v, tol)
+            else:
+                entry = entries.get(name, blank)
+                theta, omega = entry["angle"], entry["rate"]
+            s, c = math.sin(theta), math.cos(theta)
+            pos[child] = (pivot[0] + length * s, pivot[1] - length * c)
+            vel[child] = (pivot_v[0] + length * omega * c, pivot_v[1] + length * omega * s)
+            angle.append(theta)
+            rate.append(omega)
+        return InitialState(angle=tuple(angle), rate=tuple(rate),
+                            position=tuple(pos[b] for b in self.bodies),
+                            velocity=tuple(vel[b] for b in self.bodies))
+
+    def _from_body(self, joint: str, entry: dict, pivot: tuple, pivot_v: tuple,
+                   tol: float) -> tuple[float, float]:
+        length = self.joints[joint]["length"]
+        child = self.joints[joint]["child"]
+        dx, dy = entry["position"][0] - pivot[0], entry["position"][1] - pivot[1]
+        wx, wy = entry["velocity"][0] - pivot_v[0], entry["velocity"][1] - pivot_v[1]
+        distance = math.hypot(dx, dy)
+        off = abs(distance - length)
+        if off > tol * length:
+            self.add(("initial", child, "position"),
+                     f"the position is {off:.3g} m off the rod of joint '{joint}': it is "
+                     f"{distance:.6g} m from the pivot ({pivot[0]:.6g}, {pivot[1]:.6g}), the "
+                     f"length is {length:.6g} m (allowed: {tol:g} * length = "
+                     f"{tol * length:.3g} m)", f"move '{child}' onto the circle, or give "
+                     f"'initial.{joint}.angle' instead")
+            return 0.0, 0.0
+        along = (dx * wx + dy * wy) / distance
+        speed = math.hypot(wx, wy)
+        allowed = tol * (speed + length * 1.0)  # 1.0: length times one per second, in m/s
+        if abs(along) > allowed:
+            self.add(("initial", child, "velocity"),
+                     f"the velocity relative to the pivot has {along:.3g} m/s along the rod "
+                     f"of joint '{joint}' (allowed: {allowed:.3g} m/s); a rigid rod keeps "
+                     "the distance fixed", "give a velocity perpendicular to the rod, or "
+                     f"'initial.{joint}.rate' instead")
+        return math.atan2(dx, -dy), (dx * wy - dy * wx) / length**2
+
+
+def _build(source: Source, data: dict, order: list[str], initial: InitialState) -> Model:
+    bodies = tuple(Body(name=n, mass=b["mass"], type=b["type"])
+                   for n, b in data["bodies"].items())
+    joints = []
+    for name in order:
+        j = data["joints"][name]
+        at = tuple(j["at"]) if j["parent"] == GROUND else None
+        joints.append(Joint(name=name, parent=j["parent"], child=j["child"],
+                            length=j["length"], at=at, type=j["type"]))
+    everyone = tuple(order)
+    sections = tuple(
+        Section(name=n, joint=s["joint"], angle=s["angle"], direction=s["direction"],
+                # x-default "all joints": no record list means every joint, in model order
+                record=tuple(s["record"]) if "record" in s else everyone)
+        for n, s in data["sections"].items())
+    sim = data["simulation"]
+    return Model(
+        name=data["name"], gravity=tuple(data["gravity"]), bodies=bodies,
+        joints=tuple(joints), initial=initial,
+        simulation=Simulation(t_end=sim["t_end"], dt=sim["dt"], tolerance=sim["tolerance"],
+                              max_iterations=int(sim["max_iterations"]),
+                              t_start=sim["t_start"]),
+        output=Output(every=int(data["output"]["every"])), sections=sections,
+        description=data["description"], space=data["space"],
+        format_version=int(data["mbsim"]), source_path=source.file, source_text=source.text)

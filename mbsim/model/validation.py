@@ -1,0 +1,117 @@
+"""Structural validation against the schema, with messages a user can act on.
+
+Every error :class:`jsonschema.Draft202012Validator` finds is turned into one or more
+:class:`~mbsim.errors.Problem` rows at the key path and line/column it concerns. jsonschema's
+own messages (which quote whole instances) are never shown as they are.
+"""
+from __future__ import annotations
+
+import difflib
+from typing import Any, Iterable
+
+import jsonschema
+
+from mbsim.errors import Problem
+from mbsim.model import schema as sch
+from mbsim.model.yamlsource import Source
+
+_JSON_WORDS = {
+    "object": "a mapping", "array": "a list", "string": "a string", "number": "a number",
+    "integer": "a whole number", "boolean": "true or false", "null": "nothing",
+}
+
+
+def schema_problems(source: Source) -> list[Problem]:
+    """Every way ``source.data`` fails the schema, as problems sorted by place in the file."""
+    validator = jsonschema.Draft202012Validator(sch.load_schema())
+    rows: dict[str, Problem] = {}
+    for error in validator.iter_errors(source.data):
+        for problem in _translate(error, source):
+            rows.setdefault(problem.format(), problem)
+    return sorted(rows.values(), key=lambda p: (p.line or 0, p.column or 0, p.path))
+
+
+def suggest(word: str, choices: Iterable[str]) -> str:
+    """``"did you mean 'mass'?"`` for the closest of ``choices``, else ``""``."""
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f"did you mean '{close[0]}'?" if close else ""
+
+
+def yaml_word(value: Any) -> str:
+    """What a YAML user would call ``value``'s type."""
+    if isinstance(value, bool):
+        return "true/false"
+    if value is None:
+        return "nothing (null)"
+    return {dict: "a mapping", list: "a list", str: f"the string {_show(value)}"}.get(
+        type(value), f"the number {value!r}" if isinstance(value, (int, float)) else "?")
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:36] + "...'"
+
+
+def _translate(error: jsonschema.ValidationError, source: Source) -> list[Problem]:
+    path = tuple(error.absolute_path)
+    node = sch.resolve(error.schema) if isinstance(error.schema, dict) else {}
+    how = error.validator
+    value = error.instance
+    todo = node.get("x-error", "")
+    if "propertyNames" in error.absolute_schema_path:  # a bad name: point at the key
+        message = ("'ground' is reserved" if how == "not"
+                   else f"'{value}' is not a valid name")
+        return [source.problem(path + (value,), message, todo, key=True)]
+    if how == "additionalProperties":
+        allowed = list(node.get("properties", {}))
+        return [
+            source.problem(path + (key,), f"unknown key '{key}'",
+                           suggest(key, allowed) or f"allowed keys: {', '.join(allowed)}",
+                           key=True)
+            for key in value if key not in allowed
+        ]
+    if how == "required":
+        props = node.get("properties", {})
+        return [
+            source.problem(path, f"missing required key '{key}'",
+                           f"add '{key}:' ({_lower(sch.resolve(props.get(key, {})))})",
+                           key=True)
+            for key in error.validator_value if key not in value
+        ]
+    if how in ("anyOf", "oneOf") and "x-units" in node:
+        kind = next(k for k, q in sch.quantity_kinds().items() if q["x-units"] == node["x-units"])
+        return [source.problem(path, sch.describe_bad_quantity(value, kind))]
+    return [source.problem(path, *_message(how, error.validator_value, value, node, todo))]
+
+
+def _message(how: str, expected: Any, value: Any, node: dict, todo: str) -> tuple[str, str]:
+    unit = f" {node['x-unit']}" if "x-unit" in node else ""
+    if how == "type":
+        kinds = [expected] if isinstance(expected, str) else expected
+        words = " or ".join(_JSON_WORDS.get(k, k) for k in kinds)
+        return f"expected {words}, got {yaml_word(value)}", todo or _lower(node)
+    if how in ("enum", "const"):
+        allowed = expected if how == "enum" else [expected]
+        return (f"{_show(value)} is not allowed here; allowed: "
+                f"{', '.join(str(a) for a in allowed)}", todo)
+    if how == "pattern":
+        return f"{_show(value)} is not valid", todo
+    if how in ("exclusiveMinimum", "minimum", "exclusiveMaximum", "maximum"):
+        sign = {"exclusiveMinimum": ">", "minimum": ">=", "exclusiveMaximum": "<",
+                "maximum": "<="}[how]
+        return f"{value!r}{unit} must be {sign} {expected}{unit}", todo
+    if how in ("minItems", "maxItems"):
+        return f"expected {expected} values [x, y], got {len(value)}", todo
+    if how == "minProperties":
+        return "needs at least one entry", todo or _lower(node)
+    if how == "dependentRequired":
+        pairs = [f"'{k}' needs '{', '.join(v)}'" for k, v in expected.items() if k in value]
+        return "; ".join(pairs), todo or "give the position with the velocity"
+    if how == "uniqueItems":
+        return "lists the same name twice", "list each name once"
+    return f"not valid ({how})", todo or _lower(node)
+
+
+def _lower(node: dict) -> str:
+    text = node.get("description", "").rstrip(".")
+    return text[:1].lower() + text[1:]
