@@ -167,6 +167,9 @@ class ReferenceMarcher(Marcher):
         self._solver = getattr(scipy.integrate, integrator)(
             lambda t, y: tree_rhs(y, *args), self.t_start, self.y0, self.t_end,
             rtol=self.rtol, atol=self.atol)
+        # interior points of a step where crossings are looked for too (none without sections)
+        self._fractions = np.arange(1, SECTION_SUBPOINTS + 1) / (SECTION_SUBPOINTS + 1) \
+            if self._sections else np.zeros(0)
         self._dense = None  # dense output of the last step
         self._y_old = self.y0.copy()  # state at the start of the last step
         self._next = 1  # index of the next sample to return
@@ -231,8 +234,7 @@ class ReferenceMarcher(Marcher):
         self._dense = dense = solver.dense_output()
         hi = min(self._last_index_before(t_new), self._next + wanted)
         t_samples = self._sample_times(self._next, hi)
-        t_grid = np.linspace(t_old, t_new, SECTION_SUBPOINTS + 2)[1:-1] if self._sections \
-            else np.zeros(0)
+        t_grid = t_old + (t_new - t_old) * self._fractions
         values = dense(np.concatenate([t_grid, t_samples])).T  # one vectorised evaluation
         if len(t_samples):
             times.append(t_samples)
@@ -280,16 +282,20 @@ class ReferenceMarcher(Marcher):
         i = np.arange(lo, hi)
         return np.where(i == self.last_index, self.t_end, self.t_start + (i * self.every) * self.dt)
 
+    def _sample_time(self, i: int) -> float:
+        """Scalar :meth:`_sample_times` (the same floating-point operations)."""
+        return self.t_end if i >= self.last_index else self.t_start + (i * self.every) * self.dt
+
     def _last_index_before(self, t: float) -> int:
         """One past the largest sample index whose time is ≤ ``t``."""
         if t >= self.t_end:
             return self.last_index + 1
         i = int((t - self.t_start) / (self.every * self.dt)) + 1
-        while i > 0 and self._sample_times(i - 1, i)[0] > t:
+        while i > 0 and self._sample_time(i - 1) > t:
             i -= 1
-        while self._sample_times(i, i + 1)[0] <= t:
+        while self._sample_time(i) <= t:
             i += 1
-        return min(i, self.last_index + 1)
+        return i
 
     def _chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
         """Assemble a chunk from times (m,) and states (m, 2n)."""
