@@ -235,7 +235,8 @@ class ReferenceMarcher(Marcher):
         hi = min(self._last_index_before(t_new), self._next + wanted)
         t_samples = self._sample_times(self._next, hi)
         t_grid = t_old + (t_new - t_old) * self._fractions
-        values = dense(np.concatenate([t_grid, t_samples])).T  # one vectorised evaluation
+        t_eval = np.concatenate([t_grid, t_samples])
+        values = dense(t_eval).T if len(t_eval) else t_eval  # one vectorised evaluation
         if len(t_samples):
             times.append(t_samples)
             states.append(values[len(t_grid):])
