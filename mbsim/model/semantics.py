@@ -214,7 +214,8 @@ class _Checker:
         """
         entries = self.data.get("initial", {})
         tol = sch.resolve({"$ref": "#/$defs/initial_entry"})["x-relative-tolerance"]
-        blank = sch.apply_defaults({}, {"$ref": "#/$defs/initial_entry"})
+        entry_schema = {"$ref": "#/$defs/initial_entry"}
+        blank = sch.to_si(sch.apply_defaults({}, entry_schema), self.add, entry_schema)
         pos: dict[str, tuple[float, float]] = {}
         vel: dict[str, tuple[float, float]] = {}
         angle: list[float] = []
