@@ -1,0 +1,77 @@
+"""The HWP step residual in compact matrix form: the readable NumPy twin of the kernels.
+
+Written from the matrix statement of the scheme, not element by element, so that agreeing
+with :func:`mbsim.kernels.hwp.assemble` is a real check of the element assembly::
+
+    ρₙ₊₁ − ρₙ = Δt [Q + f_ξ(ξ̄)ᵀλ + g_ξ(ξ̄, ρ̄)ᵀμ]
+    ξₙ₊₁ − ξₙ = Δt [M⁻¹ρ̄ − g_ρ(ξ̄)ᵀμ]
+    f(ξₙ₊₁) − f(ξₙ) = 0
+    g(ξₙ₊₁, ρₙ₊₁) = 0
+
+with ξ̄ = (ξₙ + ξₙ₊₁)/2, ρ̄ = (ρₙ + ρₙ₊₁)/2 (the paper's Eq. 12).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from mbsim.assembly.graph import Graph
+
+
+def _incidence(graph: Graph) -> np.ndarray:
+    """C (nj, nb): +1 at each hinge's child, −1 at its parent body, so d = C r − anchor."""
+    C = np.zeros((graph.nj, graph.nb))
+    for j in range(graph.nj):
+        C[j, graph.jchild[j]] = 1.0
+        if graph.jparent[j] >= 0:
+            C[j, graph.jparent[j]] = -1.0
+    return C
+
+
+def constraints(graph: Graph, xi: np.ndarray, rho: np.ndarray):
+    """f (nj,), g (nj,), f_ξ (nj, 2nb), g_ξ (nj, 2nb), g_ρ (nj, 2nb) at (ξ, ρ) of shape (2nb,)."""
+    nb = graph.nb
+    C = _incidence(graph)
+    r = xi.reshape(nb, 2)
+    v = rho.reshape(nb, 2) / graph.mass[:, None]
+    anchor = np.where((graph.jparent < 0)[:, None], graph.janchor, 0.0)
+    d = C @ r - anchor  # (nj, 2)
+    u = C @ v  # (nj, 2)
+    f = np.sum(d * d, axis=1) - graph.jlength ** 2
+    g = np.sum(d * u, axis=1)
+    # ∂/∂r_b of d_j is C[j, b] I, so each gradient is (C[j, b] * vector_j) laid out per body
+    f_xi = (2.0 * C[:, :, None] * d[:, None, :]).reshape(graph.nj, 2 * nb)
+    g_xi = (C[:, :, None] * u[:, None, :]).reshape(graph.nj, 2 * nb)
+    g_rho = (C[:, :, None] * d[:, None, :] / graph.mass[None, :, None]).reshape(graph.nj, 2 * nb)
+    return f, g, f_xi, g_xi, g_rho
+
+
+def residual(graph: Graph, z: np.ndarray, zn: np.ndarray, dt: float) -> np.ndarray:
+    """Residual (nz,) of the step from ``zn`` to ``z``, rows in the kernel's slot order."""
+    nb, nj = graph.nb, graph.nj
+    xi1, rho1 = z[: 2 * nb], z[2 * nb: 4 * nb]
+    xi0, rho0 = zn[: 2 * nb], zn[2 * nb: 4 * nb]
+    lam, mu = z[4 * nb: 4 * nb + nj], z[4 * nb + nj:]
+    xib, rhob = 0.5 * (xi0 + xi1), 0.5 * (rho0 + rho1)
+    minv = np.repeat(1.0 / graph.mass, 2)
+    Q = (graph.mass[:, None] * graph.gravity[None, :]).ravel()
+    _, _, f_xi, g_xi, g_rho = constraints(graph, xib, rhob)
+    f1, g1, *_ = constraints(graph, xi1, rho1)
+    f0, *_ = constraints(graph, xi0, rho0)
+    return np.concatenate([
+        rho1 - rho0 - dt * (Q + f_xi.T @ lam + g_xi.T @ mu),
+        xi1 - xi0 - dt * (minv * rhob - g_rho.T @ mu),
+        f1 - f0,
+        g1,
+    ])
+
+
+def energy(graph: Graph, position: np.ndarray, velocity: np.ndarray):
+    """Kinetic, potential and total energy (J) of states ``position``, ``velocity`` (..., nb, 2).
+
+    The potential V = −Σ m g·(r − r_low) is zero with every rod hanging along gravity
+    (``graph.rlow``), so it is never negative and E(0) is non-zero for any moving start.
+    Returns three arrays of shape (...).
+    """
+    kinetic = 0.5 * np.sum(velocity ** 2, axis=-1) @ graph.mass
+    potential = -np.sum((position - graph.rlow) * graph.gravity, axis=-1) @ graph.mass
+    return kinetic, potential, kinetic + potential

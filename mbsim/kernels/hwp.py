@@ -1,0 +1,543 @@
+"""Compiled HWP time marching: element terms, Newton–Raphson, sections, the step loop.
+
+This module (with the rest of :mod:`mbsim.kernels`) is the only place that imports numba.
+Everything works on plain float64/int64 arrays prepared by :mod:`mbsim.assembly`; the
+readable NumPy twin of the residual (the compact matrix form) is
+:func:`mbsim.assembly.compact.residual`, and the tests check that the two agree and that the
+analytic Jacobian here matches finite differences.
+
+Unknown vector ``z`` (length ``nz = 4 nb + 2 nj``) of one step, for ``nb`` planar point masses
+and ``nj`` hinges::
+
+    z[2b + k]            ξ   displacement x (k=0) / y (k=1) of body b at t_{n+1}
+    z[2nb + 2b + k]      ρ   momentum p (k=0) / q (k=1) of body b at t_{n+1}
+    z[4nb + j]           λ_j displacement-constraint multiplier of hinge j (over the step)
+    z[4nb + nj + j]      μ_j momentum-constraint multiplier of hinge j (over the step)
+
+Residual rows use the same slots, named as the paper's Table 1 names them: the row at ξ's
+slot is the δx (δy) equation, the momentum balance; the row at ρ's slot is the δp (δq)
+equation, the kinematic relation; the rows at λ and μ are the constraints f and g::
+
+    R_δξ = ρ_{n+1} − ρ_n − Δt [Q + f_ξ(ξ̄)ᵀ λ + g_ξ(ξ̄, ρ̄)ᵀ μ]
+    R_δρ = ξ_{n+1} − ξ_n − Δt [M⁻¹ ρ̄ − g_ρ(ξ̄)ᵀ μ]
+    R_f  = f(ξ_{n+1}) − f(ξ_n)
+    R_g  = g(ξ_{n+1}, ρ_{n+1})
+
+with ξ̄, ρ̄ the step midpoints (Eq. 12). The derivation from Eq. (8) is in
+``docs/derivation.md``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
+OK = 0
+NEWTON_MAXITER = 1  # no convergence within max_iterations
+NEWTON_NONFINITE = 2  # residual or update became NaN/inf
+SINGULAR = 3  # Jacobian singular to working precision
+INTERRUPT_BUFFER = 4  # crossing buffer full: the chunk stops early (not an error)
+
+# Indices into the counters array returned by march().
+C_STEPS = 0
+C_ITER = 1
+C_MAXITER = 2
+C_MAXVIOL = 3
+C_ROUNDOFF = 4  # steps accepted at the round-off floor (tolerance below what is attainable)
+C_LAST_RES = 5  # scaled residual norm of the last Newton iterate (for failure messages)
+C_LAST_UPD = 6  # scaled update norm of the last Newton iterate
+C_JAC = 7  # Jacobian evaluations (and factorizations)
+N_COUNTERS = 8
+
+# A Newton iterate whose update is this many ulps of the unknowns' scale and no longer
+# shrinks by at least this factor has reached round-off: accept it and count it.
+ROUNDOFF_ULPS = 64.0
+ROUNDOFF_CONTRACTION = 0.5
+# Simplified Newton: refresh the step's Jacobian when an iteration shrinks the update by
+# less than this factor (full Newton from a good predictor contracts by ~1e-6).
+JAC_REFRESH_RATE = 0.25
+
+
+# -- element terms: each element type owns its residual rows and Jacobian blocks ----------
+# Residual and Jacobian are separate functions (not one with a flag): most Newton
+# iterations need only the residual, and a residual-only loop compiles to far less code.
+@njit(cache=True, inline="always")
+def point_mass_residual(b, m, z, zn, dt, nb, R):
+    """Body terms of planar point mass ``b`` (the paper's Table 1, 'Body' column).
+
+    δξ rows: ρ_{n+1} − ρ_n;  δρ rows: ξ_{n+1} − ξ_n − Δt ρ̄ / m.
+    """
+    for k in range(2):
+        ix = 2 * b + k
+        ip = 2 * nb + 2 * b + k
+        R[ix] += z[ip] - zn[ip]
+        R[ip] += z[ix] - zn[ix] - dt * 0.5 * (z[ip] + zn[ip]) / m
+
+
+@njit(cache=True, inline="always")
+def point_mass_jacobian(b, m, dt, nb, J):
+    """∂/∂z of :func:`point_mass_residual`."""
+    for k in range(2):
+        ix = 2 * b + k
+        ip = 2 * nb + 2 * b + k
+        J[ix, ip] += 1.0
+        J[ip, ix] += 1.0
+        J[ip, ip] -= 0.5 * dt / m
+
+
+@njit(cache=True, inline="always")
+def gravity_residual(b, m, g, dt, R):
+    """Force terms of constant gravity on body ``b``: δξ rows −Δt m g (generalized force Q).
+
+    Constant, so it has no Jacobian block.
+    """
+    for k in range(2):
+        R[2 * b + k] -= dt * m * g[k]
+
+
+@njit(cache=True, inline="always")
+def _relative(z, zn, nb, p, c, mc, mp, anchor, k):
+    """Component k of d = r_c − r_p and u = v_c − v_p at t_{n+1} and t_n."""
+    cx = 2 * c + k
+    cp = 2 * nb + 2 * c + k
+    if p >= 0:
+        px = 2 * p + k
+        pp = 2 * nb + 2 * p + k
+        return (z[cx] - z[px], zn[cx] - zn[px],
+                z[cp] / mc - z[pp] / mp, zn[cp] / mc - zn[pp] / mp)
+    return z[cx] - anchor[k], zn[cx] - anchor[k], z[cp] / mc, zn[cp] / mc
+
+
+@njit(cache=True, inline="always")
+def hinge_residual(j, p, c, anchor, mass, z, zn, dt, nb, nj, R):
+    """Joint terms of hinge ``j`` joining parent ``p`` (−1: ground at ``anchor``) to child ``c``.
+
+    With d = r_c − r_p and u = ρ_c/m_c − ρ_p/m_p (u = ρ_c/m_c for a ground parent),
+    f = d·d − L² and g = d·u, so f_ξ = ±2d, g_ξ = ±u, g_ρ = ±d/m (+ child, − parent).
+    Rows: δξ_c −= Δt (2λ d̄ + μ ū), δρ_c += Δt μ d̄/m_c (the parent takes the opposite
+    signs), f = |d_{n+1}|² − |d_n|², g = d_{n+1}·u_{n+1}.
+    """
+    il = 4 * nb + j
+    im = 4 * nb + nj + j
+    lam = z[il]
+    mu = z[im]
+    mc = mass[c]
+    mp = mass[p] if p >= 0 else 1.0
+    f = 0.0
+    g = 0.0
+    for k in range(2):
+        d1, d0, u1, u0 = _relative(z, zn, nb, p, c, mc, mp, anchor, k)
+        f += d1 * d1 - d0 * d0
+        g += d1 * u1
+        db = 0.5 * (d1 + d0)
+        force = dt * (2.0 * lam * db + mu * 0.5 * (u1 + u0))  # Δt (f_ξᵀλ + g_ξᵀμ)
+        R[2 * c + k] -= force
+        R[2 * nb + 2 * c + k] += dt * mu * db / mc
+        if p >= 0:
+            R[2 * p + k] += force
+            R[2 * nb + 2 * p + k] -= dt * mu * db / mp
+    R[il] += f
+    R[im] += g
+
+
+@njit(cache=True, inline="always")
+def hinge_jacobian(j, p, c, anchor, mass, z, zn, dt, nb, nj, J):
+    """∂/∂z of :func:`hinge_residual` (ξ̄ = (ξ_n + ξ_{n+1})/2, so ∂ξ̄/∂ξ_{n+1} = 1/2)."""
+    il = 4 * nb + j
+    im = 4 * nb + nj + j
+    lam = z[il]
+    mu = z[im]
+    mc = mass[c]
+    mp = mass[p] if p >= 0 else 1.0
+    for k in range(2):
+        d1, d0, u1, u0 = _relative(z, zn, nb, p, c, mc, mp, anchor, k)
+        db = 0.5 * (d1 + d0)
+        ub = 0.5 * (u1 + u0)
+        cx = 2 * c + k
+        cp = 2 * nb + 2 * c + k
+        J[cx, cx] -= dt * lam
+        J[cx, cp] -= 0.5 * dt * mu / mc
+        J[cx, il] -= 2.0 * dt * db
+        J[cx, im] -= dt * ub
+        J[cp, cx] += 0.5 * dt * mu / mc
+        J[cp, im] += dt * db / mc
+        J[il, cx] += 2.0 * d1
+        J[im, cx] += u1
+        J[im, cp] += d1 / mc
+        if p >= 0:
+            px = 2 * p + k
+            pp = 2 * nb + 2 * p + k
+            J[cx, px] += dt * lam
+            J[cx, pp] += 0.5 * dt * mu / mp
+            J[px, cx] += dt * lam
+            J[px, px] -= dt * lam
+            J[px, cp] += 0.5 * dt * mu / mc
+            J[px, pp] -= 0.5 * dt * mu / mp
+            J[px, il] += 2.0 * dt * db
+            J[px, im] += dt * ub
+            J[cp, px] -= 0.5 * dt * mu / mc
+            J[pp, cx] -= 0.5 * dt * mu / mp
+            J[pp, px] += 0.5 * dt * mu / mp
+            J[pp, im] -= dt * db / mp
+            J[il, px] -= 2.0 * d1
+            J[im, px] -= u1
+            J[im, pp] -= d1 / mp
+
+
+@njit(cache=True)
+def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, R):
+    """Residual ``R`` (nz,) of one step from ``zn`` to ``z``: the sum of all element terms."""
+    nb = mass.shape[0]
+    nj = jparent.shape[0]
+    R[:] = 0.0
+    for b in range(nb):
+        point_mass_residual(b, mass[b], z, zn, dt, nb, R)
+        gravity_residual(b, mass[b], gravity, dt, R)
+    for j in range(nj):
+        hinge_residual(j, jparent[j], jchild[j], janchor[j], mass, z, zn, dt, nb, nj, R)
+
+
+@njit(cache=True)
+def jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
+    """Jacobian ``J`` (nz, nz) = ∂R/∂z of one step: the sum of all element blocks."""
+    nb = mass.shape[0]
+    nj = jparent.shape[0]
+    J[:, :] = 0.0
+    for b in range(nb):
+        point_mass_jacobian(b, mass[b], dt, nb, J)
+    for j in range(nj):
+        hinge_jacobian(j, jparent[j], jchild[j], janchor[j], mass, z, zn, dt, nb, nj, J)
+
+
+# -- linear algebra --------------------------------------------------------------------------
+@njit(cache=True)
+def lu_factor(A, perm):
+    """LU factorization with partial pivoting of A (n, n), in place; row swaps in ``perm``.
+
+    Returns False when a pivot is zero or not finite (singular to working precision).
+    Hand-written because for the small dense systems of one step LAPACK's call overhead
+    costs more than the arithmetic.
+    """
+    n = A.shape[0]
+    for k in range(n):
+        piv = k
+        big = abs(A[k, k])
+        for i in range(k + 1, n):
+            v = abs(A[i, k])
+            if v > big:
+                big = v
+                piv = i
+        if not (big > 0.0) or not math.isfinite(big):
+            return False
+        perm[k] = piv
+        if piv != k:
+            for col in range(n):
+                tmp = A[k, col]
+                A[k, col] = A[piv, col]
+                A[piv, col] = tmp
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, n):
+            f = A[i, k] * inv
+            A[i, k] = f
+            if f != 0.0:
+                for col in range(k + 1, n):
+                    A[i, col] -= f * A[k, col]
+    return True
+
+
+@njit(cache=True)
+def lu_solve(LU, perm, b):
+    """Solve with the factors of :func:`lu_factor`; ``b`` (n,) is overwritten by x."""
+    n = LU.shape[0]
+    for k in range(n):
+        piv = perm[k]
+        if piv != k:
+            tmp = b[k]
+            b[k] = b[piv]
+            b[piv] = tmp
+    for i in range(n):
+        s = b[i]
+        for col in range(i):
+            s -= LU[i, col] * b[col]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for col in range(i + 1, n):
+            s -= LU[i, col] * b[col]
+        b[i] = s / LU[i, i]
+
+
+# -- one step ----------------------------------------------------------------------------
+@njit(cache=True)
+def _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale, rscale,
+                      R, J, perm):
+    """Evaluate, scale and factor the Jacobian at ``z``; False if singular."""
+    nz = z.shape[0]
+    jacobian(z, zn, dt, mass, jparent, jchild, janchor, J)
+    for i in range(nz):
+        inv = 1.0 / rscale[i]
+        for k in range(nz):
+            J[i, k] *= zscale[k] * inv
+    return lu_factor(J, perm)
+
+
+@njit(cache=True)
+def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale, rscale, tol, maxit,
+           R, J, perm, y, out):
+    """Solve one HWP step for ``z`` (in place) by Newton–Raphson, starting from ``z``.
+
+    Rows and columns are scaled by ``rscale`` and ``zscale`` (the natural size of each
+    residual row and unknown), so ``tol`` is relative. Converged when the last scaled update
+    and the scaled residual at the updated point are both ≤ ``tol``; an iterate whose update
+    stalls at the round-off floor is accepted and flagged.
+
+    The Jacobian is evaluated and factored once per step, at the predictor, and kept for
+    the step's later iterations (simplified Newton, as scipy's Radau does): from a
+    predictor within O(Δt³) the first iteration is a full Newton step and the second
+    already lands at round-off, so a second factorization buys nothing. It is refreshed
+    at the current iterate when an iteration contracts the update by less than
+    ``JAC_REFRESH_RATE`` (a poor predictor, a hard step), so convergence stays robust.
+
+    Returns ``(code, iterations, jacobian_evaluations, roundoff)``; ``out[0]``, ``out[1]``
+    receive the last scaled residual and update norms.
+    """
+    nz = z.shape[0]
+    upd = np.inf
+    prev_upd = np.inf
+    n_jac = 1
+    if not _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale,
+                             rscale, R, J, perm):
+        return SINGULAR, 0, 1, False
+    fresh = True
+    for it in range(maxit + 1):
+        residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, R)
+        res = 0.0
+        for i in range(nz):
+            v = abs(R[i] / rscale[i])
+            if not math.isfinite(v):
+                out[0] = np.inf
+                out[1] = upd
+                return NEWTON_NONFINITE, it, n_jac, False
+            if v > res:
+                res = v
+        out[0] = res
+        out[1] = upd
+        if it > 0:
+            if upd <= tol and res <= tol:
+                return OK, it, n_jac, False
+            if upd <= ROUNDOFF_ULPS * 2.2e-16 and upd > ROUNDOFF_CONTRACTION * prev_upd:
+                return OK, it, n_jac, True
+        if it == maxit:
+            break
+        if not fresh and upd > JAC_REFRESH_RATE * prev_upd:
+            if not _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor,
+                                     zscale, rscale, R, J, perm):
+                return SINGULAR, it, n_jac + 1, False
+            n_jac += 1
+            fresh = True
+        for i in range(nz):
+            y[i] = -R[i] / rscale[i]
+        lu_solve(J, perm, y)
+        fresh = False
+        prev_upd = upd
+        upd = 0.0
+        for i in range(nz):
+            v = abs(y[i])
+            if not math.isfinite(v):
+                out[1] = np.inf
+                return NEWTON_NONFINITE, it + 1, n_jac, False
+            if v > upd:
+                upd = v
+            z[i] += y[i] * zscale[i]
+    return NEWTON_MAXITER, maxit, n_jac, False
+
+
+@njit(cache=True)
+def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, theta_prev, theta, omega):
+    """Joint angles θ (continuous, unwrapped against ``theta_prev``) and rates ω from ``z``.
+
+    Returns the largest length violation max_j | |d_j| − L_j | (m).
+    """
+    nb = mass.shape[0]
+    viol = 0.0
+    for j in range(jparent.shape[0]):
+        p = jparent[j]
+        c = jchild[j]
+        if p >= 0:
+            dx = z[2 * c] - z[2 * p]
+            dy = z[2 * c + 1] - z[2 * p + 1]
+            ux = z[2 * nb + 2 * c] / mass[c] - z[2 * nb + 2 * p] / mass[p]
+            uy = z[2 * nb + 2 * c + 1] / mass[c] - z[2 * nb + 2 * p + 1] / mass[p]
+        else:
+            dx = z[2 * c] - janchor[j, 0]
+            dy = z[2 * c + 1] - janchor[j, 1]
+            ux = z[2 * nb + 2 * c] / mass[c]
+            uy = z[2 * nb + 2 * c + 1] / mass[c]
+        d2 = dx * dx + dy * dy
+        a = math.atan2(dx, -dy)
+        # unwrap: the representative of a (mod 2π) nearest the previous angle
+        theta[j] = a + 2.0 * math.pi * math.floor((theta_prev[j] - a) / (2.0 * math.pi) + 0.5)
+        omega[j] = (dx * uy - dy * ux) / d2
+        v = abs(math.sqrt(d2) - jlength[j])
+        if v > viol:
+            viol = v
+    return viol
+
+
+# -- sections: crossings located inside the step -----------------------------------------
+@njit(cache=True)
+def _hermite(y0, y1, w0, w1, h, s):
+    """Cubic Hermite through (0, y0, y0'=w0) and (h, y1, y1'=w1): value and slope at s."""
+    t = s / h
+    t2 = t * t
+    t3 = t2 * t
+    val = ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * w0
+           + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * w1)
+    der = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * h * w0
+           + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * h * w1) / h
+    return val, der
+
+
+@njit(cache=True)
+def _locate(y0, y1, w0, w1, h, level):
+    """Root in [0, h] of Hermite(s) − level, bracketed by the step ends (bisection + secant)."""
+    lo = 0.0
+    hi = h
+    flo = y0 - level
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        fm, _d = _hermite(y0, y1, w0, w1, h, mid)
+        fm -= level
+        if (fm > 0.0) == (flo > 0.0):
+            lo = mid
+            flo = fm
+        else:
+            hi = mid
+        if hi - lo <= 1e-15 * h:
+            break
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True)
+def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
+                   c_sec, c_t, c_th, c_w, nc):
+    """Append the section crossings inside the step [t0, t0+h] to the crossing buffers.
+
+    Section s is crossed when joint ``sec_joint[s]``'s angle passes ``sec_angle[s] + 2πk``;
+    ``sec_dir`` is −1 (decreasing), +1 (increasing) or 0 (both). The crossing is located on
+    the cubic Hermite interpolant of the angle built from the step's end angles and rates
+    (4th order, beyond the scheme's 2nd), and every joint's angle and rate are recorded
+    there. Returns the new count, or −1 when the buffer is full.
+    """
+    two_pi = 2.0 * math.pi
+    for s in range(sec_joint.shape[0]):
+        j = sec_joint[s]
+        a = sec_angle[s]
+        k0 = math.floor((th0[j] - a) / two_pi)
+        k1 = math.floor((th1[j] - a) / two_pi)
+        if k0 == k1:
+            continue
+        increasing = k1 > k0
+        if (increasing and sec_dir[s] < 0) or ((not increasing) and sec_dir[s] > 0):
+            continue
+        lo = min(k0, k1) + 1
+        hi = max(k0, k1)
+        for kk in range(lo, hi + 1):
+            if nc >= c_t.shape[0]:
+                return -1
+            level = a + two_pi * kk
+            sstar = _locate(th0[j], th1[j], w0[j], w1[j], h, level)
+            c_sec[nc] = s
+            c_t[nc] = t0 + sstar
+            for q in range(th0.shape[0]):
+                v, d = _hermite(th0[q], th1[q], w0[q], w1[q], h, sstar)
+                c_th[nc, q] = v
+                c_w[nc, q] = d
+            nc += 1
+    return nc
+
+
+# -- the marching loop -------------------------------------------------------------------
+@njit(cache=True)
+def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every,
+          mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol, maxit,
+          sec_joint, sec_angle, sec_dir,
+          out_t, out_z, out_th, out_w, out_it, out_viol,
+          c_sec, c_t, c_th, c_w, counters):
+    """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
+
+    ``hist`` (3, nz) holds z_n, z_{n−1}, z_{n−2} (``n_hist`` of them valid) and is updated
+    in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``.
+    The predictor extrapolates the last ``n_hist`` solutions (quadratic when three exist).
+    A sample is stored every ``every`` steps and at the last step.
+
+    Returns ``(code, step, n_samples, n_crossings, n_hist)``.
+    """
+    nz = hist.shape[1]
+    nj = jparent.shape[0]
+    R = np.empty(nz)
+    J = np.empty((nz, nz))
+    perm = np.empty(nz, dtype=np.int64)
+    y = np.empty(nz)
+    z = np.empty(nz)
+    zn = np.empty(nz)
+    th1 = np.empty(nj)
+    w1 = np.empty(nj)
+    nout = np.zeros(2)
+    ns = 0
+    nc = 0
+    cap = out_t.shape[0]
+    while step < n_total and ns < cap:
+        h = dt_last if step == n_total - 1 else dt
+        zn[:] = hist[0]
+        # predictor: polynomial extrapolation through the last solutions
+        if n_hist >= 3:
+            for i in range(nz):
+                z[i] = 3.0 * hist[0, i] - 3.0 * hist[1, i] + hist[2, i]
+        elif n_hist == 2:
+            for i in range(nz):
+                z[i] = 2.0 * hist[0, i] - hist[1, i]
+        else:
+            z[:] = hist[0]
+        code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
+                                           zscale, rscale, tol, maxit, R, J, perm, y, nout)
+        counters[C_JAC] += njac
+        counters[C_LAST_RES] = nout[0]
+        counters[C_LAST_UPD] = nout[1]
+        if code != OK:
+            return code, step, ns, nc, n_hist
+        viol = joint_kinematics(z, mass, jparent, jchild, janchor, jlength, theta, th1, w1)
+        t0 = t_start + step * dt
+        nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
+                             c_sec, c_t, c_th, c_w, nc)
+        if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
+            return INTERRUPT_BUFFER, step, ns, nc, n_hist
+        nc = nc2
+        # accept the step
+        hist[2] = hist[1]
+        hist[1] = hist[0]
+        hist[0] = z
+        if n_hist < 3:
+            n_hist += 1
+        theta[:] = th1
+        omega[:] = w1
+        step += 1
+        counters[C_STEPS] += 1
+        counters[C_ITER] += its
+        if its > counters[C_MAXITER]:
+            counters[C_MAXITER] = its
+        if viol > counters[C_MAXVIOL]:
+            counters[C_MAXVIOL] = viol
+        if roundoff:
+            counters[C_ROUNDOFF] += 1
+        if step % every == 0 or step == n_total:
+            out_t[ns] = t_start + step * dt if step < n_total else t_start + (step - 1) * dt + h
+            out_z[ns] = z
+            out_th[ns] = th1
+            out_w[ns] = w1
+            out_it[ns] = its
+            out_viol[ns] = viol
+            ns += 1
+    return OK, step, ns, nc, n_hist

@@ -1,0 +1,152 @@
+"""The HWP marcher: Hamilton's weak principle time elements, Newton–Raphson per step.
+
+Python prepares the arrays and asks the compiled loop (:func:`mbsim.kernels.hwp.march`)
+for a chunk of stored samples at a time; see :mod:`mbsim.solver.base` for the contract.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mbsim.assembly.graph import Graph, build
+from mbsim.kernels import hwp as K
+from mbsim.model.types import Model
+from mbsim.solver.base import FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher, Status
+
+DIRECTION = {"decreasing": -1, "increasing": 1, "both": 0}
+
+# Crossings are buffered per call of the compiled loop; when the buffer fills, the loop
+# returns early and is called again, so this only bounds memory, never the count.
+CROSSING_BUFFER = 4096
+
+
+def step_count(t_start: float, t_end: float, dt: float) -> tuple[int, float]:
+    """Number of steps covering [t_start, t_end] and the size of the last one.
+
+    All steps are ``dt`` except the last, which ends exactly at ``t_end``; a remainder
+    shorter than 1e-9 dt is absorbed into the previous step rather than taken alone.
+    """
+    span = t_end - t_start
+    n = max(1, math.ceil(span / dt - 1e-9))
+    return n, span - (n - 1) * dt
+
+
+class HWPMarcher(Marcher):
+    """March a model with the HWP scheme (constant states, linear variations per element)."""
+
+    method = "hwp"
+
+    def __init__(self, model: Model, *, graph: Graph | None = None):
+        super().__init__(counters={})
+        self.model = model
+        self.graph = graph if graph is not None else build(model)
+        g = self.graph
+        sim = model.simulation
+        self.n_total, self.dt_last = step_count(sim.t_start, sim.t_end, sim.dt)
+        self.step = 0
+        self.hist = np.zeros((3, g.nz))
+        self.hist[0] = g.z0
+        self.n_hist = 1
+        self.theta = np.array(model.initial.angle, dtype=np.float64)
+        self.omega = np.array(model.initial.rate, dtype=np.float64)
+        jidx = {jt.name: i for i, jt in enumerate(model.joints)}
+        self.sec_joint = np.array([jidx[s.joint] for s in model.sections], dtype=np.int64)
+        self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
+        self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
+        self._counters = np.zeros(K.N_COUNTERS)
+
+    # -- contract ------------------------------------------------------------------------
+    def initial_sample(self) -> Chunk:
+        g = self.graph
+        z = g.z0[None, :]
+        pos, mom, _lam, _mu = g.split(z)
+        viol = np.abs(np.hypot(*(self._rods(pos[0]).T)) - g.jlength).max(initial=0.0)
+        nan = np.full((1, g.nj), np.nan)  # multipliers live on steps; none has been taken
+        return Chunk(np.array([self.model.simulation.t_start]), pos.copy(),
+                     mom / g.mass[None, :, None], self.theta[None, :].copy(),
+                     self.omega[None, :].copy(), nan, nan.copy(), np.zeros(1, np.int64),
+                     np.array([viol]))
+
+    def advance(self, n_samples: int) -> tuple[Chunk, Crossings, Status]:
+        g = self.graph
+        sim = self.model.simulation
+        nj = g.nj
+        out_t = np.empty(n_samples)
+        out_z = np.empty((n_samples, g.nz))
+        out_th = np.empty((n_samples, nj))
+        out_w = np.empty((n_samples, nj))
+        out_it = np.empty(n_samples, dtype=np.int64)
+        out_viol = np.empty(n_samples)
+        c_sec = np.empty(CROSSING_BUFFER, dtype=np.int64)
+        c_t = np.empty(CROSSING_BUFFER)
+        c_th = np.empty((CROSSING_BUFFER, nj))
+        c_w = np.empty((CROSSING_BUFFER, nj))
+        crossings = []
+        ns = 0
+        code = K.OK
+        while True:
+            code, self.step, got, nc, self.n_hist = K.march(
+                self.hist, self.n_hist, self.theta, self.omega, self.step, self.n_total,
+                sim.dt, self.dt_last, sim.t_start, self.model.output.every,
+                g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength,
+                g.zscale, g.rscale, sim.tolerance, sim.max_iterations,
+                self.sec_joint, self.sec_angle, self.sec_dir,
+                out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
+                c_sec, c_t, c_th, c_w, self._counters)
+            ns += got
+            if nc:
+                crossings.append((c_sec[:nc].copy(), c_t[:nc].copy(), c_th[:nc].copy(),
+                                  c_w[:nc].copy()))
+            if code == K.INTERRUPT_BUFFER:
+                if nc == 0:  # pragma: no cover - one step cannot fill the buffer
+                    raise RuntimeError("crossing buffer too small for a single step")
+                continue
+            if code != K.OK or ns == n_samples or self.step >= self.n_total:
+                break
+        self._publish_counters()
+        pos, mom, lam, mu = g.split(out_z[:ns])
+        chunk = Chunk(out_t[:ns], pos, mom / g.mass[None, :, None], out_th[:ns], out_w[:ns],
+                      lam, mu, out_it[:ns], out_viol[:ns])
+        if crossings:
+            cr = Crossings(*(np.concatenate(parts) for parts in zip(*crossings)))
+        else:
+            cr = Crossings.empty(nj)
+        return chunk, cr, self._status(code)
+
+    # -- helpers ---------------------------------------------------------------------------
+    def _rods(self, pos: np.ndarray) -> np.ndarray:
+        """Rod vectors d_j = child − pivot (nj, 2) for body positions (nb, 2)."""
+        g = self.graph
+        pivot = np.where((g.jparent < 0)[:, None], g.janchor, pos[np.maximum(g.jparent, 0)])
+        return pos[g.jchild] - pivot
+
+    def _publish_counters(self) -> None:
+        c = self._counters
+        self.counters.update(steps=int(c[K.C_STEPS]), iterations=int(c[K.C_ITER]),
+                             max_iterations=int(c[K.C_MAXITER]), max_violation=float(c[K.C_MAXVIOL]),
+                             roundoff_steps=int(c[K.C_ROUNDOFF]),
+                             jacobians=int(c[K.C_JAC]))
+
+    def _status(self, code: int) -> Status:
+        if code == K.OK:
+            return Status(FINISHED if self.step >= self.n_total else RUNNING)
+        sim = self.model.simulation
+        t = sim.t_start + self.step * sim.dt
+        res, upd = self._counters[K.C_LAST_RES], self._counters[K.C_LAST_UPD]
+        where = f"in the step from t = {t:.6g} s (step {self.step + 1} of {self.n_total})"
+        if code == K.NEWTON_MAXITER:
+            return Status(FAILED, "newton-maxiter",
+                          f"Newton–Raphson did not converge {where}: after "
+                          f"{sim.max_iterations} iterations the scaled residual is {res:.3g} "
+                          f"and the last update {upd:.3g} (tolerance {sim.tolerance:.3g})",
+                          "reduce simulation.dt (or --dt), raise simulation.max_iterations, "
+                          "or loosen simulation.tolerance")
+        if code == K.NEWTON_NONFINITE:
+            return Status(FAILED, "newton-nonfinite",
+                          f"Newton–Raphson produced NaN or infinity {where}",
+                          "reduce simulation.dt (or --dt); check masses and lengths are "
+                          "within a few orders of magnitude of each other")
+        return Status(FAILED, "singular-jacobian",
+                      f"the step's Jacobian is singular to working precision {where}",
+                      "reduce simulation.dt (or --dt); check that no rod has collapsed")
