@@ -244,7 +244,8 @@ def to_si(
         elif isinstance(value, str):
             bad = _out_of_range(si, sub)
             if bad:
-                on_problem(path, f"{value} = {si:g} {unit} must be {bad} {unit}", "")
+                shown = value if value.split()[-1] == unit else f"{value} = {si:g} {unit}"
+                on_problem(path, f"{shown} must be {bad} {unit}", "")
         _set(out, path, si)
     return out
 

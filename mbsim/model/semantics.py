@@ -158,8 +158,8 @@ class _Checker:
                 if wrong:
                     self.add(path + (wrong[0],), f"'{key}' is a joint: give its angle and "
                              f"rate, not {' and '.join(wrong)}", "position and velocity are "
-                             f"for bodies (the child of '{key}' is "
-                             f"'{self.joints[key]['child']}')", key=True)
+                             f"for bodies: the child of '{key}' is "
+                             f"'{self.joints[key]['child']}'", key=True)
                 child = self.joints[key]["child"]
                 if child in raw and "position" in raw[child] and given & set(JOINT_FORM):
                     self.add(path, f"both the angle of joint '{key}' and the position of "
@@ -171,7 +171,7 @@ class _Checker:
                     holder = child_of.get(key, "?")
                     self.add(path + (wrong[0],), f"'{key}' is a body: give its position and "
                              f"velocity, not {' and '.join(wrong)}", "angle and rate are for "
-                             f"joints (use 'initial.{holder}')", key=True)
+                             f"joints: use 'initial.{holder}'", key=True)
                 elif "position" not in given:
                     self.add(path, f"missing 'position' for body '{key}'",
                              "body form needs 'position: [x, y]'", key=True)

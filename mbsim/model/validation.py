@@ -73,8 +73,8 @@ def _translate(error: jsonschema.ValidationError, source: Source) -> list[Proble
     if how == "required":
         props = node.get("properties", {})
         return [
-            source.problem(path, f"missing required key '{key}'",
-                           f"add '{key}:' ({_lower(sch.resolve(props.get(key, {})))})",
+            source.problem(path + (key,), f"missing required key '{key}'",
+                           f"add '{key}: ...': {_lower(sch.resolve(props.get(key, {})))}",
                            key=True)
             for key in error.validator_value if key not in value
         ]

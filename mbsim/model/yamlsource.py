@@ -50,12 +50,11 @@ class Source:
     def mark(self, path: KeyPath, *, key: bool = False) -> Optional[Mark]:
         """Where ``path`` is: its key (``key=True``) or value; else the nearest parent."""
         path = tuple(path)
+        first, second = (self.keys, self.values) if key else (self.values, self.keys)
         while True:
-            table = self.keys if key else self.values
-            if path in table:
-                return table[path]
-            if not key and path in self.keys:
-                return self.keys[path]
+            for table in (first, second):
+                if path in table:
+                    return table[path]
             if not path:
                 return None
             path = path[:-1]

@@ -1,0 +1,104 @@
+"""Units: the schema's tables, its string patterns, and conversion to SI."""
+from __future__ import annotations
+
+import math
+import re
+
+import jsonschema
+import pytest
+
+from mbsim.model import schema as sch
+
+KINDS = sch.quantity_kinds()
+EXPECTED_UNITS = {
+    "length": {"m", "cm", "mm", "km"}, "mass": {"kg", "g"}, "angle": {"rad", "deg"},
+    "angular_rate": {"rad/s", "deg/s", "rpm"}, "time": {"s", "ms", "min", "h"},
+    "velocity": {"m/s", "km/h"}, "acceleration": {"m/s^2"},
+}
+
+
+def test_unit_tables():
+    assert {k: set(q["x-units"]) for k, q in KINDS.items()} == EXPECTED_UNITS
+    for q in KINDS.values():
+        assert q["x-units"][q["x-unit"]] == 1
+
+
+@pytest.mark.parametrize("kind", sorted(KINDS))
+def test_pattern_agrees_with_table(kind):
+    """The string pattern in the schema accepts exactly the units of the table."""
+    q = KINDS[kind]
+    pattern = q["anyOf"][1]["pattern"]
+    alternatives = re.search(r"\(\?:([^()]*)\)\\s\*\$$", pattern).group(1).split("|")
+    assert sorted(alternatives) == sorted(re.escape(u) for u in q["x-units"])
+    validator = jsonschema.Draft202012Validator(q)
+    for unit in q["x-units"]:
+        for text in (f"1 {unit}", f"-2.5{unit}", f" 1e3  {unit} "):
+            assert validator.is_valid(text), text
+            sch.parse_quantity(text, kind)
+    for other_kind, other in KINDS.items():
+        for unit in set(other["x-units"]) - set(q["x-units"]):
+            assert not validator.is_valid(f"1 {unit}"), (kind, unit)
+            with pytest.raises(ValueError):
+                sch.parse_quantity(f"1 {unit}", kind)
+
+
+@pytest.mark.parametrize("text, kind, si", [
+    ("30 deg", "angle", 0.5235987755982988), ("2 rad", "angle", 2.0),
+    ("90 deg/s", "angular_rate", math.pi / 2), ("120 rpm", "angular_rate", 4 * math.pi),
+    ("500 mm", "length", 0.5), ("2 km", "length", 2000.0), ("25 cm", "length", 0.25),
+    ("2 kg", "mass", 2.0), ("500 g", "mass", 0.5), ("1 min", "time", 60.0),
+    ("2 h", "time", 7200.0), ("10 ms", "time", 0.01), ("9.807 m/s^2", "acceleration", 9.807),
+    ("36 km/h", "velocity", 10.0), (3, "length", 3.0), (0.5, "angle", 0.5),
+])
+def test_to_si(text, kind, si):
+    assert sch.parse_quantity(text, kind) == pytest.approx(si, rel=1e-15)
+
+
+def test_30_deg_is_exact():
+    assert sch.parse_quantity("30 deg", "angle") == math.radians(30)
+
+
+@pytest.mark.parametrize("bad, words", [
+    ("30 degs", "did you mean 'deg'?"), ("5 furlongs", "unknown unit 'furlongs'"),
+    ("5 m", "'m' is a unit of length, not of angle"), ("thirty deg", "is not a angle"),
+    ("30", "is a string, not a number"), (True, "not valid"), ([1, 2], "not valid"),
+])
+def test_bad_quantity_messages(bad, words):
+    with pytest.raises(ValueError) as info:
+        sch.parse_quantity(bad, "angle")
+    assert words in str(info.value)
+    assert "units: rad, deg" in str(info.value)
+
+
+def test_schema_is_valid_2020_12_and_strict():
+    schema = sch.load_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+
+    def objects(node):
+        if isinstance(node, dict):
+            if node.get("type") == "object":
+                yield node
+            for v in node.values():
+                yield from objects(v)
+        elif isinstance(node, list):
+            for v in node:
+                yield from objects(v)
+
+    for obj in objects(schema):
+        assert obj.get("additionalProperties") is not True
+        assert "additionalProperties" in obj, obj.get("description")
+        for key, prop in obj.get("properties", {}).items():
+            assert "description" in sch.resolve(prop), key
+            assert "type" in sch.resolve(prop) or "anyOf" in sch.resolve(prop), key
+
+
+def test_schema_resource_loads():
+    from importlib import resources
+
+    text = sch.schema_text()
+    assert '"x-units"' in text
+    try:
+        shipped = resources.files("mbsim.schemas").joinpath("mechanism.schema.json")
+    except ModuleNotFoundError:
+        pytest.skip("mbsim.schemas is not mapped in this install (see pyproject)")
+    assert shipped.read_text(encoding="utf-8") == text
