@@ -14,6 +14,7 @@ Every failure raises :class:`mbsim.errors.MbsimError`.
 from __future__ import annotations
 
 import os
+import re
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -28,6 +29,8 @@ MAX_DEPTH = 64  # nesting depth: format 1 needs 5; bounds recursive aliases
 _TAG = "tag:yaml.org,2002:"
 _SCALAR_TAGS = {_TAG + t for t in ("str", "int", "float", "bool", "null")}
 _MAP, _SEQ, _MERGE = _TAG + "map", _TAG + "seq", _TAG + "merge"
+# A plain scalar such as 1e-10: YAML 1.1 (PyYAML) needs a dot in a float, YAML 1.2 does not.
+_EXP_FLOAT = re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$")
 
 Mark = tuple[int, int]  # (line, column), 1-based
 KeyPath = tuple  # of str and int
@@ -205,6 +208,8 @@ class _Builder:
         if isinstance(node, yaml.SequenceNode) and node.tag == _SEQ:
             return [self.build(item, path + (i,)) for i, item in enumerate(node.value)]
         if isinstance(node, yaml.ScalarNode) and node.tag in _SCALAR_TAGS:
+            if node.tag == _TAG + "str" and node.style is None and _EXP_FLOAT.match(node.value):
+                return float(node.value)  # YAML 1.2 reads 1e-10 as a number, 1.1 as text
             return self.constructor.construct_object(node, deep=True)
         self.fail(node, path, f"unsupported YAML tag {node.tag.replace(_TAG, '!!')}",
                   "use plain values (numbers, strings, lists, mappings); quote a value "
