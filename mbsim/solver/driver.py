@@ -1,0 +1,121 @@
+"""Drive a marcher through a whole run, chunk by chunk, into a sink.
+
+Python runs here once per chunk: it hands the chunk (with its energy) to the sink, reports
+progress and checks whether to stop. The sink is anything with ``append(chunk, energy,
+crossings)`` (e.g. :class:`mbsim.results.writer.ResultsWriter`); the solver never imports
+the results layer.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+import numpy as np
+
+from mbsim.assembly.compact import energy as _energy
+from mbsim.assembly.graph import build
+from mbsim.model.types import Model
+from mbsim.solver.base import FAILED, FINISHED, Crossings, Marcher, Status
+
+# Stored samples per chunk handed back by the compiled loop: the larger of a sample bound
+# (memory) and a step budget (so progress and interruption are checked about every 0.1 s).
+CHUNK_STEPS = 50_000
+CHUNK_MAX_SAMPLES = 20_000
+
+INTERRUPTED = "interrupted"
+
+
+@dataclass
+class RunSummary:
+    """What a run did; ``as_dict()`` goes into the results file's ``/summary``."""
+
+    status: Status
+    method: str
+    counters: dict
+    samples: int
+    t_start: float
+    t_reached: float
+    wall_time: float
+    energy_change: float  # max |E − E(0)| / |E(0)| over the stored samples
+    max_violation: float  # m
+
+    @property
+    def simulated(self) -> float:
+        """Simulated time covered (s)."""
+        return self.t_reached - self.t_start
+
+    def as_dict(self) -> dict:
+        d = {k: v for k, v in self.counters.items() if isinstance(v, (int, float))}
+        d.update(samples=self.samples, t_reached=self.t_reached, wall_time=self.wall_time,
+                 energy_change=self.energy_change, max_violation=self.max_violation)
+        return d
+
+
+def make_marcher(model: Model, method: str = "hwp", **options) -> Marcher:
+    """The marcher of ``method``: ``"hwp"`` or ``"reference"`` (options: rtol, integrator)."""
+    if method == "hwp":
+        from mbsim.solver.hwp import HWPMarcher
+
+        return HWPMarcher(model)
+    if method == "reference":
+        from mbsim.solver.reference import ReferenceMarcher
+
+        return ReferenceMarcher(model, **options)
+    raise ValueError(f"unknown method {method!r}: use 'hwp' or 'reference'")
+
+
+def chunk_samples(every: int) -> int:
+    return max(1, min(CHUNK_MAX_SAMPLES, CHUNK_STEPS // max(every, 1)))
+
+
+def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[Marcher] = None,
+             progress: Optional[Callable[[float], None]] = None,
+             should_stop: Optional[Callable[[], bool]] = None, **options) -> RunSummary:
+    """Run ``model`` from t_start to t_end (or until failure or ``should_stop()``).
+
+    Parameters
+    ----------
+    sink : object with ``append(chunk, energy, crossings)``, optional
+    progress : called with the simulated time reached after every chunk
+    should_stop : polled after every chunk; when it returns True the run stops there with
+        status ``interrupted``
+    options : passed to the marcher (reference: ``rtol``, ``atol``, ``integrator``)
+    """
+    graph = build(model)
+    marcher = marcher if marcher is not None else make_marcher(model, method, **options)
+    t_wall = time.perf_counter()
+    first = marcher.initial_sample()
+    e0 = _energy(graph, first.position, first.velocity)
+    e_ref = abs(float(e0[2][0]))
+    worst = 0.0
+    samples = len(first)
+    if sink is not None:
+        sink.append(first, e0, Crossings.empty(len(model.joints)))
+    t_reached = float(first.time[-1])
+    n = chunk_samples(model.output.every)
+    while True:
+        chunk, crossings, status = marcher.advance(n)
+        en = _energy(graph, chunk.position, chunk.velocity)
+        if len(chunk):
+            worst = max(worst, float(np.max(np.abs(en[2] - e0[2][0]))))
+            t_reached = float(chunk.time[-1])
+            samples += len(chunk)
+        if sink is not None:
+            sink.append(chunk, en, crossings)
+        if progress is not None:
+            progress(t_reached)
+        if status.done:
+            break
+        if should_stop is not None and should_stop():
+            status = Status(INTERRUPTED, "interrupted",
+                            f"interrupted at t = {t_reached:.6g} s", "")
+            break
+    wall = time.perf_counter() - t_wall
+    counters = dict(marcher.counters)
+    return RunSummary(status, marcher.method, counters, samples, model.simulation.t_start,
+                      t_reached, wall, worst / e_ref if e_ref > 0 else worst,
+                      float(counters.get("max_violation", 0.0)))
+
+
+__all__ = ["simulate", "make_marcher", "RunSummary", "FINISHED", "FAILED", "INTERRUPTED"]
