@@ -278,3 +278,9 @@ def test_help(command, runner):
     result = runner.invoke(cli, [command, "--help"])
     assert result.exit_code == 0
     assert "Examples:" in result.output
+
+
+def test_commands_registered(runner):
+    out = runner.invoke(cli, ["--help"]).output
+    for command in ("validate", "schema", "new"):
+        assert command in out

@@ -52,6 +52,9 @@ def schema_text() -> str:
         return resources.files(package).joinpath(name).read_text(encoding="utf-8")
     except ModuleNotFoundError:
         checkout = Path(__file__).resolve().parents[2] / "schemas" / name
+        if not checkout.is_file():
+            raise RuntimeError(f"mbsim is installed without its schema ({package}/{name}); "
+                               "reinstall mbsim") from None
         return checkout.read_text(encoding="utf-8")
 
 
