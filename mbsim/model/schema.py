@@ -235,7 +235,7 @@ def to_si(
     """
     out = copy.deepcopy(data)
     for path, sub, value in walk(data, node):
-        kind = _kind(sub)
+        kind = kind_of(sub)
         if kind is None:
             if isinstance(value, float) and not math.isfinite(value):
                 on_problem(path, f"{value} is not a finite number", "give a finite value")
@@ -253,9 +253,10 @@ def to_si(
     return out
 
 
-def _kind(node: dict) -> str | None:
+def kind_of(node: dict) -> str | None:
+    """The quantity kind a (resolved) schema node describes, or ``None``."""
     for kind, q in quantity_kinds().items():
-        if node.get("x-units") is q["x-units"] or node.get("x-units") == q["x-units"]:
+        if node.get("x-units") == q["x-units"]:
             return kind
     return None
 

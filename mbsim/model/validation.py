@@ -78,8 +78,8 @@ def _translate(error: jsonschema.ValidationError, source: Source) -> list[Proble
                            key=True)
             for key in error.validator_value if key not in value
         ]
-    if how in ("anyOf", "oneOf") and "x-units" in node:
-        kind = next(k for k, q in sch.quantity_kinds().items() if q["x-units"] == node["x-units"])
+    kind = sch.kind_of(node)
+    if how in ("anyOf", "oneOf") and kind:
         return [source.problem(path, sch.describe_bad_quantity(value, kind))]
     return [source.problem(path, *_message(how, error.validator_value, value, node, todo))]
 
