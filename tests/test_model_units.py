@@ -60,7 +60,7 @@ def test_30_deg_is_exact():
 
 @pytest.mark.parametrize("bad, words", [
     ("30 degs", "did you mean 'deg'?"), ("5 furlongs", "unknown unit 'furlongs'"),
-    ("5 m", "'m' is a unit of length, not of angle"), ("thirty deg", "is not a angle"),
+    ("5 m", "'m' is a unit of length, not of angle"), ("thirty deg", "is not an angle"),
     ("30", "is a string, not a number"), (True, "not valid"), ([1, 2], "not valid"),
 ])
 def test_bad_quantity_messages(bad, words):

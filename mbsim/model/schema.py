@@ -134,7 +134,8 @@ def describe_bad_quantity(value: Any, kind: str) -> str:
         return f"{q['title']} {_short(value)} is not valid: {expected}"
     match = _QUANTITY_RE.match(value)
     if not match:
-        return f"'{value}' is not a {q['title']}: {expected}"
+        article = "an" if q["title"][0] in "aeiou" else "a"
+        return f"'{value}' is not {article} {q['title']}: {expected}"
     unit = match["unit"]
     if unit is None:
         return f"'{value}' is a string, not a number: {expected}"
