@@ -5,7 +5,8 @@ with :func:`mbsim.kernels.hwp.assemble` is a real check of the element assembly:
 
     ρₙ₊₁ − ρₙ = Δt [Q + f_ξ(ξ̄)ᵀλ + g_ξ(ξ̄, ρ̄)ᵀμ]
     ξₙ₊₁ − ξₙ = Δt [M⁻¹ρ̄ − g_ρ(ξ̄)ᵀμ]
-    f(ξₙ₊₁) − f(ξₙ) = 0
+    f(ξₙ₊₁) = 0          (the paper writes f(ξₙ₊₁) − f(ξₙ) = 0: equal while f(ξₙ) = 0;
+                          see mbsim.kernels.hwp.hinge_residual for why we depart)
     g(ξₙ₊₁, ρₙ₊₁) = 0
 
 with ξ̄ = (ξₙ + ξₙ₊₁)/2, ρ̄ = (ρₙ + ρₙ₊₁)/2 (the paper's Eq. 12).
@@ -56,11 +57,10 @@ def residual(graph: Graph, z: np.ndarray, zn: np.ndarray, dt: float) -> np.ndarr
     Q = (graph.mass[:, None] * graph.gravity[None, :]).ravel()
     _, _, f_xi, g_xi, g_rho = constraints(graph, xib, rhob)
     f1, g1, *_ = constraints(graph, xi1, rho1)
-    f0, *_ = constraints(graph, xi0, rho0)
     return np.concatenate([
         rho1 - rho0 - dt * (Q + f_xi.T @ lam + g_xi.T @ mu),
         xi1 - xi0 - dt * (minv * rhob - g_rho.T @ mu),
-        f1 - f0,
+        f1,
         g1,
     ])
 

@@ -14,6 +14,13 @@ COMMANDS = (
     ("new", "new"),
     ("run", "run"),
     ("graph", "graph"),
+    ("info", "info"),
+    ("poincare", "poincare"),
+    ("phase", "phase"),
+    ("energy", "energy"),
+    ("compare", "compare"),
+    ("plot", "plot"),
+    ("animate", "animate"),
 )
 
 

@@ -20,7 +20,7 @@ equation, the kinematic relation; the rows at λ and μ are the constraints f an
 
     R_δξ = ρ_{n+1} − ρ_n − Δt [Q + f_ξ(ξ̄)ᵀ λ + g_ξ(ξ̄, ρ̄)ᵀ μ]
     R_δρ = ξ_{n+1} − ξ_n − Δt [M⁻¹ ρ̄ − g_ρ(ξ̄)ᵀ μ]
-    R_f  = f(ξ_{n+1}) − f(ξ_n)
+    R_f  = f(ξ_{n+1})            (the paper: f(ξ_{n+1}) − f(ξ_n); see hinge_residual)
     R_g  = g(ξ_{n+1}, ρ_{n+1})
 
 with ξ̄, ρ̄ the step midpoints (Eq. 12). The derivation from Eq. (8) is in
@@ -111,13 +111,13 @@ def _relative(z, zn, nb, p, c, mc, mp, anchor, k):
 
 
 @njit(cache=True, inline="always")
-def hinge_residual(j, p, c, anchor, mass, z, zn, dt, nb, nj, R):
+def hinge_residual(j, p, c, anchor, length, mass, z, zn, dt, nb, nj, R):
     """Joint terms of hinge ``j`` joining parent ``p`` (−1: ground at ``anchor``) to child ``c``.
 
     With d = r_c − r_p and u = ρ_c/m_c − ρ_p/m_p (u = ρ_c/m_c for a ground parent),
     f = d·d − L² and g = d·u, so f_ξ = ±2d, g_ξ = ±u, g_ρ = ±d/m (+ child, − parent).
     Rows: δξ_c −= Δt (2λ d̄ + μ ū), δρ_c += Δt μ d̄/m_c (the parent takes the opposite
-    signs), f = |d_{n+1}|² − |d_n|², g = d_{n+1}·u_{n+1}.
+    signs), f = |d_{n+1}|² − L², g = d_{n+1}·u_{n+1}.
     """
     il = 4 * nb + j
     im = 4 * nb + nj + j
@@ -129,7 +129,7 @@ def hinge_residual(j, p, c, anchor, mass, z, zn, dt, nb, nj, R):
     g = 0.0
     for k in range(2):
         d1, d0, u1, u0 = _relative(z, zn, nb, p, c, mc, mp, anchor, k)
-        f += d1 * d1 - d0 * d0
+        f += d1 * d1
         g += d1 * u1
         db = 0.5 * (d1 + d0)
         force = dt * (2.0 * lam * db + mu * 0.5 * (u1 + u0))  # Δt (f_ξᵀλ + g_ξᵀμ)
@@ -138,7 +138,12 @@ def hinge_residual(j, p, c, anchor, mass, z, zn, dt, nb, nj, R):
         if p >= 0:
             R[2 * p + k] += force
             R[2 * nb + 2 * p + k] -= dt * mu * db / mp
-    R[il] += f
+    # Departure from the paper's f(ξ_{n+1}) − f(ξ_n) = 0: we enforce f(ξ_{n+1}) = 0. The two
+    # agree while f(ξ_n) = 0 (the loader's initial states are consistent to round-off), and
+    # the energy argument is unchanged, but the difference form lets round-off in f random-
+    # walk from step to step (seen: 4e-12 m after 5e5 steps), while this form keeps the rod
+    # lengths at round-off for any run length.
+    R[il] += f - length * length
     R[im] += g
 
 
@@ -187,7 +192,7 @@ def hinge_jacobian(j, p, c, anchor, mass, z, zn, dt, nb, nj, J):
 
 
 @njit(cache=True)
-def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, R):
+def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R):
     """Residual ``R`` (nz,) of one step from ``zn`` to ``z``: the sum of all element terms."""
     nb = mass.shape[0]
     nj = jparent.shape[0]
@@ -196,7 +201,8 @@ def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, R):
         point_mass_residual(b, mass[b], z, zn, dt, nb, R)
         gravity_residual(b, mass[b], gravity, dt, R)
     for j in range(nj):
-        hinge_residual(j, jparent[j], jchild[j], janchor[j], mass, z, zn, dt, nb, nj, R)
+        hinge_residual(j, jparent[j], jchild[j], janchor[j], jlength[j], mass, z, zn, dt, nb,
+                       nj, R)
 
 
 @njit(cache=True)
@@ -284,8 +290,8 @@ def _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale
 
 
 @njit(cache=True)
-def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale, rscale, tol, maxit,
-           R, J, perm, y, out):
+def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol,
+           maxit, R, J, perm, y, out):
     """Solve one HWP step for ``z`` (in place) by Newton–Raphson, starting from ``z``.
 
     Rows and columns are scaled by ``rscale`` and ``zscale`` (the natural size of each
@@ -312,7 +318,7 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale, rscale, t
         return SINGULAR, 0, 1, False
     fresh = True
     for it in range(maxit + 1):
-        residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, R)
+        residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R)
         res = 0.0
         for i in range(nz):
             v = abs(R[i] / rscale[i])
@@ -502,7 +508,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
         else:
             z[:] = hist[0]
         code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
-                                           zscale, rscale, tol, maxit, R, J, perm, y, nout)
+                                           jlength, zscale, rscale, tol, maxit, R, J, perm, y,
+                                           nout)
         counters[C_JAC] += njac
         counters[C_LAST_RES] = nout[0]
         counters[C_LAST_UPD] = nout[1]

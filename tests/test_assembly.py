@@ -1,0 +1,148 @@
+"""The HWP residual graph: element assembly vs the compact form, the paper's Appendix A,
+and the analytic Jacobian vs finite differences."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _models import seed_double_pendulum, tree_model
+from mbsim.assembly import compact
+from mbsim.assembly.graph import build
+from mbsim.assembly.table import render, terms
+from mbsim.kernels import hwp as K
+
+
+def _kernel_residual(g, z, zn, dt):
+    R = np.empty(g.nz)
+    K.residual(z, zn, dt, g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength, R)
+    return R
+
+
+def _kernel_jacobian(g, z, zn, dt):
+    J = np.empty((g.nz, g.nz))
+    K.jacobian(z, zn, dt, g.mass, g.jparent, g.jchild, g.janchor, J)
+    return J
+
+
+def _random_step(g, rng, spread=0.3):
+    """A random step: zn near the initial state, z near zn, with non-zero multipliers."""
+    zn = g.z0 + spread * rng.standard_normal(g.nz)
+    z = zn + 0.05 * rng.standard_normal(g.nz)
+    return z, zn
+
+
+# A branched tree off a ground pivot away from the origin, gravity not along −y, mixed masses.
+BRANCHED = dict(masses=[2.0, 0.5, 3.0, 1.5], lengths=[1.5, 0.7, 2.0, 0.4],
+                parents=[-1, 0, 0, 2], angles=[0.3, -1.2, 2.0, 0.1],
+                rates=[0.5, -1.0, 0.2, 3.0], gravity=(1.0, -9.0), pivot=(0.7, -0.4))
+
+
+@pytest.mark.parametrize("model", [seed_double_pendulum(), tree_model(**BRANCHED)],
+                         ids=["double", "branched"])
+def test_element_assembly_matches_compact_form(model):
+    g = build(model)
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        z, zn = _random_step(g, rng)
+        dt = float(rng.uniform(0.001, 0.1))
+        np.testing.assert_allclose(_kernel_residual(g, z, zn, dt),
+                                   compact.residual(g, z, zn, dt), rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", [seed_double_pendulum(), tree_model(**BRANCHED)],
+                         ids=["double", "branched"])
+def test_jacobian_matches_finite_differences(model):
+    g = build(model)
+    rng = np.random.default_rng(2)
+    z, zn = _random_step(g, rng)
+    dt = 0.02
+    J = _kernel_jacobian(g, z, zn, dt)
+    fd = np.empty_like(J)
+    for k in range(g.nz):
+        h = 1e-6 * max(1.0, abs(z[k]))
+        zp, zm = z.copy(), z.copy()
+        zp[k] += h
+        zm[k] -= h
+        fd[:, k] = (_kernel_residual(g, zp, zn, dt) - _kernel_residual(g, zm, zn, dt)) / (2 * h)
+    np.testing.assert_allclose(J, fd, rtol=1e-7, atol=1e-8)
+    assert np.count_nonzero(J) > 2 * g.nz  # the check is not vacuous
+
+
+def _appendix_a(x, z, p, q, xf, zf, pf, qf, lam, mu, m, grav, dt):
+    """The seed paper's Appendix A, written out literally (z down, gravity +g in z).
+
+    Index 0/1 is the upper/lower bob; x, z, p, q at t_n ('i'), xf... at t_{n+1} ('f').
+    """
+    xb, zb = (x + xf) / 2, (z + zf) / 2
+    pb, qb = (p + pf) / 2, (q + qf) / 2
+    m1, m2 = m
+    l1, l2 = lam
+    u1, u2 = mu
+    return np.array([
+        pb[0] - pf[0] + l1 * xb[0] * dt - l2 * (xb[1] - xb[0]) * dt + 0.5 * u1 * (pb[0] / m1) * dt
+        - 0.5 * u2 * ((pb[1] / m2) - (pb[0] / m1)) * dt,
+        qb[0] - qf[0] + l1 * zb[0] * dt - l2 * (zb[1] - zb[0]) * dt + 0.5 * u1 * (qb[0] / m1) * dt
+        - 0.5 * u2 * ((qb[1] / m2) - (qb[0] / m1)) * dt + 0.5 * grav * m1 * dt,
+        -xb[0] + xf[0] - 0.5 * (pb[0] / m1) * dt + 0.5 * (u1 / m1) * xb[0] * dt
+        - 0.5 * (u2 / m1) * (xb[1] - xb[0]) * dt,
+        -zb[0] + zf[0] - 0.5 * (qb[0] / m1) * dt + 0.5 * (u1 / m1) * zb[0] * dt
+        - 0.5 * (u2 / m1) * (zb[1] - zb[0]) * dt,
+        pb[1] - pf[1] + l2 * (xb[1] - xb[0]) * dt + 0.5 * u2 * ((pb[1] / m2) - (pb[0] / m1)) * dt,
+        qb[1] - qf[1] + l2 * (zb[1] - zb[0]) * dt + 0.5 * u2 * ((qb[1] / m2) - (qb[0] / m1)) * dt
+        + 0.5 * grav * m2 * dt,
+        -xb[1] + xf[1] - 0.5 * (pb[1] / m2) * dt + 0.5 * (u2 / m2) * (xb[1] - xb[0]) * dt,
+        -zb[1] + zf[1] - 0.5 * (qb[1] / m2) * dt + 0.5 * (u2 / m2) * (zb[1] - zb[0]) * dt,
+        (xf[0] ** 2 + zf[0] ** 2) - (x[0] ** 2 + z[0] ** 2),
+        ((xf[1] - xf[0]) ** 2 + (zf[1] - zf[0]) ** 2) - ((x[1] - x[0]) ** 2 + (z[1] - z[0]) ** 2),
+        xf[0] * (pf[0] / m1) + zf[0] * (qf[0] / m1),
+        (xf[1] - xf[0]) * (pf[1] / m2 - pf[0] / m1) + (zf[1] - zf[0]) * (qf[1] / m2 - qf[0] / m1),
+    ])
+
+
+def test_appendix_a_comes_out_of_the_assembly():
+    """The 12 equations of Appendix A are the assembled rows, up to a fixed factor per row.
+
+    The paper's rows are −½ (momentum balance) and ½ (kinematics) of ours, with z = −y
+    flipping the sign of the vertical rows; its multipliers are exactly ours. Its f rows are
+    f(ξ_{n+1}) − f(ξ_n) where ours are f(ξ_{n+1}): they differ by f(ξ_n), zero on the
+    constraint manifold.
+    """
+    model = seed_double_pendulum()
+    g = build(model)
+    rng = np.random.default_rng(3)
+    grav = 9.807
+    factor = np.array([-0.5, 0.5, 0.5, -0.5, -0.5, 0.5, 0.5, -0.5, 1, 1, 1, 1])
+    # paper row order: δx1 δz1 δp1 δq1 δx2 δz2 δp2 δq2 f1 f2 g1 g2 -> our slots
+    ours = [0, 1, 4, 5, 2, 3, 6, 7, 8, 9, 10, 11]
+    for _ in range(5):
+        z1, z0 = _random_step(g, rng)
+        dt = 0.01
+        pos0, mom0 = z0[:4].reshape(2, 2), z0[4:8].reshape(2, 2)
+        pos1, mom1 = z1[:4].reshape(2, 2), z1[4:8].reshape(2, 2)
+        paper = _appendix_a(pos0[:, 0], -pos0[:, 1], mom0[:, 0], -mom0[:, 1],
+                            pos1[:, 0], -pos1[:, 1], mom1[:, 0], -mom1[:, 1],
+                            z1[8:10], z1[10:12], g.mass, grav, dt)
+        R = _kernel_residual(g, z1, z0, dt)[ours]
+        f0, *_ = compact.constraints(g, z0[:4], z0[4:8])
+        R[8:10] -= f0
+        np.testing.assert_allclose(paper, factor * R, rtol=1e-12, atol=1e-13)
+
+
+def test_table_lists_every_term_by_element():
+    g = build(seed_double_pendulum())
+    t = terms(g)
+    assert list(t)[:4] == ["δx[b0]", "δy[b0]", "δp[b0]", "δq[b0]"]
+    assert len(t) == 12
+    # Table 1's pattern: the lower hinge adds to both bodies' rows, gravity to δy rows only
+    assert [e for _, e, _ in t["δx[b0]"]] == ["b0", "j0", "j1"]
+    assert [c for c, _, _ in t["δy[b1]"]] == ["Body", "Force", "Joint"]
+    assert all(c == "Joint" for c, _, _ in t["f[j1]"] + t["g[j1]"])
+    text = render(g)
+    assert "12 equations in 12 unknowns" in text and "λ[j1]" in text
+
+
+def test_energy_reference_is_the_hanging_configuration():
+    g = build(seed_double_pendulum())
+    kin, pot, tot = compact.energy(g, g.rlow[None], np.zeros((1, 2, 2)))
+    assert kin[0] == 0 and abs(pot[0]) < 1e-12
+    np.testing.assert_allclose(g.rlow, [[0, -5], [0, -7]])
