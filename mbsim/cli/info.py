@@ -1,0 +1,64 @@
+"""``mbsim info``: what a results file holds."""
+from __future__ import annotations
+
+import click
+
+from mbsim.cli import options
+
+
+@click.command(short_help="Describe a results file.")
+@options.results_files
+@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text. Default: text.")
+@options.reports_errors
+def command(files, as_json):
+    """Describe results files: model, status, method, time step, span, sizes, sections.
+
+    \b
+    Examples:
+      mbsim info dp.h5
+      mbsim info dp.h5 ode.h5 --json
+
+    Reads only the file. A run marked running, failed or interrupted is described with a
+    warning on stderr. Exits 1 when a file cannot be read.
+    """
+    import json
+
+    for res in options.open_all(files):
+        with res:
+            facts = describe(res)
+        if as_json:
+            click.echo(json.dumps(facts, indent=2))
+            continue
+        click.echo(f"{facts['file']}: model {facts['model']}")
+        status = facts["status"] + (f" ({facts['message']})" if facts["message"] else "")
+        click.echo(f"  status   {status}")
+        click.echo(f"  method   {facts['method']}, dt {facts['dt']:g} s, every "
+                   f"{facts['every']} step(s)")
+        if facts["samples"]:
+            click.echo(f"  span     t = {facts['t_first']:.6g} … {facts['t_last']:.6g} s, "
+                       f"{facts['samples']:,} samples")
+        else:
+            click.echo("  span     no samples")
+        click.echo(f"  bodies   {', '.join(facts['bodies'])}")
+        click.echo(f"  joints   {', '.join(facts['joints'])}")
+        for name, sec in facts["sections"].items():
+            click.echo(f"  section  {name}: {sec['joint']} = {sec['angle']:g} rad "
+                       f"({sec['direction']}), records {', '.join(sec['record'])}: "
+                       f"{sec['points']} points")
+        if not facts["sections"]:
+            click.echo("  sections none")
+
+
+def describe(res) -> dict:
+    """The facts printed by ``mbsim info``, as plain Python values."""
+    t = res.time
+    sections = {}
+    for name in res.sections:
+        sec = res.section(name)
+        sections[name] = dict(joint=sec.joint, angle=sec.angle, direction=sec.direction,
+                              record=list(sec.record), points=len(sec))
+    return dict(file=res.path, model=res.name, status=res.status, message=res.message,
+                method=res.method, dt=res.dt, every=int(res.attrs.get("every", 1)),
+                samples=int(res.n), t_first=float(t[0]) if res.n else None,
+                t_last=float(t[-1]) if res.n else None, bodies=list(res.bodies),
+                joints=list(res.joints), sections=sections)

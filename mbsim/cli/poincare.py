@@ -1,0 +1,128 @@
+"""``mbsim poincare``: the Poincaré map of a section (seed Figs. 4, 5, 9, 12)."""
+from __future__ import annotations
+
+import click
+
+from mbsim.cli import options
+
+
+def _spec(ctx, param, value):
+    if value is None:
+        return None
+    from mbsim.post.sections import parse_spec
+
+    try:
+        return parse_spec(value)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), ctx=ctx, param=param) from None
+
+
+@click.command(short_help="Plot the Poincaré map of a section.")
+@options.results_files
+@click.option("--section", help="Section recorded during the run, by name. Default: the "
+                                "file's first section.")
+@click.option("--when", callback=_spec, metavar="JOINT=ANGLE[:DIRECTION]",
+              help="Define the section after the fact from the stored samples instead: "
+                   "JOINT's angle crosses ANGLE (rad, or e.g. 30deg; mod 2π) in DIRECTION "
+                   "(decreasing | increasing | both; default both).")
+@click.option("--record", multiple=True, metavar="JOINT",
+              help="With --when: joints whose angle and rate are taken at each crossing "
+                   "(repeatable). Default: every joint.")
+@click.option("--joint", help="The recorded joint to plot. Default: the first recorded.")
+@options.degrees
+@options.output("<model>-poincare.png")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False),
+              help="Also write the points as CSV: time (s), then each recorded joint's "
+                   "angle (rad, continuous as stored) and rate (rad/s). Default: none.")
+@options.size
+@options.reports_errors
+def command(files, section, when, record, joint, degrees, output, csv_path, size):
+    """Plot a joint's angle (wrapped to [−π, π)) against its rate at a Poincaré section.
+
+    \b
+    Examples:
+      mbsim poincare dp.h5
+      mbsim poincare ode.h5 dp.h5 -o map.png          # overlaid, as seed Fig. 9
+      mbsim poincare dp.h5 --degrees --csv points.csv
+      mbsim poincare dp.h5 --when shoulder=0:decreasing --record elbow
+
+    By default the section is one recorded during the run (located inside each step).
+    --when defines one after the fact: each crossing is located between stored samples on
+    the cubic Hermite interpolant of the stored angle and rate, and every recorded joint is
+    interpolated there; it is as accurate as the samples are dense (store every step,
+    `mbsim run --every 1`, for in-run accuracy). The figure says which kind it is. Several
+    files overlay in distinct colours with a legend. Prints the number of points per file.
+    """
+    if when is not None and section is not None:
+        raise click.BadParameter("give --section (recorded) or --when (after the fact), "
+                                 "not both", param_hint="--when")
+    if record and when is None:
+        raise click.BadParameter("--record goes with --when (a recorded section already "
+                                 "says what it records)", param_hint="--record")
+    runs = options.open_all(files)
+    out = options.check_image_path(output or options.default_output(runs[0], "poincare"))
+    from mbsim.post.sections import recorded_section, section_after_the_fact
+
+    points = []
+    for res in runs:
+        if when is not None:
+            res.joint(when.joint)  # a clear error listing the joints
+            for j in record:
+                res.joint(j)
+            pts = section_after_the_fact(res, when, list(record) or None)
+        else:
+            pts = recorded_section(res, section)
+        if (joint or points_joint(points, pts)) not in pts.record:
+            raise click.BadParameter(f"joint '{joint or points[0].record[0]}' is not recorded at the section of "
+                                     f"{res.path} (recorded: {', '.join(pts.record)})",
+                                     param_hint="--joint")
+        points.append(pts)
+        click.echo(f"{res.path}: {len(pts)} points ({pts.describe(degrees)})")
+    if csv_path:
+        write_csv(csv_path, runs, points)
+        click.echo(f"wrote {csv_path}")
+    _figure(runs, points, joint or points[0].record[0], degrees, out, size)
+    click.echo(f"wrote {out}")
+    for res in runs:
+        res.close()
+
+
+def points_joint(points, pts) -> str:
+    """The joint plotted by default: the first one recorded in the first file."""
+    return (points[0] if points else pts).record[0]
+
+
+def write_csv(path: str, runs, points) -> None:
+    """One row per point: (file,) time, then each recorded angle and rate."""
+    from mbsim.post.tables import write_csv as write
+
+    record = points[0].record
+    header = ["time (s)"]
+    for j in record:
+        header += [f"{j} angle (rad)", f"{j} rate (rad/s)"]
+    blocks = [(res.path, [pts.time] + [c for j in record
+                                       for c in (pts.angle_of[j], pts.rate_of[j])])
+              for res, pts in zip(runs, points)]
+    write(path, header, blocks, file_column=len(runs) > 1)
+
+
+def _figure(runs, points, joint, degrees, out, size) -> None:
+    from mbsim.post import figures
+    from mbsim.post.sections import wrap_angle
+
+    scale, au, ru = figures.angle_units(degrees)
+    fig, ax = figures.new_figure(size)
+    total = sum(len(p) for p in points)
+    marker = 6.0 if total < 500 else 2.0 if total < 5000 else 0.6
+    for i, (res, pts) in enumerate(zip(runs, points)):
+        if joint not in pts.angle_of:
+            continue
+        ax.scatter(scale * wrap_angle(pts.angle_of[joint]), scale * pts.rate_of[joint],
+                   s=marker * (1.8 if i == 0 and len(runs) > 1 else 1.0), color=figures.colour(i),
+                   linewidths=0, label=f"{res.label()}, {len(pts)} points", rasterized=True)
+    span = "[−180°, 180°)" if degrees else "[−π, π)"
+    ax.set_xlabel(figures.axis_label(f"{joint} angle, wrapped to {span}", au))
+    ax.set_ylabel(figures.axis_label(f"{joint} rate", ru))
+    figures.finish(fig, ax, f"{runs[0].name}: Poincaré map", points[0].describe(degrees),
+                   legend=len(runs) > 1)
+    figures.save(fig, out)

@@ -1,0 +1,73 @@
+"""Matplotlib figures of results, headless (Agg).
+
+The only module of :mod:`mbsim.post` that imports matplotlib; the analysis modules stay
+free of it. Figures have a fixed size in pixels (see :data:`SIZES`) so a paper or a slide
+gets what it expects; the format follows the output's extension.
+"""
+from __future__ import annotations
+
+import os
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+# name -> (width in, height in, dpi)
+SIZES = {
+    "paper": (6.0, 4.5, 150),  # 900 x 675 px: a single-column figure
+    "slide": (10.0, 5.625, 100),  # 1000 x 562 px: 16:9
+    "square": (5.5, 5.5, 150),  # 825 x 825 px: maps and animations
+}
+FORMATS = (".png", ".svg", ".pdf")
+COLOURS = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+
+def pixel_size(size: str) -> tuple[int, int]:
+    """(width, height) in pixels of a figure of ``size`` saved as PNG."""
+    w, h, dpi = SIZES[size]
+    return int(round(w * dpi)), int(round(h * dpi))
+
+
+def new_figure(size: str = "paper"):
+    """A figure and its axes, of one of :data:`SIZES`."""
+    w, h, dpi = SIZES[size]
+    fig, ax = plt.subplots(figsize=(w, h), dpi=dpi, layout="constrained")
+    return fig, ax
+
+
+def colour(i: int) -> str:
+    return COLOURS[i % len(COLOURS)]
+
+
+def finish(fig, ax, title: str, note: str = "", legend: bool = False) -> None:
+    """Title, an optional note under the axes (small type), a legend when asked."""
+    ax.set_title(title, fontsize="medium")
+    if note:
+        fig.get_layout_engine().set(h_pad=0.08)
+        fig.supxlabel(note, fontsize="x-small", color="0.3")
+    if legend:
+        ax.legend(fontsize="small", markerscale=2, loc="best", framealpha=0.85)
+    ax.grid(True, lw=0.4, alpha=0.5)
+
+
+def save(fig, path: str) -> None:
+    """Write the figure; the format follows the extension (PNG, SVG or PDF)."""
+    ext = os.path.splitext(path)[1].lower()
+    w, h, dpi = fig.get_figwidth(), fig.get_figheight(), fig.dpi
+    fig.set_size_inches(w, h)
+    fig.savefig(path, dpi=dpi, format=ext[1:] if ext in FORMATS else None,
+                metadata={"Software": None} if ext == ".png" else None)
+    plt.close(fig)
+
+
+def axis_label(quantity: str, units: str) -> str:
+    """``quantity (units)``; units ``1`` or empty are left out."""
+    return f"{quantity} ({units})" if units and units != "1" else quantity
+
+
+def angle_units(degrees: bool) -> tuple[float, str, str]:
+    """(scale from rad, angle units, rate units)."""
+    import numpy as np
+
+    return (180.0 / np.pi, "deg", "deg/s") if degrees else (1.0, "rad", "rad/s")

@@ -1,0 +1,219 @@
+"""Poincaré sections after the fact, and angle wrapping.
+
+A section is the set of instants at which a joint's angle θ crosses a level ``a + 2πk``
+in a given direction. During a run the marcher locates them inside each step; here the same
+is done from the stored samples: the crossing of level L between samples i and i+1 is the
+root of the cubic Hermite interpolant built from the stored angles *and* rates at both ends
+(the same interpolant the HWP marcher uses, so on a file stored every step the two agree to
+round-off), and every recorded joint's angle and rate are interpolated there.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+DIRECTIONS = ("decreasing", "increasing", "both")
+BISECTIONS = 60  # halvings of the bracket: (1/2)^60 of a sample interval is below round-off
+
+
+def wrap_angle(theta: np.ndarray) -> np.ndarray:
+    """Wrap angles (rad) to [−π, π)."""
+    return np.mod(np.asarray(theta, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+
+
+def hermite(y0, y1, w0, w1, h, s):
+    """Cubic Hermite through (0, y0, slope w0) and (h, y1, slope w1): value and slope at s.
+
+    All arguments broadcast; ``s`` runs from 0 to ``h``.
+    """
+    t = s / h
+    t2 = t * t
+    t3 = t2 * t
+    val = ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * w0
+           + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * w1)
+    der = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * h * w0
+           + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * h * w1) / h
+    return val, der
+
+
+@dataclass(frozen=True)
+class SectionSpec:
+    """A section defined after the fact: ``joint`` crosses ``angle`` (rad, mod 2π)."""
+
+    joint: str
+    angle: float = 0.0
+    direction: str = "both"
+
+    def describe(self, degrees: bool = False) -> str:
+        level = f"{np.degrees(self.angle):g}°" if degrees else f"{self.angle:g} rad"
+        return f"{self.joint} = {level} ({self.direction})"
+
+
+_SPEC = re.compile(r"^\s*([^=:\s]+)\s*(?:=\s*([^:]+?))?\s*(?::\s*(\w+))?\s*$")
+
+
+def parse_spec(text: str) -> SectionSpec:
+    """Parse ``JOINT[=ANGLE][:DIRECTION]``; ANGLE in rad, or with a ``deg`` suffix.
+
+    Raises
+    ------
+    ValueError
+        With a message saying what is wrong.
+    """
+    m = _SPEC.match(text)
+    if not m:
+        raise ValueError(f"'{text}' is not JOINT=ANGLE[:DIRECTION], e.g. shoulder=0:decreasing")
+    joint, angle_text, direction = m.group(1), m.group(2) or "0", m.group(3) or "both"
+    a = angle_text.strip().lower()
+    scale = 1.0
+    for suffix, factor in (("deg", np.pi / 180), ("°", np.pi / 180), ("rad", 1.0)):
+        if a.endswith(suffix):
+            a, scale = a[: -len(suffix)].strip(), factor
+            break
+    try:
+        angle = float(a) * scale
+    except ValueError:
+        raise ValueError(f"angle '{angle_text}' is not a number (rad, or e.g. '30deg')") \
+            from None
+    if direction not in DIRECTIONS:
+        raise ValueError(f"direction '{direction}' is not one of {', '.join(DIRECTIONS)}")
+    return SectionSpec(joint, angle, direction)
+
+
+def _locate(y0, y1, w0, w1, h, level):
+    """Roots in [0, h] of Hermite(s) − level, bracketed by the interval ends (vectorised)."""
+    lo = np.zeros_like(h)
+    hi = h.copy()
+    flo = y0 - level
+    for _ in range(BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        fm = hermite(y0, y1, w0, w1, h, mid)[0] - level
+        same = (fm > 0.0) == (flo > 0.0)
+        lo = np.where(same, mid, lo)
+        flo = np.where(same, fm, flo)
+        hi = np.where(same, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def find_crossings(time: np.ndarray, angle: np.ndarray, rate: np.ndarray,
+                   spec: SectionSpec) -> tuple[np.ndarray, np.ndarray]:
+    """Locate the crossings of a section in sampled data.
+
+    Parameters
+    ----------
+    time : (N,) ndarray
+        Sample times (s), increasing.
+    angle, rate : (N,) ndarray
+        The section joint's continuous angle (rad) and rate (rad/s).
+    spec
+        The section.
+
+    Returns
+    -------
+    interval : (K,) int ndarray
+        Index i of the sample interval [t_i, t_{i+1}] of each crossing.
+    s : (K,) ndarray
+        Time of each crossing after ``time[interval]`` (s).
+    """
+    two_pi = 2.0 * np.pi
+    k = np.floor((angle - spec.angle) / two_pi)
+    k0, k1 = k[:-1], k[1:]
+    idx, levels = [], []
+    # an interval may cross several levels (a fast spin); handle one level offset at a time
+    for offset in range(1, int(np.max(np.abs(k1 - k0), initial=0)) + 1):
+        up = (k1 - k0 >= offset)
+        down = (k0 - k1 >= offset)
+        if spec.direction != "decreasing":
+            i = np.nonzero(up)[0]
+            idx.append(i)
+            levels.append(spec.angle + two_pi * (k0[i] + offset))
+        if spec.direction != "increasing":
+            i = np.nonzero(down)[0]
+            idx.append(i)
+            levels.append(spec.angle + two_pi * (k0[i] - offset + 1))
+    if not idx:
+        return np.zeros(0, dtype=np.int64), np.zeros(0)
+    i = np.concatenate(idx)
+    level = np.concatenate(levels)
+    h = time[i + 1] - time[i]
+    s = _locate(angle[i], angle[i + 1], rate[i], rate[i + 1], h, level)
+    order = np.argsort(time[i] + s, kind="stable")
+    return i[order], s[order]
+
+
+def interpolate_at(time: np.ndarray, values: np.ndarray, rates: np.ndarray,
+                   interval: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite value and slope of a sampled series at ``time[interval] + s``."""
+    h = time[interval + 1] - time[interval]
+    return hermite(values[interval], values[interval + 1], rates[interval],
+                   rates[interval + 1], h, s)
+
+
+@dataclass(frozen=True)
+class SectionPoints:
+    """The points of a Poincaré section, ready to plot or write.
+
+    Attributes
+    ----------
+    time : (K,) ndarray
+        Crossing times (s).
+    angle_of, rate_of : dict of str to (K,) ndarray
+        Per recorded joint, its continuous angle (rad) and rate (rad/s).
+    spec : SectionSpec
+        Which crossing defines the section.
+    kind : str
+        ``"recorded"`` (located during the run) or ``"after the fact"`` (from samples).
+    name : str
+        The section's name in the file, or ``""`` after the fact.
+    """
+
+    time: np.ndarray
+    angle_of: dict
+    rate_of: dict
+    spec: SectionSpec
+    kind: str
+    name: str = ""
+
+    @property
+    def record(self) -> tuple[str, ...]:
+        return tuple(self.angle_of)
+
+    def __len__(self) -> int:
+        return int(self.time.shape[0])
+
+    def describe(self, degrees: bool = False) -> str:
+        what = f"section '{self.name}'" if self.name else "section"
+        how = ("located during the run" if self.kind == "recorded" else
+               "defined after the fact from stored samples (cubic Hermite)")
+        return f"{what}: {self.spec.describe(degrees)}, {how}"
+
+
+def recorded_section(results, name=None) -> SectionPoints:
+    """The points of a section recorded in a results file (``None``: the first one)."""
+    sec = results.section(name)
+    return SectionPoints(sec.time, sec.angle_of, sec.rate_of,
+                         SectionSpec(sec.joint, sec.angle, sec.direction), "recorded", sec.name)
+
+
+def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPoints:
+    """Locate a section in a results file's stored samples.
+
+    Parameters
+    ----------
+    results : mbsim.results.reader.Results
+        The open file.
+    spec
+        The section's joint, level and direction.
+    record : sequence of str, optional
+        Joints whose angle and rate are interpolated at each crossing. Default: all.
+    """
+    t = results.time
+    interval, s = find_crossings(t, results.joint(spec.joint, "angle"),
+                                 results.joint(spec.joint, "rate"), spec)
+    angle_of, rate_of = {}, {}
+    for j in (record or results.joints):
+        angle_of[j], rate_of[j] = interpolate_at(t, results.joint(j, "angle"),
+                                                 results.joint(j, "rate"), interval, s)
+    return SectionPoints(t[interval] + s, angle_of, rate_of, spec, "after the fact")
