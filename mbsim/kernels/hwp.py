@@ -63,7 +63,7 @@ JAC_REFRESH_RATE = 0.25
 # -- element terms: each element type owns its residual rows and Jacobian blocks ----------
 # Residual and Jacobian are separate functions (not one with a flag): most Newton
 # iterations need only the residual, and a residual-only loop compiles to far less code.
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def point_mass_residual(b, m, z, zn, dt, nb, R):
     """Body terms of planar point mass ``b`` (the paper's Table 1, 'Body' column).
 
@@ -76,7 +76,7 @@ def point_mass_residual(b, m, z, zn, dt, nb, R):
         R[ip] += z[ix] - zn[ix] - dt * 0.5 * (z[ip] + zn[ip]) / m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def point_mass_jacobian(b, m, dt, nb, J):
     """∂/∂z of :func:`point_mass_residual`."""
     for k in range(2):
@@ -87,7 +87,7 @@ def point_mass_jacobian(b, m, dt, nb, J):
         J[ip, ip] -= 0.5 * dt / m
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def gravity_residual(b, m, g, dt, R):
     """Force terms of constant gravity on body ``b``: δξ rows −Δt m g (generalized force Q).
 
@@ -97,7 +97,7 @@ def gravity_residual(b, m, g, dt, R):
         R[2 * b + k] -= dt * m * g[k]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def _relative(z, zn, nb, p, c, mc, mp, anchor, k):
     """Component k of d = r_c − r_p and u = v_c − v_p at t_{n+1} and t_n."""
     cx = 2 * c + k
@@ -110,7 +110,7 @@ def _relative(z, zn, nb, p, c, mc, mp, anchor, k):
     return z[cx] - anchor[k], zn[cx] - anchor[k], z[cp] / mc, zn[cp] / mc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def hinge_residual(j, p, c, anchor, length, mass, z, zn, dt, nb, nj, R):
     """Joint terms of hinge ``j`` joining parent ``p`` (−1: ground at ``anchor``) to child ``c``.
 
@@ -147,7 +147,7 @@ def hinge_residual(j, p, c, anchor, length, mass, z, zn, dt, nb, nj, R):
     R[im] += g
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def hinge_jacobian(j, p, c, anchor, mass, z, zn, dt, nb, nj, J):
     """∂/∂z of :func:`hinge_residual` (ξ̄ = (ξ_n + ξ_{n+1})/2, so ∂ξ̄/∂ξ_{n+1} = 1/2)."""
     il = 4 * nb + j
@@ -191,12 +191,13 @@ def hinge_jacobian(j, p, c, anchor, mass, z, zn, dt, nb, nj, J):
             J[im, pp] -= d1 / mp
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R):
     """Residual ``R`` (nz,) of one step from ``zn`` to ``z``: the sum of all element terms."""
     nb = mass.shape[0]
     nj = jparent.shape[0]
-    R[:] = 0.0
+    for i in range(R.shape[0]):
+        R[i] = 0.0
     for b in range(nb):
         point_mass_residual(b, mass[b], z, zn, dt, nb, R)
         gravity_residual(b, mass[b], gravity, dt, R)
@@ -205,12 +206,14 @@ def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R):
                        nj, R)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
     """Jacobian ``J`` (nz, nz) = ∂R/∂z of one step: the sum of all element blocks."""
     nb = mass.shape[0]
     nj = jparent.shape[0]
-    J[:, :] = 0.0
+    for i in range(J.shape[0]):
+        for k in range(J.shape[1]):
+            J[i, k] = 0.0
     for b in range(nb):
         point_mass_jacobian(b, mass[b], dt, nb, J)
     for j in range(nj):
@@ -218,7 +221,7 @@ def jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
 
 
 # -- linear algebra --------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_factor(A, perm):
     """LU factorization with partial pivoting of A (n, n), in place; row swaps in ``perm``.
 
@@ -253,7 +256,7 @@ def lu_factor(A, perm):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lu_solve(LU, perm, b):
     """Solve with the factors of :func:`lu_factor`; ``b`` (n,) is overwritten by x."""
     n = LU.shape[0]
@@ -276,7 +279,7 @@ def lu_solve(LU, perm, b):
 
 
 # -- one step ----------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale, rscale,
                       R, J, perm):
     """Evaluate, scale and factor the Jacobian at ``z``; False if singular."""
@@ -289,7 +292,7 @@ def _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale
     return lu_factor(J, perm)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol,
            maxit, R, J, perm, y, out):
     """Solve one HWP step for ``z`` (in place) by Newton–Raphson, starting from ``z``.
@@ -360,7 +363,7 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
     return NEWTON_MAXITER, maxit, n_jac, False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, theta_prev, theta, omega):
     """Joint angles θ (continuous, unwrapped against ``theta_prev``) and rates ω from ``z``.
 
@@ -393,7 +396,7 @@ def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, theta_prev, the
 
 
 # -- sections: crossings located inside the step -----------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _hermite(y0, y1, w0, w1, h, s):
     """Cubic Hermite through (0, y0, y0'=w0) and (h, y1, y1'=w1): value and slope at s."""
     t = s / h
@@ -406,7 +409,7 @@ def _hermite(y0, y1, w0, w1, h, s):
     return val, der
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _locate(y0, y1, w0, w1, h, level):
     """Root in [0, h] of Hermite(s) − level, bracketed by the step ends (bisection + secant)."""
     lo = 0.0
@@ -426,7 +429,7 @@ def _locate(y0, y1, w0, w1, h, level):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
                    c_sec, c_t, c_th, c_w, nc):
     """Append the section crossings inside the step [t0, t0+h] to the crossing buffers.
@@ -466,7 +469,7 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
 
 
 # -- the marching loop -------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every,
           mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol, maxit,
           sec_joint, sec_angle, sec_dir,
@@ -474,9 +477,10 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
           c_sec, c_t, c_th, c_w, counters):
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
 
-    ``hist`` (3, nz) holds z_n, z_{n−1}, z_{n−2} (``n_hist`` of them valid) and is updated
+    ``hist`` (4, nz) holds z_n, z_{n−1}, z_{n−2}, z_{n−3} (``n_hist`` valid) and is updated
     in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``.
-    The predictor extrapolates the last ``n_hist`` solutions (quadratic when three exist).
+    The predictor extrapolates the last ``n_hist`` solutions (cubic when four exist: from
+    O(Δt⁴) the step converges in two Newton iterations).
     A sample is stored every ``every`` steps and at the last step.
 
     Returns ``(code, step, n_samples, n_crossings, n_hist)``.
@@ -497,16 +501,21 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
     cap = out_t.shape[0]
     while step < n_total and ns < cap:
         h = dt_last if step == n_total - 1 else dt
-        zn[:] = hist[0]
+        for i in range(nz):
+            zn[i] = hist[0, i]
         # predictor: polynomial extrapolation through the last solutions
-        if n_hist >= 3:
+        if n_hist >= 4:
+            for i in range(nz):
+                z[i] = 4.0 * hist[0, i] - 6.0 * hist[1, i] + 4.0 * hist[2, i] - hist[3, i]
+        elif n_hist == 3:
             for i in range(nz):
                 z[i] = 3.0 * hist[0, i] - 3.0 * hist[1, i] + hist[2, i]
         elif n_hist == 2:
             for i in range(nz):
                 z[i] = 2.0 * hist[0, i] - hist[1, i]
         else:
-            z[:] = hist[0]
+            for i in range(nz):
+                z[i] = hist[0, i]
         code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
                                            jlength, zscale, rscale, tol, maxit, R, J, perm, y,
                                            nout)
@@ -523,13 +532,15 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
-        hist[2] = hist[1]
-        hist[1] = hist[0]
-        hist[0] = z
-        if n_hist < 3:
+        for i in range(nz):
+            for r in range(hist.shape[0] - 1, 0, -1):
+                hist[r, i] = hist[r - 1, i]
+            hist[0, i] = z[i]
+        if n_hist < hist.shape[0]:
             n_hist += 1
-        theta[:] = th1
-        omega[:] = w1
+        for q in range(nj):
+            theta[q] = th1[q]
+            omega[q] = w1[q]
         step += 1
         counters[C_STEPS] += 1
         counters[C_ITER] += its
@@ -541,9 +552,11 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
             counters[C_ROUNDOFF] += 1
         if step % every == 0 or step == n_total:
             out_t[ns] = t_start + step * dt if step < n_total else t_start + (step - 1) * dt + h
-            out_z[ns] = z
-            out_th[ns] = th1
-            out_w[ns] = w1
+            for i in range(nz):
+                out_z[ns, i] = z[i]
+            for q in range(nj):
+                out_th[ns, q] = th1[q]
+                out_w[ns, q] = w1[q]
             out_it[ns] = its
             out_viol[ns] = viol
             ns += 1

@@ -45,7 +45,7 @@ class HWPMarcher(Marcher):
         sim = model.simulation
         self.n_total, self.dt_last = step_count(sim.t_start, sim.t_end, sim.dt)
         self.step = 0
-        self.hist = np.zeros((3, g.nz))
+        self.hist = np.zeros((4, g.nz))
         self.hist[0] = g.z0
         self.n_hist = 1
         self.theta = np.array(model.initial.angle, dtype=np.float64)
