@@ -71,7 +71,8 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
                      f"{c.get('nfev', 0):,}")
     simulated = summary.simulated
     frac = summary.wall_time / simulated if simulated > 0 else float("nan")
-    lines.append(f"wall time {summary.wall_time:.3g} s ({frac:.3g} of real time)")
+    lines.append(f"wall time {summary.wall_time:.3g} s ({frac:.3g} of real time), after "
+                 f"{summary.prepare_time:.2g} s loading the kernels")
     lines.append(f"fractional energy change {summary.energy_change:.3g}; largest constraint "
                  f"violation {summary.max_violation:.3g} m")
     for name, count in sections.items():

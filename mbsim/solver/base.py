@@ -18,6 +18,8 @@ Rules every marcher obeys (after scipy.integrate's OdeSolver contract):
    After a failure the chunk still holds every good sample before it.
 4. ``counters`` (a dict) accumulates over the whole run: ``steps``, ``iterations``,
    ``max_iterations``, ``max_violation`` (m) and whatever else the method measures.
+5. ``prepare()`` does any one-off work before the first step (loading or compiling
+   kernels), so that the driver can time it apart from the run.
 """
 from __future__ import annotations
 
@@ -92,6 +94,9 @@ class Marcher:
     counters: dict = field(default_factory=dict)
 
     method = "abstract"
+
+    def prepare(self) -> None:
+        """One-off work before the first step (default: none)."""
 
     def initial_sample(self) -> Chunk:  # pragma: no cover - interface
         raise NotImplementedError

@@ -36,7 +36,8 @@ class RunSummary:
     samples: int
     t_start: float
     t_reached: float
-    wall_time: float
+    wall_time: float  # s, marching and output, after prepare
+    prepare_time: float  # s, loading or compiling kernels (once per process)
     energy_change: float  # max |E − E(0)| / |E(0)| over the stored samples
     max_violation: float  # m
 
@@ -48,7 +49,7 @@ class RunSummary:
     def as_dict(self) -> dict:
         d = {k: v for k, v in self.counters.items() if isinstance(v, (int, float))}
         d.update(samples=self.samples, t_reached=self.t_reached, wall_time=self.wall_time,
-                 energy_change=self.energy_change, max_violation=self.max_violation)
+                 prepare_time=self.prepare_time, energy_change=self.energy_change, max_violation=self.max_violation)
         return d
 
 
@@ -83,8 +84,11 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
     options : passed to the marcher (reference: ``rtol``, ``atol``, ``integrator``)
     """
     graph = build(model)
+    t_prep = time.perf_counter()
     marcher = marcher if marcher is not None else make_marcher(model, method, **options)
+    marcher.prepare()
     t_wall = time.perf_counter()
+    prepare_time = t_wall - t_prep
     first = marcher.initial_sample()
     e0 = _energy(graph, first.position, first.velocity)
     e_ref = abs(float(e0[2][0]))
@@ -114,7 +118,7 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
     wall = time.perf_counter() - t_wall
     counters = dict(marcher.counters)
     return RunSummary(status, marcher.method, counters, samples, model.simulation.t_start,
-                      t_reached, wall, worst / e_ref if e_ref > 0 else worst,
+                      t_reached, wall, prepare_time, worst / e_ref if e_ref > 0 else worst,
                       float(counters.get("max_violation", 0.0)))
 
 

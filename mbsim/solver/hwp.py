@@ -56,6 +56,14 @@ class HWPMarcher(Marcher):
         self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
         self._counters = np.zeros(K.N_COUNTERS)
 
+    def prepare(self) -> None:
+        """Load (or, the first time ever, compile) the kernels for this model's array types.
+
+        Calls the marching loop with nothing to do; numba compiles on the first call and
+        caches to disk, so this separates that one-off cost from the run's own timing.
+        """
+        self.advance(1, _n_total=0)
+
     # -- contract ------------------------------------------------------------------------
     def initial_sample(self) -> Chunk:
         g = self.graph
@@ -68,8 +76,10 @@ class HWPMarcher(Marcher):
                      self.omega[None, :].copy(), nan, nan.copy(), np.zeros(1, np.int64),
                      np.array([viol]))
 
-    def advance(self, n_samples: int) -> tuple[Chunk, Crossings, Status]:
+    def advance(self, n_samples: int, _n_total: int | None = None
+                ) -> tuple[Chunk, Crossings, Status]:
         g = self.graph
+        n_total = self.n_total if _n_total is None else _n_total
         sim = self.model.simulation
         nj = g.nj
         out_t = np.empty(n_samples)
@@ -87,7 +97,7 @@ class HWPMarcher(Marcher):
         code = K.OK
         while True:
             code, self.step, got, nc, self.n_hist = K.march(
-                self.hist, self.n_hist, self.theta, self.omega, self.step, self.n_total,
+                self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
                 sim.dt, self.dt_last, sim.t_start, self.model.output.every,
                 g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength,
                 g.zscale, g.rscale, sim.tolerance, sim.max_iterations,
@@ -102,7 +112,7 @@ class HWPMarcher(Marcher):
                 if nc == 0:  # pragma: no cover - one step cannot fill the buffer
                     raise RuntimeError("crossing buffer too small for a single step")
                 continue
-            if code != K.OK or ns == n_samples or self.step >= self.n_total:
+            if code != K.OK or ns == n_samples or self.step >= n_total:
                 break
         self._publish_counters()
         pos, mom, lam, mu = g.split(out_z[:ns])
