@@ -8,7 +8,8 @@ from mbsim.cli import options
 
 @click.command(short_help="Describe a results file.")
 @options.results_files
-@click.option("--json", "as_json", is_flag=True, help="Print JSON instead of text. Default: text.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print JSON instead of text. Default: text.")
 @options.reports_errors
 def command(files, as_json):
     """Describe results files: model, status, method, time step, span, sizes, sections.

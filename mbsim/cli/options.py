@@ -88,3 +88,21 @@ def open_all(paths) -> list:
 def default_output(results, what: str, ext: str = ".png") -> str:
     """``<model name>-<what><ext>``."""
     return f"{results.name}-{what}{ext}"
+
+
+t_from = click.option("--from", "t_from", type=float,
+                      help="Start of the time window (s). Default: the start of the run.")
+until = click.option("--until", type=float,
+                     help="End of the time window (s). Default: the end of the run.")
+
+
+def window(res, t_from, until):
+    """A boolean mask of a results file's samples in [t_from, until]."""
+    t = res.time
+    keep = t >= (t[0] if t_from is None else t_from)
+    if until is not None:
+        keep &= t <= until
+    if not keep.any():
+        raise click.BadParameter(f"no samples of {res.path} in the window (the file has "
+                                 f"t = {t[0]:g} … {t[-1]:g} s)", param_hint="--from/--until")
+    return keep

@@ -72,8 +72,9 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
             pts = section_after_the_fact(res, when, list(record) or None)
         else:
             pts = recorded_section(res, section)
-        if (joint or points_joint(points, pts)) not in pts.record:
-            raise click.BadParameter(f"joint '{joint or points[0].record[0]}' is not recorded at the section of "
+        shown = joint or points_joint(points, pts)
+        if shown not in pts.record:
+            raise click.BadParameter(f"joint '{shown}' is not recorded at the section of "
                                      f"{res.path} (recorded: {', '.join(pts.record)})",
                                      param_hint="--joint")
         points.append(pts)
@@ -117,11 +118,11 @@ def _figure(runs, points, joint, degrees, out, size) -> None:
     for i, (res, pts) in enumerate(zip(runs, points)):
         if joint not in pts.angle_of:
             continue
+        under = i == 0 and len(runs) > 1  # drawn larger, so points on top of it still show
         ax.scatter(scale * wrap_angle(pts.angle_of[joint]), scale * pts.rate_of[joint],
-                   s=marker * (1.8 if i == 0 and len(runs) > 1 else 1.0), color=figures.colour(i),
-                   linewidths=0, label=f"{res.label()}, {len(pts)} points", rasterized=True)
-    span = "[−180°, 180°)" if degrees else "[−π, π)"
-    ax.set_xlabel(figures.axis_label(f"{joint} angle, wrapped to {span}", au))
+                   s=marker * (2.5 if under else 1.0), color=figures.colour(i), linewidths=0,
+                   label=f"{res.label()}, {len(pts)} points", rasterized=True)
+    ax.set_xlabel(figures.axis_label(f"{joint} angle, {figures.wrapped(degrees)}", au))
     ax.set_ylabel(figures.axis_label(f"{joint} rate", ru))
     figures.finish(fig, ax, f"{runs[0].name}: Poincaré map", points[0].describe(degrees),
                    legend=len(runs) > 1)

@@ -29,10 +29,20 @@ def pixel_size(size: str) -> tuple[int, int]:
     return int(round(w * dpi)), int(round(h * dpi))
 
 
-def new_figure(size: str = "paper"):
-    """A figure and its axes, of one of :data:`SIZES`."""
+def new_figure(size: str = "paper", rows: int = 1):
+    """A figure of one of :data:`SIZES` and its axes (an array of them for ``rows`` > 1,
+    sharing the x axis)."""
     w, h, dpi = SIZES[size]
-    fig, ax = plt.subplots(figsize=(w, h), dpi=dpi, layout="constrained")
+    fig, ax = plt.subplots(rows, 1, figsize=(w, h), dpi=dpi, layout="constrained",
+                           sharex=True, squeeze=rows == 1)
+    return fig, ax if rows == 1 else ax[:, 0]
+
+
+def movie_figure(inches: float, dpi: int):
+    """A square figure for an animation, with fixed margins: a layout engine would redo
+    its work on every frame."""
+    fig = plt.figure(figsize=(inches, inches), dpi=dpi)
+    ax = fig.add_axes((0.15, 0.11, 0.8, 0.8))
     return fig, ax
 
 
@@ -64,6 +74,11 @@ def save(fig, path: str) -> None:
 def axis_label(quantity: str, units: str) -> str:
     """``quantity (units)``; units ``1`` or empty are left out."""
     return f"{quantity} ({units})" if units and units != "1" else quantity
+
+
+def wrapped(degrees: bool) -> str:
+    """The wrapping interval, in the units shown."""
+    return "wrapped to [−180°, 180°)" if degrees else "wrapped to [−π, π)"
 
 
 def angle_units(degrees: bool) -> tuple[float, str, str]:

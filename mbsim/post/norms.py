@@ -122,8 +122,8 @@ def position_difference(a, b, *, t_from=None, until=None) -> Difference:
     hi = min(ta[-1], tb[-1]) if until is None else min(until, ta[-1], tb[-1])
     keep = (ta >= lo - 1e-12) & (ta <= hi + 1e-12)
     if not keep.any() or hi < lo:
-        raise ValueError(f"the files share no time in the window (A: {ta[0]:g} … {ta[-1]:g} s, "
-                         f"B: {tb[0]:g} … {tb[-1]:g} s)")
+        raise ValueError(f"the files share no time in the window (A: {ta[0]:g} … "
+                         f"{ta[-1]:g} s, B: {tb[0]:g} … {tb[-1]:g} s)")
     t = ta[keep]
     squared = {}
     for name in bodies:

@@ -1,0 +1,98 @@
+"""``mbsim compare``: the RMS (L2) norm of the position difference of two runs (seed Fig. 11)."""
+from __future__ import annotations
+
+import click
+
+from mbsim.cli import options
+
+
+@click.command(short_help="Norm of the position difference of two runs.")
+@click.argument("file_a", metavar="A.h5", type=click.Path(dir_okay=False))
+@click.argument("file_b", metavar="B.h5", type=click.Path(dir_okay=False))
+@options.t_from
+@options.until
+@click.option("--window", type=click.FloatRange(min=0, min_open=True),
+              help="With -o: plot the norm over consecutive windows of this width (s; "
+                   "seed Fig. 11 uses 4.86 s, the longer natural period) instead of the "
+                   "running norm. Default: the running norm.")
+@click.option("--json", "as_json", is_flag=True,
+              help="Print the norms as JSON instead of text. Default: text.")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="Also plot the norm against time: PNG, SVG or PDF by the extension. "
+                   "Default: no plot.")
+@options.size
+@options.reports_errors
+def command(file_a, file_b, t_from, until, window, as_json, output, size):
+    """Print, per body, the RMS over time of the distance between its positions in A and B.
+
+    \b
+    Examples:
+      mbsim compare dp.h5 ode.h5
+      mbsim compare dp.h5 ode.h5 --until 4.86 --json
+      mbsim compare dp.h5 ode.h5 -o norm.png --window 4.86     # as seed Fig. 11
+
+    For body b, over the window [t0, t1] (default: the span both files cover),
+
+    \b
+      ‖Δr_b‖ = sqrt( 1/(t1 − t0) ∫ |r_A(t) − r_B(t)|² dt )   (m),
+
+    the integral by the trapezoidal rule on A's samples in the window, with B evaluated at
+    A's times by cubic Hermite interpolation of its stored positions and velocities (so
+    the time grids may differ). Also printed: the largest |r_A − r_B| in the window. The
+    plot (-o) shows the running norm, the same RMS over [t0, t], against t; or, with
+    --window W, the RMS over each consecutive window [t0 + kW, t0 + (k+1)W] against the
+    window's end.
+    """
+    if output:
+        options.check_image_path(output)
+    a, b = options.open_all([file_a, file_b])
+    from mbsim.post.norms import position_difference
+
+    try:
+        diff = position_difference(a, b, t_from=t_from, until=until)
+    except ValueError as exc:
+        raise click.BadParameter(str(exc), param_hint="A.h5/B.h5 or --from/--until") from None
+    rms, largest = diff.rms(), diff.maximum()
+    t0, t1 = diff.span
+    if as_json:
+        import json
+
+        click.echo(json.dumps({"a": a.path, "b": b.path, "t_from": t0, "t_until": t1,
+                               "samples": int(diff.time.shape[0]), "units": "m",
+                               "rms": rms, "max": largest}, indent=2))
+    else:
+        click.echo(f"{a.path} vs {b.path}: t = {t0:.6g} … {t1:.6g} s "
+                   f"({diff.time.shape[0]:,} samples of A)")
+        width = max(len(n) for n in rms)
+        for name in rms:
+            click.echo(f"  {name:<{width}}  RMS |Δr| {rms[name]:.4e} m   max |Δr| "
+                       f"{largest[name]:.4e} m")
+    if output:
+        _figure(a, b, diff, window, output, size)
+        if not as_json:
+            click.echo(f"wrote {output}")
+    a.close()
+    b.close()
+
+
+def _figure(a, b, diff, window, out, size) -> None:
+    from mbsim.post import figures
+
+    fig, ax = figures.new_figure(size)
+    if window:
+        ends, norms = diff.windowed_rms(window)
+        if not ends.size:
+            raise click.BadParameter(f"the window ({window:g} s) is longer than the span "
+                                     "compared", param_hint="--window")
+        for i, (name, y) in enumerate(norms.items()):
+            ax.semilogy(ends, y, "o-", ms=3, lw=0.8, color=figures.colour(i), label=name)
+        what = f"RMS of |r_A − r_B| over consecutive {window:g} s windows (at each end)"
+    else:
+        for i, (name, y) in enumerate(diff.running_rms().items()):
+            ax.semilogy(diff.time[1:], y[1:], lw=1.0, color=figures.colour(i), label=name)
+        what = "running RMS of |r_A − r_B| over [t0, t]"
+    ax.set_xlabel(figures.axis_label("time", "s"))
+    ax.set_ylabel(figures.axis_label("position difference norm", "m"))
+    figures.finish(fig, ax, f"{a.name}: {a.label()} vs {b.label()}",
+                   f"{what}; B interpolated at A's samples (cubic Hermite)", legend=True)
+    figures.save(fig, out)

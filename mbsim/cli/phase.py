@@ -1,0 +1,76 @@
+"""``mbsim phase``: a joint's phase plane (seed Figs. 2, 3, 7, 8)."""
+from __future__ import annotations
+
+import click
+
+from mbsim.cli import options
+
+
+@click.command(short_help="Plot a joint's angle against its rate.")
+@options.results_files
+@click.option("--joint", help="The joint. Default: the first joint of the model.")
+@options.degrees
+@click.option("--wrap/--no-wrap", default=True,
+              help="Wrap the angle to [−π, π) (the line breaks where it wraps) or show it "
+                   "continuous. Default: wrap.")
+@options.t_from
+@options.until
+@options.output("<model>-phase-<joint>.png")
+@click.option("--csv", "csv_path", type=click.Path(dir_okay=False),
+              help="Also write the curve as CSV: time (s), angle (rad, as plotted: wrapped "
+                   "or not), rate (rad/s). Default: none.")
+@options.size
+@options.reports_errors
+def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size):
+    """Plot the phase plane of a joint: its angle against its rate, one curve per file.
+
+    \b
+    Examples:
+      mbsim phase dp.h5 --joint shoulder
+      mbsim phase ode.h5 dp.h5 --joint elbow --degrees -o elbow.png
+      mbsim phase dp.h5 --joint elbow --until 50 --csv elbow.csv
+
+    Several files overlay in distinct colours with a legend (the first drawn widest, so a
+    curve on top of it still shows). Every stored sample is drawn.
+    """
+    runs = options.open_all(files)
+    joint = joint or runs[0].joints[0]
+    out = options.check_image_path(output or options.default_output(runs[0], f"phase-{joint}"))
+    import numpy as np
+
+    from mbsim.post import figures
+    from mbsim.post.sections import wrap_angle
+    from mbsim.post.tables import write_csv
+
+    curves = []
+    for res in runs:
+        angle = res.joint(joint, "angle")
+        keep = options.window(res, t_from, until)
+        t, a, w = res.time[keep], angle[keep], res.joint(joint, "rate")[keep]
+        curves.append((t, wrap_angle(a) if wrap else a, w))
+    if csv_path:
+        write_csv(csv_path, ["time (s)", f"{joint} angle (rad)", f"{joint} rate (rad/s)"],
+                  [(res.path, c) for res, c in zip(runs, curves)], file_column=len(runs) > 1)
+        click.echo(f"wrote {csv_path}")
+
+    scale, au, ru = figures.angle_units(degrees)
+    fig, ax = figures.new_figure(size)
+    for i, (res, (t, a, w)) in enumerate(zip(runs, curves)):
+        x, y = scale * a, scale * w
+        if wrap:  # break the line where the angle wraps
+            jumps = np.nonzero(np.abs(np.diff(a)) > np.pi)[0] + 1
+            x, y = np.insert(x, jumps, np.nan), np.insert(y, jumps, np.nan)
+        width = 2.0 if i == 0 and len(runs) > 1 else 0.7
+        ax.plot(x, y, lw=width, color=figures.colour(i),
+                label=f"{res.label()}, t = {t[0]:g} … {t[-1]:g} s")
+        click.echo(f"{res.path}: {len(t):,} samples, {joint} angle {a.min() * scale:.4g} … "
+                   f"{a.max() * scale:.4g} {au}, rate {w.min() * scale:.4g} … "
+                   f"{w.max() * scale:.4g} {ru}")
+    span = f", {figures.wrapped(degrees)}" if wrap else ""
+    ax.set_xlabel(figures.axis_label(f"{joint} angle{span}", au))
+    ax.set_ylabel(figures.axis_label(f"{joint} rate", ru))
+    figures.finish(fig, ax, f"{runs[0].name}: phase plane of {joint}", legend=len(runs) > 1)
+    figures.save(fig, out)
+    click.echo(f"wrote {out}")
+    for res in runs:
+        res.close()

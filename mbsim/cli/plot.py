@@ -1,0 +1,63 @@
+"""``mbsim plot``: time histories of stored quantities."""
+from __future__ import annotations
+
+import click
+
+from mbsim.cli import options
+
+
+@click.command(short_help="Plot stored quantities against time.")
+@options.results_file
+@click.argument("quantities", metavar="QUANTITY...", nargs=-1, required=True)
+@options.t_from
+@options.until
+@options.output("<model>-plot.png")
+@options.size
+@options.reports_errors
+def command(file, quantities, t_from, until, output, size):
+    """Plot time histories of stored quantities, one panel each, sharing the time axis.
+
+    \b
+    Examples:
+      mbsim plot dp.h5 joints.elbow.angle
+      mbsim plot dp.h5 joints.elbow.angle bodies.lower.position --until 20
+      mbsim plot dp.h5 energy.total solver.iterations -o solver.pdf
+
+    A QUANTITY is a dotted path to a dataset of the file: joints.elbow.angle is
+    /joints/elbow/angle (a slash path works too); `mbsim plot FILE ?` lists them all. A
+    (N, 2) dataset such as a position plots its x and y components. Each panel's axis
+    carries the dataset's long name and its units attribute. Prints each quantity's range.
+    """
+    (res,) = options.open_all([file])
+    if quantities == ("?",):
+        click.echo("\n".join(p.replace("/", ".") for p in res.dataset_paths()))
+        res.close()
+        return
+    out = options.check_image_path(output or options.default_output(res, "plot"))
+    series = [res.series(q) for q in quantities]  # every name checked before drawing
+    keep = options.window(res, t_from, until)
+    t = res.time[keep]
+    from mbsim.post import figures
+
+    fig, axes = figures.new_figure(size, rows=len(series))
+    axes = [axes] if len(series) == 1 else list(axes)
+    for ax, q, (values, units, long_name) in zip(axes, quantities, series):
+        values = values[keep]
+        if values.ndim == 2:
+            for k, comp in enumerate("xy"[: values.shape[1]]):
+                ax.plot(t, values[:, k], lw=0.8, color=figures.colour(k),
+                        label=f"{comp} ({units})")
+            ax.legend(fontsize="x-small", loc="upper right")
+        else:
+            ax.plot(t, values, lw=0.8, color=figures.colour(0))
+            ax.yaxis.get_major_formatter().set_useOffset(False)  # no offset over the title
+        ax.set_ylabel(figures.axis_label(q.replace("/", ".").split(".")[-1], units),
+                      fontsize="small")
+        ax.set_title(long_name, fontsize="small", loc="left")
+        ax.grid(True, lw=0.4, alpha=0.5)
+        click.echo(f"{q}: {values.min():.6g} … {values.max():.6g} {units}")
+    axes[-1].set_xlabel(figures.axis_label("time", "s"))
+    fig.suptitle(f"{res.name} ({res.label()})", fontsize="medium")
+    figures.save(fig, out)
+    click.echo(f"wrote {out}")
+    res.close()
