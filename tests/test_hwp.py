@@ -211,3 +211,37 @@ def test_runs_without_jit():
         out[jit] = np.load(path)
         os.remove(path)
     np.testing.assert_allclose(out["0"], out["1"], rtol=0, atol=1e-12)
+
+
+def test_substepping_rescues_steps_newton_cannot_take():
+    """At dt = 0.5 the chaotic case's Newton fails on many steps; halving rescues them."""
+    model = seed_double_pendulum(angles=np.radians([90.0, 90.0]), t_end=20.0, dt=0.5)
+    m = HWPMarcher(model)
+    h, _, st = run_all(m)
+    assert st.state == "finished", st.message
+    assert m.counters["substepped_steps"] > 0
+    assert m.counters["substeps"] >= 2 * m.counters["substepped_steps"]
+    assert np.allclose(np.diff(h.time), 0.5)  # it carries on at the user's dt
+    e = energy(build(model), h.position, h.velocity)[2]
+    assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-8
+
+
+def test_failure_after_substepping_says_so():
+    model = seed_double_pendulum(t_end=1.0, dt=0.01).with_simulation(max_iterations=1)
+    m = HWPMarcher(model)
+    _, _, st = m.advance(10)
+    assert st.state == "failed" and "64 sub-steps" in st.message
+    assert m.counters["substepped_steps"] == 1
+
+
+@pytest.mark.parametrize("dt", [0.01, 0.1])
+def test_whirling_start_keeps_every_turn(dt):
+    """No gravity, 50 rad/s: a uniform discrete rotation, even at 5 rad per step."""
+    model = single_pendulum(rate=50.0, gravity=(0.0, 0.0), t_end=2.0, dt=dt)
+    h, _, st = run_all(HWPMarcher(model))
+    assert st.state == "finished"
+    inc = np.diff(h.angle[:, 0])
+    assert np.all(inc > 0) and np.ptp(inc) < 1e-9
+    np.testing.assert_allclose(h.rate[:, 0], 50.0, rtol=1e-9)
+    # the midpoint-type scheme turns by 2 atan(ω dt / 2) per step
+    np.testing.assert_allclose(inc, 2 * np.arctan(50.0 * dt / 2), rtol=1e-9)

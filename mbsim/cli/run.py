@@ -62,6 +62,9 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
         mean = c.get("iterations", 0) / steps if steps else 0.0
         lines.append(f"steps {steps:,}; Newton iterations mean {mean:.2f}, max "
                      f"{c.get('max_iterations', 0)}; Jacobians {c.get('jacobians', 0):,}")
+        if c.get("substepped_steps"):
+            lines.append(f"{c['substepped_steps']:,} steps did not converge at dt and were "
+                         f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")
         if c.get("roundoff_steps"):
             lines.append(f"warning: {c['roundoff_steps']:,} steps stopped at the round-off "
                          f"floor before reaching tolerance {model.simulation.tolerance:g} "

@@ -49,7 +49,9 @@ C_ROUNDOFF = 4  # steps accepted at the round-off floor (tolerance below what is
 C_LAST_RES = 5  # scaled residual norm of the last Newton iterate (for failure messages)
 C_LAST_UPD = 6  # scaled update norm of the last Newton iterate
 C_JAC = 7  # Jacobian evaluations (and factorizations)
-N_COUNTERS = 8
+C_SUBSTEPPED = 8  # steps that needed sub-stepping
+C_SUBSTEPS = 9  # sub-steps taken by them in all
+N_COUNTERS = 10
 
 # A Newton iterate whose update is this many ulps of the unknowns' scale and no longer
 # shrinks by at least this factor has reached round-off: accept it and count it.
@@ -58,6 +60,8 @@ ROUNDOFF_CONTRACTION = 0.5
 # Simplified Newton: refresh the step's Jacobian when an iteration shrinks the update by
 # less than this factor (full Newton from a good predictor contracts by ~1e-6).
 JAC_REFRESH_RATE = 0.25
+# A step whose Newton iteration fails is retried with 2, 4, ... 2**MAX_HALVINGS sub-steps.
+MAX_HALVINGS = 6
 
 
 # -- element terms: each element type owns its residual rows and Jacobian blocks ----------
@@ -364,9 +368,13 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
 
 
 @njit(cache=True, error_model="numpy")
-def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, theta_prev, theta, omega):
-    """Joint angles θ (continuous, unwrapped against ``theta_prev``) and rates ω from ``z``.
+def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta_prev, omega_prev,
+                     theta, omega):
+    """Joint angles θ (continuous) and rates ω from ``z``, a step ``h`` after ``theta_prev``.
 
+    The rate is unambiguous (ω = d × u / |d|²); the angle is atan2's value shifted by the
+    multiple of 2π nearest θ_prev + h (ω_prev + ω)/2, so a joint may turn by more than π in a
+    step (a whirling start, a large dt) without losing a turn.
     Returns the largest length violation max_j | |d_j| − L_j | (m).
     """
     nb = mass.shape[0]
@@ -385,14 +393,52 @@ def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, theta_prev, the
             ux = z[2 * nb + 2 * c] / mass[c]
             uy = z[2 * nb + 2 * c + 1] / mass[c]
         d2 = dx * dx + dy * dy
-        a = math.atan2(dx, -dy)
-        # unwrap: the representative of a (mod 2π) nearest the previous angle
-        theta[j] = a + 2.0 * math.pi * math.floor((theta_prev[j] - a) / (2.0 * math.pi) + 0.5)
         omega[j] = (dx * uy - dy * ux) / d2
+        guess = theta_prev[j] + 0.5 * h * (omega_prev[j] + omega[j])
+        a = math.atan2(dx, -dy)
+        theta[j] = a + 2.0 * math.pi * math.floor((guess - a) / (2.0 * math.pi) + 0.5)
         v = abs(math.sqrt(d2) - jlength[j])
         if v > viol:
             viol = v
     return viol
+
+
+@njit(cache=True, error_model="numpy")
+def substep(zn, h, z, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol,
+            maxit, R, J, perm, y, nout, zs0):
+    """Retry a step that failed: 2, 4, … 2^MAX_HALVINGS equal sub-steps from ``zn``.
+
+    On success ``z`` holds the state at the end of the whole step. Returns
+    ``(code, iterations, jacobians, n_substeps, roundoff)``; on failure the code of the
+    last sub-step that failed.
+    """
+    nz = zn.shape[0]
+    its = 0
+    njac = 0
+    roundoff = False
+    code = NEWTON_MAXITER
+    for level in range(1, MAX_HALVINGS + 1):
+        n = 2 ** level
+        hs = h / n
+        for i in range(nz):
+            zs0[i] = zn[i]
+        ok = True
+        for _k in range(n):
+            for i in range(nz):
+                z[i] = zs0[i]
+            code, it, nj, ro = newton(z, zs0, hs, mass, gravity, jparent, jchild, janchor,
+                                      jlength, zscale, rscale, tol, maxit, R, J, perm, y, nout)
+            its += it
+            njac += nj
+            roundoff = roundoff or ro
+            if code != OK:
+                ok = False
+                break
+            for i in range(nz):
+                zs0[i] = z[i]
+        if ok:
+            return OK, its, njac, n, roundoff
+    return code, its, njac, 2 ** MAX_HALVINGS, roundoff
 
 
 # -- sections: crossings located inside the step -----------------------------------------
@@ -493,6 +539,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
     y = np.empty(nz)
     z = np.empty(nz)
     zn = np.empty(nz)
+    zs0 = np.empty(nz)
     th1 = np.empty(nj)
     w1 = np.empty(nj)
     nout = np.zeros(2)
@@ -520,11 +567,21 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
                                            jlength, zscale, rscale, tol, maxit, R, J, perm, y,
                                            nout)
         counters[C_JAC] += njac
+        if code != OK:
+            code, its2, njac2, nsub, ro2 = substep(zn, h, z, mass, gravity, jparent, jchild,
+                                                   janchor, jlength, zscale, rscale, tol,
+                                                   maxit, R, J, perm, y, nout, zs0)
+            its += its2
+            counters[C_JAC] += njac2
+            roundoff = roundoff or ro2
+            counters[C_SUBSTEPPED] += 1
+            counters[C_SUBSTEPS] += nsub
         counters[C_LAST_RES] = nout[0]
         counters[C_LAST_UPD] = nout[1]
         if code != OK:
             return code, step, ns, nc, n_hist
-        viol = joint_kinematics(z, mass, jparent, jchild, janchor, jlength, theta, th1, w1)
+        viol = joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta, omega,
+                                th1, w1)
         t0 = t_start + step * dt
         nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
                              c_sec, c_t, c_th, c_w, nc)

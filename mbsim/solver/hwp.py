@@ -136,6 +136,8 @@ class HWPMarcher(Marcher):
         self.counters.update(steps=int(c[K.C_STEPS]), iterations=int(c[K.C_ITER]),
                              max_iterations=int(c[K.C_MAXITER]), max_violation=float(c[K.C_MAXVIOL]),
                              roundoff_steps=int(c[K.C_ROUNDOFF]),
+                             substepped_steps=int(c[K.C_SUBSTEPPED]),
+                             substeps=int(c[K.C_SUBSTEPS]),
                              jacobians=int(c[K.C_JAC]))
 
     def _status(self, code: int) -> Status:
@@ -144,7 +146,8 @@ class HWPMarcher(Marcher):
         sim = self.model.simulation
         t = sim.t_start + self.step * sim.dt
         res, upd = self._counters[K.C_LAST_RES], self._counters[K.C_LAST_UPD]
-        where = f"in the step from t = {t:.6g} s (step {self.step + 1} of {self.n_total})"
+        where = (f"in the step from t = {t:.6g} s (step {self.step + 1} of {self.n_total}), "
+                 f"even split into {2 ** K.MAX_HALVINGS} sub-steps")
         if code == K.NEWTON_MAXITER:
             return Status(FAILED, "newton-maxiter",
                           f"Newton–Raphson did not converge {where}: after "
