@@ -31,6 +31,14 @@ def output(default: str):
                              f"Default: {default} in the current folder.")
 
 
+def csv(columns: str):
+    """``--csv PATH``: also write the plotted points as CSV, with the given columns."""
+    return click.option("--csv", "csv_path", type=click.Path(dir_okay=False),
+                        help=f"Also write the points as CSV, a header then one row per "
+                             f"point: {columns}; a first column 'file' with several files. "
+                             f"Default: none.")
+
+
 def check_image_path(path: str, extensions=IMAGE_EXTENSIONS, hint: str = "-o") -> str:
     """The output path, checked: a known extension and a writable folder."""
     ext = os.path.splitext(path)[1].lower()

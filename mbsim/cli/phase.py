@@ -16,9 +16,7 @@ from mbsim.cli import options
 @options.t_from
 @options.until
 @options.output("<model>-phase-<joint>.png")
-@click.option("--csv", "csv_path", type=click.Path(dir_okay=False),
-              help="Also write the curve as CSV: time (s), angle (rad, as plotted: wrapped "
-                   "or not), rate (rad/s). Default: none.")
+@options.csv("time (s), angle (rad, wrapped or not as plotted), rate (rad/s)")
 @options.size
 @options.reports_errors
 def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size):

@@ -31,9 +31,8 @@ def _spec(ctx, param, value):
 @click.option("--joint", help="The recorded joint to plot. Default: the first recorded.")
 @options.degrees
 @options.output("<model>-poincare.png")
-@click.option("--csv", "csv_path", type=click.Path(dir_okay=False),
-              help="Also write the points as CSV: time (s), then each recorded joint's "
-                   "angle (rad, continuous as stored) and rate (rad/s). Default: none.")
+@options.csv("time (s), then each recorded joint's angle (rad, continuous as stored) and "
+             "rate (rad/s)")
 @options.size
 @options.reports_errors
 def command(files, section, when, record, joint, degrees, output, csv_path, size):

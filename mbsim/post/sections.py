@@ -26,7 +26,9 @@ def wrap_angle(theta: np.ndarray) -> np.ndarray:
 def hermite(y0, y1, w0, w1, h, s):
     """Cubic Hermite through (0, y0, slope w0) and (h, y1, slope w1): value and slope at s.
 
-    All arguments broadcast; ``s`` runs from 0 to ``h``.
+    All arguments broadcast; ``s`` runs from 0 to ``h``. The NumPy twin of the compiled
+    ``mbsim.kernels.hwp._hermite`` that locates sections during a run (a test checks they
+    agree), so sections found after the fact match those of the run.
     """
     t = s / h
     t2 = t * t
