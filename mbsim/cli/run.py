@@ -53,6 +53,49 @@ def _check_settings(sim) -> list[str]:
     return problems
 
 
+def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output):
+    """The model of the run in ``path``, to continue, and what it left (a Resumable)."""
+    from mbsim.model.loader import load_model
+    from mbsim.results import layout
+    from mbsim.results.resume import Resumable
+    from mbsim.solver.hwp import step_count
+
+    if model_file is not None or output is not None:
+        raise click.UsageError("--resume continues the file in place, with the model stored in "
+                               "it: give no MODEL.yaml and no -o")
+    for name, value in (("--dt", dt), ("--tolerance", tolerance), ("--every", every)):
+        if value is not None:
+            raise click.UsageError(f"{name} cannot change on --resume: the run continues with "
+                                   "the settings stored in the file")
+    if method != "hwp":
+        raise click.UsageError("--resume continues HWP runs (the file says which method)")
+    source = Resumable(path)
+    st = source.settings
+    model = load_model(source.model_path or path, text=source.model_text)
+    model = model.with_simulation(t_start=st["t_start"], t_end=st["t_end"], dt=st["dt"],
+                                  tolerance=st["tolerance"],
+                                  max_iterations=int(st["max_iterations"]))
+    model = model.with_output(every=int(st["every"]))
+    if t_end is not None:
+        if t_end < source.t_reached:
+            source.close()
+            raise click.BadParameter(f"the run already reached t = {source.t_reached:g} s",
+                                     param_hint="--t-end")
+        n, last = step_count(st["t_start"], st["t_end"], st["dt"])
+        if source.status == layout.STATUS_COMPLETE and abs(last - st["dt"]) > 1e-9 * st["dt"]:
+            source.close()
+            raise click.BadParameter("this run ended with a shorter last step (t_end is not a "
+                                     "whole number of steps), so it cannot be extended; run "
+                                     "the model again with the new --t-end",
+                                     param_hint="--t-end")
+        model = model.with_simulation(t_end=t_end)
+    elif source.status == layout.STATUS_COMPLETE:
+        source.close()
+        raise click.UsageError(f"{path} is complete (t_end = {st['t_end']:g} s): give a later "
+                               "--t-end to extend it")
+    return model, source
+
+
 def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
     c = summary.counters
     steps = c.get("steps", 0)
@@ -84,7 +127,8 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
 
 
 @click.command(short_help="Simulate a mechanism file into an HDF5 results file.")
-@click.argument("model_file", metavar="MODEL.yaml", type=click.Path(dir_okay=False))
+@click.argument("model_file", metavar="MODEL.yaml", type=click.Path(dir_okay=False),
+                required=False)
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Results file to write. Default: <model name>.h5 in the current folder.")
 @click.option("--t-end", type=float, help="End time (s). Default: simulation.t_end.")
@@ -103,8 +147,11 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
               show_default=True, help="scipy integrator of --method reference.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary.")
 @click.option("--force", is_flag=True, help="Overwrite an existing results file.")
+@click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="RESULTS.h5",
+              help="Continue an interrupted or killed run in RESULTS.h5 to its t_end (or a new "
+                   "--t-end), with the model and settings stored in the file.")
 def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integrator, quiet,
-            force):
+            force, resume_file):
     """Simulate MODEL.yaml and write every stored step to an HDF5 results file.
 
     \b
@@ -113,6 +160,8 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
       mbsim run models/double_pendulum.yaml -o dp.h5 --t-end 50 --dt 0.005
       mbsim run models/double_pendulum_chaotic.yaml --every 100 --t-end 50000
       mbsim run models/double_pendulum.yaml --method reference --rtol 1e-12 -o ode.h5
+      mbsim run --resume dp.h5                 # continue an interrupted or killed run
+      mbsim run --resume dp.h5 --t-end 1000    # ... or extend a finished one
 
     The file holds time series of every body and joint, the energy, the solver's counters
     and the Poincaré sections of the model (located inside the steps, so they are exact
@@ -122,22 +171,31 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
 
+    source = None
     try:
-        model = load_model(model_file)
+        if resume_file is not None:
+            model, source = _resumed_model(resume_file, model_file, t_end, dt, tolerance,
+                                           every, method, output)
+            out = resume_file
+        else:
+            if model_file is None:
+                raise click.UsageError("give a MODEL.yaml to run, or --resume RESULTS.h5")
+            model = load_model(model_file)
+            out = output or f"{model.name}.h5"
     except MbsimError as exc:
         raise click.ClickException(exc.format()) from None
-    changes = {k: v for k, v in dict(t_end=t_end, dt=dt, tolerance=tolerance).items()
-               if v is not None}
-    if changes:
-        model = model.with_simulation(**changes)
-    if every is not None:
-        model = model.with_output(every=every)
-    for problem in _check_settings(model.simulation):
-        raise click.BadParameter(problem, param_hint="--t-end/--dt")
-    out = output or f"{model.name}.h5"
-    if os.path.exists(out) and not force:
-        raise click.ClickException(f"{out} exists: choose another -o or pass --force to "
-                                   "overwrite it")
+    if source is None:
+        changes = {k: v for k, v in dict(t_end=t_end, dt=dt, tolerance=tolerance).items()
+                   if v is not None}
+        if changes:
+            model = model.with_simulation(**changes)
+        if every is not None:
+            model = model.with_output(every=every)
+        for problem in _check_settings(model.simulation):
+            raise click.BadParameter(problem, param_hint="--t-end/--dt")
+        if os.path.exists(out) and not force:
+            raise click.ClickException(f"{out} exists: choose another -o or pass --force to "
+                                       "overwrite it")
     out_dir = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(out_dir) or not os.access(out_dir, os.W_OK):
         raise click.ClickException(f"{out}: cannot write in {out_dir} (no such folder or no "
@@ -145,10 +203,18 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
 
     from mbsim.results import layout
     from mbsim.results.writer import ResultsWriter
-    from mbsim.solver.driver import INTERRUPTED, simulate
+    from mbsim.solver.driver import INTERRUPTED, checkpoint, make_marcher, simulate
 
     options = {"rtol": rtol, "integrator": integrator} if method == "reference" else {}
     settings = {"rtol": rtol, "integrator": integrator} if method == "reference" else {}
+    try:
+        marcher = make_marcher(model, method, **options)
+    except MbsimError as exc:
+        raise click.ClickException(exc.format()) from None
+    template = checkpoint(marcher, 0, 0.0, 0.0)
+    # a resumed run writes a new file beside the old one and replaces it at the end, so
+    # the old file stays whole until the new one is
+    target = out + ".resuming" if source is not None else out
     sim = model.simulation
     progress = _Progress(sim.t_start, sim.t_end, sim.dt,
                          enabled=not quiet and sys.stderr.isatty())
@@ -159,9 +225,11 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
 
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with ResultsWriter(out, model, method=method, settings=settings) as writer:
-            summary = simulate(model, writer, method=method, progress=progress,
-                               should_stop=lambda: stop["signal"] is not None, **options)
+        with ResultsWriter(target, model, method=method, settings=settings,
+                           checkpoint=template, copy_from=source) as writer:
+            summary = simulate(model, writer, marcher=marcher, progress=progress,
+                               should_stop=lambda: stop["signal"] is not None,
+                               resume=None if source is None else source.checkpoint)
             st = summary.status
             if st.state == "finished":
                 status, message = layout.STATUS_COMPLETE, "run complete"
@@ -175,6 +243,10 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
         for s, handler in previous.items():
             signal.signal(s, handler)
         progress.close()
+        if source is not None:
+            source.close()
+            if os.path.exists(target):
+                os.replace(target, out)
     if not quiet:
         for line in _summary_lines(summary, model, out, writer.section_counts):
             click.echo(line)
@@ -183,5 +255,5 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
                                    f"results up to t = {summary.t_reached:.6g} s are in {out}.")
     if status == layout.STATUS_INTERRUPTED:
         click.echo(f"interrupted at t = {summary.t_reached:.6g} s; the results so far are in "
-                   f"{out}", err=True)
+                   f"{out}; continue with: mbsim run --resume {out}", err=True)
         sys.exit(130 if stop["signal"] == signal.SIGINT else 143)

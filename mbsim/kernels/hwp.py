@@ -516,7 +516,7 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
 
 # -- the marching loop -------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
-def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every,
+def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end, every,
           mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol, maxit,
           sec_joint, sec_angle, sec_dir,
           out_t, out_z, out_th, out_w, out_it, out_viol,
@@ -608,7 +608,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, every
         if roundoff:
             counters[C_ROUNDOFF] += 1
         if step % every == 0 or step == n_total:
-            out_t[ns] = t_start + step * dt if step < n_total else t_start + (step - 1) * dt + h
+            out_t[ns] = t_start + step * dt if step < n_total else t_end
             for i in range(nz):
                 out_z[ns, i] = z[i]
             for q in range(nj):

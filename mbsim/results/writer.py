@@ -3,6 +3,15 @@
 The layout is defined in :mod:`mbsim.results.layout`. The file is marked
 ``@status = running`` from the start and flushed after every chunk, so a run that fails or
 is interrupted leaves a readable file that says so.
+
+Killed runs: every object is created up front, then the file switches to HDF5's SWMR
+(single-writer, multiple-reader) mode, in which each flush leaves the file consistent on
+disk. A process killed with SIGKILL leaves a file that opens (``h5py.File(path, "r",
+swmr=True)``; mbsim's reader does this by itself) and holds every sample up to the last
+flush — one chunk, about 0.1 s of wall time. With each chunk the marcher's state is written
+to ``/checkpoint`` (two alternating slots, so one is always complete), which is what
+``mbsim run --resume`` continues from. At the end the file is reopened normally to record
+the status and the summary.
 """
 from __future__ import annotations
 
@@ -28,12 +37,19 @@ class ResultsWriter:
     """Write one run. Use as a context manager; call :meth:`append` per chunk, then
     :meth:`finish`. Leaving the context without ``finish`` marks the file ``failed``."""
 
-    def __init__(self, path: str, model: Model, *, method: str, settings: Optional[dict] = None):
+    def __init__(self, path: str, model: Model, *, method: str, settings: Optional[dict] = None,
+                 checkpoint: Optional[dict] = None, copy_from=None):
+        """``checkpoint``: a template checkpoint (shapes of its arrays) or None when the
+        method cannot resume; ``copy_from``: a :class:`mbsim.results.resume.Resumable`
+        whose samples (up to its checkpoint) start this file."""
         self.path = str(path)
         self.model = model
         self.method = method
         self.settings = dict(settings or {})
+        self.checkpoint_template = checkpoint
+        self.copy_from = copy_from
         self._file: Optional[h5py.File] = None
+        self._chunks = 0
         self.n = 0
         self.section_counts = {s.name: 0 for s in model.sections}
 
@@ -100,7 +116,33 @@ class ResultsWriter:
                     sec[(jn, k)] = self._dataset(f, f"sections/{s.name}/{jn}/{k}", (), u,
                                                  n.format(name=jn))
             self._sections.append(sec)
+        if self.checkpoint_template is not None:
+            g = f.create_group("checkpoint")
+            g.attrs["description"] = ("marching state after the samples written so far, in "
+                                      "two alternating slots; read by mbsim run --resume")
+            for key, value in self.checkpoint_template.items():
+                shape = (2,) + np.shape(value)
+                g.create_dataset(key, shape=shape, dtype=np.asarray(value).dtype,
+                                 fillvalue=-1, chunks=shape)
+            g.create_dataset("sections", shape=(2, len(m.sections)), dtype=np.int64,
+                             fillvalue=-1, chunks=(2, max(1, len(m.sections))))
+        if self.copy_from is not None:
+            self._copy(self.copy_from)
         f.flush()
+        f.swmr_mode = True
+
+    def _copy(self, source) -> None:
+        """Start with the samples and crossings of an earlier file, up to its checkpoint."""
+        f = self._file
+        for path, values in source.series():
+            self._extend(f[path], values)
+        for s, sec in enumerate(self._sections):
+            name = self.model.sections[s].name
+            for key, ds in sec.items():
+                sub = "time" if key == "time" else f"{key[0]}/{key[1]}"
+                self._extend(ds, source.section_values(name, sub))
+            self.section_counts[name] = source.section_counts[name]
+        self.n = source.samples
 
     def _dataset(self, f, path, tail, units, long_name, dtype=np.float64):
         ds = f.create_dataset(path, shape=(0,) + tail, maxshape=(None,) + tail, dtype=dtype,
@@ -116,8 +158,10 @@ class ResultsWriter:
         ds.resize(n0 + values.shape[0], axis=0)
         ds[n0:] = values
 
-    def append(self, chunk: Chunk, energy: tuple, crossings: Crossings) -> None:
-        """Append a chunk of samples, their (kinetic, potential, total) energy, and crossings."""
+    def append(self, chunk: Chunk, energy: tuple, crossings: Crossings,
+               checkpoint: Optional[dict] = None) -> None:
+        """Append a chunk of samples, their (kinetic, potential, total) energy, crossings,
+        and the checkpoint after them; then flush."""
         if len(chunk):
             self._extend(self._time, chunk.time)
             for b, group in enumerate(self._body):
@@ -144,10 +188,19 @@ class ResultsWriter:
                     self._extend(sec[(jn, "angle")], crossings.angle[rows, jidx[jn]])
                     self._extend(sec[(jn, "rate")], crossings.rate[rows, jidx[jn]])
                 self.section_counts[self.model.sections[s].name] += int(rows.sum())
+        if checkpoint is not None and "checkpoint" in self._file:
+            g = self._file["checkpoint"]
+            slot = self._chunks % 2
+            for key, value in checkpoint.items():
+                g[key][slot] = value
+            g["sections"][slot] = [self.section_counts[s.name] for s in self.model.sections]
+        self._chunks += 1
         self._file.flush()
 
     def finish(self, status: str, message: str, summary: dict) -> None:
-        f = self._file
+        """Close the SWMR file, reopen it normally and record the status and summary."""
+        self.close()
+        f = self._file = h5py.File(self.path, "a", libver="latest")
         f.attrs["status"] = status
         f.attrs["message"] = message
         f.attrs["finished"] = _now()

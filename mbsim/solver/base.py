@@ -20,6 +20,9 @@ Rules every marcher obeys (after scipy.integrate's OdeSolver contract):
    ``max_iterations``, ``max_violation`` (m) and whatever else the method measures.
 5. ``prepare()`` does any one-off work before the first step (loading or compiling
    kernels), so that the driver can time it apart from the run.
+6. ``checkpoint()`` returns the marching state between chunks as ``(floats, ints)`` (two
+   vectors of fixed size for the model) or None if the method cannot resume;
+   ``restore(floats, ints)`` continues from it exactly.
 """
 from __future__ import annotations
 
@@ -97,6 +100,13 @@ class Marcher:
 
     def prepare(self) -> None:
         """One-off work before the first step (default: none)."""
+
+    def checkpoint(self):
+        """The state to resume from, or None when the method cannot resume (default)."""
+        return None
+
+    def restore(self, floats, ints) -> None:  # pragma: no cover - interface
+        raise NotImplementedError(f"method {self.method!r} cannot resume")
 
     def initial_sample(self) -> Chunk:  # pragma: no cover - interface
         raise NotImplementedError

@@ -70,17 +70,30 @@ def chunk_samples(every: int) -> int:
     return max(1, min(CHUNK_MAX_SAMPLES, CHUNK_STEPS // max(every, 1)))
 
 
+def checkpoint(marcher: Marcher, samples: int, worst: float, t_reached: float):
+    """The state to resume from after the samples written so far (None if unsupported)."""
+    state = marcher.checkpoint()
+    if state is None:
+        return None
+    floats, ints = state
+    return {"floats": floats, "ints": ints,
+            "driver": np.array([samples, worst, t_reached], dtype=np.float64)}
+
+
 def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[Marcher] = None,
              progress: Optional[Callable[[float], None]] = None,
-             should_stop: Optional[Callable[[], bool]] = None, **options) -> RunSummary:
+             should_stop: Optional[Callable[[], bool]] = None, resume: Optional[dict] = None,
+             **options) -> RunSummary:
     """Run ``model`` from t_start to t_end (or until failure or ``should_stop()``).
 
     Parameters
     ----------
-    sink : object with ``append(chunk, energy, crossings)``, optional
+    sink : object with ``append(chunk, energy, crossings, checkpoint)``, optional
     progress : called with the simulated time reached after every chunk
     should_stop : polled after every chunk; when it returns True the run stops there with
         status ``interrupted``
+    resume : a checkpoint (as passed to the sink) to continue from instead of t_start; the
+        sink already holds the samples up to it
     options : passed to the marcher (reference: ``rtol``, ``atol``, ``integrator``)
     """
     graph = build(model)
@@ -92,11 +105,17 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
     first = marcher.initial_sample()
     e0 = _energy(graph, first.position, first.velocity)
     e_ref = abs(float(e0[2][0]))
-    worst = 0.0
-    samples = len(first)
-    if sink is not None:
-        sink.append(first, e0, Crossings.empty(len(model.joints)))
-    t_reached = float(first.time[-1])
+    if resume is None:
+        worst = 0.0
+        samples = len(first)
+        t_reached = float(first.time[-1])
+        if sink is not None:
+            sink.append(first, e0, Crossings.empty(len(model.joints)),
+                        checkpoint(marcher, samples, worst, t_reached))
+    else:
+        marcher.restore(resume["floats"], resume["ints"])
+        samples, worst, t_reached = resume["driver"]
+        samples = int(samples)
     n = chunk_samples(model.output.every)
     while True:
         chunk, crossings, status = marcher.advance(n)
@@ -106,7 +125,7 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
             t_reached = float(chunk.time[-1])
             samples += len(chunk)
         if sink is not None:
-            sink.append(chunk, en, crossings)
+            sink.append(chunk, en, crossings, checkpoint(marcher, samples, worst, t_reached))
         if progress is not None:
             progress(t_reached)
         if status.done:

@@ -29,7 +29,10 @@ def step_count(t_start: float, t_end: float, dt: float) -> tuple[int, float]:
     """
     span = t_end - t_start
     n = max(1, math.ceil(span / dt - 1e-9))
-    return n, span - (n - 1) * dt
+    last = span - (n - 1) * dt
+    # a last step equal to dt up to rounding is dt, so that t_end on the grid gives equal
+    # steps (and a run extended later continues exactly as one that never stopped)
+    return n, dt if abs(last - dt) <= 1e-9 * dt else last
 
 
 class HWPMarcher(Marcher):
@@ -55,6 +58,31 @@ class HWPMarcher(Marcher):
         self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
         self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
         self._counters = np.zeros(K.N_COUNTERS)
+
+    # -- checkpoints (resume) -------------------------------------------------------------
+    def checkpoint(self) -> tuple[np.ndarray, np.ndarray]:
+        """The whole marching state as (float64 vector, int64 vector), fixed sizes per model.
+
+        Restoring it with :meth:`restore` continues bit for bit as if never stopped: the
+        predictor history, joint angles and rates, step index and counters.
+        """
+        floats = np.concatenate([self.hist.ravel(), self.theta, self.omega, self._counters])
+        return floats, np.array([self.step, self.n_hist], dtype=np.int64)
+
+    def restore(self, floats: np.ndarray, ints: np.ndarray) -> None:
+        nh, nj = self.hist.size, self.theta.size
+        floats = np.asarray(floats, dtype=np.float64)
+        if floats.size != nh + 2 * nj + K.N_COUNTERS or len(ints) != 2:
+            raise ValueError("checkpoint does not match this model")
+        self.hist[:] = floats[:nh].reshape(self.hist.shape)
+        self.theta[:] = floats[nh:nh + nj]
+        self.omega[:] = floats[nh + nj:nh + 2 * nj]
+        self._counters[:] = floats[nh + 2 * nj:]
+        self.step, self.n_hist = int(ints[0]), int(ints[1])
+        if self.step > self.n_total:
+            raise ValueError(f"checkpoint at step {self.step} is past the run's "
+                             f"{self.n_total} steps")
+        self._publish_counters()
 
     def prepare(self) -> None:
         """Load (or, the first time ever, compile) the kernels for this model's array types.
@@ -98,7 +126,7 @@ class HWPMarcher(Marcher):
         while True:
             code, self.step, got, nc, self.n_hist = K.march(
                 self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
-                sim.dt, self.dt_last, sim.t_start, self.model.output.every,
+                sim.dt, self.dt_last, sim.t_start, sim.t_end, self.model.output.every,
                 g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength,
                 g.zscale, g.rscale, sim.tolerance, sim.max_iterations,
                 self.sec_joint, self.sec_angle, self.sec_dir,
