@@ -9,6 +9,46 @@ import time
 import click
 
 METHODS = ("hwp", "reference")
+DEFAULT_MAX_SIZE = "4GB"
+_SIZE_UNITS = {"": 1, "B": 1, "KB": 1e3, "MB": 1e6, "GB": 1e9, "TB": 1e12,
+               "KIB": 2 ** 10, "MIB": 2 ** 20, "GIB": 2 ** 30, "TIB": 2 ** 40}
+
+
+def _parse_size(ctx, param, value: str) -> float:
+    import re
+
+    m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][-+]?[0-9]+)?)\s*([A-Za-z]*)\s*", value or "")
+    unit = m.group(2).upper() if m else None
+    if unit is not None and unit.endswith("I"):
+        unit += "B"
+    if unit in ("K", "M", "G", "T"):
+        unit += "B"
+    if not m or unit not in _SIZE_UNITS or float(m.group(1)) <= 0:
+        raise click.BadParameter(f"{value!r} is not a size: use e.g. 500MB, 4GB, 2GiB",
+                                 ctx=ctx, param=param)
+    return float(m.group(1)) * _SIZE_UNITS[unit]
+
+
+def _human(nbytes: float) -> str:
+    for unit, f in (("TB", 1e12), ("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if nbytes >= f:
+            return f"{nbytes / f:.3g} {unit}"
+    return f"{nbytes:.0f} B"
+
+
+FILE_OVERHEAD = 2e6  # bytes: metadata and the first HDF5 chunk of every dataset
+
+
+def estimated_size(model) -> tuple[float, int, float]:
+    """An upper estimate of the results file of ``model``: (bytes, samples, bytes/sample)."""
+    from mbsim.solver.hwp import step_count
+
+    sim = model.simulation
+    steps, _ = step_count(sim.t_start, sim.t_end, sim.dt)
+    samples = steps // model.output.every + 2
+    # time, 4 per body (position, velocity), 4 per joint, 3 energies, 2 solver counters
+    per_sample = 1.1 * 8 * (1 + 4 * len(model.bodies) + 4 * len(model.joints) + 3 + 2)
+    return FILE_OVERHEAD + samples * per_sample, samples, per_sample
 INTEGRATORS = ("DOP853", "RK45", "Radau", "LSODA")
 
 
@@ -51,6 +91,25 @@ def _check_settings(sim) -> list[str]:
         problems.append(f"dt ({sim.dt:g} s) is longer than the run "
                         f"({sim.t_end - sim.t_start:g} s): lower --dt or raise --t-end")
     return problems
+
+
+def _guard_size(model, out_dir: str, max_size: float) -> None:
+    """Refuse a run whose results would not fit under --max-size or on the disk."""
+    import shutil
+
+    size, samples, per_sample = estimated_size(model)
+    free = shutil.disk_usage(out_dir).free
+    limit, what = (max_size, f"--max-size {_human(max_size)}") if max_size <= free else \
+        (free, f"the free disk space ({_human(free)})")
+    if size <= limit:
+        return
+    room = (0.9 * limit - FILE_OVERHEAD) / per_sample  # samples that would fit
+    fewer = (f"store fewer samples with --every {model.output.every * int(-(-samples // room))}"
+             f" (output.every in the file; Poincaré sections stay exact), "
+             if room >= 2 else "")
+    raise click.ClickException(
+        f"the results file would take about {_human(size)} ({samples:,} samples), more than "
+        f"{what}: {fewer}shorten --t-end, or raise --max-size")
 
 
 def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output):
@@ -147,11 +206,14 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
               show_default=True, help="scipy integrator of --method reference.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary.")
 @click.option("--force", is_flag=True, help="Overwrite an existing results file.")
+@click.option("--max-size", default=DEFAULT_MAX_SIZE, show_default=True, callback=_parse_size,
+              help="Refuse to start a run whose results file would be larger than this "
+                   "(e.g. 500MB, 20GB), or larger than the free disk space.")
 @click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="RESULTS.h5",
               help="Continue an interrupted or killed run in RESULTS.h5 to its t_end (or a new "
                    "--t-end), with the model and settings stored in the file.")
 def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integrator, quiet,
-            force, resume_file):
+            force, max_size, resume_file):
     """Simulate MODEL.yaml and write every stored step to an HDF5 results file.
 
     \b
@@ -200,6 +262,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     if not os.path.isdir(out_dir) or not os.access(out_dir, os.W_OK):
         raise click.ClickException(f"{out}: cannot write in {out_dir} (no such folder or no "
                                    "permission): choose another -o")
+    _guard_size(model, out_dir, max_size)
 
     from mbsim.results import layout
     from mbsim.results.writer import ResultsWriter
