@@ -21,6 +21,7 @@ COMMANDS = (
     ("compare", "compare"),
     ("plot", "plot"),
     ("animate", "animate"),
+    ("study", "study"),
 )
 
 
