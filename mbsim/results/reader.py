@@ -27,6 +27,9 @@ from mbsim.errors import MbsimError, Problem
 from mbsim.results import layout as L
 
 
+TIME_SERIES_GROUPS = ("bodies", "joints", "energy", "solver")  # first axis: the samples
+
+
 def _text(value) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
@@ -118,7 +121,11 @@ class Results:
         if "time" not in self._f:
             raise self._problem("no /time dataset: the file is incomplete",
                                 "run the model again")
-        return min(self._f[p].shape[0] for p in self._series_paths())
+        paths = self._series_paths()
+        n = min(self._f[p].shape[0] for p in paths)
+        for p in paths:  # read the last row of each: a truncated file fails here, not later
+            self._f[p][max(n - 1, 0): n]
+        return n
 
     @property
     def complete(self) -> bool:
@@ -205,10 +212,11 @@ class Results:
         out: list[str] = []
 
         def visit(path, obj):
-            if (isinstance(obj, h5py.Dataset) and not path.startswith("sections/")
-                    and path != "time" and obj.ndim >= 1):
-                out.append(path)
-        self._f.visititems(visit)
+            if isinstance(obj, h5py.Dataset) and obj.ndim >= 1:
+                out.append(f"{group}/{path}")
+        for group in TIME_SERIES_GROUPS:
+            if group in self._f:
+                self._f[group].visititems(visit)
         return out
 
     def series(self, dotted: str) -> tuple[np.ndarray, str, str]:
@@ -229,6 +237,17 @@ class Results:
         ds = self._f[match[0]]
         return (ds[: self.n], _text(ds.attrs.get("units", "")),
                 _text(ds.attrs.get("long_name", match[0])))
+
+
+def _open(file: str) -> h5py.File:
+    """Open read-only; a file a writer left marked open (killed in SWMR mode) opens as an
+    SWMR reader. Only then: SWMR reading of a truncated file retries for minutes."""
+    try:
+        return h5py.File(file, "r")
+    except OSError as exc:
+        if "already open for write" not in str(exc):
+            raise
+        return h5py.File(file, "r", swmr=True)
 
 
 def open_results(path: str | os.PathLike) -> Results:
@@ -262,7 +281,7 @@ def open_results(path: str | os.PathLike) -> Results:
     if not is_hdf5:
         raise fail("not an HDF5 file", "give the .h5 file written by `mbsim run`")
     try:
-        f = h5py.File(file, "r")
+        f = _open(file)
     except OSError as exc:
         raise fail(f"HDF5 file is truncated or damaged ({exc})",
                    "run the model again to rewrite it") from None
@@ -280,6 +299,7 @@ def open_results(path: str | os.PathLike) -> Results:
     except MbsimError:
         f.close()
         raise
-    except (OSError, KeyError, ValueError) as exc:
+    except (OSError, KeyError, ValueError, RuntimeError) as exc:  # what h5py raises on damage
         f.close()
-        raise fail(f"results file is damaged ({exc})", "run the model again") from None
+        raise fail(f"HDF5 file is truncated or damaged ({exc})",
+                   "run the model again to rewrite it") from None
