@@ -1,0 +1,230 @@
+"""``mbsim study``: convergence and work–precision of a model over many settings."""
+from __future__ import annotations
+
+import csv
+import math
+import os
+
+import click
+
+from mbsim.cli import options
+
+METHODS = ("hwp", "reference")
+DEFAULT_RTOLS = "1e-4,1e-6,1e-8,1e-10"
+REFERENCES = ("auto", "ode", "richardson")
+
+
+def _floats(ctx, param, value):
+    """A comma-separated list of positive floats (None when the option is not given)."""
+    if value is None:
+        return None
+    out = []
+    for item in value.split(","):
+        item = item.strip()
+        try:
+            x = float(item)
+        except ValueError:
+            raise click.BadParameter(f"{item!r} is not a number: give comma-separated "
+                                     "positive numbers, e.g. 0.02,0.01,0.005",
+                                     ctx=ctx, param=param) from None
+        if not (x > 0 and math.isfinite(x)):
+            raise click.BadParameter(f"{item} must be a positive number", ctx=ctx, param=param)
+        out.append(x)
+    if len(set(out)) != len(out):
+        raise click.BadParameter(f"{value!r} lists a value twice", ctx=ctx, param=param)
+    return out
+
+
+def _methods(ctx, param, value):
+    names = [v.strip() for v in value.split(",") if v.strip()]
+    bad = [n for n in names if n not in METHODS]
+    if bad or not names:
+        raise click.BadParameter(f"{value!r}: use hwp, reference or hwp,reference",
+                                 ctx=ctx, param=param)
+    return tuple(dict.fromkeys(names))
+
+
+def _g(x: float, digits: int = 3) -> str:
+    return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}g}"
+
+
+TABLE = (("method", 9, "<"), ("dt (s)", 7, ">"), ("tol/rtol", 8, ">"), ("wall (s)", 9, ">"),
+         ("steps", 7, ">"), ("it/step", 7, ">"), ("RMS err (m)", 11, ">"),
+         ("max err (m)", 11, ">"), ("ΔE/E0", 9, ">"), ("violation (m)", 13, ">"))
+
+
+def table_lines(study) -> list[str]:
+    """The printed table: one row per run, then the reference and the observed order."""
+    def row(cells):
+        return "  ".join(f"{c:{a}{w}}" for c, (_, w, a) in zip(cells, TABLE))
+
+    lines = [row([h for h, _, _ in TABLE])]
+    notes = []
+    for r in study.runs:
+        s = r.setting
+        hwp = s.method == "hwp"
+        lines.append(row([
+            s.method, f"{s.dt:g}" if hwp else "—", f"{s.tolerance:g}", _g(r.wall_time),
+            f"{r.steps:,}", f"{r.iterations_per_step:.2f}" if hwp else "—",
+            _g(r.rms_error), _g(r.max_error), _g(r.energy_change, 2),
+            _g(r.max_violation, 2) if hwp else "0 (exact)"]))
+        if not r.ok:
+            notes.append(f"{s.label()}: {r.status}")
+        if r.substepped_steps:
+            notes.append(f"{s.label()}: {r.substepped_steps:,} steps retried in sub-steps")
+        if r.roundoff_steps:
+            notes.append(f"{s.label()}: warning: {r.roundoff_steps:,} steps stopped at the "
+                         f"round-off floor before tolerance {s.tolerance:g}")
+    lines += notes
+    lines.append(f"reference: {study.reference.description}")
+    o = study.order
+    if o is None:
+        lines.append("observed order: needs HWP errors at two dts at least")
+    else:
+        pairs = ", ".join(f"{a:g}→{b:g}: {p:.3f}" for a, b, p in o.pairwise)
+        lines.append(f"observed order (HWP, tol {o.tolerance:g}): {o.slope:.3f} "
+                     f"(least-squares slope of log RMS error against log dt); pairwise {pairs}")
+    return lines
+
+
+def write_csv(study, path: str) -> None:
+    """One header row, then one row per run (columns in the command's help)."""
+    body_cols = [f"rms_error_{b}_m" for b in study.bodies]
+    header = (["method", "dt_s", "tolerance", "rtol", "status", "wall_s", "steps",
+               "iterations_per_step", "rms_error_m", "max_error_m"] + body_cols
+              + ["energy_change", "max_violation_m", "substepped_steps", "roundoff_steps",
+                 "reference"])
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(header)
+        for r in study.runs:
+            s = r.setting
+            hwp = s.method == "hwp"
+            per_body = list(r.body_rms_error) or [math.nan] * len(study.bodies)
+            w.writerow([s.method, repr(s.dt) if hwp else "", repr(s.tolerance) if hwp else "",
+                        "" if hwp else repr(s.tolerance), r.status, f"{r.wall_time:.6g}",
+                        r.steps, f"{r.iterations_per_step:.4f}", f"{r.rms_error:.6e}",
+                        f"{r.max_error:.6e}"] + [f"{e:.6e}" for e in per_body]
+                       + [f"{r.energy_change:.3e}", f"{r.max_violation:.3e}",
+                          r.substepped_steps, r.roundoff_steps,
+                          f"{study.reference.kind}: {study.reference.description}"])
+
+
+@click.command(short_help="Convergence and work–precision of a model over many settings.")
+@click.argument("model_file", metavar="MODEL.yaml", type=click.Path(dir_okay=False))
+@click.option("--dt", "dts", callback=_floats, metavar="DT[,DT...]",
+              help="HWP time steps (s), comma-separated. Default: simulation.dt.")
+@click.option("--tolerance", "tolerances", callback=_floats, metavar="TOL[,TOL...]",
+              help="HWP Newton tolerances, comma-separated; every dt runs at every "
+                   "tolerance. Default: simulation.tolerance.")
+@click.option("--t-end", type=float, help="End time (s). Default: simulation.t_end.")
+@click.option("--method", "methods", default="hwp", show_default=True, callback=_methods,
+              metavar="hwp|reference|hwp,reference",
+              help="Which solvers to study: hwp, the reference ODE, or both on one diagram.")
+@click.option("--rtol", "rtols", callback=_floats, metavar="RTOL[,RTOL...]",
+              help=f"rtols of the reference ODE (DOP853, atol 1e-2 rtol), with --method "
+                   f"reference or hwp,reference only. Default: {DEFAULT_RTOLS}.")
+@click.option("--reference", type=click.Choice(REFERENCES), default="auto", show_default=True,
+              help="What errors are measured against. auto: the ODE at rtol 1e-13 where the "
+                   "topology is an open tree, else a Richardson estimate from the two finest "
+                   "HWP runs. ode / richardson: force one.")
+@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Time each run as the best of this many (runs over 2 s: once).")
+@click.option("-o", "--output", type=click.Path(dir_okay=False),
+              help="Also write the table as CSV: a header row, then one row per run. "
+                   "Default: none.")
+@click.option("--plot", type=click.Path(dir_okay=False),
+              help="Draw the work–precision diagram and error against dt (PNG, SVG or "
+                   "PDF by the extension). Default: none.")
+@options.size
+@click.option("-q", "--quiet", is_flag=True, help="No progress lines on stderr.")
+def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repeats, output,
+            plot, size, quiet):
+    """Run MODEL.yaml at every setting and measure each run against a reference.
+
+    \b
+    Examples:
+      mbsim study models/double_pendulum.yaml --t-end 4.86 --dt 0.04,0.02,0.01,0.005
+      mbsim study models/double_pendulum.yaml --dt 0.02,0.01 --tolerance 1e-6,1e-10 -o s.csv
+      mbsim study models/double_pendulum.yaml --t-end 4.86 --dt 0.04,0.02,0.01,0.005,0.0025 \\
+          --method hwp,reference --rtol 1e-4,1e-6,1e-8,1e-10 --plot study.png --size slide
+
+    Settings are every --dt with every --tolerance (HWP), then the reference ODE at every
+    --rtol, its samples spaced by the finest dt. Per run it reports the wall time (kernel
+    loading excluded, no results file written), steps, Newton iterations per step, the RMS
+    (over time and bodies) and max position error against the reference at common sample
+    times, the fractional energy change max |E − E0|/|E0| and the largest constraint
+    violation; then the reference used and the observed order of convergence (least-squares
+    slope of log RMS error against log dt over the HWP runs at the tightest tolerance, and
+    between neighbouring dts).
+
+    The CSV columns: method, dt_s, tolerance, rtol, status, wall_s, steps,
+    iterations_per_step, rms_error_m, max_error_m, rms_error_<body>_m per body,
+    energy_change, max_violation_m, substepped_steps, roundoff_steps, reference.
+    """
+    from mbsim.errors import MbsimError
+    from mbsim.model.loader import load_model
+
+    if rtols is not None and "reference" not in methods:
+        raise click.BadParameter("--rtol sets the reference ODE's tolerances: add "
+                                 "--method reference (or hwp,reference)", param_hint="--rtol")
+    if "hwp" not in methods and (dts and len(dts) > 1 or tolerances):
+        raise click.BadParameter("--dt lists and --tolerance are HWP settings: add "
+                                 "--method hwp,reference", param_hint="--method")
+    if plot is not None:
+        options.check_image_path(plot, hint="--plot")
+    if output is not None:
+        folder = os.path.dirname(os.path.abspath(output))
+        if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+            raise click.BadParameter(f"cannot write in {folder} (no such folder or no "
+                                     "permission)", param_hint="-o")
+    try:
+        model = load_model(model_file)
+    except MbsimError as exc:
+        raise click.ClickException(exc.format()) from None
+    if t_end is not None:
+        model = model.with_simulation(t_end=t_end)
+    sim = model.simulation
+    span = sim.t_end - sim.t_start
+    if not span > 0:
+        raise click.BadParameter(f"t_end ({sim.t_end:g} s) must be after t_start "
+                                 f"({sim.t_start:g} s)", param_hint="--t-end")
+    for dt in dts or [sim.dt]:
+        if dt > span:
+            raise click.BadParameter(f"dt {dt:g} s is longer than the run ({span:g} s): "
+                                     "lower --dt or raise --t-end", param_hint="--dt")
+
+    from mbsim.solver.study import run_study, settings_grid
+
+    if "reference" in methods and rtols is None:
+        rtols = [float(x) for x in DEFAULT_RTOLS.split(",")]
+    settings = settings_grid(model, dts, tolerances, rtols or (), hwp="hwp" in methods)
+
+    def on_run(i, n, label):
+        if not quiet:
+            click.echo(f"[{i}/{n}] {label} …", nl=False, err=True)
+
+    def on_done(_result, wall):
+        if not quiet:
+            click.echo(f" {wall:.3g} s", err=True)
+
+    try:
+        study = run_study(model, settings, reference=reference, repeats=repeats,
+                          on_run=on_run, on_done=on_done)
+    except MbsimError as exc:
+        if not quiet:
+            click.echo("", err=True)
+        raise click.ClickException(
+            f"{exc.format()}\nthe reference ODE needs an open tree: use --method hwp and "
+            "--reference auto (or richardson)") from None
+    click.echo(f"{model.name}: {sim.t_start:g} … {sim.t_end:g} s, {len(study.runs)} runs")
+    for line in table_lines(study):
+        click.echo(line)
+    if output is not None:
+        write_csv(study, output)
+        click.echo(f"wrote {output}")
+    if plot is not None:
+        from mbsim.post.study_figures import study_figure
+
+        study_figure(study, plot, size)
+        click.echo(f"wrote {plot}")

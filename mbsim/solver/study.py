@@ -1,0 +1,428 @@
+"""Convergence and work–precision studies: run one model at many settings and measure each.
+
+A *study* runs a model at every setting asked for (HWP at each time step and Newton tolerance,
+optionally the reference ODE at each rtol), then measures every run against one reference:
+
+* **The reference.** The minimum-coordinate ODE (:class:`~mbsim.solver.reference.ReferenceMarcher`,
+  DOP853 at rtol 1e-13) wherever the model is an open tree, sampled on a grid that holds every
+  run's sample times (one reference run per grid when the time steps are not all whole
+  multiples of one). Where :func:`~mbsim.solver.reference.tree_arrays` refuses the topology,
+  the finest two HWP runs at the tightest tolerance give a Richardson estimate
+  ``x_ref ≈ x_h + (x_h − x_2h) / (2^p − 1)`` with the scheme's order p = 2, on the coarser
+  run's sample times; if the two finest steps are not in ratio 2, the finest run itself is the
+  reference, and the report says so.
+* **Errors.** At every common sample time, |Δr| of every body; the RMS over time and bodies
+  (and per body), and the maximum.
+* **Work.** Wall time of :func:`~mbsim.solver.driver.simulate` with an in-memory sink and no
+  results file, kernel loading excluded (``RunSummary.wall_time``); best of ``repeats``.
+* **Conservation.** ``RunSummary.energy_change`` (max |E − E0| / |E0|, with the potential zero
+  with every rod hanging along gravity) and the largest constraint violation.
+* **Observed order.** The least-squares slope of log(RMS error) against log(dt) over the HWP
+  runs at the tightest tolerance, and the order between each pair of neighbouring steps.
+
+Nothing here prints, plots or writes files: :mod:`mbsim.cli.study` and
+:mod:`mbsim.post.study_figures` do.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Optional, Sequence
+
+import numpy as np
+
+from mbsim.errors import MbsimError
+from mbsim.model.types import Model
+from mbsim.solver.base import FINISHED
+from mbsim.solver.driver import RunSummary, simulate
+from mbsim.solver.hwp import HWPMarcher
+from mbsim.solver.reference import ReferenceMarcher, tree_arrays
+
+__all__ = ["Setting", "RunResult", "Reference", "Order", "StudyResult", "settings_grid",
+           "run_study", "observed_order", "REFERENCE_RTOL"]
+
+HWP, ODE = "hwp", "reference"
+REFERENCE_RTOL = 1e-13  # the reference ODE: tight, yet above DOP853's round-off floor
+REFERENCE_ATOL = 1e-15  # rad, rad/s: angles and rates are O(1)
+REFERENCE_INTEGRATOR = "DOP853"
+RICHARDSON_ORDER = 2  # the HWP scheme's order (constant states, linear variations)
+GRID_SLACK = 1e-9  # two sample times closer than this times the grid's dt are the same time
+REPEAT_BELOW = 2.0  # s: only runs faster than this are repeated for the best-of timing
+
+# how the reference was obtained (RunResult.reference and the report)
+REF_ODE, REF_RICHARDSON, REF_FINEST = "ode", "richardson", "finest-hwp"
+REFERENCE_CHOICES = ("auto", REF_ODE, REF_RICHARDSON)
+
+
+@dataclass(frozen=True)
+class Setting:
+    """One run of a study.
+
+    ``dt`` is the HWP time step, or for the reference ODE the spacing of its samples (its own
+    steps are adaptive); ``tolerance`` is the Newton tolerance (HWP) or the rtol (ODE).
+    """
+
+    method: str  # "hwp" | "reference"
+    dt: float  # s
+    tolerance: float
+
+    def label(self) -> str:
+        """``hwp dt=0.01 tol=1e-10`` or ``reference rtol=1e-08``."""
+        if self.method == HWP:
+            return f"hwp dt={self.dt:g} tol={self.tolerance:g}"
+        return f"reference rtol={self.tolerance:g}"
+
+
+@dataclass
+class RunResult:
+    """What one run did and how far it is from the reference.
+
+    Errors are NaN for a run that failed, and for the run that is itself the reference.
+    """
+
+    setting: Setting
+    status: str  # "complete" or "failed: <message>"
+    wall_time: float  # s, best of the repeats, kernel loading excluded
+    steps: int  # time steps (HWP) or integrator steps (ODE)
+    iterations_per_step: float  # Newton iterations per step (0 for the ODE)
+    energy_change: float  # max |E − E0| / |E0|
+    max_violation: float  # m
+    substepped_steps: int = 0  # HWP steps retried in sub-steps
+    roundoff_steps: int = 0  # HWP steps stopped at the round-off floor above tolerance
+    rms_error: float = math.nan  # m, over common sample times and bodies
+    max_error: float = math.nan  # m
+    body_rms_error: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (nb,) m
+    compared: int = 0  # sample times compared with the reference
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "complete"
+
+
+@dataclass
+class Reference:
+    """The reference every run is measured against."""
+
+    kind: str  # "ode" | "richardson" | "finest-hwp"
+    description: str  # one line for the report
+    grids: list[float]  # dt of each reference grid (one ODE run per grid)
+
+
+@dataclass
+class Order:
+    """Observed order of convergence of the HWP runs at one tolerance."""
+
+    tolerance: float
+    slope: float  # least-squares slope of log(RMS error) against log(dt)
+    pairwise: list[tuple[float, float, float]]  # (coarser dt, finer dt, order), coarse first
+
+
+@dataclass
+class StudyResult:
+    """Every run, the reference and the observed order (None with fewer than two dts)."""
+
+    model_name: str
+    bodies: tuple[str, ...]
+    t_start: float
+    t_end: float
+    runs: list[RunResult]
+    reference: Reference
+    order: Optional[Order]
+
+
+@dataclass
+class _Trajectory:
+    time: np.ndarray  # (n,) s
+    position: np.ndarray  # (n, nb, 2) m
+
+
+class _MemorySink:
+    """Keeps the times and positions of every chunk (the driver's sink protocol)."""
+
+    def __init__(self):
+        self.time: list[np.ndarray] = []
+        self.position: list[np.ndarray] = []
+
+    def append(self, chunk, energy, crossings, checkpoint) -> None:
+        self.time.append(chunk.time)
+        self.position.append(chunk.position)
+
+    def trajectory(self) -> _Trajectory:
+        return _Trajectory(np.concatenate(self.time), np.concatenate(self.position))
+
+
+def settings_grid(model: Model, dts: Optional[Sequence[float]] = None,
+                  tolerances: Optional[Sequence[float]] = None,
+                  rtols: Sequence[float] = (), hwp: bool = True) -> list[Setting]:
+    """The settings of a study: HWP over dts × tolerances, then the ODE at each rtol.
+
+    Parameters
+    ----------
+    dts, tolerances : sequences of float, optional
+        Default: the model's ``simulation.dt`` and ``simulation.tolerance``.
+    rtols : sequence of float
+        The reference ODE's rtols; its samples are spaced by the finest dt.
+    hwp : bool
+        Whether to include the HWP runs at all.
+    """
+    sim = model.simulation
+    dts = [float(sim.dt)] if not dts else [float(d) for d in dts]
+    tolerances = [float(sim.tolerance)] if not tolerances else [float(t) for t in tolerances]
+    out = [Setting(HWP, d, t) for d in dts for t in tolerances] if hwp else []
+    return out + [Setting(ODE, min(dts), float(r)) for r in rtols]
+
+
+def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "auto",
+              repeats: int = 1,
+              on_run: Optional[Callable[[int, int, str], None]] = None,
+              on_done: Optional[Callable[[RunResult | None, float], None]] = None
+              ) -> StudyResult:
+    """Run ``model`` at every setting and measure each run against a reference.
+
+    Parameters
+    ----------
+    model : Model
+        Its ``simulation.t_start``/``t_end`` set the span; ``output.every`` is ignored (every
+        step is compared).
+    settings : sequence of Setting
+        See :func:`settings_grid`.
+    reference : {"auto", "ode", "richardson"}
+        ``auto``: the ODE when the topology is an open tree, else Richardson; ``ode`` raises
+        :class:`MbsimError` when it is not; ``richardson`` forces the fallback.
+    repeats : int
+        Time each run as the best of this many (only runs faster than 2 s are repeated).
+    on_run : callable(index, total, label), optional
+        Called before each run (the reference runs included), index from 1.
+    on_done : callable(result or None, wall_time), optional
+        Called after each run (None for a reference run).
+
+    Raises
+    ------
+    MbsimError
+        ``reference="ode"`` on a model that is not an open tree; or an ODE setting then.
+    ValueError
+        An unknown ``reference`` or method, or no settings.
+    """
+    if reference not in REFERENCE_CHOICES:
+        raise ValueError(f"reference: use one of {REFERENCE_CHOICES}, got {reference!r}")
+    if not settings:
+        raise ValueError("settings: give at least one")
+    for s in settings:
+        if s.method not in (HWP, ODE):
+            raise ValueError(f"unknown method {s.method!r}: use 'hwp' or 'reference'")
+    kind = _reference_kind(model, reference, settings)
+    ref_grids = _grids([s.dt for s in settings]) if kind == REF_ODE else []
+    total = len(settings) + len(ref_grids)
+    runs, trajectories = [], []
+    for i, s in enumerate(settings):
+        if on_run is not None:
+            on_run(i + 1, total, s.label())
+        result, traj = _run(model, s, repeats)
+        runs.append(result)
+        trajectories.append(traj)
+        if on_done is not None:
+            on_done(result, result.wall_time)
+
+    if kind == REF_ODE:
+        refs = []
+        for k, grid in enumerate(ref_grids):
+            label = (f"reference ODE {REFERENCE_INTEGRATOR} rtol={REFERENCE_RTOL:g} "
+                     f"sampled every {grid:g} s")
+            if on_run is not None:
+                on_run(len(settings) + k + 1, total, label)
+            _, traj, summary = _simulate(model, Setting(ODE, grid, REFERENCE_RTOL),
+                                         atol=REFERENCE_ATOL)
+            if summary.status.state != FINISHED:
+                raise RuntimeError(f"the reference ODE failed: {summary.status.message}")
+            refs.append(traj)
+            if on_done is not None:
+                on_done(None, summary.wall_time)
+        grids = ", ".join(f"{g:g}" for g in ref_grids)
+        ref = Reference(REF_ODE, f"minimum-coordinate ODE, {REFERENCE_INTEGRATOR} rtol "
+                                 f"{REFERENCE_RTOL:g} atol {REFERENCE_ATOL:g}, sampled every "
+                                 f"{grids} s", ref_grids)
+        for result, traj in zip(runs, trajectories):
+            if result.ok:
+                _measure(result, traj, _covering(refs, traj))
+    else:
+        ref, estimate, itself = _hwp_reference(model, runs, trajectories, reference)
+        for result, traj in zip(runs, trajectories):
+            if result.ok and estimate is not None and result is not itself:
+                _measure(result, traj, estimate)
+    return StudyResult(model.name, tuple(b.name for b in model.bodies),
+                       float(model.simulation.t_start), float(model.simulation.t_end),
+                       runs, ref, _order(runs))
+
+
+def observed_order(dts: Sequence[float], errors: Sequence[float]
+                   ) -> tuple[float, list[tuple[float, float, float]]]:
+    """Least-squares slope of log(error) against log(dt), and the neighbours' orders.
+
+    Parameters
+    ----------
+    dts, errors : (n,) sequences, n ≥ 2, positive
+        Time steps and errors, any order.
+
+    Returns
+    -------
+    slope : float
+    pairwise : list of (coarser dt, finer dt, order), from the coarsest pair down
+    """
+    dts, errors = np.asarray(dts, float), np.asarray(errors, float)
+    if len(dts) < 2 or len(np.unique(dts)) < 2:
+        raise ValueError("observed_order: needs errors at two different dts at least")
+    if np.any(dts <= 0) or np.any(errors <= 0):
+        raise ValueError("observed_order: dts and errors must be positive")
+    i = np.argsort(-dts)
+    dts, errors = dts[i], errors[i]
+    slope = float(np.polyfit(np.log(dts), np.log(errors), 1)[0])
+    pairwise = [(float(dts[k]), float(dts[k + 1]),
+                 float(math.log(errors[k] / errors[k + 1]) / math.log(dts[k] / dts[k + 1])))
+                for k in range(len(dts) - 1) if dts[k] != dts[k + 1]]
+    return slope, pairwise
+
+
+# -- running ---------------------------------------------------------------------------------
+def _simulate(model: Model, s: Setting, atol: Optional[float] = None
+              ) -> tuple[Model, _Trajectory, RunSummary]:
+    """One run of setting ``s``, every step (HWP) or every ``dt`` (ODE) kept in memory."""
+    m = model.with_output(every=1)
+    if s.method == HWP:
+        m = m.with_simulation(dt=s.dt, tolerance=s.tolerance)
+        marcher = HWPMarcher(m)
+    else:
+        m = m.with_simulation(dt=s.dt)
+        marcher = ReferenceMarcher(m, rtol=s.tolerance, atol=atol,
+                                   integrator=REFERENCE_INTEGRATOR)
+    sink = _MemorySink()
+    summary = simulate(m, sink, marcher=marcher)
+    return m, sink.trajectory(), summary
+
+
+def _run(model: Model, s: Setting, repeats: int) -> tuple[RunResult, _Trajectory]:
+    _, traj, summary = _simulate(model, s)
+    wall = summary.wall_time
+    for _ in range(max(1, repeats) - 1):
+        if wall >= REPEAT_BELOW:
+            break
+        wall = min(wall, _simulate(model, s)[2].wall_time)
+    c = summary.counters
+    steps = int(c.get("steps", 0))
+    st = summary.status
+    status = "complete" if st.state == FINISHED else f"failed: {st.message}"
+    result = RunResult(
+        setting=s, status=status, wall_time=wall, steps=steps,
+        iterations_per_step=c.get("iterations", 0) / steps if steps else 0.0,
+        energy_change=float(summary.energy_change), max_violation=float(summary.max_violation),
+        substepped_steps=int(c.get("substepped_steps", 0)),
+        roundoff_steps=int(c.get("roundoff_steps", 0)),
+        body_rms_error=np.full(len(model.bodies), np.nan))
+    return result, traj
+
+
+# -- the reference ---------------------------------------------------------------------------
+def _reference_kind(model: Model, reference: str, settings: Sequence[Setting]) -> str:
+    """``ode`` or ``richardson``; raises MbsimError when the ODE is needed but impossible."""
+    try:
+        tree_arrays(model)
+        tree = True
+    except MbsimError:
+        if reference == REF_ODE or any(s.method == ODE for s in settings):
+            raise
+        tree = False
+    if reference == REF_RICHARDSON or not tree:
+        return REF_RICHARDSON
+    return REF_ODE
+
+
+def _multiple(dt: float, base: float) -> bool:
+    """Whether ``dt`` is a whole multiple of ``base`` (to GRID_SLACK)."""
+    k = round(dt / base)
+    return k >= 1 and abs(dt - k * base) <= GRID_SLACK * base * k
+
+
+def _grids(dts: Sequence[float]) -> list[float]:
+    """Reference grids: the fewest dts (finest first) of which every dt is a whole multiple."""
+    grids: list[float] = []
+    for dt in sorted(set(dts)):
+        if not any(_multiple(dt, g) for g in grids):
+            grids.append(dt)
+    return grids
+
+
+def _common(t_run: np.ndarray, t_ref: np.ndarray, dt: float):
+    """Indices (into run, into ref) of the sample times the two share."""
+    j = np.clip(np.searchsorted(t_ref, t_run), 1, len(t_ref) - 1) if len(t_ref) > 1 else \
+        np.zeros(len(t_run), dtype=np.int64)
+    if len(t_ref) > 1:
+        j = np.where(np.abs(t_ref[j - 1] - t_run) < np.abs(t_ref[j] - t_run), j - 1, j)
+    hit = np.abs(t_ref[j] - t_run) <= GRID_SLACK * dt
+    return np.flatnonzero(hit), j[hit]
+
+
+def _covering(refs: list[_Trajectory], traj: _Trajectory) -> _Trajectory:
+    """The reference run whose grid holds every sample time of ``traj``."""
+    dt = float(np.min(np.diff(traj.time))) if len(traj.time) > 1 else 1.0
+    for ref in refs:
+        i, _ = _common(traj.time, ref.time, dt)
+        if len(i) == len(traj.time):
+            return ref
+    raise RuntimeError("no reference grid holds every sample time of a run")  # pragma: no cover
+
+
+def _measure(result: RunResult, traj: _Trajectory, ref: _Trajectory) -> None:
+    """Fill in the errors of ``result`` against ``ref`` on their common sample times."""
+    i, j = _common(traj.time, ref.time, result.setting.dt)
+    if len(i) == 0:
+        return
+    d = np.linalg.norm(traj.position[i] - ref.position[j], axis=-1)  # (n, nb)
+    result.rms_error = float(np.sqrt(np.mean(d ** 2)))
+    result.max_error = float(d.max())
+    result.body_rms_error = np.sqrt(np.mean(d ** 2, axis=0))
+    result.compared = len(i)
+
+
+def _hwp_reference(model, runs, trajectories, reference):
+    """The Richardson estimate from the finest two HWP runs (or the finest run as is).
+
+    Returns (Reference, estimate trajectory or None, the run that is the reference or None).
+    """
+    why = ("forced (--reference richardson)" if reference == REF_RICHARDSON else
+           "the topology is not an open tree, so the minimum-coordinate ODE is not available")
+    tight = min((r.setting.tolerance for r in runs if r.setting.method == HWP and r.ok),
+                default=None)
+    cand = sorted((r.setting.dt, k) for k, r in enumerate(runs)
+                  if r.setting.method == HWP and r.ok and r.setting.tolerance == tight)
+    if not cand:
+        return Reference(REF_FINEST, f"none: no HWP run completed ({why})", []), None, None
+    h, kh = cand[0]
+    coarser = [(dt, k) for dt, k in cand if dt > h * (1 + GRID_SLACK)]
+    if coarser and abs(coarser[0][0] - 2 * h) <= GRID_SLACK * h:
+        k2 = coarser[0][1]
+        fine, coarse = trajectories[kh], trajectories[k2]
+        i, j = _common(coarse.time, fine.time, h)
+        xh, x2h = fine.position[j], coarse.position[i]
+        est = _Trajectory(coarse.time[i], xh + (xh - x2h) / (2 ** RICHARDSON_ORDER - 1))
+        desc = (f"Richardson estimate from the HWP runs at dt {h:g} and {2 * h:g} s "
+                f"(tol {tight:g}, order {RICHARDSON_ORDER}), on the dt {2 * h:g} s samples; "
+                f"{why}")
+        return Reference(REF_RICHARDSON, desc, []), est, None
+    note = (f"the two finest dts are not in ratio 2 ({h:g}, {coarser[0][0]:g} s)"
+            if coarser else "only one dt")
+    desc = (f"the finest HWP run as is (dt {h:g} s, tol {tight:g}): no Richardson estimate "
+            f"because {note}; errors of runs near it are underestimated; {why}")
+    return Reference(REF_FINEST, desc, []), trajectories[kh], runs[kh]
+
+
+def _order(runs: Sequence[RunResult]) -> Optional[Order]:
+    """Observed order over the HWP runs at the tightest tolerance (None if < 2 dts)."""
+    hwp = [r for r in runs if r.setting.method == HWP and r.ok
+           and np.isfinite(r.rms_error) and r.rms_error > 0]
+    if not hwp:
+        return None
+    tight = min(r.setting.tolerance for r in hwp)
+    pick = [r for r in hwp if r.setting.tolerance == tight]
+    if len({r.setting.dt for r in pick}) < 2:
+        return None
+    slope, pairwise = observed_order([r.setting.dt for r in pick], [r.rms_error for r in pick])
+    return Order(tight, slope, pairwise)
