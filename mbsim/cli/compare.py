@@ -93,6 +93,9 @@ def _figure(a, b, diff, window, out, size) -> None:
         what = "running RMS of |r_A − r_B| over [t0, t]"
     ax.set_xlabel(figures.axis_label("time", "s"))
     ax.set_ylabel(figures.axis_label("position difference norm", "m"))
-    figures.finish(fig, ax, f"{a.name}: {a.label()} vs {b.label()}",
-                   f"{what}; B interpolated at A's samples (cubic Hermite)", legend=True)
+    import os
+
+    figures.finish(fig, ax, f"{a.name}: position difference, {a.method} vs {b.method}",
+                   f"{what}\nA = {os.path.basename(a.path)}, B = {os.path.basename(b.path)} "
+                   "interpolated at A's samples (cubic Hermite)", legend=True)
     figures.save(fig, out)

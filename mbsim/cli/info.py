@@ -37,7 +37,7 @@ def command(files, as_json):
                    f"{facts['every']} step(s)")
         if facts["samples"]:
             click.echo(f"  span     t = {facts['t_first']:.6g} … {facts['t_last']:.6g} s, "
-                       f"{facts['samples']:,} samples")
+                       f"{facts['samples']:,} samples; file {facts['bytes'] / 1e6:.3g} MB")
         else:
             click.echo("  span     no samples")
         click.echo(f"  bodies   {', '.join(facts['bodies'])}")
@@ -58,7 +58,9 @@ def describe(res) -> dict:
         sec = res.section(name)
         sections[name] = dict(joint=sec.joint, angle=sec.angle, direction=sec.direction,
                               record=list(sec.record), points=len(sec))
-    return dict(file=res.path, model=res.name, status=res.status, message=res.message,
+    import os
+
+    return dict(file=res.path, bytes=os.path.getsize(res.path), model=res.name, status=res.status, message=res.message,
                 method=res.method, dt=res.dt, every=int(res.attrs.get("every", 1)),
                 samples=int(res.n), t_first=float(t[0]) if res.n else None,
                 t_last=float(t[-1]) if res.n else None, bodies=list(res.bodies),

@@ -58,7 +58,8 @@ def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size):
         if wrap:  # break the line where the angle wraps
             jumps = np.nonzero(np.abs(np.diff(a)) > np.pi)[0] + 1
             x, y = np.insert(x, jumps, np.nan), np.insert(y, jumps, np.nan)
-        width = 2.0 if i == 0 and len(runs) > 1 else 0.7
+        width = (2.0 if len(t) < 20000 else 1.2) if i == 0 and len(runs) > 1 else \
+            (0.7 if len(t) < 20000 else 0.3)  # dense curves stay legible
         ax.plot(x, y, lw=width, color=figures.colour(i),
                 label=f"{res.label()}, t = {t[0]:g} … {t[-1]:g} s")
         click.echo(f"{res.path}: {len(t):,} samples, {joint} angle {a.min() * scale:.4g} … "

@@ -61,13 +61,24 @@ def finish(fig, ax, title: str, note: str = "", legend: bool = False) -> None:
     ax.grid(True, lw=0.4, alpha=0.5)
 
 
+PNG_COLOURS = 256  # a palette PNG: a third of the size of RGBA for plots, no visible loss
+
+
 def save(fig, path: str) -> None:
     """Write the figure; the format follows the extension (PNG, SVG or PDF)."""
     ext = os.path.splitext(path)[1].lower()
-    w, h, dpi = fig.get_figwidth(), fig.get_figheight(), fig.dpi
-    fig.set_size_inches(w, h)
-    fig.savefig(path, dpi=dpi, format=ext[1:] if ext in FORMATS else None,
-                metadata={"Software": None} if ext == ".png" else None)
+    if ext == ".png":
+        import io
+
+        from PIL import Image
+
+        buffer = io.BytesIO()
+        fig.savefig(buffer, dpi=fig.dpi, format="png")
+        buffer.seek(0)
+        with Image.open(buffer) as im:
+            im.convert("RGB").quantize(PNG_COLOURS).save(path, optimize=True)
+    else:
+        fig.savefig(path, dpi=fig.dpi, format=ext[1:] if ext in FORMATS else None)
     plt.close(fig)
 
 
