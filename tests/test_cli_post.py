@@ -253,3 +253,30 @@ def test_unfinished_run_warns_but_plots(files, tmp_path, status):
     image(tmp_path / "e.png")
     text = result.output
     assert f"marked '{status}'" in text and "t = 0 … 19.99 s" in text
+
+
+def test_file_left_open_by_a_killed_writer(files, tmp_path):
+    """A writer killed in SWMR mode leaves the file marked open: it is still read."""
+    import signal
+    import subprocess
+    import sys
+
+    p = tmp_path / "killed.h5"
+    shutil.copy(files["hwp"], p)
+    code = ("import h5py, sys, time\n"
+            f"f = h5py.File({str(p)!r}, 'r+', libver='latest')\n"
+            "f.attrs['status'] = 'running'\n"
+            "f.swmr_mode = True\n"
+            "f.flush()\n"
+            "print('ready', flush=True)\n"
+            "time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    with pytest.raises(OSError, match="already open for write"):
+        h5py.File(p, "r")
+    out = ok("info", p)
+    assert "marked 'running'" in out and "3,001 samples" in out
