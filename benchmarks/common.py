@@ -66,6 +66,15 @@ def energy(y):
     return kin + G * (M1 * h1 + M2 * h2)
 
 
+def energy_xy(up, lo, vup, vlo):
+    """Total energy (J) from bob positions and velocities (..., 2) in the scene frame (pivot
+    at the origin, y up): the same convention as :func:`energy` (V = 0 hanging straight
+    down), for tools whose states are not angles."""
+    up, lo, vup, vlo = (np.asarray(a) for a in (up, lo, vup, vlo))
+    kin = 0.5 * M1 * np.sum(vup ** 2, axis=-1) + 0.5 * M2 * np.sum(vlo ** 2, axis=-1)
+    return kin + G * (M1 * (up[..., 1] + L1) + M2 * (lo[..., 1] + L1 + L2))
+
+
 def frac_energy_change(e) -> float:
     """max_t |E(t) − E(0)| / |E(0)| (the seed's fractional energy change, its worst value)."""
     e = np.asarray(e)
