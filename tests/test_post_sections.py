@@ -107,7 +107,8 @@ def test_after_the_fact_on_sparse_samples_is_still_close(dense, tmp_path):
     np.testing.assert_allclose(wrap_angle(late.angle_of["shoulder"]), 0.0, atol=1e-12)
 
 
-def test_hermite_is_the_twin_of_the_marchers():
+def test_hermite_compiled_agrees_with_plain():
+    """The marcher's compiled interpolant is the same function as the one used here."""
     from mbsim.kernels.hwp import _hermite
     from mbsim.post.sections import hermite
 

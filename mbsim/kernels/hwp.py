@@ -33,6 +33,8 @@ import math
 import numpy as np
 from numba import njit
 
+from mbsim.kernels.hermite import hermite
+
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
 OK = 0
 NEWTON_MAXITER = 1  # no convergence within max_iterations
@@ -442,17 +444,7 @@ def substep(zn, h, z, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
 
 
 # -- sections: crossings located inside the step -----------------------------------------
-@njit(cache=True, error_model="numpy")
-def _hermite(y0, y1, w0, w1, h, s):
-    """Cubic Hermite through (0, y0, y0'=w0) and (h, y1, y1'=w1): value and slope at s."""
-    t = s / h
-    t2 = t * t
-    t3 = t2 * t
-    val = ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * w0
-           + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * w1)
-    der = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * h * w0
-           + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * h * w1) / h
-    return val, der
+_hermite = njit(cache=True, inline="always", error_model="numpy")(hermite)
 
 
 @njit(cache=True, error_model="numpy")

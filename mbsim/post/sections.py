@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mbsim.kernels.hermite import hermite  # noqa: F401  (part of this module's API)
+
+
 DIRECTIONS = ("decreasing", "increasing", "both")
 BISECTIONS = 60  # halvings of the bracket: (1/2)^60 of a sample interval is below round-off
 
@@ -21,23 +24,6 @@ BISECTIONS = 60  # halvings of the bracket: (1/2)^60 of a sample interval is bel
 def wrap_angle(theta: np.ndarray) -> np.ndarray:
     """Wrap angles (rad) to [−π, π)."""
     return np.mod(np.asarray(theta, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
-
-
-def hermite(y0, y1, w0, w1, h, s):
-    """Cubic Hermite through (0, y0, slope w0) and (h, y1, slope w1): value and slope at s.
-
-    All arguments broadcast; ``s`` runs from 0 to ``h``. The NumPy twin of the compiled
-    ``mbsim.kernels.hwp._hermite`` that locates sections during a run (a test checks they
-    agree), so sections found after the fact match those of the run.
-    """
-    t = s / h
-    t2 = t * t
-    t3 = t2 * t
-    val = ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + t) * h * w0
-           + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * w1)
-    der = ((6 * t2 - 6 * t) * y0 + (3 * t2 - 4 * t + 1) * h * w0
-           + (-6 * t2 + 6 * t) * y1 + (3 * t2 - 2 * t) * h * w1) / h
-    return val, der
 
 
 @dataclass(frozen=True)

@@ -21,11 +21,20 @@ netCDF/xarray readers see labelled arrays without mbsim. The tree::
     /sections/<name>/time          (K,)   s          @joint @angle @direction @record
     /sections/<name>/<joint>/angle, /rate  (K,)
     /summary                       @steps @iterations @max_iterations @wall_time ... (at the end)
+    /checkpoint/floats, /ints, /driver, /sections   (2, ...)  the marching state after the
+                                   samples written so far, two alternating slots (resume)
+
+While a run is going the file is in HDF5's SWMR mode (every flush leaves it consistent); a
+run killed before its end leaves it so, and it opens with ``h5py.File(path, "r", swmr=True)``.
+Time series may then differ in length by a chunk: readers cut them to the shortest.
 """
 from __future__ import annotations
 
 FORMAT = "mbsim-results"
 FORMAT_VERSION = 1
+
+# groups whose datasets are time series (first axis: the samples, scale /time)
+TIME_SERIES_GROUPS = ("bodies", "joints", "energy", "solver")
 
 STATUS_RUNNING = "running"
 STATUS_COMPLETE = "complete"

@@ -27,9 +27,6 @@ from mbsim.errors import MbsimError, Problem
 from mbsim.results import layout as L
 
 
-TIME_SERIES_GROUPS = ("bodies", "joints", "energy", "solver")  # first axis: the samples
-
-
 def _text(value) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
@@ -214,7 +211,7 @@ class Results:
         def visit(path, obj):
             if isinstance(obj, h5py.Dataset) and obj.ndim >= 1:
                 out.append(f"{group}/{path}")
-        for group in TIME_SERIES_GROUPS:
+        for group in L.TIME_SERIES_GROUPS:
             if group in self._f:
                 self._f[group].visititems(visit)
         return out

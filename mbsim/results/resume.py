@@ -80,10 +80,12 @@ class Resumable:
         return list(self.file["sections"].keys()) if "sections" in self.file else []
 
     def _series_paths(self) -> list[str]:
-        out = []
-        self.file.visititems(lambda p, o: out.append(p) if isinstance(o, h5py.Dataset)
-                             and not p.startswith(("sections", "checkpoint")) else None)
-        return sorted(out)
+        out = ["time"]
+        for group in L.TIME_SERIES_GROUPS:
+            self.file[group].visititems(
+                lambda p, o, g=group: out.append(f"{g}/{p}") if isinstance(o, h5py.Dataset)
+                else None)
+        return out
 
     def series(self) -> Iterator[tuple[str, np.ndarray]]:
         """(path, rows) blocks of every time series, up to the checkpoint's sample count."""
