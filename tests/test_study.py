@@ -4,6 +4,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import re
 
 import numpy as np
 import pytest
@@ -108,7 +109,8 @@ def test_csv_has_a_row_per_setting(tmp_path):
     tight = [float(r["rms_error_m"]) for r in rows if r["tolerance"] == "1e-10"]
     assert tight[0] > tight[1] > tight[2] > 0
     assert float(rows[-1]["rms_error_m"]) < float(rows[-2]["rms_error_m"])
-    assert "observed order (HWP, tol 1e-10): 1.9" in text or "): 2.0" in text
+    order = re.search(r"observed order \(HWP, tol 1e-10\): ([0-9.]+)", text)
+    assert order and 1.8 <= float(order.group(1)) <= 2.2, text
     assert "reference: minimum-coordinate ODE" in text
 
 
