@@ -185,3 +185,17 @@ def test_output_guard_refuses_a_file_too_large(tmp_path):
     assert result.exit_code == 0 and out.stat().st_size < 3e6
     result, text = invoke("run", DP, "-o", str(out), "--max-size", "lots")
     assert result.exit_code == 2 and "not a size" in text
+
+
+def test_a_model_without_sections_runs_and_resumes(tmp_path):
+    model = tmp_path / "plain.yaml"
+    model.write_text("mbsim: 1\nname: plain\ngravity: [0, -9.807]\nbodies: {a: {mass: 1}}\n"
+                     "joints: {j: {parent: ground, child: a, length: 1}}\n"
+                     "initial: {j: {angle: 10 deg}}\n")
+    out = tmp_path / "plain.h5"
+    for args in (["run", str(model), "-o", str(out), "--t-end", "1", "-q"],
+                 ["run", "--resume", str(out), "--t-end", "2", "-q"]):
+        result, text = invoke(*args)
+        assert result.exit_code == 0, text
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "complete" and f["time"][-1] == 2.0

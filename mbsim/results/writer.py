@@ -55,8 +55,25 @@ class ResultsWriter:
 
     # -- lifecycle -------------------------------------------------------------------------
     def __enter__(self) -> "ResultsWriter":
-        self.open()
+        try:
+            self.open()
+        except BaseException as exc:
+            self._abandon(exc)
+            raise
         return self
+
+    def _abandon(self, exc: BaseException) -> None:
+        """Mark a file that could not be set up as failed (best effort) and close it."""
+        f = self._file
+        self._file = None
+        if f is None:
+            return
+        try:
+            f.attrs["status"] = L.STATUS_FAILED
+            f.attrs["message"] = f"could not set up the results file: {exc}"
+        except Exception:  # noqa: BLE001 - the original error is what matters
+            pass
+        f.close()
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if self._file is not None:
@@ -120,12 +137,12 @@ class ResultsWriter:
             g = f.create_group("checkpoint")
             g.attrs["description"] = ("marching state after the samples written so far, in "
                                       "two alternating slots; read by mbsim run --resume")
-            for key, value in self.checkpoint_template.items():
+            arrays = dict(self.checkpoint_template,
+                          sections=np.zeros(len(m.sections), dtype=np.int64))
+            for key, value in arrays.items():
                 shape = (2,) + np.shape(value)
                 g.create_dataset(key, shape=shape, dtype=np.asarray(value).dtype,
-                                 fillvalue=-1, chunks=shape)
-            g.create_dataset("sections", shape=(2, len(m.sections)), dtype=np.int64,
-                             fillvalue=-1, chunks=(2, max(1, len(m.sections))))
+                                 fillvalue=-1, chunks=shape if all(shape) else None)
         if self.copy_from is not None:
             self._copy(self.copy_from)
         f.flush()
@@ -193,7 +210,9 @@ class ResultsWriter:
             slot = self._chunks % 2
             for key, value in checkpoint.items():
                 g[key][slot] = value
-            g["sections"][slot] = [self.section_counts[s.name] for s in self.model.sections]
+            if self.model.sections:
+                g["sections"][slot] = [self.section_counts[s.name]
+                                       for s in self.model.sections]
         self._chunks += 1
         self._file.flush()
 
