@@ -193,7 +193,9 @@ def test_several_errors_reported_at_once(tmp_path, runner):
     assert f"{file}:5:" in out and "bodies.upper.mass" in out
     assert f"{file}:9:" in out and "joints.elbow.lenght" in out
     assert f"{file}:10:" in out and "output.every" in out
-    assert len(out.strip().splitlines()) == 4  # also: joints.elbow.length missing
+    # the misspelt key is reported once, as unknown with 'did you mean', not also as missing
+    assert len(out.strip().splitlines()) == 3
+    assert "missing required key 'length'" not in out
 
 
 def test_several_semantic_errors_at_once(tmp_path, runner):

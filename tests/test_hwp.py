@@ -245,3 +245,17 @@ def test_whirling_start_keeps_every_turn(dt):
     np.testing.assert_allclose(h.rate[:, 0], 50.0, rtol=1e-9)
     # the midpoint-type scheme turns by 2 atan(ω dt / 2) per step
     np.testing.assert_allclose(inc, 2 * np.arctan(50.0 * dt / 2), rtol=1e-9)
+
+
+def test_extreme_mass_ratio_completes_and_matches_the_ode():
+    """A 2e6 kg bob under a 2 kg one: the attainable accuracy is set by conditioning."""
+    model = tree_model([2.0, 2e6], [5.0, 2.0], [-1, 0], np.radians([30.0, 30.0]),
+                       t_end=10.0, dt=0.002)
+    m = HWPMarcher(model)
+    h, _, st = run_all(m)
+    assert st.state == "finished", st.message
+    assert m.counters["roundoff_steps"] > 0  # stopped at the floor, counted, not looped
+    r, _, _ = run_all(ReferenceMarcher(model, rtol=1e-11))
+    assert rms_position_error(h, r).max() < 1e-4
+    e = energy(build(model), h.position, h.velocity)[2]
+    assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-11

@@ -114,7 +114,7 @@ def test_four_links_off_a_pivot():
 
 @pytest.mark.parametrize("old, new, words", [
     ("gravity: [0, -9.807]", "gravity: -9.807", "expected a list, got the number -9.807"),
-    ("j1: {angle: 90 deg}", "j1: {angle: 90°}", "units: rad, deg"),
+    ("j1: {angle: 90 deg}", "j1: {angle: 90 grad}", "units: rad, deg, °"),
     ("m1: {mass: 1}", "m1: {mass: 1, shape: sphere}", "unknown key 'shape'"),
     ("at: [1, 2]", "pivot: [1, 2]", "allowed keys: type, parent, child, length, at"),
     ("parent: m3", "parent: m5", "use 'ground' or a body: m1, m2, m3, m4"),

@@ -11,8 +11,8 @@ from mbsim.model import schema as sch
 
 KINDS = sch.quantity_kinds()
 EXPECTED_UNITS = {
-    "length": {"m", "cm", "mm", "km"}, "mass": {"kg", "g"}, "angle": {"rad", "deg"},
-    "angular_rate": {"rad/s", "deg/s", "rpm"}, "time": {"s", "ms", "min", "h"},
+    "length": {"m", "cm", "mm", "km"}, "mass": {"kg", "g"}, "angle": {"rad", "deg", "°"},
+    "angular_rate": {"rad/s", "deg/s", "°/s", "rpm", "rev/s"}, "time": {"s", "ms", "min", "h"},
     "velocity": {"m/s", "km/h"}, "acceleration": {"m/s^2"},
 }
 
@@ -102,3 +102,11 @@ def test_schema_resource_loads():
     except ModuleNotFoundError:
         pytest.skip("mbsim.schemas is not mapped in this install (see pyproject)")
     assert shipped.read_text(encoding="utf-8") == text
+
+
+def test_degree_sign_and_revolutions():
+    from mbsim.model.schema import parse_quantity
+
+    assert parse_quantity("30°", "angle") == pytest.approx(math.radians(30))
+    assert parse_quantity("90 °/s", "angular_rate") == pytest.approx(math.radians(90))
+    assert parse_quantity("1 rev/s", "angular_rate") == pytest.approx(2 * math.pi)

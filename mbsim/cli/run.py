@@ -168,9 +168,11 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
             lines.append(f"{c['substepped_steps']:,} steps did not converge at dt and were "
                          f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")
         if c.get("roundoff_steps"):
-            lines.append(f"warning: {c['roundoff_steps']:,} steps stopped at the round-off "
-                         f"floor before reaching tolerance {model.simulation.tolerance:g} "
-                         f"(it is below what float64 can resolve; 1e-12 or looser is enough)")
+            lines.append(f"warning: {c['roundoff_steps']:,} steps stopped at the attainable "
+                         f"accuracy (float64 round-off times the step's conditioning) before "
+                         f"reaching tolerance {model.simulation.tolerance:g}; their residuals "
+                         f"are converged. Below about 1e-14, or with extreme mass or length "
+                         f"ratios, this is expected; a looser --tolerance silences it")
     else:
         lines.append(f"integrator steps {steps:,}; right-hand side evaluations "
                      f"{c.get('nfev', 0):,}")

@@ -342,7 +342,11 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
         if it > 0:
             if upd <= tol and res <= tol:
                 return OK, it, n_jac, False
-            if upd <= ROUNDOFF_ULPS * 2.2e-16 and upd > ROUNDOFF_CONTRACTION * prev_upd:
+            # The attainable accuracy is the round-off floor times the conditioning of the
+            # step (extreme mass ratios raise it far above a few ulps): an iterate whose
+            # residual is converged and whose update no longer shrinks has reached it.
+            stalled = upd > ROUNDOFF_CONTRACTION * prev_upd
+            if stalled and (upd <= ROUNDOFF_ULPS * 2.2e-16 or res <= tol):
                 return OK, it, n_jac, True
         if it == maxit:
             break

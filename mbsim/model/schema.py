@@ -249,7 +249,7 @@ def to_si(
             bad = _out_of_range(si, sub)
             if bad:
                 shown = value if value.split()[-1] == unit else f"{value} = {si:g} {unit}"
-                on_problem(path, f"{shown} must be {bad} {unit}", "")
+                on_problem(path, f"{shown} must be {bad} {unit}", f"give a value {bad} {unit}")
         _set(out, path, si)
     return out
 

@@ -72,11 +72,14 @@ def _translate(error: jsonschema.ValidationError, source: Source) -> list[Proble
         ]
     if how == "required":
         props = node.get("properties", {})
+        unknown = [k for k in value if k not in props] if isinstance(value, dict) else []
         return [
             source.problem(path + (key,), f"missing required key '{key}'",
-                           f"add '{key}: ...': {_lower(sch.resolve(props.get(key, {})))}",
-                           key=True)
-            for key in error.validator_value if key not in value
+                           f"add '{key}: {_example(key, props)}': "
+                           f"{_lower(sch.resolve(props.get(key, {})))}", key=True)
+            for key in error.validator_value
+            # a misspelt key is reported as unknown, with 'did you mean': not twice
+            if key not in value and not any(suggest(u, [key]) for u in unknown)
         ]
     kind = sch.kind_of(node)
     if how in ("anyOf", "oneOf") and kind:
@@ -99,7 +102,8 @@ def _message(how: str, expected: Any, value: Any, node: dict, todo: str) -> tupl
     if how in ("exclusiveMinimum", "minimum", "exclusiveMaximum", "maximum"):
         sign = {"exclusiveMinimum": ">", "minimum": ">=", "exclusiveMaximum": "<",
                 "maximum": "<="}[how]
-        return f"{value!r}{unit} must be {sign} {expected}{unit}", todo
+        return (f"{value!r}{unit} must be {sign} {expected}{unit}",
+                todo or f"give a value {sign} {expected}{unit}")
     if how in ("minItems", "maxItems"):
         return f"expected {expected} values [x, y], got {len(value)}", todo
     if how == "minProperties":
@@ -110,6 +114,14 @@ def _message(how: str, expected: Any, value: Any, node: dict, todo: str) -> tupl
     if how == "uniqueItems":
         return "lists the same name twice", "list each name once"
     return f"not valid ({how})", todo or _lower(node)
+
+
+def _example(key: str, props: dict) -> str:
+    """What to write after ``key:`` in a hint: the constant when there is one, else '...'."""
+    node = sch.resolve(props.get(key, {}))
+    if "const" in node:
+        return str(node["const"])
+    return str(node["enum"][0]) if len(node.get("enum", ())) == 1 else "..."
 
 
 def _lower(node: dict) -> str:
