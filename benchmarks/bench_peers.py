@@ -47,9 +47,10 @@ from mbsim.model.loader import load_model  # noqa: E402
 HWP_DTS = (0.02, 0.01, 0.005, 0.002, 0.001, 0.0005)
 SCIPY_METHODS = ("RK45", "DOP853", "Radau", "LSODA")
 SCIPY_RTOLS = (1e-4, 1e-7, 1e-10)
-# Radau (implicit, finite-difference Jacobian) at rtol 1e-10 alone would take minutes per
-# case; it is the least suited of the four to this non-stiff problem
-RADAU_RTOLS = (1e-4, 1e-7)
+# Radau (implicit, finite-difference Jacobian) is the least suited of the four to this
+# non-stiff problem: at rtol 1e-7 it takes 12-14 s per 500 s run (chaotic case), a third of
+# the whole benchmark, and at 1e-10 minutes; it never wins a band
+RADAU_RTOLS = (1e-4,)
 ATOL_PER_RTOL = 1e-2  # angles and rates are O(1): as mbsim's reference method
 MUJOCO_RUNS = (("RK4", 0.02), ("RK4", 0.01), ("RK4", 0.005), ("RK4", 0.002),
                ("implicitfast", 0.01), ("implicitfast", 0.002), ("implicitfast", 0.0005))
@@ -458,7 +459,8 @@ NOTES = [
     "- Exudyn generalized-α runs use its defaults (spectral radius 0.9, index-3 constraints, "
     "modified Newton, relative tolerance 1e-8); the KinematicTree DOPRI5 runs use atol = "
     "1e-2 rtol and a maximum step of 1 s.",
-    "- scipy's Radau runs stop at rtol 1e-7: at 1e-10 it alone takes minutes per case.",
+    "- scipy's Radau is run at rtol 1e-4 only: at 1e-7 it takes 12-14 s per run, at 1e-10 "
+    "minutes, and it never wins a band (implicit, for stiff problems; this one is not).",
     "- scipy's Radau and LSODA estimate their Jacobian by finite differences of the "
     "right-hand side (none is passed), for both right-hand sides alike.",
 ]

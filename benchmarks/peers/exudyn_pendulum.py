@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 import common as C  # noqa: E402
 
-from peers import Run, bobs_from_angles, hermite5  # noqa: E402
+from peers import Run, bobs_from_angles, hermite5, ode  # noqa: E402
 
 
 def version() -> str:
@@ -158,6 +158,10 @@ def run_tree(deg: float, t_end: float, rtol: float, *, atol_per_rtol: float = 1e
     a = np.column_stack([q[:, 1], q[:, 1] + q[:, 2]])  # absolute angles
     w = np.column_stack([qd[:, 1], qd[:, 1] + qd[:, 2]])
     al = np.column_stack([qdd[:, 1], qdd[:, 1] + qdd[:, 2]])
+    if len(t) and not np.any(al[0]):
+        # Exudyn stores q̈ = 0 at t = 0 (nothing is evaluated before the first step): give
+        # the interpolant Eq. (13)'s value there, or the first step's positions are off
+        al[0] = ode.rhs(0.0, np.r_[a[0], w[0]])[2:]
     up, lo, vup, vlo = bobs_from_angles(a[:, 0], a[:, 1], w[:, 0], w[:, 1], C.L1, C.L2)
     grid = np.arange(int(round(t[-1] / sample)) + 1) * sample
     ag = hermite5(t, a, w, al, grid)
