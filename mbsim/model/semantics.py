@@ -218,6 +218,9 @@ class _Checker:
         blank = sch.to_si(sch.apply_defaults({}, entry_schema), self.add, entry_schema)
         pos: dict[str, tuple[float, float]] = {}
         vel: dict[str, tuple[float, float]] = {}
+        # a rod given in body form is checked between the positions the file gives for its
+        # two ends (not where a rejected parent would have been put)
+        written: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {}
         angle: list[float] = []
         rate: list[float] = []
         for name in order:
@@ -226,8 +229,11 @@ class _Checker:
             if joint["parent"] == GROUND:
                 pivot, pivot_v = tuple(joint["at"]), (0.0, 0.0)
             else:
-                pivot, pivot_v = pos[joint["parent"]], vel[joint["parent"]]
+                pivot, pivot_v = written.get(joint["parent"],
+                                             (pos[joint["parent"]], vel[joint["parent"]]))
             if "position" in entries.get(child, {}):
+                written[child] = (tuple(entries[child]["position"]),
+                                  tuple(entries[child]["velocity"]))
                 theta, omega = self._from_body(name, entries[child], pivot, pivot_v, tol)
             else:
                 entry = entries.get(name, blank)
@@ -254,7 +260,8 @@ class _Checker:
                      f"the position is {off:.3g} m off the rod of joint '{joint}': it is "
                      f"{distance:.6g} m from the pivot ({pivot[0]:.6g}, {pivot[1]:.6g}), the "
                      f"length is {length:.6g} m (allowed: {tol:g} * length = "
-                     f"{tol * length:.3g} m)", f"move '{child}' onto the circle, or give "
+                     f"{tol * length:.3g} m)", f"move '{child}' onto the circle (with enough "
+                     f"digits: rounded coordinates are rarely within {tol:g}), or give "
                      f"'initial.{joint}.angle' instead")
             return 0.0, 0.0
         along = (dx * wx + dy * wy) / distance
