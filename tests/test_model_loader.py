@@ -209,3 +209,21 @@ def test_merge_keys_within_bounds_are_fine():
 def test_yaml_keys_stay_text():
     text = MINIMAL.replace("bob:", "no:").replace("child: bob", "child: 'no'")
     assert load_model("k.yaml", text=text).bodies[0].name == "no"  # not False (YAML 1.1)
+
+
+def test_an_angle_beyond_a_turn_without_unit_warns(tmp_path):
+    from click.testing import CliRunner
+
+    from mbsim.cli.main import cli
+
+    f = tmp_path / "deg.yaml"
+    f.write_text("mbsim: 1\nname: d\ngravity: [0, -9.807]\nbodies: {a: {mass: 1}}\n"
+                 "joints: {j: {parent: ground, child: a, length: 1}}\n"
+                 "initial: {j: {angle: 120}}\n")
+    result = CliRunner().invoke(cli, ["validate", str(f)])
+    assert result.exit_code == 0  # valid: 120 rad is an angle
+    assert f"{f}:6:" in result.output and "initial.j.angle" in result.output
+    assert "write '120 deg'" in result.output
+    f.write_text(f.read_text().replace("angle: 120", "angle: 2"))
+    result = CliRunner().invoke(cli, ["validate", str(f)])
+    assert "warning" not in result.output

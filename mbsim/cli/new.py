@@ -54,7 +54,7 @@ def command(kind: str, links: int, mass: str, length: str, angle: str,
     if os.path.exists(output) and not force:
         raise click.UsageError(f"{output} exists; give --force to overwrite it")
     Path(output).write_text(text, encoding="utf-8")
-    click.echo(f"wrote {output} ({links} links); check it with: mbsim validate {output}",
+    click.echo(f"wrote {output} ({links} link{'s' if links != 1 else ''}); check it with: mbsim validate {output}",
                err=True)
 
 

@@ -78,6 +78,10 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
                                      param_hint="--joint")
         points.append(pts)
         click.echo(f"{res.path}: {len(pts)} points ({pts.describe(degrees)})")
+        if not len(pts):
+            click.echo(f"warning: {res.path} has no crossings of this section: the joint "
+                       "never passed its angle in that direction (a longer run, another "
+                       "--section or a --when with direction 'both' may find some)", err=True)
     if csv_path:
         write_csv(csv_path, runs, points)
         click.echo(f"wrote {csv_path}")

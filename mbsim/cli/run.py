@@ -180,8 +180,11 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
     frac = summary.wall_time / simulated if simulated > 0 else float("nan")
     lines.append(f"wall time {summary.wall_time:.3g} s ({frac:.3g} of real time), after "
                  f"{summary.prepare_time:.2g} s loading the kernels")
-    lines.append(f"fractional energy change {summary.energy_change:.3g}; largest constraint "
-                 f"violation {summary.max_violation:.3g} m")
+    change = (f"fractional energy change {summary.energy_change:.3g}"
+              if summary.energy_reference > 0 else
+              f"energy change {summary.energy_change:.3g} J (E(0) = 0: at rest hanging along "
+              f"gravity, so no fractional change)")
+    lines.append(f"{change}; largest constraint violation {summary.max_violation:.3g} m")
     for name, count in sections.items():
         lines.append(f"section {name}: {count} points")
     return lines
@@ -246,6 +249,8 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
                 raise click.UsageError("give a MODEL.yaml to run, or --resume RESULTS.h5")
             model = load_model(model_file)
             out = output or f"{model.name}.h5"
+            for warning in model.warnings:
+                click.echo(warning.format(), err=True)
     except MbsimError as exc:
         raise click.ClickException(exc.format()) from None
     if source is None:

@@ -30,6 +30,8 @@ def command(files: tuple[str, ...]) -> None:
             failed = True
             click.echo(exc.format(), err=True)
             continue
+        for warning in model.warnings:
+            click.echo(warning.format(), err=True)
         click.echo(f"{file}: ok ({_count(model.bodies, 'body', 'bodies')}, "
                    f"{_count(model.joints, 'joint', 'joints')}, "
                    f"{_count(model.sections, 'section', 'sections')})")

@@ -6,7 +6,9 @@ the earlier ones accepted.
 """
 from __future__ import annotations
 
+import math
 import os
+from dataclasses import replace
 from typing import Optional
 
 from mbsim.errors import MbsimError
@@ -43,4 +45,22 @@ def load_model(path: str | os.PathLike, *, text: Optional[str] = None) -> Model:
     data = sch.to_si(data, lambda p, msg, hint: problems.append(source.problem(p, msg, hint)))
     if problems:
         raise MbsimError(problems)
-    return resolve_model(source, data)
+    model = resolve_model(source, data)
+    notes = plain_angle_warnings(source)
+    return replace(model, warnings=tuple(notes)) if notes else model
+
+
+def plain_angle_warnings(source) -> list:
+    """Angles given as plain numbers beyond a full turn: radians, but likely meant degrees."""
+    data = source.data
+    places = [(("initial", name, "angle"), entry.get("angle"))
+              for name, entry in (data.get("initial") or {}).items() if isinstance(entry, dict)]
+    places += [(("sections", name, "angle"), entry.get("angle"))
+               for name, entry in (data.get("sections") or {}).items()
+               if isinstance(entry, dict)]
+    return [source.problem(path, f"warning: {value:g} has no unit, so it is {value:g} rad "
+                                 f"({math.degrees(value):.4g}°, more than a full turn)",
+                           f"write '{value:g} deg' if you meant degrees")
+            for path, value in places
+            if isinstance(value, (int, float)) and not isinstance(value, bool)
+            and abs(value) > 2 * math.pi]

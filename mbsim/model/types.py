@@ -102,6 +102,9 @@ class Model:
     format_version: int = 1
     source_path: Optional[str] = None
     source_text: str = field(default="", repr=False)
+    # things that are valid but probably not meant (mbsim.errors.Problem rows), e.g. an
+    # angle of 120 with no unit, read as 120 rad
+    warnings: tuple = field(default=(), repr=False, compare=False)
 
     # -- lookups -----------------------------------------------------------------------
     def body_index(self, name: str) -> int:

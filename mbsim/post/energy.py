@@ -59,7 +59,8 @@ def fractional_change(time: np.ndarray, total: np.ndarray, *, source: str = "") 
     e0 = float(total[0])
     if abs(e0) <= ZERO_ENERGY:
         raise MbsimError(Problem(
-            f"E(0) = 0 J ({REFERENCE}): the mechanism starts at rest at the bottom, so the "
+            f"E(0) = 0 J ({REFERENCE}): the mechanism starts at rest hanging along gravity "
+            "(or at rest with no gravity), so the "
             "fractional energy change |E − E(0)| / |E(0)| is undefined",
             "start it away from rest, or look at the absolute change with "
             "`mbsim plot FILE energy.total`", file=source))

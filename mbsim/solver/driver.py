@@ -38,8 +38,9 @@ class RunSummary:
     t_reached: float
     wall_time: float  # s, marching and output, after prepare
     prepare_time: float  # s, loading or compiling kernels (once per process)
-    energy_change: float  # max |E − E(0)| / |E(0)| over the stored samples
+    energy_change: float  # max |E − E(0)| / |E(0)| over the stored samples (J if E(0) = 0)
     max_violation: float  # m
+    energy_reference: float = 0.0  # |E(0)|, J (potential zero hanging along gravity)
 
     @property
     def simulated(self) -> float:
@@ -138,7 +139,7 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
     counters = dict(marcher.counters)
     return RunSummary(status, marcher.method, counters, samples, model.simulation.t_start,
                       t_reached, wall, prepare_time, worst / e_ref if e_ref > 0 else worst,
-                      float(counters.get("max_violation", 0.0)))
+                      float(counters.get("max_violation", 0.0)), e_ref)
 
 
 __all__ = ["simulate", "make_marcher", "RunSummary", "FINISHED", "FAILED", "INTERRUPTED"]
