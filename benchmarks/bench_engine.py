@@ -55,7 +55,7 @@ class Collect:
     def __init__(self):
         self.t, self.pos, self.e = [], [], []
 
-    def append(self, chunk, energy, crossings):
+    def append(self, chunk, energy, crossings, checkpoint=None):
         self.t.append(chunk.time)
         self.pos.append(chunk.position)
         self.e.append(energy[2])

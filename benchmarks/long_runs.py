@@ -58,7 +58,7 @@ class Stream:
         self.marks: dict = {}  # t: |E − E0| at the stored sample nearest below t
         self.cr_t, self.cr_th, self.cr_w = [], [], []
 
-    def append(self, chunk, energy, crossings):
+    def append(self, chunk, energy, crossings, checkpoint=None):
         e = energy[2]
         if self.e0 is None:
             self.e0 = float(e[0])
