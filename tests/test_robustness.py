@@ -129,3 +129,13 @@ def test_extending_a_complete_run_equals_a_longer_run(tmp_path):
     r = _run("run", "--resume", out, "--t-end", "60", "-q")
     assert r.returncode == 0, r.stderr
     _same_as_uninterrupted(out, tmp_path, 60.0)
+
+
+def test_sigterm_stops_and_marks_the_file(tmp_path):
+    out = str(tmp_path / "term.h5")
+    proc = _start_long_run(out)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "Traceback" not in stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["status"] == "interrupted" and "signal 15" in f.attrs["message"]
