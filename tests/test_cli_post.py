@@ -5,6 +5,7 @@ import csv
 import json
 import os
 import shutil
+import subprocess
 
 import h5py
 import numpy as np
@@ -194,6 +195,16 @@ def test_animate_is_quick_and_samples_frames(files):
     with Image.open(d / "a.gif") as im:
         assert im.n_frames == 12 and im.size == (200, 200)
     assert "12 frames, t = 0 … 1.1 s at 2x" in out
+
+
+@pytest.mark.skipif(shutil.which("ffmpeg") is None, reason="ffmpeg is not installed")
+def test_animate_mp4_where_ffmpeg_exists(files):
+    d = files["dir"]
+    ok("animate", files["hwp"], "-o", d / "a.mp4", "--max-frames", 12, "--dpi", 40)
+    probe = subprocess.run(["ffprobe", "-v", "error", "-count_frames", "-show_entries",
+                            "stream=width,height,nb_read_frames", "-of", "csv=p=0",
+                            str(d / "a.mp4")], capture_output=True, text=True, check=True)
+    assert probe.stdout.strip() == "200,200,12"
 
 
 # -- errors: a clear message, exit 1, no traceback ------------------------------------
