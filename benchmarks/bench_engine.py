@@ -21,7 +21,6 @@ Every number is measured in the run; results go to benchmarks/RESULTS-engine.md 
 """
 from __future__ import annotations
 
-import argparse
 import os
 import shutil
 import subprocess
@@ -236,19 +235,9 @@ def bench_cli(repeats, log):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="20 s runs, one repeat (smoke check)")
-    ap.add_argument("--repeats", type=int, help="best of this many (default 3; quick 1)")
-    ap.add_argument("--out", help="Markdown file to write (default benchmarks/RESULTS-engine.md;"
-                                  " with --quick: none)")
-    args = ap.parse_args(argv)
-    t_end = 20.0 if args.quick else 500.0
-    repeats = args.repeats or (1 if args.quick else 3)
-    out = args.out or (None if args.quick else os.path.join(C.BENCH, "RESULTS-engine.md"))
+    args, t_end, repeats, out = C.timing_args(__doc__, "RESULTS-engine.md", argv)
     started = time.perf_counter()
-
-    def log(msg):
-        print(msg, file=sys.stderr, flush=True)
+    log = C.log
 
     info = C.machine()
     lines = ["# Engine benchmark: mbsim HWP vs reference ODE vs plain scipy", ""]
@@ -296,13 +285,7 @@ def main(argv=None):
     lines += ["", f"Process-start floor: `mbsim --version` takes {floor:.3f} s (best). The "
               "target for the nonlinear case is ≤ 1.5 s "
               f"({'met' if cli[0][2] <= 1.5 else 'NOT met'}).", ""]
-    lines.append(f"Benchmark wall time: {time.perf_counter() - started:.0f} s.")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if out:
-        with open(out, "w") as f:
-            f.write(text)
-        log(f"wrote {out}")
+    C.emit(lines, out, started)
 
 
 if __name__ == "__main__":

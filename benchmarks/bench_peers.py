@@ -27,7 +27,6 @@ Every number is measured in the run; the results go to benchmarks/RESULTS.md and
 """
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -342,19 +341,9 @@ def exudyn_comparison(results, case) -> list[str]:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--quick", action="store_true", help="20 s runs, one repeat (smoke check)")
-    ap.add_argument("--repeats", type=int, help="best of this many (default 3; quick 1)")
-    ap.add_argument("--out", help="Markdown file to write (default benchmarks/RESULTS.md; "
-                                  "with --quick: none)")
-    args = ap.parse_args(argv)
-    t_end = 20.0 if args.quick else 500.0
-    repeats = args.repeats or (1 if args.quick else 3)
-    out = args.out or (None if args.quick else os.path.join(C.BENCH, "RESULTS.md"))
+    args, t_end, repeats, out = C.timing_args(__doc__, "RESULTS.md", argv)
     started = time.perf_counter()
-
-    def log(msg):
-        print(msg, file=sys.stderr, flush=True)
+    log = C.log
 
     ode.warm_up()
     info = C.machine()
@@ -397,13 +386,7 @@ def main(argv=None):
     lines += key_findings(summaries)
     lines += body
     lines += NOTES + [f"- {n}" for n in dict.fromkeys(notes)] + [""]
-    lines.append(f"Benchmark wall time: {time.perf_counter() - started:.0f} s.")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if out:
-        with open(out, "w") as f:
-            f.write(text)
-        log(f"wrote {out}")
+    C.emit(lines, out, started)
 
 
 def key_findings(summaries) -> list[str]:

@@ -28,9 +28,8 @@ CASES = {
 }
 
 
-def eq13_rhs(t, y):
-    """Seed paper Eq. (13), written out: y = [θ1, θ2, ω1, ω2] (absolute angles from down)."""
-    th1, th2, w1, w2 = y
+def eq13_accel(th1, th2, w1, w2):
+    """Seed paper Eq. (13) solved for (ω̇1, ω̇2): plain Python, also compiled by peers/ode.py."""
     d = th1 - th2
     c, s = math.cos(d), math.sin(d)
     a11 = (M1 + M2) * L1 * L1
@@ -39,7 +38,14 @@ def eq13_rhs(t, y):
     b1 = -M2 * L1 * L2 * w2 * w2 * s - G * (M1 + M2) * L1 * math.sin(th1)
     b2 = M2 * L1 * L2 * w1 * w1 * s - G * M2 * L2 * math.sin(th2)
     det = a11 * a22 - a12 * a12
-    return np.array([w1, w2, (b1 * a22 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det])
+    return (b1 * a22 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+
+
+def eq13_rhs(t, y):
+    """Seed paper Eq. (13), written out: y = [θ1, θ2, ω1, ω2] (absolute angles from down)."""
+    th1, th2, w1, w2 = y
+    a1, a2 = eq13_accel(th1, th2, w1, w2)
+    return np.array([w1, w2, a1, a2])
 
 
 def y0_of(deg: float) -> np.ndarray:
@@ -142,3 +148,35 @@ def md_table(header: list[str], rows: list[list[str]]) -> list[str]:
     out = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     out += ["| " + " | ".join(r) + " |" for r in rows]
     return out
+
+
+def log(msg: str) -> None:
+    """Progress to stderr (the results go to stdout and the Markdown file)."""
+    print(msg, file=sys.stderr, flush=True)
+
+
+def emit(lines: list[str], out, started: float, what: str = "Benchmark") -> None:
+    """Print the results and write them to ``out`` (if any), with the script's wall time."""
+    import time
+
+    lines = lines + [f"{what} wall time: {time.perf_counter() - started:.0f} s."]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    if out:
+        with open(out, "w") as f:
+            f.write(text)
+        log(f"wrote {out}")
+
+
+def timing_args(doc: str, results: str, argv=None):
+    """The shared --quick/--repeats/--out options; returns (args, t_end, repeats, out)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="20 s runs, one repeat (smoke check)")
+    ap.add_argument("--repeats", type=int, help="best of this many (default 3; quick 1)")
+    ap.add_argument("--out", help=f"Markdown file to write (default benchmarks/{results}; "
+                                  "with --quick: none)")
+    args = ap.parse_args(argv)
+    out = args.out or (None if args.quick else os.path.join(BENCH, results))
+    return args, 20.0 if args.quick else 500.0, args.repeats or (1 if args.quick else 3), out

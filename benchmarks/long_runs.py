@@ -172,8 +172,7 @@ def main(argv=None):
         else DATA
     started = time.perf_counter()
 
-    def log(msg):
-        print(msg, file=sys.stderr, flush=True)
+    log = C.log
 
     info = C.machine()
     t_long = 50_000.0 * scale
@@ -273,13 +272,7 @@ def main(argv=None):
               f"(summary line: {cli_count}; API run above: {hwp_long_count}). "
               "`mbsim --version` is the process floor (Python, click); the `python -c import …` row is the import floor of `mbsim run` (numpy, scipy, numba, h5py, mbsim), before any kernel is loaded.", "",
               "Summary printed by the long command:", "", "```", long_out.strip(), "```", ""]
-    lines.append(f"Script wall time: {time.perf_counter() - started:.0f} s.")
-    text = "\n".join(lines) + "\n"
-    print(text)
-    if out:
-        with open(out, "w") as f:
-            f.write(text)
-        log(f"wrote {out}")
+    C.emit(lines, out, started, what="Script")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,6 @@ The same equation as ``common.eq13_rhs`` (plain Python), operation for operation
 """
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
@@ -21,17 +20,7 @@ from peers import Run, bobs_from_angles  # noqa: E402
 M1, M2, L1, L2, G = C.M1, C.M2, C.L1, C.L2, C.G
 
 
-@numba.njit(cache=True)
-def _accel(th1, th2, w1, w2):
-    d = th1 - th2
-    c, s = math.cos(d), math.sin(d)
-    a11 = (M1 + M2) * L1 * L1
-    a12 = M2 * L1 * L2 * c
-    a22 = M2 * L2 * L2
-    b1 = -M2 * L1 * L2 * w2 * w2 * s - G * (M1 + M2) * L1 * math.sin(th1)
-    b2 = M2 * L1 * L2 * w1 * w1 * s - G * M2 * L2 * math.sin(th2)
-    det = a11 * a22 - a12 * a12
-    return (b1 * a22 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det
+_accel = numba.njit(cache=True)(C.eq13_accel)  # the same Eq. (13), compiled
 
 
 @numba.njit(cache=True)
