@@ -36,14 +36,11 @@ def cli() -> None:
       mbsim validate models/*.yaml
       mbsim run models/double_pendulum.yaml -o dp.h5
       mbsim graph models/double_pendulum.yaml
+      mbsim poincare dp.h5 --degrees -o map.png
+      mbsim study models/double_pendulum.yaml --dt 0.02,0.01,0.005 --plot study.png
+      mbsim run --resume dp.h5
     """
 
 
 for _module, _name in COMMANDS:
-    try:
-        _mod = importlib.import_module(f"mbsim.cli.{_module}")
-    except ModuleNotFoundError as exc:  # a command not written yet must not break the others
-        if exc.name != f"mbsim.cli.{_module}":
-            raise
-        continue
-    cli.add_command(_mod.command, name=_name)
+    cli.add_command(importlib.import_module(f"mbsim.cli.{_module}").command, name=_name)
