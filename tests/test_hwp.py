@@ -15,7 +15,8 @@ from mbsim.assembly.compact import energy
 from mbsim.assembly.graph import build
 from mbsim.model.types import Section
 from mbsim.solver.base import Chunk
-from mbsim.solver.hwp import HWPMarcher, step_count
+from mbsim.solver.base import step_count
+from mbsim.solver.hwp import HWPMarcher
 from mbsim.solver.reference import ReferenceMarcher
 
 G = 9.807

@@ -41,7 +41,7 @@ FILE_OVERHEAD = 2e6  # bytes: metadata and the first HDF5 chunk of every dataset
 
 def estimated_size(model) -> tuple[float, int, float]:
     """An upper estimate of the results file of ``model``: (bytes, samples, bytes/sample)."""
-    from mbsim.solver.hwp import step_count
+    from mbsim.solver.base import step_count
 
     sim = model.simulation
     steps, _ = step_count(sim.t_start, sim.t_end, sim.dt)
@@ -117,7 +117,7 @@ def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output
     from mbsim.model.loader import load_model
     from mbsim.results import layout
     from mbsim.results.resume import Resumable
-    from mbsim.solver.hwp import step_count
+    from mbsim.solver.base import step_count
 
     if model_file is not None or output is not None:
         raise click.UsageError("--resume continues the file in place, with the model stored in "

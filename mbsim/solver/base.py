@@ -26,9 +26,24 @@ Rules every marcher obeys (after scipy.integrate's OdeSolver contract):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+def step_count(t_start: float, t_end: float, dt: float) -> tuple[int, float]:
+    """Number of steps covering [t_start, t_end] and the size of the last one.
+
+    All steps are ``dt`` except the last, which ends exactly at ``t_end``; a remainder
+    shorter than 1e-9 dt is absorbed into the previous step rather than taken alone.
+    """
+    span = t_end - t_start
+    n = max(1, math.ceil(span / dt - 1e-9))
+    last = span - (n - 1) * dt
+    # a last step equal to dt up to rounding is dt, so that t_end on the grid gives equal
+    # steps (and a run extended later continues exactly as one that never stopped)
+    return n, dt if abs(last - dt) <= 1e-9 * dt else last
+
 
 RUNNING = "running"
 FINISHED = "finished"

@@ -5,34 +5,19 @@ for a chunk of stored samples at a time; see :mod:`mbsim.solver.base` for the co
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from mbsim.assembly.graph import Graph, build
 from mbsim.kernels import hwp as K
 from mbsim.model.types import Model
-from mbsim.solver.base import FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher, Status
+from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
+                               Status, step_count)
 
 DIRECTION = {"decreasing": -1, "increasing": 1, "both": 0}
 
 # Crossings are buffered per call of the compiled loop; when the buffer fills, the loop
 # returns early and is called again, so this only bounds memory, never the count.
 CROSSING_BUFFER = 4096
-
-
-def step_count(t_start: float, t_end: float, dt: float) -> tuple[int, float]:
-    """Number of steps covering [t_start, t_end] and the size of the last one.
-
-    All steps are ``dt`` except the last, which ends exactly at ``t_end``; a remainder
-    shorter than 1e-9 dt is absorbed into the previous step rather than taken alone.
-    """
-    span = t_end - t_start
-    n = max(1, math.ceil(span / dt - 1e-9))
-    last = span - (n - 1) * dt
-    # a last step equal to dt up to rounding is dt, so that t_end on the grid gives equal
-    # steps (and a run extended later continues exactly as one that never stopped)
-    return n, dt if abs(last - dt) <= 1e-9 * dt else last
 
 
 class HWPMarcher(Marcher):

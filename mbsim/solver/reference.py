@@ -14,14 +14,14 @@ Design notes
   section crossings.
 * Samples lie at ``t_start + (i * every) * dt`` for ``i = 0, 1, …`` (step ``i * every`` of a
   fixed-step marcher with step ``dt``) and exactly at ``t_end`` as the last sample. The number
-  of steps is ``ceil((t_end − t_start) / dt)`` with a ``1e-9`` relative slack, so a ``t_end``
+  of steps is :func:`mbsim.solver.base.step_count`'s (the HWP marcher's): ``ceil((t_end −
+  t_start) / dt)`` with a ``1e-9`` relative slack, so a ``t_end``
   that is a multiple of ``dt`` up to rounding does not produce a sliver step.
 * The state is exact on the constraint manifold by construction: ``violation`` and ``mu`` are
   zero and ``iterations`` is zero (there is no Newton solve).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,7 +31,8 @@ from scipy.optimize import brentq
 from mbsim.errors import MbsimError, Problem
 from mbsim.kernels.tree_ode import tree_rhs, tree_samples
 from mbsim.model.types import GROUND, Model
-from mbsim.solver.base import FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher, Status
+from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
+                               Status, step_count)
 
 __all__ = ["ReferenceMarcher", "TreeArrays", "tree_arrays"]
 
@@ -40,7 +41,6 @@ ATOL_PER_RTOL = 1e-2  # default atol = 1e-2 * rtol: angles and rates are O(1) ra
 SECTION_SUBPOINTS = 3  # interior points per step where section crossings are also looked for
 ROOT_RTOL = 1e-13  # relative time tolerance of a located crossing (brentq)
 ROOT_XTOL = 1e-15  # absolute time tolerance (s), for crossings near t = 0
-STEP_COUNT_SLACK = 1e-9  # (t_end - t_start) / dt within this of an integer counts as one
 
 
 @dataclass(frozen=True)
@@ -157,7 +157,7 @@ class ReferenceMarcher(Marcher):
         sim = model.simulation
         self.t_start, self.t_end, self.dt = float(sim.t_start), float(sim.t_end), float(sim.dt)
         self.every = int(model.output.every)
-        n_steps = max(1, math.ceil((self.t_end - self.t_start) / self.dt - STEP_COUNT_SLACK))
+        n_steps, _ = step_count(self.t_start, self.t_end, self.dt)
         self.last_index = -(-n_steps // self.every)  # index of the sample at t_end
         self._sections = [(model.joint_index(s.joint),
                            float(s.angle), s.direction) for s in model.sections]
