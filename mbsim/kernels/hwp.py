@@ -117,6 +117,14 @@ def _relative(z, zn, nb, p, c, mc, mp, anchor, k):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _hinge_unknowns(j, p, c, mass, z, nb, nj):
+    """Slots of hinge j's λ and μ, their values, and the masses at its two ends (1 for ground)."""
+    il = 4 * nb + j
+    im = 4 * nb + nj + j
+    return il, im, z[il], z[im], mass[c], (mass[p] if p >= 0 else 1.0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def hinge_residual(j, p, c, anchor, length, mass, z, zn, dt, nb, nj, R):
     """Joint terms of hinge ``j`` joining parent ``p`` (−1: ground at ``anchor``) to child ``c``.
 
@@ -125,12 +133,7 @@ def hinge_residual(j, p, c, anchor, length, mass, z, zn, dt, nb, nj, R):
     Rows: δξ_c −= Δt (2λ d̄ + μ ū), δρ_c += Δt μ d̄/m_c (the parent takes the opposite
     signs), f = |d_{n+1}|² − L², g = d_{n+1}·u_{n+1}.
     """
-    il = 4 * nb + j
-    im = 4 * nb + nj + j
-    lam = z[il]
-    mu = z[im]
-    mc = mass[c]
-    mp = mass[p] if p >= 0 else 1.0
+    il, im, lam, mu, mc, mp = _hinge_unknowns(j, p, c, mass, z, nb, nj)
     f = 0.0
     g = 0.0
     for k in range(2):
@@ -156,12 +159,7 @@ def hinge_residual(j, p, c, anchor, length, mass, z, zn, dt, nb, nj, R):
 @njit(cache=True, inline="always", error_model="numpy")
 def hinge_jacobian(j, p, c, anchor, mass, z, zn, dt, nb, nj, J):
     """∂/∂z of :func:`hinge_residual` (ξ̄ = (ξ_n + ξ_{n+1})/2, so ∂ξ̄/∂ξ_{n+1} = 1/2)."""
-    il = 4 * nb + j
-    im = 4 * nb + nj + j
-    lam = z[il]
-    mu = z[im]
-    mc = mass[c]
-    mp = mass[p] if p >= 0 else 1.0
+    il, im, lam, mu, mc, mp = _hinge_unknowns(j, p, c, mass, z, nb, nj)
     for k in range(2):
         d1, d0, u1, u0 = _relative(z, zn, nb, p, c, mc, mp, anchor, k)
         db = 0.5 * (d1 + d0)
