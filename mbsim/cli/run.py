@@ -275,8 +275,8 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     from mbsim.results.writer import ResultsWriter
     from mbsim.solver.driver import INTERRUPTED, checkpoint, make_marcher, simulate
 
+    # the reference method's options, also recorded in the file's attributes
     options = {"rtol": rtol, "integrator": integrator} if method == "reference" else {}
-    settings = {"rtol": rtol, "integrator": integrator} if method == "reference" else {}
     try:
         marcher = make_marcher(model, method, **options)
     except MbsimError as exc:
@@ -295,7 +295,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
 
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        with ResultsWriter(target, model, method=method, settings=settings,
+        with ResultsWriter(target, model, method=method, settings=options,
                            checkpoint=template, copy_from=source) as writer:
             summary = simulate(model, writer, marcher=marcher, progress=progress,
                                should_stop=lambda: stop["signal"] is not None,
