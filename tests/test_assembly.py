@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from _models import seed_double_pendulum, tree_model
-from mbsim.assembly import compact
+from mbsim.assembly import compact, elimination
 from mbsim.assembly.graph import build
 from mbsim.assembly.table import render, terms
 from mbsim.kernels import hwp as K
@@ -146,3 +146,64 @@ def test_energy_reference_is_the_hanging_configuration():
     kin, pot, tot = compact.energy(g, g.rlow[None], np.zeros((1, 2, 2)))
     assert kin[0] == 0 and abs(pot[0]) < 1e-12
     np.testing.assert_allclose(g.rlow, [[0, -5], [0, -7]])
+
+
+def _chain(n):
+    return tree_model(masses=[1.0] * n, lengths=[0.5] * n, parents=list(range(-1, n - 1)),
+                      angles=[0.3] * n)
+
+
+PLAN_MODELS = [seed_double_pendulum(), tree_model(**BRANCHED), _chain(6)]
+PLAN_IDS = ["double", "branched", "chain6"]
+
+
+@pytest.mark.parametrize("model", PLAN_MODELS, ids=PLAN_IDS)
+def test_kernel_jacobian_lies_inside_the_declared_pattern(model):
+    """The elimination plan is made from the elements' declared patterns: the kernels must
+    write nowhere else, and the declaration must not be loose."""
+    g = build(model)
+    P = elimination.pattern(g)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        z, zn = _random_step(g, rng)
+        J = _kernel_jacobian(g, z, zn, float(rng.uniform(0.001, 0.1)))
+        assert not np.any(J[~P]), "kernel Jacobian entry outside the declared pattern"
+        assert np.count_nonzero(J) == P.sum()  # every declared entry is used
+
+
+@pytest.mark.parametrize("model", PLAN_MODELS, ids=PLAN_IDS)
+def test_elimination_plan_solves_like_the_dense_lu(model):
+    g = build(model)
+    arrays = elimination.plan(g).arrays()[:6]
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        z, zn = _random_step(g, rng)
+        J = _kernel_jacobian(g, z, zn, 0.01)
+        A = J.copy()
+        assert K.plan_factor(A, *arrays)
+        b = rng.standard_normal(g.nz)
+        x = np.empty(g.nz)
+        K.plan_solve(A, *arrays, b.copy(), x)
+        expect = np.linalg.solve(J, b)
+        np.testing.assert_allclose(x, expect, rtol=0, atol=1e-9 * np.abs(expect).max())
+
+
+def test_elimination_plan_work_grows_linearly_along_a_chain():
+    """No fill beyond the tree: a chain 4× as long costs 4× the work, not 64×."""
+    work = {n: elimination.plan(build(_chain(n))).multiply_adds for n in (10, 40)}
+    assert 3.5 < work[40] / work[10] < 4.5
+    nz = build(_chain(40)).nz
+    assert work[40] < 0.01 * nz ** 3 / 3  # against the dense LU's ~nz³/3
+    assert elimination.plan(build(seed_double_pendulum())).multiply_adds < 576 / 3
+
+
+def test_elimination_order_refuses_a_structurally_zero_pivot():
+    g = build(seed_double_pendulum())
+    with pytest.raises(ValueError, match="structurally zero"):
+        prow, pcol = elimination.order(g)
+        P = elimination.pattern(g)
+        assert not P[prow[0], g.lam(1)]
+        bad = pcol.copy()
+        k = int(np.flatnonzero(pcol == g.lam(1))[0])
+        bad[0], bad[k] = bad[k], bad[0]
+        elimination.symbolic(g, prow, bad)

@@ -260,3 +260,22 @@ def test_extreme_mass_ratio_completes_and_matches_the_ode():
     assert rms_position_error(h, r).max() < 1e-4
     e = energy(build(model), h.position, h.velocity)[2]
     assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-11
+
+
+def test_a_step_the_elimination_plan_fails_on_is_retried_with_the_pivoting_lu():
+    """A plan whose first pivot is a structural zero fails on every step; each step is then
+    solved with the dense pivoting LU, counted, and the run is the same."""
+    model = seed_double_pendulum(t_end=0.5)
+    ref, _, _ = run_all(HWPMarcher(model))
+    m = HWPMarcher(model)
+    g = m.graph
+    prow, pcol, lptr, lrow, uptr, ucol, zr, zc = m.plan
+    bad = pcol.copy()
+    k = int(np.flatnonzero(pcol == g.lam(1))[0])
+    bad[0], bad[k] = bad[k], bad[0]  # δρ of the lower bob on λ of its hinge: always 0
+    m.plan = (prow, bad, lptr, lrow, uptr, ucol, np.append(zr, prow[0]), np.append(zc, bad[0]))
+    h, _, st = run_all(m)
+    assert st.state == "finished", st.message
+    assert m.counters["pivoted_steps"] == m.counters["steps"] == 50
+    assert m.counters["substepped_steps"] == 0
+    np.testing.assert_allclose(h.position, ref.position, rtol=0, atol=1e-12)

@@ -53,7 +53,8 @@ C_LAST_UPD = 6  # scaled update norm of the last Newton iterate
 C_JAC = 7  # Jacobian evaluations (and factorizations)
 C_SUBSTEPPED = 8  # steps that needed sub-stepping
 C_SUBSTEPS = 9  # sub-steps taken by them in all
-N_COUNTERS = 10
+C_PIVOTED = 10  # steps the elimination plan failed on, retried with the pivoting LU
+N_COUNTERS = 11
 
 # A Newton iterate whose update is this many ulps of the unknowns' scale and no longer
 # shrinks by at least this factor has reached round-off: accept it and count it.
@@ -195,7 +196,7 @@ def hinge_jacobian(j, p, c, anchor, mass, z, zn, dt, nb, nj, J):
             J[im, pp] -= d1 / mp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R):
     """Residual ``R`` (nz,) of one step from ``zn`` to ``z``: the sum of all element terms."""
     nb = mass.shape[0]
@@ -210,14 +211,20 @@ def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R):
                        nj, R)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
     """Jacobian ``J`` (nz, nz) = ∂R/∂z of one step: the sum of all element blocks."""
-    nb = mass.shape[0]
-    nj = jparent.shape[0]
     for i in range(J.shape[0]):
         for k in range(J.shape[1]):
             J[i, k] = 0.0
+    add_jacobian(z, zn, dt, mass, jparent, jchild, janchor, J)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def add_jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
+    """Add every element block of the step Jacobian to ``J`` (cleared by the caller)."""
+    nb = mass.shape[0]
+    nj = jparent.shape[0]
     for b in range(nb):
         point_mass_jacobian(b, mass[b], dt, nb, J)
     for j in range(nj):
@@ -225,7 +232,7 @@ def jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
 
 
 # -- linear algebra --------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def lu_factor(A, perm):
     """LU factorization with partial pivoting of A (n, n), in place; row swaps in ``perm``.
 
@@ -260,7 +267,54 @@ def lu_factor(A, perm):
     return True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
+def plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol):
+    """LU factorization of ``J`` in place, in the fixed order of an elimination plan.
+
+    The plan (:mod:`mbsim.assembly.elimination`) lists, for pivot k at (prow[k], pcol[k]),
+    the rows below it and the columns right of it that hold entries (fill included), so
+    only those are touched: O(nz) work for a tree instead of O(nz³). No row exchanges:
+    returns False when a pivot is zero or not finite, and the caller falls back to
+    :func:`lu_factor`.
+    """
+    for k in range(prow.shape[0]):
+        r = prow[k]
+        c = pcol[k]
+        piv = J[r, c]
+        if not (abs(piv) > 0.0) or not math.isfinite(piv):
+            return False
+        inv = 1.0 / piv
+        for a in range(lptr[k], lptr[k + 1]):
+            i = lrow[a]
+            f = J[i, c] * inv
+            J[i, c] = f
+            for b in range(uptr[k], uptr[k + 1]):
+                q = ucol[b]
+                J[i, q] -= f * J[r, q]
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def plan_solve(LU, prow, pcol, lptr, lrow, uptr, ucol, b, x):
+    """Solve with the factors of :func:`plan_factor`: ``x`` (nz,) from ``b`` (overwritten)."""
+    n = prow.shape[0]
+    for k in range(n):  # forward: L, column by column, on b in row order
+        bk = b[prow[k]]
+        if bk != 0.0:
+            c = pcol[k]
+            for a in range(lptr[k], lptr[k + 1]):
+                i = lrow[a]
+                b[i] -= LU[i, c] * bk
+    for k in range(n - 1, -1, -1):  # backward: U, row by row, into x in column order
+        r = prow[k]
+        s = b[r]
+        for a in range(uptr[k], uptr[k + 1]):
+            q = ucol[a]
+            s -= LU[r, q] * x[q]
+        x[pcol[k]] = s / LU[r, pcol[k]]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def lu_solve(LU, perm, b):
     """Solve with the factors of :func:`lu_factor`; ``b`` (n,) is overwritten by x."""
     n = LU.shape[0]
@@ -283,10 +337,22 @@ def lu_solve(LU, perm, b):
 
 
 # -- one step ----------------------------------------------------------------------------
-@njit(cache=True, error_model="numpy")
-def _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale, rscale,
-                      R, J, perm):
-    """Evaluate, scale and factor the Jacobian at ``z``; False if singular."""
+@njit(cache=True, inline="always", error_model="numpy")
+def _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale, rscale, J, perm,
+                      plan, pivoting):
+    """Evaluate and factor the Jacobian at ``z``; False if singular (or a plan pivot is zero).
+
+    With the plan (``pivoting`` False) only the factors' entries are cleared and the matrix
+    is factored as it is: a fixed order makes no choices, so scaling would change nothing.
+    The pivoting LU compares entries to choose its pivots, so it gets the Jacobian scaled
+    by the natural sizes of rows and unknowns.
+    """
+    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol = plan
+    if not pivoting:
+        for a in range(zrow.shape[0]):
+            J[zrow[a], zcol[a]] = 0.0
+        add_jacobian(z, zn, dt, mass, jparent, jchild, janchor, J)
+        return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
     nz = z.shape[0]
     jacobian(z, zn, dt, mass, jparent, jchild, janchor, J)
     for i in range(nz):
@@ -298,13 +364,16 @@ def _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale
 
 @njit(cache=True, error_model="numpy")
 def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol,
-           maxit, R, J, perm, y, out):
+           maxit, R, J, perm, y, out, plan, pivoting):
     """Solve one HWP step for ``z`` (in place) by Newton–Raphson, starting from ``z``.
 
-    Rows and columns are scaled by ``rscale`` and ``zscale`` (the natural size of each
-    residual row and unknown), so ``tol`` is relative. Converged when the last scaled update
-    and the scaled residual at the updated point are both ≤ ``tol``; an iterate whose update
-    stalls at the round-off floor is accepted and flagged.
+    Norms are taken with rows and unknowns divided by ``rscale`` and ``zscale`` (the
+    natural size of each residual row and unknown), so ``tol`` is relative. Converged when
+    the last scaled update and the scaled residual at the updated point are both ≤ ``tol``;
+    an iterate whose update stalls at the round-off floor is accepted and flagged.
+
+    The linear solves use the elimination ``plan`` (sparse, fixed order) or, with
+    ``pivoting``, the dense LU with partial pivoting (the fallback of :func:`recover`).
 
     The Jacobian is evaluated and factored once per step, at the predictor, and kept for
     the step's later iterations (simplified Newton, as scipy's Radau does): from a
@@ -317,11 +386,12 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
     receive the last scaled residual and update norms.
     """
     nz = z.shape[0]
+    prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc = plan
     upd = np.inf
     prev_upd = np.inf
     n_jac = 1
-    if not _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor, zscale,
-                             rscale, R, J, perm):
+    if not _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale, rscale, J,
+                             perm, plan, pivoting):
         return SINGULAR, 0, 1, False
     fresh = True
     for it in range(maxit + 1):
@@ -349,25 +419,32 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
         if it == maxit:
             break
         if not fresh and upd > JAC_REFRESH_RATE * prev_upd:
-            if not _refresh_jacobian(z, zn, dt, mass, gravity, jparent, jchild, janchor,
-                                     zscale, rscale, R, J, perm):
+            if not _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale,
+                                     rscale, J, perm, plan, pivoting):
                 return SINGULAR, it, n_jac + 1, False
             n_jac += 1
             fresh = True
-        for i in range(nz):
-            y[i] = -R[i] / rscale[i]
-        lu_solve(J, perm, y)
+        if pivoting:  # scaled system: y is the scaled update
+            for i in range(nz):
+                y[i] = -R[i] / rscale[i]
+            lu_solve(J, perm, y)
+            for i in range(nz):
+                y[i] *= zscale[i]
+        else:
+            for i in range(nz):
+                R[i] = -R[i]
+            plan_solve(J, prow, pcol, lptr, lrow, uptr, ucol, R, y)
         fresh = False
         prev_upd = upd
         upd = 0.0
         for i in range(nz):
-            v = abs(y[i])
+            v = abs(y[i] / zscale[i])
             if not math.isfinite(v):
                 out[1] = np.inf
                 return NEWTON_NONFINITE, it + 1, n_jac, False
             if v > upd:
                 upd = v
-            z[i] += y[i] * zscale[i]
+            z[i] += y[i]
     return NEWTON_MAXITER, maxit, n_jac, False
 
 
@@ -408,19 +485,24 @@ def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta_prev, 
 
 
 @njit(cache=True, error_model="numpy")
-def substep(zn, h, z, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol,
-            maxit, R, J, perm, y, nout, zs0):
-    """Retry a step that failed: 2, 4, … 2^MAX_HALVINGS equal sub-steps from ``zn``.
+def recover(zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
+            tol, maxit, R, J, perm, y, nout, zs0, plan):
+    """Retry a step that failed with the elimination plan, using the pivoting dense LU.
 
-    On success ``z`` holds the state at the end of the whole step. Returns
-    ``(code, iterations, jacobians, n_substeps, roundoff)``; on failure the code of the
-    last sub-step that failed.
+    First the whole step again from the same predictor ``zp``; if that fails too, 2, 4, …
+    2^MAX_HALVINGS equal sub-steps from ``zn``. On success ``z`` holds the state at the end
+    of the step. Returns ``(code, iterations, jacobians, n_substeps, roundoff)`` with
+    ``n_substeps`` 1 when the whole step succeeded; on failure the code of the last
+    sub-step that failed.
     """
     nz = zn.shape[0]
-    its = 0
-    njac = 0
-    roundoff = False
-    code = NEWTON_MAXITER
+    for i in range(nz):
+        z[i] = zp[i]
+    code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
+                                       jlength, zscale, rscale, tol, maxit, R, J, perm, y,
+                                       nout, plan, True)
+    if code == OK:
+        return OK, its, njac, 1, roundoff
     for level in range(1, MAX_HALVINGS + 1):
         n = 2 ** level
         hs = h / n
@@ -431,7 +513,8 @@ def substep(zn, h, z, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
             for i in range(nz):
                 z[i] = zs0[i]
             code, it, nj, ro = newton(z, zs0, hs, mass, gravity, jparent, jchild, janchor,
-                                      jlength, zscale, rscale, tol, maxit, R, J, perm, y, nout)
+                                      jlength, zscale, rscale, tol, maxit, R, J, perm, y,
+                                      nout, plan, True)
             its += it
             njac += nj
             roundoff = roundoff or ro
@@ -511,7 +594,7 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
 # -- the marching loop -------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
 def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end, every,
-          mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol, maxit,
+          mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol, maxit, plan,
           sec_joint, sec_angle, sec_dir,
           out_t, out_z, out_th, out_w, out_it, out_viol,
           c_sec, c_t, c_th, c_w, counters):
@@ -521,7 +604,9 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``.
     The predictor extrapolates the last ``n_hist`` solutions (cubic when four exist: from
     O(Δt⁴) the step converges in two Newton iterations).
-    A sample is stored every ``every`` steps and at the last step.
+    Each step's linear solves use the elimination ``plan`` (the arrays of
+    :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
+    by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
 
     Returns ``(code, step, n_samples, n_crossings, n_hist)``.
     """
@@ -534,6 +619,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     z = np.empty(nz)
     zn = np.empty(nz)
     zs0 = np.empty(nz)
+    zp = np.empty(nz)
     th1 = np.empty(nj)
     w1 = np.empty(nj)
     nout = np.zeros(2)
@@ -557,19 +643,23 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         else:
             for i in range(nz):
                 z[i] = hist[0, i]
+        for i in range(nz):
+            zp[i] = z[i]
         code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
                                            jlength, zscale, rscale, tol, maxit, R, J, perm, y,
-                                           nout)
+                                           nout, plan, False)
         counters[C_JAC] += njac
         if code != OK:
-            code, its2, njac2, nsub, ro2 = substep(zn, h, z, mass, gravity, jparent, jchild,
-                                                   janchor, jlength, zscale, rscale, tol,
-                                                   maxit, R, J, perm, y, nout, zs0)
+            code, its2, njac2, nsub, ro2 = recover(zn, h, z, zp, mass, gravity, jparent,
+                                                   jchild, janchor, jlength, zscale, rscale,
+                                                   tol, maxit, R, J, perm, y, nout, zs0, plan)
             its += its2
             counters[C_JAC] += njac2
             roundoff = roundoff or ro2
-            counters[C_SUBSTEPPED] += 1
-            counters[C_SUBSTEPS] += nsub
+            counters[C_PIVOTED] += 1
+            if nsub > 1:
+                counters[C_SUBSTEPPED] += 1
+                counters[C_SUBSTEPS] += nsub
         counters[C_LAST_RES] = nout[0]
         counters[C_LAST_UPD] = nout[1]
         if code != OK:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mbsim.assembly.elimination import plan
 from mbsim.assembly.graph import Graph, build
 from mbsim.kernels import hwp as K
 from mbsim.model.types import Model
@@ -30,6 +31,7 @@ class HWPMarcher(Marcher):
         self.model = model
         self.graph = graph if graph is not None else build(model)
         g = self.graph
+        self.plan = plan(g).arrays()
         sim = model.simulation
         self.n_total, self.dt_last = step_count(sim.t_start, sim.t_end, sim.dt)
         self.step = 0
@@ -113,7 +115,7 @@ class HWPMarcher(Marcher):
                 self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
                 sim.dt, self.dt_last, sim.t_start, sim.t_end, self.model.output.every,
                 g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength,
-                g.zscale, g.rscale, sim.tolerance, sim.max_iterations,
+                g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
                 self.sec_joint, self.sec_angle, self.sec_dir,
                 out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
                 c_sec, c_t, c_th, c_w, self._counters)
@@ -151,6 +153,7 @@ class HWPMarcher(Marcher):
                              roundoff_steps=int(c[K.C_ROUNDOFF]),
                              substepped_steps=int(c[K.C_SUBSTEPPED]),
                              substeps=int(c[K.C_SUBSTEPS]),
+                             pivoted_steps=int(c[K.C_PIVOTED]),
                              jacobians=int(c[K.C_JAC]))
 
     def _status(self, code: int) -> Status:

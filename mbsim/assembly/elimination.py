@@ -1,0 +1,141 @@
+"""A fixed elimination plan for the step Jacobian: sparse LU without run-time pivoting.
+
+The step's Jacobian has the shape of the mechanism: a body's rows touch only its own slots,
+its joints' multipliers and, through the joint terms, its neighbours. Factoring it densely
+costs O(nz³) per step (576 multiply-adds for the double pendulum, 72 million for a 100-link
+chain); in the order below it costs 153 and 18,773, with no fill beyond the tree.
+
+The plan is made once per model, here, from the *structure* alone: each element type
+declares where its Jacobian block has entries (:func:`pattern`, mirroring the kernels'
+``*_jacobian`` functions; a test checks the kernels write nowhere else), the elimination
+order is chosen (:func:`order`), and the fill is worked out symbolically (:func:`plan`).
+The compiled kernels (:func:`mbsim.kernels.hwp.plan_factor`) then replay it on the numbers.
+
+Order: the bodies from the leaves to the root, each followed by the hinge that carries it.
+For body b the pivots are its kinematic rows δρ_b on its displacements ξ_b (entry 1) and
+its momentum rows δξ_b on its momenta ρ_b (entry 1), then hinge j's f_j on λ_j and g_j on μ_j,
+whose pivots come from eliminating the body (the saddle-point block of the multipliers
+is zero until then). The pivots are structurally nonzero for any state; without row
+exchanges, this is not a pivoting LU, so the kernels fall back to the dense pivoting one
+for any step the plan fails on (and count those steps).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from mbsim.assembly.graph import Graph
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Elimination plan of an (nz, nz) Jacobian, as int64 arrays for the kernels.
+
+    Pivot k is entry (prow[k], pcol[k]). Its column below it has entries in rows
+    ``lrow[lptr[k]:lptr[k+1]]`` (the multipliers L, stored in place); its row to the right
+    in columns ``ucol[uptr[k]:uptr[k+1]]`` (U). ``zrow``, ``zcol`` list every entry of the
+    factors (the Jacobian's pattern and its fill): the entries to clear before assembly.
+    """
+
+    prow: np.ndarray
+    pcol: np.ndarray
+    lptr: np.ndarray
+    lrow: np.ndarray
+    uptr: np.ndarray
+    ucol: np.ndarray
+    zrow: np.ndarray
+    zcol: np.ndarray
+
+    def arrays(self) -> tuple:
+        """The arrays in the order the kernels take them."""
+        return (self.prow, self.pcol, self.lptr, self.lrow, self.uptr, self.ucol,
+                self.zrow, self.zcol)
+
+    @property
+    def multiply_adds(self) -> int:
+        """Multiply-adds of one factorization (the dense LU takes about nz³/3)."""
+        nl = np.diff(self.lptr)
+        nu = np.diff(self.uptr)
+        return int(np.sum(nl * nu))
+
+
+def _xi(g: Graph, b: int) -> list[int]:
+    return [2 * b, 2 * b + 1]
+
+
+def _rho(g: Graph, b: int) -> list[int]:
+    return [2 * g.nb + 2 * b, 2 * g.nb + 2 * b + 1]
+
+
+def pattern(g: Graph) -> np.ndarray:
+    """Where the step Jacobian can be nonzero (nz, nz) bool: the union of element blocks.
+
+    Point mass b: δξ_b on ρ_b; δρ_b on ξ_b and ρ_b (component by component).
+    Hinge j (child c, parent p or ground): δξ_c, δξ_p on ξ_c, ξ_p, ρ_c, ρ_p (component by
+    component) and on λ_j, μ_j; δρ_c, δρ_p on ξ_c, ξ_p (component by component) and μ_j;
+    f_j on ξ_c, ξ_p; g_j on ξ_c, ξ_p, ρ_c, ρ_p.
+    """
+    P = np.zeros((g.nz, g.nz), dtype=bool)
+    for b in range(g.nb):
+        for ix, ip in zip(_xi(g, b), _rho(g, b)):
+            P[ix, ip] = P[ip, ix] = P[ip, ip] = True
+    for j in range(g.nj):
+        ends = [int(g.jchild[j])] + ([int(g.jparent[j])] if g.jparent[j] >= 0 else [])
+        il, im = g.lam(j), g.mu(j)
+        for k in range(2):
+            xs = [_xi(g, b)[k] for b in ends]
+            ps = [_rho(g, b)[k] for b in ends]
+            for r in xs:
+                P[r, xs + ps + [il, im]] = True
+            for r in ps:
+                P[r, xs + [im]] = True
+            P[il, xs] = True
+            P[im, xs + ps] = True
+    return P
+
+
+def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
+    """Pivot rows and columns: bodies leaves first, each followed by its hinge (see module)."""
+    rows: list[int] = []
+    cols: list[int] = []
+    for j in reversed(range(g.nj)):  # the loader lists joints parents first
+        c = int(g.jchild[j])
+        for ix, ip in zip(_xi(g, c), _rho(g, c)):
+            rows += [ip, ix]
+            cols += [ix, ip]
+        rows += [g.lam(j), g.mu(j)]
+        cols += [g.lam(j), g.mu(j)]
+    return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
+
+
+def plan(g: Graph) -> Plan:
+    """The elimination plan of ``g``'s step Jacobian: :func:`order`, then :func:`symbolic`."""
+    return symbolic(g, *order(g))
+
+
+def symbolic(g: Graph, prow: np.ndarray, pcol: np.ndarray) -> Plan:
+    """Symbolic LU of ``g``'s Jacobian pattern with pivots (prow[k], pcol[k]): the fill."""
+    n = g.nz
+    if sorted(prow.tolist()) != list(range(n)) or sorted(pcol.tolist()) != list(range(n)):
+        raise ValueError("elimination order does not cover every row and column once")
+    A = pattern(g)[np.ix_(prow, pcol)]  # structure in pivot order
+    lptr, uptr = [0], [0]
+    lrow: list[int] = []
+    ucol: list[int] = []
+    for k in range(n):
+        if not A[k, k]:
+            raise ValueError(f"pivot {k} ({g.rows[prow[k]]} on {g.unknowns[pcol[k]]}) is "
+                             "structurally zero")
+        below = np.flatnonzero(A[k + 1:, k]) + k + 1
+        right = np.flatnonzero(A[k, k + 1:]) + k + 1
+        for i in below:
+            A[i, right] = True  # fill
+        lrow += prow[below].tolist()
+        ucol += pcol[right].tolist()
+        lptr.append(len(lrow))
+        uptr.append(len(ucol))
+    zr, zc = np.nonzero(A)
+    i64 = lambda v: np.ascontiguousarray(v, dtype=np.int64)  # noqa: E731
+    return Plan(i64(prow), i64(pcol), i64(lptr), i64(lrow), i64(uptr), i64(ucol),
+                i64(prow[zr]), i64(pcol[zc]))
