@@ -41,7 +41,7 @@ MAX_STEPS = 100_000  # per short case: t_end = min(SPAN, MAX_STEPS · dt)
 SPAN = 50.0  # s, the span of the short cases
 LONG_SPAN = 50_000.0  # s
 CHAIN_LINKS = 100
-CHAIN_STEPS = 200  # dense LU on 600 unknowns: a few hundred steps measure µs/step
+CHAIN_STEPS = 5000  # 50 s of a 600-unknown chain (the elimination plan makes it O(n) per step)
 ODE_RTOL = 1e-10  # the comparison ODE (atol 1e-2 rtol, the reference marcher's default)
 ODE_MAX_SPAN = 50.0  # s: the ODE comparison only where it is cheap
 # what counts as looking wrong (flagged in the notes column)
@@ -149,6 +149,9 @@ def run_hwp(model: Model) -> dict:
     st = s.status
     if st.state == "finished":
         status = "complete"
+        if c.get("pivoted_steps"):
+            status += (f"; {c['pivoted_steps']:,} steps solved again with the pivoting "
+                       "dense LU")
         if c.get("roundoff_steps"):
             status += (f"; warning: {c['roundoff_steps']:,} steps stopped at the round-off "
                        "floor above the tolerance")
@@ -233,10 +236,10 @@ def main(argv=None) -> None:
         "hanging along gravity; violation = max over steps and joints of | |d_j| − L_j |.",
         "- Wall time excludes kernel loading (`RunSummary.wall_time`); each case runs once on "
         "a shared machine, so µs/step is indicative.",
-        f"- The {CHAIN_LINKS}-link chain solves a dense Newton system of "
-        f"{4 * CHAIN_LINKS + 2 * CHAIN_LINKS} unknowns per iteration; its LU costs O(n³), a "
-        "known limitation (a banded or tree-sparse factorisation would make it O(n)), so it "
-        f"runs {CHAIN_STEPS} steps only, for µs/step.",
+        f"- The {CHAIN_LINKS}-link chain solves a Newton system of "
+        f"{4 * CHAIN_LINKS + 2 * CHAIN_LINKS} unknowns per iteration with the tree "
+        "elimination plan (docs/derivation.md §7), O(n) per step; the count of steps that "
+        "fell back to the pivoting dense LU is in the status column when it is not zero.",
         "- The tolerance 1e-15 case is below what float64 resolves: steps whose update reaches "
         "the round-off floor and stops shrinking are accepted and counted (the status says "
         "how many), so the run ends instead of looping.",

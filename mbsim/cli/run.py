@@ -169,7 +169,7 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
                          f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")
         if c.get("pivoted_steps"):
             lines.append(f"{c['pivoted_steps']:,} steps were solved again with the pivoting "
-                         f"dense LU after the sparse elimination failed on them")
+                         f"dense LU after the tree elimination broke down on them")
         if c.get("roundoff_steps"):
             lines.append(f"warning: {c['roundoff_steps']:,} steps stopped at the attainable "
                          f"accuracy (float64 round-off times the step's conditioning) before "

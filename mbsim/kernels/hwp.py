@@ -53,7 +53,7 @@ C_LAST_UPD = 6  # scaled update norm of the last Newton iterate
 C_JAC = 7  # Jacobian evaluations (and factorizations)
 C_SUBSTEPPED = 8  # steps that needed sub-stepping
 C_SUBSTEPS = 9  # sub-steps taken by them in all
-C_PIVOTED = 10  # steps the elimination plan failed on, retried with the pivoting LU
+C_PIVOTED = 10  # steps the plan broke down on, retried with the pivoting dense LU
 N_COUNTERS = 11
 
 # A Newton iterate whose update is this many ulps of the unknowns' scale and no longer
@@ -485,24 +485,55 @@ def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta_prev, 
 
 
 @njit(cache=True, error_model="numpy")
-def recover(zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
-            tol, maxit, R, J, perm, y, nout, zs0, plan):
-    """Retry a step that failed with the elimination plan, using the pivoting dense LU.
+def _solve_substep(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
+                   tol, maxit, R, J, perm, y, nout, plan, zp):
+    """One sub-step by :func:`newton` with the plan, again with the pivoting LU if the plan
+    broke down on it (a zero pivot or a non-finite value). Returns
+    ``(code, iterations, jacobians, roundoff, pivoted)``."""
+    nz = z.shape[0]
+    for i in range(nz):
+        zp[i] = z[i]
+    code, its, njac, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
+                                 zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, False)
+    if code != SINGULAR and code != NEWTON_NONFINITE:
+        return code, its, njac, ro, False
+    for i in range(nz):
+        z[i] = zp[i]
+    code, its2, njac2, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
+                                   jlength, zscale, rscale, tol, maxit, R, J, perm, y, nout,
+                                   plan, True)
+    return code, its + its2, njac + njac2, ro, True
 
-    First the whole step again from the same predictor ``zp``; if that fails too, 2, 4, …
-    2^MAX_HALVINGS equal sub-steps from ``zn``. On success ``z`` holds the state at the end
-    of the step. Returns ``(code, iterations, jacobians, n_substeps, roundoff)`` with
+
+@njit(cache=True, error_model="numpy")
+def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength, zscale,
+            rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan):
+    """Retry a step that failed with the elimination plan (result ``code``).
+
+    A breakdown of the linear solve (a zero pivot, a non-finite value) is first retried as
+    the whole step from the same predictor ``zp`` with the pivoting dense LU. Otherwise, or
+    if that fails too, the step is taken as 2, 4, … 2^MAX_HALVINGS equal sub-steps from
+    ``zn``, each by the plan (and the pivoting LU where the plan breaks down on it); a step
+    Newton could not converge is not retried densely, which would cost O(nz³) to reach the
+    same iterates. On success ``z`` holds the state at the end of the step.
+    Returns ``(code, iterations, jacobians, n_substeps, roundoff, pivoted)`` with
     ``n_substeps`` 1 when the whole step succeeded; on failure the code of the last
     sub-step that failed.
     """
     nz = zn.shape[0]
-    for i in range(nz):
-        z[i] = zp[i]
-    code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
-                                       jlength, zscale, rscale, tol, maxit, R, J, perm, y,
-                                       nout, plan, True)
-    if code == OK:
-        return OK, its, njac, 1, roundoff
+    its = 0
+    njac = 0
+    roundoff = False
+    pivoted = False
+    if code == SINGULAR or code == NEWTON_NONFINITE:
+        for i in range(nz):
+            z[i] = zp[i]
+        code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
+                                           jlength, zscale, rscale, tol, maxit, R, J, perm, y,
+                                           nout, plan, True)
+        pivoted = True
+        if code == OK:
+            return OK, its, njac, 1, roundoff, pivoted
     for level in range(1, MAX_HALVINGS + 1):
         n = 2 ** level
         hs = h / n
@@ -512,20 +543,21 @@ def recover(zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength, zsca
         for _k in range(n):
             for i in range(nz):
                 z[i] = zs0[i]
-            code, it, nj, ro = newton(z, zs0, hs, mass, gravity, jparent, jchild, janchor,
-                                      jlength, zscale, rscale, tol, maxit, R, J, perm, y,
-                                      nout, plan, True)
+            code, it, nj, ro, pv = _solve_substep(z, zs0, hs, mass, gravity, jparent, jchild,
+                                                  janchor, jlength, zscale, rscale, tol,
+                                                  maxit, R, J, perm, y, nout, plan, zs1)
             its += it
             njac += nj
             roundoff = roundoff or ro
+            pivoted = pivoted or pv
             if code != OK:
                 ok = False
                 break
             for i in range(nz):
                 zs0[i] = z[i]
         if ok:
-            return OK, its, njac, n, roundoff
-    return code, its, njac, 2 ** MAX_HALVINGS, roundoff
+            return OK, its, njac, n, roundoff, pivoted
+    return code, its, njac, 2 ** MAX_HALVINGS, roundoff, pivoted
 
 
 # -- sections: crossings located inside the step -----------------------------------------
@@ -620,6 +652,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     zn = np.empty(nz)
     zs0 = np.empty(nz)
     zp = np.empty(nz)
+    zs1 = np.empty(nz)
     th1 = np.empty(nj)
     w1 = np.empty(nj)
     nout = np.zeros(2)
@@ -650,13 +683,15 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
                                            nout, plan, False)
         counters[C_JAC] += njac
         if code != OK:
-            code, its2, njac2, nsub, ro2 = recover(zn, h, z, zp, mass, gravity, jparent,
-                                                   jchild, janchor, jlength, zscale, rscale,
-                                                   tol, maxit, R, J, perm, y, nout, zs0, plan)
+            code, its2, njac2, nsub, ro2, pv = recover(code, zn, h, z, zp, mass, gravity,
+                                                       jparent, jchild, janchor, jlength,
+                                                       zscale, rscale, tol, maxit, R, J, perm,
+                                                       y, nout, zs0, zs1, plan)
             its += its2
             counters[C_JAC] += njac2
             roundoff = roundoff or ro2
-            counters[C_PIVOTED] += 1
+            if pv:
+                counters[C_PIVOTED] += 1
             if nsub > 1:
                 counters[C_SUBSTEPPED] += 1
                 counters[C_SUBSTEPS] += nsub
