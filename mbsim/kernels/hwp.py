@@ -485,24 +485,38 @@ def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta_prev, 
 
 
 @njit(cache=True, error_model="numpy")
+def _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
+                    zscale, rscale, tol, maxit, R, J, perm, y, nout, plan):
+    """After :func:`newton` with the plan ended with ``code``: if the plan broke down (a zero
+    pivot, a non-finite value), solve the step again from its start ``zp`` with the pivoting
+    dense LU. A step Newton could not converge is left as it is: a dense solve would reach
+    the same iterates at O(nz³) cost. Returns ``(code, iterations, jacobians, roundoff,
+    pivoted)`` of the retry (zeros and ``pivoted`` False when there was none).
+    """
+    if code != SINGULAR and code != NEWTON_NONFINITE:
+        return code, 0, 0, False, False
+    for i in range(z.shape[0]):
+        z[i] = zp[i]
+    code, its, njac, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
+                                 zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, True)
+    return code, its, njac, ro, True
+
+
+@njit(cache=True, error_model="numpy")
 def _solve_substep(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
                    tol, maxit, R, J, perm, y, nout, plan, zp):
-    """One sub-step by :func:`newton` with the plan, again with the pivoting LU if the plan
-    broke down on it (a zero pivot or a non-finite value). Returns
+    """One sub-step by :func:`newton` with the plan, then :func:`_retry_pivoting`. Returns
     ``(code, iterations, jacobians, roundoff, pivoted)``."""
-    nz = z.shape[0]
-    for i in range(nz):
+    for i in range(z.shape[0]):
         zp[i] = z[i]
     code, its, njac, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
                                  zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, False)
-    if code != SINGULAR and code != NEWTON_NONFINITE:
+    if code == OK:
         return code, its, njac, ro, False
-    for i in range(nz):
-        z[i] = zp[i]
-    code, its2, njac2, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
-                                   jlength, zscale, rscale, tol, maxit, R, J, perm, y, nout,
-                                   plan, True)
-    return code, its + its2, njac + njac2, ro, True
+    code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent,
+                                                 jchild, janchor, jlength, zscale, rscale,
+                                                 tol, maxit, R, J, perm, y, nout, plan)
+    return code, its + its2, njac + njac2, ro or ro2, pv
 
 
 @njit(cache=True, error_model="numpy")
@@ -510,30 +524,20 @@ def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength
             rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan):
     """Retry a step that failed with the elimination plan (result ``code``).
 
-    A breakdown of the linear solve (a zero pivot, a non-finite value) is first retried as
-    the whole step from the same predictor ``zp`` with the pivoting dense LU. Otherwise, or
-    if that fails too, the step is taken as 2, 4, … 2^MAX_HALVINGS equal sub-steps from
-    ``zn``, each by the plan (and the pivoting LU where the plan breaks down on it); a step
-    Newton could not converge is not retried densely, which would cost O(nz³) to reach the
-    same iterates. On success ``z`` holds the state at the end of the step.
+    First :func:`_retry_pivoting` on the whole step from its predictor ``zp``; if the step
+    still fails, 2, 4, … 2^MAX_HALVINGS equal sub-steps from ``zn``, each by
+    :func:`_solve_substep`. On success ``z`` holds the state at the end of the step.
     Returns ``(code, iterations, jacobians, n_substeps, roundoff, pivoted)`` with
     ``n_substeps`` 1 when the whole step succeeded; on failure the code of the last
     sub-step that failed.
     """
     nz = zn.shape[0]
-    its = 0
-    njac = 0
-    roundoff = False
-    pivoted = False
-    if code == SINGULAR or code == NEWTON_NONFINITE:
-        for i in range(nz):
-            z[i] = zp[i]
-        code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
-                                           jlength, zscale, rscale, tol, maxit, R, J, perm, y,
-                                           nout, plan, True)
-        pivoted = True
-        if code == OK:
-            return OK, its, njac, 1, roundoff, pivoted
+    code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, h, mass, gravity,
+                                                         jparent, jchild, janchor, jlength,
+                                                         zscale, rscale, tol, maxit, R, J,
+                                                         perm, y, nout, plan)
+    if code == OK:
+        return OK, its, njac, 1, roundoff, pivoted
     for level in range(1, MAX_HALVINGS + 1):
         n = 2 ** level
         hs = h / n
