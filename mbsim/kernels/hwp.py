@@ -67,6 +67,14 @@ JAC_REFRESH_RATE = 0.25
 MAX_HALVINGS = 6
 
 
+# Kernels that allocate nothing and are not inlined are compiled without numba's reference
+# counting (its ``_nrt`` option). With it, every call increments and decrements the count
+# of each array argument with atomic instructions: perf put 30% of a step's samples in
+# NRT_incref/NRT_decref, and turning it off made the double-pendulum step 1.8× faster.
+# Only march() allocates (its work arrays), so only it keeps reference counting.
+NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)
+
+
 # -- element terms: each element type owns its residual rows and Jacobian blocks ----------
 # Residual and Jacobian are separate functions (not one with a flag): most Newton
 # iterations need only the residual, and a residual-only loop compiles to far less code.
@@ -362,7 +370,7 @@ def _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale, rscale,
     return lu_factor(J, perm)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**NO_REFCOUNT)
 def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol,
            maxit, R, J, perm, y, out, plan, pivoting):
     """Solve one HWP step for ``z`` (in place) by Newton–Raphson, starting from ``z``.
@@ -389,11 +397,8 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
     prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc = plan
     upd = np.inf
     prev_upd = np.inf
-    n_jac = 1
-    if not _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale, rscale, J,
-                             perm, plan, pivoting):
-        return SINGULAR, 0, 1, False
-    fresh = True
+    n_jac = 0
+    fresh = False
     for it in range(maxit + 1):
         residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R)
         res = 0.0
@@ -418,11 +423,12 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
                 return OK, it, n_jac, True
         if it == maxit:
             break
-        if not fresh and upd > JAC_REFRESH_RATE * prev_upd:
+        # one call site: _refresh_jacobian is inlined, and each copy costs compile time
+        if it == 0 or (not fresh and upd > JAC_REFRESH_RATE * prev_upd):
+            n_jac += 1
             if not _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale,
                                      rscale, J, perm, plan, pivoting):
-                return SINGULAR, it, n_jac + 1, False
-            n_jac += 1
+                return SINGULAR, it, n_jac, False
             fresh = True
         if pivoting:  # scaled system: y is the scaled update
             for i in range(nz):
@@ -448,7 +454,7 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
     return NEWTON_MAXITER, maxit, n_jac, False
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**NO_REFCOUNT)
 def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta_prev, omega_prev,
                      theta, omega):
     """Joint angles θ (continuous) and rates ω from ``z``, a step ``h`` after ``theta_prev``.
@@ -484,7 +490,7 @@ def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta_prev, 
     return viol
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**NO_REFCOUNT)
 def _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
                     zscale, rscale, tol, maxit, R, J, perm, y, nout, plan):
     """After :func:`newton` with the plan ended with ``code``: if the plan broke down (a zero
@@ -502,7 +508,7 @@ def _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent, jchild, janchor,
     return code, its, njac, ro, True
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**NO_REFCOUNT)
 def _solve_substep(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
                    tol, maxit, R, J, perm, y, nout, plan, zp):
     """One sub-step by :func:`newton` with the plan, then :func:`_retry_pivoting`. Returns
@@ -519,7 +525,7 @@ def _solve_substep(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength, z
     return code, its + its2, njac + njac2, ro or ro2, pv
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**NO_REFCOUNT)
 def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength, zscale,
             rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan):
     """Retry a step that failed with the elimination plan (result ``code``).
@@ -568,7 +574,7 @@ def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength
 _hermite = njit(cache=True, inline="always", error_model="numpy")(hermite)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**NO_REFCOUNT)
 def _locate(y0, y1, w0, w1, h, level):
     """Root in [0, h] of Hermite(s) − level, bracketed by the step ends (bisection + secant)."""
     lo = 0.0
@@ -588,7 +594,7 @@ def _locate(y0, y1, w0, w1, h, level):
     return 0.5 * (lo + hi)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(**NO_REFCOUNT)
 def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
                    c_sec, c_t, c_th, c_w, nc):
     """Append the section crossings inside the step [t0, t0+h] to the crossing buffers.
