@@ -199,11 +199,10 @@ def test_elimination_plan_work_grows_linearly_along_a_chain():
 
 def test_elimination_order_refuses_a_structurally_zero_pivot():
     g = build(seed_double_pendulum())
+    prow, pcol = elimination.order(g)
+    assert not elimination.pattern(g)[prow[0], g.lam(1)]
+    bad = pcol.copy()
+    k = int(np.flatnonzero(pcol == g.lam(1))[0])
+    bad[0], bad[k] = bad[k], bad[0]
     with pytest.raises(ValueError, match="structurally zero"):
-        prow, pcol = elimination.order(g)
-        P = elimination.pattern(g)
-        assert not P[prow[0], g.lam(1)]
-        bad = pcol.copy()
-        k = int(np.flatnonzero(pcol == g.lam(1))[0])
-        bad[0], bad[k] = bad[k], bad[0]
         elimination.symbolic(g, prow, bad)

@@ -60,12 +60,9 @@ class Plan:
         return int(np.sum(nl * nu))
 
 
-def _xi(g: Graph, b: int) -> list[int]:
-    return [2 * b, 2 * b + 1]
-
-
-def _rho(g: Graph, b: int) -> list[int]:
-    return [2 * g.nb + 2 * b, 2 * g.nb + 2 * b + 1]
+def _slots(g: Graph, part: slice) -> list[int]:
+    """The slot indices of a :class:`Graph` slice (``g.xi(b)``, ``g.rho(b)``)."""
+    return list(range(g.nz)[part])
 
 
 def pattern(g: Graph) -> np.ndarray:
@@ -78,14 +75,14 @@ def pattern(g: Graph) -> np.ndarray:
     """
     P = np.zeros((g.nz, g.nz), dtype=bool)
     for b in range(g.nb):
-        for ix, ip in zip(_xi(g, b), _rho(g, b)):
+        for ix, ip in zip(_slots(g, g.xi(b)), _slots(g, g.rho(b))):
             P[ix, ip] = P[ip, ix] = P[ip, ip] = True
     for j in range(g.nj):
         ends = [int(g.jchild[j])] + ([int(g.jparent[j])] if g.jparent[j] >= 0 else [])
         il, im = g.lam(j), g.mu(j)
         for k in range(2):
-            xs = [_xi(g, b)[k] for b in ends]
-            ps = [_rho(g, b)[k] for b in ends]
+            xs = [_slots(g, g.xi(b))[k] for b in ends]
+            ps = [_slots(g, g.rho(b))[k] for b in ends]
             for r in xs:
                 P[r, xs + ps + [il, im]] = True
             for r in ps:
@@ -101,7 +98,7 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
     cols: list[int] = []
     for j in reversed(range(g.nj)):  # the loader lists joints parents first
         c = int(g.jchild[j])
-        for ix, ip in zip(_xi(g, c), _rho(g, c)):
+        for ix, ip in zip(_slots(g, g.xi(c)), _slots(g, g.rho(c))):
             rows += [ip, ix]
             cols += [ix, ip]
         rows += [g.lam(j), g.mu(j)]

@@ -686,6 +686,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         else:
             for i in range(nz):
                 z[i] = hist[0, i]
+        # _solve_substep's first half, written out: calling it here measured 10–20% slower
         for i in range(nz):
             zp[i] = z[i]
         code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
