@@ -6,7 +6,6 @@ import math
 import os
 import re
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
 
