@@ -87,3 +87,23 @@ def section(joint: str = "j0", angle: float = 0.0, direction: str = "both",
             record: Sequence[str] = ("j0",), name: str = "s") -> Section:
     """A Poincaré section on ``joint`` at ``angle`` (rad)."""
     return Section(name, joint, float(angle), direction, tuple(record))
+
+
+def run_marcher(marcher, n: int):
+    """Advance ``marcher`` to the end, ``n`` samples at a time.
+
+    Returns the concatenated chunk (initial sample first), the list of crossings per call
+    and the final status.
+    """
+    from mbsim.solver.base import Chunk
+
+    chunks, crossings = [marcher.initial_sample()], []
+    while True:
+        chunk, found, status = marcher.advance(n)
+        chunks.append(chunk)
+        crossings.append(found)
+        if status.done:
+            break
+    cat = Chunk(*(np.concatenate([getattr(c, f) for c in chunks])
+                  for f in Chunk.__dataclass_fields__))
+    return cat, crossings, status

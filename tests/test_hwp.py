@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-from _models import seed_double_pendulum, single_pendulum, tree_model
+from _models import run_marcher, seed_double_pendulum, single_pendulum, tree_model
 from mbsim.assembly.compact import energy
 from mbsim.assembly.graph import build
 from mbsim.model.types import Section
@@ -25,15 +25,7 @@ SEC = Section("right-to-left", "j0", 0.0, "decreasing", ("j1",))
 
 def run_all(marcher, n=100_000):
     """Concatenate the chunks and crossings of a whole run."""
-    chunks, crossings = [marcher.initial_sample()], []
-    while True:
-        ch, cr, st = marcher.advance(n)
-        chunks.append(ch)
-        crossings.append(cr)
-        if st.done:
-            break
-    cat = Chunk(*(np.concatenate([getattr(c, f) for c in chunks])
-                  for f in Chunk.__dataclass_fields__))
+    cat, crossings, st = run_marcher(marcher, n)
     cr_t = np.concatenate([c.time for c in crossings])
     cr_a = np.concatenate([c.angle for c in crossings])
     cr_w = np.concatenate([c.rate for c in crossings])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.special import ellipk
 
-from _models import G, section, seed_double_pendulum, single_pendulum, tree_model
+from _models import G, run_marcher, section, seed_double_pendulum, single_pendulum, tree_model
 from mbsim.errors import MbsimError
 from mbsim.kernels.tree_ode import (
     tree_generalized_force_numpy,
@@ -28,17 +28,9 @@ RNG = np.random.default_rng(20240601)
 
 def run(marcher: ReferenceMarcher, n: int = 1000):
     """Run to the end; return the concatenated chunk (initial sample first) and crossings."""
-    chunks = [marcher.initial_sample()]
-    crossings = []
-    while True:
-        chunk, found, status = marcher.advance(n)
-        chunks.append(chunk)
-        crossings.append(found)
-        if status.done:
-            break
+    chunk, crossings, status = run_marcher(marcher, n)
     assert status.state == FINISHED, status
-    cat = {f: np.concatenate([getattr(c, f) for c in chunks]) for f in Chunk.__annotations__}
-    return Chunk(**cat), crossings
+    return chunk, crossings
 
 
 def energy(model, chunk: Chunk) -> np.ndarray:
