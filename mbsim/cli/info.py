@@ -61,7 +61,7 @@ def describe(res) -> dict:
     import os
 
     return dict(file=res.path, bytes=os.path.getsize(res.path), model=res.name, status=res.status, message=res.message,
-                method=res.method, dt=res.dt, every=int(res.attrs.get("every", 1)),
+                method=res.method, dt=res.dt, every=res.every,
                 samples=int(res.n), t_first=float(t[0]) if res.n else None,
                 t_last=float(t[-1]) if res.n else None, bodies=list(res.bodies),
                 joints=list(res.joints), sections=sections)

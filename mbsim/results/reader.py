@@ -41,6 +41,46 @@ def _listing(names) -> str:
     return ", ".join(names) if names else "none"
 
 
+DAMAGED = "the file was altered or damaged: run the model again to rewrite it"
+
+
+def open_h5(path: str) -> h5py.File:
+    """Open a results file read-only; one a writer left marked open (a live run, or one
+    killed in SWMR mode) opens as an SWMR reader. Only then: an SWMR open of a truncated
+    file retries for minutes, so any other error is raised at once. Shared by the reader
+    and by ``mbsim run --resume``."""
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        if "already open for write" not in str(exc):
+            raise
+        return h5py.File(path, "r", swmr=True)
+
+
+def checked_dataset(f: h5py.File, path: str, tail: tuple = (), *, file: str,
+                    kinds: str = "fiu") -> h5py.Dataset:
+    """``f[path]``, checked to be a dataset of ``kinds`` (numpy dtype kinds: f float,
+    i/u integer) and shape ``(N,) + tail``; else :class:`MbsimError` naming the path."""
+    def fail(what: str) -> MbsimError:
+        return MbsimError(Problem(f"/{path} {what}", DAMAGED, file=file))
+
+    try:
+        obj = f.get(path)
+    except (KeyError, TypeError, ValueError, OSError, RuntimeError):
+        obj = None
+    if obj is None:
+        raise fail("is missing")
+    if not isinstance(obj, h5py.Dataset):
+        raise fail("is a group, not a dataset")
+    if obj.dtype.kind not in kinds or obj.dtype.kind == "b":
+        want = {"f": "floating-point", "iu": "integer", "fiu": "numeric"}.get(kinds, kinds)
+        raise fail(f"holds {obj.dtype} values, not {want} ones")
+    if obj.ndim != 1 + len(tail) or tuple(obj.shape[1:]) != tuple(tail):
+        want = "(N" + "".join(f", {t}" for t in tail) + ")"
+        raise fail(f"has shape {obj.shape}, not {want}")
+    return obj
+
+
 @dataclass(frozen=True)
 class SectionData:
     """A Poincaré section as stored in the file (located during the run).
@@ -89,7 +129,10 @@ class Results:
         self.method = _text(self.attrs.get("method", "unknown"))
         self.bodies = _names(self.attrs.get("bodies"))
         self.joints = _names(self.attrs.get("joints"))
-        self.sections = tuple(file["sections"].keys()) if "sections" in file else ()
+        sections = file.get("sections")
+        if sections is not None and not isinstance(sections, h5py.Group):
+            raise self._problem("/sections is a dataset, not a group", DAMAGED)
+        self.sections = tuple(sections.keys()) if sections is not None else ()
         self.n = self._consistent_length()
 
     # -- context manager ------------------------------------------------------------------
@@ -106,22 +149,25 @@ class Results:
     def _problem(self, message: str, hint: str = "", path: str = "") -> MbsimError:
         return MbsimError(Problem(message, hint, file=self.path, path=path))
 
-    def _series_paths(self) -> list[str]:
-        paths = ["time"]
-        paths += [f"bodies/{b}/{k}" for b in self.bodies for k in L.BODY]
-        paths += [f"joints/{j}/{k}" for j in self.joints for k in L.JOINT]
-        paths += [f"energy/{k}" for k in L.ENERGY]
-        paths += [f"solver/{k}" for k in L.SOLVER]
-        return [p for p in paths if p in self._f]
+    def _series_shapes(self) -> dict:
+        """Every time series of the layout: path -> shape after the sample axis."""
+        paths = {"time": ()}
+        paths.update({f"bodies/{b}/{k}": (2,) for b in self.bodies for k in L.BODY})
+        paths.update({f"joints/{j}/{k}": () for j in self.joints for k in L.JOINT})
+        paths.update({f"energy/{k}": () for k in L.ENERGY})
+        paths.update({f"solver/{k}": () for k in L.SOLVER})
+        return paths
 
     def _consistent_length(self) -> int:
         if "time" not in self._f:
             raise self._problem("no /time dataset: the file is incomplete",
                                 "run the model again")
-        paths = self._series_paths()
-        n = min(self._f[p].shape[0] for p in paths)
-        for p in paths:  # read the last row of each: a truncated file fails here, not later
-            self._f[p][max(n - 1, 0): n]
+        # every object handed out later is checked here once: kind, dtype, shape
+        self._ds = {p: checked_dataset(self._f, p, tail, file=self.path)
+                    for p, tail in self._series_shapes().items()}
+        n = min(ds.shape[0] for ds in self._ds.values())
+        for ds in self._ds.values():  # read the last row of each: truncation fails here
+            ds[max(n - 1, 0): n]
         return n
 
     @property
@@ -137,9 +183,23 @@ class Results:
         return (f"{self.path}: the run is marked '{self.status}' ({self.message}); "
                 f"showing what is there ({span})")
 
+    def _number(self, key: str, default, kind=float):
+        value = self.attrs.get(key, default)
+        try:
+            if kind is int and float(value) != int(value):
+                raise ValueError
+            return kind(value)
+        except (TypeError, ValueError):
+            raise self._problem(f"@{key} is {value!r}, not a number", DAMAGED) from None
+
     @property
     def dt(self) -> float:
-        return float(self.attrs.get("dt", np.nan))
+        return self._number("dt", np.nan)
+
+    @property
+    def every(self) -> int:
+        """Steps per stored sample (``@every``)."""
+        return self._number("every", 1, int)
 
     @property
     def model_text(self) -> str:
@@ -164,7 +224,11 @@ class Results:
     @property
     def time(self) -> np.ndarray:
         """(N,) sample times (s)."""
-        return self._f["time"][: self.n]
+        return self._ds["time"][: self.n]
+
+    def _check_key(self, kind: str, key: str, keys) -> None:
+        if key not in keys:
+            raise self._problem(f"no {kind} quantity '{key}'", f"use one of {_listing(keys)}")
 
     def _check(self, kind: str, name: str, names: tuple[str, ...]) -> None:
         if name not in names:
@@ -174,16 +238,19 @@ class Results:
     def joint(self, name: str, key: str = "angle") -> np.ndarray:
         """(N,) a joint's ``angle`` (rad, continuous), ``rate``, ``lambda`` or ``mu``."""
         self._check("joint", name, self.joints)
-        return self._f[f"joints/{name}/{key}"][: self.n]
+        self._check_key("joint", key, L.JOINT)
+        return self._ds[f"joints/{name}/{key}"][: self.n]
 
     def body(self, name: str, key: str = "position") -> np.ndarray:
         """(N, 2) a body's ``position`` (m) or ``velocity`` (m/s)."""
         self._check("body", name, self.bodies)
-        return self._f[f"bodies/{name}/{key}"][: self.n]
+        self._check_key("body", key, L.BODY)
+        return self._ds[f"bodies/{name}/{key}"][: self.n]
 
     def energy(self, key: str = "total") -> np.ndarray:
         """(N,) ``kinetic``, ``potential`` or ``total`` energy (J)."""
-        return self._f[f"energy/{key}"][: self.n]
+        self._check_key("energy", key, L.ENERGY)
+        return self._ds[f"energy/{key}"][: self.n]
 
     def section(self, name: Optional[str] = None) -> SectionData:
         """A section recorded during the run; ``None`` picks the only (or first) one."""
@@ -193,16 +260,33 @@ class Results:
                                     "define one after the fact with --when JOINT=ANGLE")
             name = self.sections[0]
         self._check("section", name, self.sections)
-        g = self._f[f"sections/{name}"]
+        where = f"sections/{name}"
+        g = self._f[where]
+        if not isinstance(g, h5py.Group):
+            raise self._problem(f"/{where} is a dataset, not a group", DAMAGED)
         record = _names(g.attrs.get("record"))
-        k = g["time"].shape[0]
-        k = min([k] + [g[f"{j}/{q}"].shape[0] for j in record for q in L.SECTION_JOINT])
+        joint = _text(g.attrs.get("joint", ""))
+        direction = _text(g.attrs.get("direction", "both"))
+        try:
+            angle = float(g.attrs.get("angle", 0.0))
+        except (TypeError, ValueError):
+            raise self._problem(f"/{where} @angle is not a number", DAMAGED) from None
+        if direction not in ("decreasing", "increasing", "both") or not np.isfinite(angle):
+            raise self._problem(f"/{where} has @direction {direction!r} and @angle {angle}",
+                                DAMAGED)
+        for j in (joint,) + record:
+            if j not in self.joints:
+                raise self._problem(f"/{where} names joint '{j}', which the file does not "
+                                    f"have (joints: {_listing(self.joints)})", DAMAGED)
+        ds = {"time": checked_dataset(self._f, f"{where}/time", file=self.path)}
+        for j in record:
+            for q in L.SECTION_JOINT:
+                ds[j, q] = checked_dataset(self._f, f"{where}/{j}/{q}", file=self.path)
+        k = min(d.shape[0] for d in ds.values())
         return SectionData(
-            name=name, joint=_text(g.attrs.get("joint", "")),
-            angle=float(g.attrs.get("angle", 0.0)),
-            direction=_text(g.attrs.get("direction", "both")), time=g["time"][:k],
-            angle_of={j: g[f"{j}/angle"][:k] for j in record},
-            rate_of={j: g[f"{j}/rate"][:k] for j in record})
+            name=name, joint=joint, angle=angle, direction=direction, time=ds["time"][:k],
+            angle_of={j: ds[j, "angle"][:k] for j in record},
+            rate_of={j: ds[j, "rate"][:k] for j in record})
 
     def dataset_paths(self) -> list[str]:
         """Every time series (first axis the samples), as HDF5 paths without the slash."""
@@ -231,20 +315,13 @@ class Results:
         if not match:
             raise self._problem(f"no stored quantity '{dotted}'",
                                 "stored: " + _listing(p.replace("/", ".") for p in paths))
-        ds = self._f[match[0]]
+        ds = self._ds[match[0]] if match[0] in self._ds else checked_dataset(
+            self._f, match[0], self._f[match[0]].shape[1:], file=self.path)
+        if ds.shape[0] < self.n:
+            raise self._problem(f"/{match[0]} has {ds.shape[0]} rows, fewer than the "
+                                f"{self.n} samples of /time", DAMAGED)
         return (ds[: self.n], _text(ds.attrs.get("units", "")),
                 _text(ds.attrs.get("long_name", match[0])))
-
-
-def _open(file: str) -> h5py.File:
-    """Open read-only; a file a writer left marked open (killed in SWMR mode) opens as an
-    SWMR reader. Only then: SWMR reading of a truncated file retries for minutes."""
-    try:
-        return h5py.File(file, "r")
-    except OSError as exc:
-        if "already open for write" not in str(exc):
-            raise
-        return h5py.File(file, "r", swmr=True)
 
 
 def open_results(path: str | os.PathLike) -> Results:
@@ -278,7 +355,7 @@ def open_results(path: str | os.PathLike) -> Results:
     if not is_hdf5:
         raise fail("not an HDF5 file", "give the .h5 file written by `mbsim run`")
     try:
-        f = _open(file)
+        f = open_h5(file)
     except OSError as exc:
         raise fail(f"HDF5 file is truncated or damaged ({exc})",
                    "run the model again to rewrite it") from None
@@ -288,7 +365,11 @@ def open_results(path: str | os.PathLike) -> Results:
             raise fail(f"not an mbsim results file (@format is '{fmt or 'missing'}')",
                        "give a file written by `mbsim run`")
         version = f.attrs.get("format_version")
-        if version is None or int(version) != L.FORMAT_VERSION:
+        try:
+            known = version is not None and int(version) == L.FORMAT_VERSION
+        except (TypeError, ValueError):
+            known = False
+        if not known:
             raise fail(f"results format version {version} is not supported (this mbsim "
                        f"reads version {L.FORMAT_VERSION})",
                        "run the model again with this mbsim, or use the mbsim that wrote it")
