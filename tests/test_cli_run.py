@@ -174,14 +174,17 @@ def test_every_command_has_help():
 
 
 def test_output_guard_refuses_a_file_too_large(tmp_path):
+    import re
+
     out = tmp_path / "big.h5"
     result, text = invoke("run", DP, "-o", str(out), "--t-end", "1e7")
     assert result.exit_code == 1 and "--max-size 4 GB" in text and "--every 54" in text
     assert not out.exists()
     result, text = invoke("run", DP, "-o", str(out), "--t-end", "1000", "--max-size", "3MB")
-    assert result.exit_code == 1 and "--every 28" in text
+    assert result.exit_code == 1, text
+    every = re.search(r"--every (\d+)", text).group(1)  # the suggestion fits
     result, text = invoke("run", DP, "-o", str(out), "--t-end", "1000", "--max-size", "3MB",
-                          "--every", "28", "-q")
+                          "--every", every, "-q")
     assert result.exit_code == 0 and out.stat().st_size < 3e6
     result, text = invoke("run", DP, "-o", str(out), "--max-size", "lots")
     assert result.exit_code == 2 and "not a size" in text

@@ -36,19 +36,34 @@ def _human(nbytes: float) -> str:
     return f"{nbytes:.0f} B"
 
 
-FILE_OVERHEAD = 2e6  # bytes: metadata and the first HDF5 chunk of every dataset
+FILE_OVERHEAD = 5e5  # bytes: superblock, root attributes (the model text), free space
+DATASET_OVERHEAD = 2e3  # bytes per dataset: object header, attributes, chunk index
 
 
 def estimated_size(model) -> tuple[float, int, float]:
-    """An upper estimate of the results file of ``model``: (bytes, samples, bytes/sample)."""
-    from mbsim.solver.base import step_count
+    """An upper estimate of the results file of ``model``: (bytes, samples, bytes/sample).
 
-    sim = model.simulation
-    steps, _ = step_count(sim.t_start, sim.t_end, sim.dt)
-    samples = steps // model.output.every + 2
-    # time, 4 per body (position, velocity), 4 per joint, 3 energies, 2 solver counters
-    per_sample = 1.1 * 8 * (1 + 4 * len(model.bodies) + 4 * len(model.joints) + 3 + 2)
-    return FILE_OVERHEAD + samples * per_sample, samples, per_sample
+    Counts every dataset the writer creates: the time series (their HDF5 chunks rounded
+    up, as stored), each dataset's own metadata, and a first chunk for each section
+    dataset. Section crossings are not known before the run: ``mbsim run`` enforces
+    --max-size while writing and stops the run there if they outgrow it.
+    """
+    from mbsim.results.writer import SECTION_ROWS_PER_CHUNK, expected_samples, rows_per_chunk
+
+    samples = expected_samples(model)
+    # bytes per row of each time series: time, 2 (N,2) per body, 4 per joint, 3 energies,
+    # 2 solver counters
+    rows = [8] + [16, 16] * len(model.bodies) + [8] * (4 * len(model.joints)) + [8] * 5
+    per_sample = 1.1 * sum(rows)
+    chunk = rows_per_chunk(samples)
+    rounding = (-samples % chunk) * sum(rows)  # the last chunk of each series is whole
+    section_datasets = sum(1 + 2 * len(s.record) for s in model.sections)
+    section_rows = rows_per_chunk(samples, SECTION_ROWS_PER_CHUNK)
+    overhead = (FILE_OVERHEAD + rounding + (len(rows) + section_datasets) * DATASET_OVERHEAD
+                + section_datasets * section_rows * 8)
+    return overhead + samples * per_sample, samples, per_sample
+
+
 INTEGRATORS = ("DOP853", "RK45", "Radau", "LSODA")
 
 
@@ -103,7 +118,7 @@ def _guard_size(model, out_dir: str, max_size: float) -> None:
         (free, f"the free disk space ({_human(free)})")
     if size <= limit:
         return
-    room = (0.9 * limit - FILE_OVERHEAD) / per_sample  # samples that would fit
+    room = (0.9 * limit - (size - samples * per_sample)) / per_sample  # samples that fit
     fewer = (f"store fewer samples with --every {model.output.every * int(-(-samples // room))}"
              f" (output.every in the file; Poincaré sections stay exact), "
              if room >= 2 else "")
@@ -114,10 +129,10 @@ def _guard_size(model, out_dir: str, max_size: float) -> None:
 
 def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output):
     """The model of the run in ``path``, to continue, and what it left (a Resumable)."""
-    from mbsim.model.loader import load_model
     from mbsim.results import layout
     from mbsim.results.resume import Resumable
     from mbsim.solver.base import step_count
+    from mbsim.solver.driver import checkpoint, make_marcher
 
     if model_file is not None or output is not None:
         raise click.UsageError("--resume continues the file in place, with the model stored in "
@@ -128,13 +143,18 @@ def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output
                                    "the settings stored in the file")
     if method != "hwp":
         raise click.UsageError("--resume continues HWP runs (the file says which method)")
-    source = Resumable(path)
+    source = Resumable(path)  # checks the file, its model and settings against their digest
     st = source.settings
-    model = load_model(source.model_path or path, text=source.model_text)
-    model = model.with_simulation(t_start=st["t_start"], t_end=st["t_end"], dt=st["dt"],
-                                  tolerance=st["tolerance"],
-                                  max_iterations=int(st["max_iterations"]))
+    model = source.model.with_simulation(t_start=st["t_start"], t_end=st["t_end"],
+                                         dt=st["dt"], tolerance=st["tolerance"],
+                                         max_iterations=int(st["max_iterations"]))
     model = model.with_output(every=int(st["every"]))
+    source.choose(checkpoint(make_marcher(model, "hwp"), 0, 0.0, 0.0))  # ... each slot
+    if t_end is None and st["t_end"] < source.t_reached:
+        source.close()
+        raise click.ClickException(f"{path}: @t_end ({st['t_end']:g} s) is before the "
+                                   f"checkpoint (t = {source.t_reached:g} s): the file was "
+                                   "altered; it is left as it is")
     if t_end is not None:
         if t_end < source.t_reached:
             source.close()
@@ -153,6 +173,20 @@ def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output
         raise click.UsageError(f"{path} is complete (t_end = {st['t_end']:g} s): give a later "
                                "--t-end to extend it")
     return model, source
+
+
+def _hold_write_lock(path: str) -> None:
+    """Take the write lock of the results file ``path`` until the command ends (released
+    by click when its context closes, also on errors), or exit 1 naming who holds it."""
+    from mbsim.errors import MbsimError
+    from mbsim.results.lock import WriteLock
+
+    lock = WriteLock(path)
+    try:
+        lock.acquire()
+    except MbsimError as exc:
+        raise click.ClickException(exc.format()) from None
+    click.get_current_context().call_on_close(lock.release)
 
 
 def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
@@ -244,6 +278,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     source = None
     try:
         if resume_file is not None:
+            _hold_write_lock(resume_file)  # before reading it: a live run is refused here
             model, source = _resumed_model(resume_file, model_file, t_end, dt, tolerance,
                                            every, method, output)
             out = resume_file
@@ -273,6 +308,8 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
         raise click.ClickException(f"{out}: cannot write in {out_dir} (no such folder or no "
                                    "permission): choose another -o")
     _guard_size(model, out_dir, max_size)
+    if source is None:
+        _hold_write_lock(out)  # for the whole run, the finish included
 
     from mbsim.results import layout
     from mbsim.results.writer import ResultsWriter
@@ -288,6 +325,11 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     # a resumed run writes a new file beside the old one and replaces it at the end, so
     # the old file stays whole until the new one is
     target = out + ".resuming" if source is not None else out
+    if source is not None and os.path.exists(target):
+        # we hold the lock, so no run is writing it: a resume killed before its end left it
+        os.remove(target)
+        click.echo(f"note: removed {target}, left by a resume that did not finish (no run "
+                   "holds the file)", err=True)
     sim = model.simulation
     progress = _Progress(sim.t_start, sim.t_end, sim.dt,
                          enabled=not quiet and sys.stderr.isatty())
@@ -297,14 +339,26 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
         stop["signal"] = signum
 
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    finished = False
     try:
         with ResultsWriter(target, model, method=method, settings=options,
-                           checkpoint=template, copy_from=source) as writer:
+                           checkpoint=template, copy_from=source,
+                           max_bytes=max_size) as writer:
             summary = simulate(model, writer, marcher=marcher, progress=progress,
-                               should_stop=lambda: stop["signal"] is not None,
+                               should_stop=lambda: stop["signal"] is not None or
+                               writer.over_limit,
                                resume=None if source is None else source.checkpoint)
             st = summary.status
-            if st.state == "finished":
+            if writer.over_limit:  # the file holds the chunks up to the one that did not fit
+                summary.samples, summary.t_reached = writer.n, writer.t_written
+                message = (f"stopped at t = {writer.t_written:.6g} s: the next chunk would have "
+                           f"grown the file ({_human(writer.size)}) past --max-size "
+                           f"{_human(max_size)} (the Poincaré sections, which cannot be "
+                           f"estimated before the run, crossed often)")
+                st = type(st)("failed", "max-size", message, "raise --max-size, or record "
+                              "fewer sections or a shorter --t-end")
+                status = layout.STATUS_FAILED
+            elif st.state == "finished":
                 status, message = layout.STATUS_COMPLETE, "run complete"
             elif st.state == INTERRUPTED:
                 status = layout.STATUS_INTERRUPTED
@@ -312,14 +366,21 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             else:
                 status, message = layout.STATUS_FAILED, f"{st.message} ({st.remedy})"
             writer.finish(status, message, summary.as_dict())
+        finished = True
+    except OSError as exc:
+        raise click.ClickException(f"{target}: cannot write the results file ({exc})") \
+            from None
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
         progress.close()
         if source is not None:
             source.close()
-            if os.path.exists(target):
+            # the old file is replaced only by a finished one; else it stays as it was
+            if finished:
                 os.replace(target, out)
+            elif os.path.exists(target):
+                os.remove(target)
     if not quiet:
         for line in _summary_lines(summary, model, out, writer.section_counts):
             click.echo(line)

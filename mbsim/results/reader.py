@@ -133,6 +133,12 @@ class Results:
         if sections is not None and not isinstance(sections, h5py.Group):
             raise self._problem("/sections is a dataset, not a group", DAMAGED)
         self.sections = tuple(sections.keys()) if sections is not None else ()
+        for key in ("dt", "t_start", "t_end", "tolerance"):  # settings: numbers or absent
+            if key in self.attrs:
+                self._number(key, np.nan)
+        for key in ("every", "max_iterations"):
+            if key in self.attrs:
+                self._number(key, 1, int)
         self.n = self._consistent_length()
 
     # -- context manager ------------------------------------------------------------------

@@ -10,12 +10,21 @@ disk. A process killed with SIGKILL leaves a file that opens (``h5py.File(path, 
 swmr=True)``; mbsim's reader does this by itself) and holds every sample up to the last
 flush — one chunk, about 0.1 s of wall time. With each chunk the marcher's state is written
 to ``/checkpoint`` (two alternating slots, so one is always complete), which is what
-``mbsim run --resume`` continues from. At the end the file is reopened normally to record
-the status and the summary.
+``mbsim run --resume`` continues from, with the digests of what it was made from
+(:mod:`mbsim.results.checkpoint`). At the end the file is reopened normally to record the
+status and the summary (see :meth:`ResultsWriter.finish` for why that needs no HDF5 lock).
+
+One writer per file is the caller's job: ``mbsim run`` holds :class:`mbsim.results.lock.
+WriteLock` for the whole run.
+
+HDF5 chunks are sized to the run (:func:`rows_per_chunk`): each dataset's storage grows a
+chunk at a time, so a fixed 4096-row chunk made a short run of a large model mostly empty
+chunks.
 """
 from __future__ import annotations
 
 import datetime as _dt
+import os
 from typing import Optional
 
 import h5py
@@ -24,9 +33,26 @@ import numpy as np
 from mbsim import __version__
 from mbsim.model.types import Model
 from mbsim.results import layout as L
-from mbsim.solver.base import Chunk, Crossings
+from mbsim.results.checkpoint import settings_digest, slot_digest
+from mbsim.solver.base import Chunk, Crossings, step_count
 
-ROWS_PER_HDF5_CHUNK = 4096  # HDF5 chunk length of the time series (storage, not the run)
+ROWS_PER_HDF5_CHUNK = 4096  # the longest HDF5 chunk of a time series (storage, not the run)
+MIN_ROWS_PER_CHUNK = 16
+SECTION_ROWS_PER_CHUNK = 1024  # the longest chunk of a section's datasets
+
+
+def expected_samples(model: Model) -> int:
+    """An upper bound on the samples a run of ``model`` stores (initial + every k-th step
+    + the last)."""
+    sim = model.simulation
+    steps, _ = step_count(sim.t_start, sim.t_end, sim.dt)
+    return steps // model.output.every + 2
+
+
+def rows_per_chunk(samples: int, longest: int = ROWS_PER_HDF5_CHUNK) -> int:
+    """HDF5 chunk length for a dataset expected to hold ``samples`` rows: the whole run in
+    one chunk when short, bounded so long runs keep chunks of a few tens of kB."""
+    return int(max(MIN_ROWS_PER_CHUNK, min(longest, samples)))
 
 
 def _now() -> str:
@@ -38,10 +64,13 @@ class ResultsWriter:
     :meth:`finish`. Leaving the context without ``finish`` marks the file ``failed``."""
 
     def __init__(self, path: str, model: Model, *, method: str, settings: Optional[dict] = None,
-                 checkpoint: Optional[dict] = None, copy_from=None):
+                 checkpoint: Optional[dict] = None, copy_from=None,
+                 max_bytes: Optional[float] = None):
         """``checkpoint``: a template checkpoint (shapes of its arrays) or None when the
         method cannot resume; ``copy_from``: a :class:`mbsim.results.resume.Resumable`
-        whose samples (up to its checkpoint) start this file."""
+        whose samples (up to its checkpoint) start this file; ``max_bytes``: after each
+        flush, :attr:`over_limit` says whether the file has grown past it (the caller
+        stops the run)."""
         self.path = str(path)
         self.model = model
         self.method = method
@@ -52,6 +81,17 @@ class ResultsWriter:
         self._chunks = 0
         self.n = 0
         self.section_counts = {s.name: 0 for s in model.sections}
+        self.max_bytes = max_bytes
+        self.over_limit = False
+        self.size = 0  # bytes, after the last flush
+        self.t_written = float("nan")  # the last sample time in the file
+        # bytes a sample row and a crossing row of each section add (data, not metadata)
+        self._row_bytes = 8 * (1 + 4 * len(model.bodies) + 4 * len(model.joints) + 5)
+        self._crossing_bytes = np.array([8 * (1 + 2 * len(s.record)) for s in model.sections],
+                                        dtype=np.float64)
+        self._settings_digest = ""
+        self._rows = rows_per_chunk(expected_samples(model))
+        self._section_rows = rows_per_chunk(expected_samples(model), SECTION_ROWS_PER_CHUNK)
 
     # -- lifecycle -------------------------------------------------------------------------
     def __enter__(self) -> "ResultsWriter":
@@ -86,6 +126,10 @@ class ResultsWriter:
 
     def open(self) -> None:
         m = self.model
+        if os.path.isfile(self.path):
+            # a new file, not the old one truncated in place: a reader that holds the old
+            # file open (HDF5 locks it) keeps reading it, and this run can still start
+            os.unlink(os.path.realpath(self.path))
         f = h5py.File(self.path, "w", libver="latest")
         self._file = f
         f.attrs["format"] = L.FORMAT
@@ -127,11 +171,13 @@ class ResultsWriter:
             g = f.create_group(f"sections/{s.name}")
             g.attrs.update(joint=s.joint, angle=s.angle, direction=s.direction)
             g.attrs["record"] = np.array(s.record, dtype=h5py.string_dtype())
-            sec = {"time": self._dataset(f, f"sections/{s.name}/time", (), *L.SECTION_TIME)}
+            rows = self._section_rows
+            sec = {"time": self._dataset(f, f"sections/{s.name}/time", (), *L.SECTION_TIME,
+                                         rows=rows)}
             for jn in s.record:
                 for k, (u, n) in L.SECTION_JOINT.items():
                     sec[(jn, k)] = self._dataset(f, f"sections/{s.name}/{jn}/{k}", (), u,
-                                                 n.format(name=jn))
+                                                 n.format(name=jn), rows=rows)
             self._sections.append(sec)
         if self.checkpoint_template is not None:
             g = f.create_group("checkpoint")
@@ -143,6 +189,10 @@ class ResultsWriter:
                 shape = (2,) + np.shape(value)
                 g.create_dataset(key, shape=shape, dtype=np.asarray(value).dtype,
                                  fillvalue=-1, chunks=shape if all(shape) else None)
+            g.create_dataset("sha256", shape=(2,), dtype="S64")
+            # every root attribute is set by now: the digest of what the checkpoint is of
+            self._settings_digest = settings_digest(f.attrs, [s.name for s in m.sections])
+            g.attrs["settings_sha256"] = self._settings_digest
         if self.copy_from is not None:
             self._copy(self.copy_from)
         f.flush()
@@ -160,10 +210,11 @@ class ResultsWriter:
                 self._extend(ds, source.section_values(name, sub))
             self.section_counts[name] = source.section_counts[name]
         self.n = source.samples
+        self.t_written = source.t_reached
 
-    def _dataset(self, f, path, tail, units, long_name, dtype=np.float64):
+    def _dataset(self, f, path, tail, units, long_name, dtype=np.float64, rows=None):
         ds = f.create_dataset(path, shape=(0,) + tail, maxshape=(None,) + tail, dtype=dtype,
-                              chunks=(ROWS_PER_HDF5_CHUNK,) + tail)
+                              chunks=(rows or self._rows,) + tail)
         ds.attrs["units"] = units
         ds.attrs["long_name"] = long_name
         return ds
@@ -178,7 +229,19 @@ class ResultsWriter:
     def append(self, chunk: Chunk, energy: tuple, crossings: Crossings,
                checkpoint: Optional[dict] = None) -> None:
         """Append a chunk of samples, their (kinetic, potential, total) energy, crossings,
-        and the checkpoint after them; then flush."""
+        and the checkpoint after them; then flush.
+
+        With ``max_bytes``: a chunk that would grow the file past it is not written and
+        :attr:`over_limit` is set, so the file ends with the last chunk that fitted (and
+        its checkpoint) and the caller stops the run."""
+        if self.max_bytes is not None and self.size:
+            added = len(chunk) * self._row_bytes
+            if len(crossings) and len(self._crossing_bytes):
+                added += float(np.bincount(crossings.section, minlength=len(
+                    self._crossing_bytes)) @ self._crossing_bytes)
+            if self.size + added > self.max_bytes:
+                self.over_limit = True
+                return
         if len(chunk):
             self._extend(self._time, chunk.time)
             for b, group in enumerate(self._body):
@@ -194,6 +257,7 @@ class ResultsWriter:
             self._extend(self._solver["iterations"], chunk.iterations)
             self._extend(self._solver["constraint_violation"], chunk.violation)
             self.n += len(chunk)
+            self.t_written = float(chunk.time[-1])
         if len(crossings):
             jidx = {j.name: i for i, j in enumerate(self.model.joints)}
             for s, sec in enumerate(self._sections):
@@ -208,18 +272,31 @@ class ResultsWriter:
         if checkpoint is not None and "checkpoint" in self._file:
             g = self._file["checkpoint"]
             slot = self._chunks % 2
-            for key, value in checkpoint.items():
-                g[key][slot] = value
-            if self.model.sections:
-                g["sections"][slot] = [self.section_counts[s.name]
-                                       for s in self.model.sections]
+            arrays = dict(checkpoint, sections=np.array(
+                [self.section_counts[s.name] for s in self.model.sections], dtype=np.int64))
+            g["sha256"][slot] = b""  # a slot torn by a kill has no valid digest
+            for key, value in arrays.items():
+                if np.size(value):
+                    g[key][slot] = value
+            g["sha256"][slot] = slot_digest(self._settings_digest, arrays)
         self._chunks += 1
         self._file.flush()
+        self.size = self._file.id.get_filesize()
 
     def finish(self, status: str, message: str, summary: dict) -> None:
-        """Close the SWMR file, reopen it normally and record the status and summary."""
+        """Close the SWMR file, reopen it normally and record the status and summary.
+
+        The reopening passes ``locking=False``: HDF5's own file lock would make it fail
+        (``unable to lock file``) whenever a reader has the file open, and the run would
+        end ``running`` with no summary. That is safe because HDF5's lock only guards
+        against a second *writer*, and mbsim runs exclude each other with their own lock
+        (:class:`mbsim.results.lock.WriteLock`, held by ``mbsim run`` until after this);
+        readers never write, so the file on disk is whole when this closes. A reader that
+        stays open across the finish may see the old status or an error for the objects
+        rewritten here; opened again, it sees the finished file.
+        """
         self.close()
-        f = self._file = h5py.File(self.path, "a", libver="latest")
+        f = self._file = h5py.File(self.path, "a", libver="latest", locking=False)
         f.attrs["status"] = status
         f.attrs["message"] = message
         f.attrs["finished"] = _now()
