@@ -23,6 +23,8 @@ netCDF/xarray readers see labelled arrays without mbsim. The tree::
     /summary                       @steps @iterations @max_iterations @wall_time ... (at the end)
     /checkpoint/floats, /ints, /driver, /sections   (2, ...)  the marching state after the
                                    samples written so far, two alternating slots (resume)
+    /checkpoint/sha256             (2,)  digest of each slot; @settings_sha256 the digest of
+                                   the model and settings (mbsim.results.checkpoint)
 
 While a run is going the file is in HDF5's SWMR mode (every flush leaves it consistent); a
 run killed before its end leaves it so, and it opens with ``h5py.File(path, "r", swmr=True)``.
