@@ -225,8 +225,19 @@ def test_sections_resume_in_model_order_not_alphabetical(tmp_path):
     model = tmp_path / "za.yaml"
     model.write_text(text)
     part, whole = str(tmp_path / "part.h5"), str(tmp_path / "whole.h5")
-    for args in (["run", model, "-o", part, "--t-end", "30", "-q"],
-                 ["run", "--resume", part, "--t-end", "60", "-q"],
+    result, out = invoke("run", model, "-o", part, "--t-end", "30", "-q")
+    assert result.exit_code == 0, out
+    from mbsim.results.resume import Resumable
+    from mbsim.solver.driver import checkpoint, make_marcher
+
+    source = Resumable(part)  # the newest slot, with each count on its own section
+    source.choose(checkpoint(make_marcher(source.model), 0, 0.0, 0.0))
+    with h5py.File(part, "r") as f:
+        assert source.samples == f["time"].shape[0] == 3001
+        assert source.section_counts == {s: f[f"sections/{s}/time"].shape[0]
+                                         for s in ("zeta", "alpha")}
+    source.close()
+    for args in (["run", "--resume", part, "--t-end", "60", "-q"],
                  ["run", model, "-o", whole, "--t-end", "60", "-q"]):
         result, out = invoke(*args)
         assert result.exit_code == 0, out

@@ -197,6 +197,7 @@ class ResultsWriter:
             self._copy(self.copy_from)
         f.flush()
         f.swmr_mode = True
+        self.size = f.id.get_filesize()
 
     def _copy(self, source) -> None:
         """Start with the samples and crossings of an earlier file, up to its checkpoint."""
