@@ -124,8 +124,45 @@ def _checkpoint_cases():
     return cases
 
 
+def _redigested(change):
+    """A tamper that also rewrites the slot digests, as one who knows the format would: the
+    field checks, not the digest, must catch it."""
+    def tamper(f):
+        from mbsim.results.checkpoint import SLOT_ARRAYS, slot_digest
+
+        change(f)
+        g = f["checkpoint"]
+        for slot in range(2):
+            arrays = {k: g[k][slot] for k in SLOT_ARRAYS}
+            g["sha256"][slot] = slot_digest(g.attrs["settings_sha256"], arrays)
+    return tamper
+
+
+def _set(path, index, value):
+    return lambda f: f[path].__setitem__(index, value)
+
+
+REDIGESTED = [
+    ("re-digested step negative", _redigested(_set("checkpoint/ints", (slice(None), 0), -5))),
+    ("re-digested history negative", _redigested(_set("checkpoint/ints", (slice(None), 1),
+                                                      -1))),
+    ("re-digested state NaN", _redigested(_set("checkpoint/floats", (slice(None), 3),
+                                               np.nan))),
+    ("re-digested samples past the file", _redigested(_set(
+        "checkpoint/driver", (slice(None), 0), 1e9))),
+    ("re-digested samples fractional", _redigested(_set(
+        "checkpoint/driver", (slice(None), 0), 2.5))),
+    ("re-digested time jumps", _redigested(_set("checkpoint/driver", (slice(None), 2),
+                                                1e3))),
+    ("re-digested negative error", _redigested(_set("checkpoint/driver", (slice(None), 1),
+                                                    -1.0))),
+    ("re-digested crossings past the file", _redigested(_set(
+        "checkpoint/sections", (slice(None), 0), 10 ** 6))),
+    ("time backwards", lambda f: f["time"].__setitem__(5, -1.0)),
+]
+
 GROUPS = ("time", "bodies", "joints", "energy", "solver", "sections", "checkpoint", "summary")
-TAMPERS = (_root_attr_cases() + _checkpoint_cases()
+TAMPERS = (_root_attr_cases() + _checkpoint_cases() + REDIGESTED
            + [(f"del /{g}", lambda f, g=g: f.__delitem__(g)) for g in GROUPS]
            + [("del section time", lambda f: f.__delitem__("sections/right-to-left/time")),
               ("position strings", lambda f: _replace(
