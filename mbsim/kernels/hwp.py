@@ -54,7 +54,9 @@ C_JAC = 7  # Jacobian evaluations (and factorizations)
 C_SUBSTEPPED = 8  # steps that needed sub-stepping
 C_SUBSTEPS = 9  # sub-steps taken by them in all
 C_PIVOTED = 10  # steps the plan broke down on, retried with the pivoting dense LU
-N_COUNTERS = 11
+C_MAXTURN = 11  # largest |θ_{n+1} − θ_n| of any joint in one step (rad)
+C_MAXTURN_JOINT = 12  # the joint (index) that turned it
+N_COUNTERS = 13
 
 # A Newton iterate whose update is this many ulps of the unknowns' scale and no longer
 # shrinks by at least this factor has reached round-off: accept it and count it.
@@ -643,7 +645,9 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
 
     ``hist`` (4, nz) holds z_n, z_{n−1}, z_{n−2}, z_{n−3} (``n_hist`` valid) and is updated
-    in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``.
+    in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``
+    (among them the largest turn of a joint in one step, C_MAXTURN: a step too long for the
+    motion still converges and conserves energy, and this is how the run sees it).
     The predictor extrapolates the last ``n_hist`` solutions (cubic when four exist: from
     O(Δt⁴) the step converges in two Newton iterations).
     Each step's linear solves use the elimination ``plan`` (the arrays of
@@ -725,9 +729,18 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
             hist[0, i] = z[i]
         if n_hist < hist.shape[0]:
             n_hist += 1
+        turn = 0.0
+        turned = 0
         for q in range(nj):
+            d = abs(th1[q] - theta[q])
+            if d > turn:
+                turn = d
+                turned = q
             theta[q] = th1[q]
             omega[q] = w1[q]
+        if turn > counters[C_MAXTURN]:
+            counters[C_MAXTURN] = turn
+            counters[C_MAXTURN_JOINT] = turned
         step += 1
         counters[C_STEPS] += 1
         counters[C_ITER] += its

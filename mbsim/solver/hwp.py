@@ -59,6 +59,8 @@ class HWPMarcher(Marcher):
     def restore(self, floats: np.ndarray, ints: np.ndarray) -> None:
         nh, nj = self.hist.size, self.theta.size
         floats = np.asarray(floats, dtype=np.float64)
+        if floats.size == nh + 2 * nj + K.C_MAXTURN:  # written before C_MAXTURN existed
+            floats = np.concatenate([floats, np.zeros(K.N_COUNTERS - K.C_MAXTURN)])
         if floats.size != nh + 2 * nj + K.N_COUNTERS or len(ints) != 2:
             raise ValueError("checkpoint does not match this model")
         self.hist[:] = floats[:nh].reshape(self.hist.shape)
@@ -154,7 +156,8 @@ class HWPMarcher(Marcher):
                              substepped_steps=int(c[K.C_SUBSTEPPED]),
                              substeps=int(c[K.C_SUBSTEPS]),
                              pivoted_steps=int(c[K.C_PIVOTED]),
-                             jacobians=int(c[K.C_JAC]))
+                             jacobians=int(c[K.C_JAC]), max_turn=float(c[K.C_MAXTURN]),
+                             max_turn_joint=int(c[K.C_MAXTURN_JOINT]))
 
     def _status(self, code: int) -> Status:
         if code == K.OK:
