@@ -193,6 +193,51 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
     return lines
 
 
+# More than this fraction of steps retried in sub-steps is warned about: a retry now and then
+# (a close pass through an awkward configuration) is harmless, but when one step in a
+# hundred needs one, Newton from the predictor is failing routinely, the mark of a dt
+# longer than the motion's time scale (and of a run slower than at a shorter dt).
+SUBSTEP_FRACTION = 0.01
+
+
+def _run_warnings(summary, model, out: str) -> list:
+    """``warning:`` rows (Problems) when what the HWP run measured says dt was too long.
+
+    The largest turn of a joint in one step (the compiled loop's C_MAXTURN) above
+    :data:`mbsim.model.timescale.MAX_TURN_PER_STEP`, and sub-stepping in more than
+    SUBSTEP_FRACTION of the steps. Each gives the measured number and a dt to try.
+    """
+    from mbsim.errors import Problem
+    from mbsim.model.timescale import MAX_TURN_PER_STEP, nice_dt
+
+    if summary.method != "hwp":
+        return []
+    c = summary.counters
+    dt = model.simulation.dt
+    file = model.source_path or out
+    found = []  # (message, the dt it suggests)
+    turn = c.get("max_turn", 0.0)
+    if turn > MAX_TURN_PER_STEP:
+        joint = model.joints[c.get("max_turn_joint", 0)].name
+        found.append((f"warning: joint '{joint}' turned {turn:.3g} rad in one step of dt = "
+                      f"{dt:g} s (the most in the run); above {MAX_TURN_PER_STEP:g} rad per "
+                      f"step the steps cannot follow the motion although energy and rod "
+                      f"lengths stay exact", dt * MAX_TURN_PER_STEP / turn))
+    steps, retried = c.get("steps", 0), c.get("substepped_steps", 0)
+    if steps and retried > SUBSTEP_FRACTION * steps:
+        each = c.get("substeps", 0) / retried
+        found.append((f"warning: {retried:,} of {steps:,} steps ({100 * retried / steps:.2g}%) "
+                      f"did not converge at dt = {dt:g} s and were retried in {each:.3g} "
+                      f"sub-steps each on average: the motion is faster than dt resolves",
+                      dt / each))
+    if not found:
+        return []
+    # one suggestion for all: the shortest dt any of them asks for
+    hint = f"run again with --dt {nice_dt(min(d for _m, d in found)):g} or shorter"
+    rows = [Problem(message, hint, file=file) for message, _d in found]
+    return rows
+
+
 @click.command(short_help="Simulate a mechanism file into an HDF5 results file.")
 @click.argument("model_file", metavar="MODEL.yaml", type=click.Path(dir_okay=False),
                 required=False)
@@ -212,7 +257,8 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
               show_default=True, help="Relative tolerance of --method reference.")
 @click.option("--integrator", type=click.Choice(INTEGRATORS), default="DOP853",
               show_default=True, help="scipy integrator of --method reference.")
-@click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary.")
+@click.option("-q", "--quiet", is_flag=True,
+              help="No progress bar and no summary (warnings still go to stderr).")
 @click.option("--force", is_flag=True, help="Overwrite an existing results file.")
 @click.option("--max-size", default=DEFAULT_MAX_SIZE, show_default=True, callback=_parse_size,
               help="Refuse to start a run whose results file would be larger than this "
@@ -265,6 +311,11 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             model = model.with_output(every=every)
         for problem in _check_settings(model.simulation):
             raise click.BadParameter(problem, param_hint="--t-end/--dt")
+        if method == "hwp":  # the reference ODE adapts its own steps; dt only samples it
+            from mbsim.model.timescale import dt_warnings
+
+            for warning in dt_warnings(model, dt_from="--dt" if dt is not None else None):
+                click.echo(warning.format(), err=True)
         if os.path.exists(out) and not force:
             raise click.ClickException(f"{out} exists: choose another -o or pass --force to "
                                        "overwrite it")
@@ -323,6 +374,8 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     if not quiet:
         for line in _summary_lines(summary, model, out, writer.section_counts):
             click.echo(line)
+    for warning in _run_warnings(summary, model, out):  # on stderr, even with -q
+        click.echo(warning.format(), err=True)
     if status == layout.STATUS_FAILED:
         raise click.ClickException(f"run failed: {st.message} — try: {st.remedy}. The "
                                    f"results up to t = {summary.t_reached:.6g} s are in {out}.")

@@ -16,11 +16,14 @@ def command(files: tuple[str, ...]) -> None:
 
     Prints 'FILE: ok (N bodies, M joints, S sections)' for each valid file and, on
     stderr, one line 'FILE:LINE:COL: key.path: what is wrong (what to do)' per problem
-    for each invalid one; every problem of a file is reported at once. Exits 0 when all
+    for each invalid one; every problem of a file is reported at once. Warnings (valid but
+    probably not meant, e.g. a dt too long for the fastest motion of the mechanism) go to
+    stderr too, prefixed 'warning:', and do not change the exit code. Exits 0 when all
     files are valid, 1 otherwise.
     """
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
+    from mbsim.model.timescale import dt_warnings
 
     failed = False
     for file in files:
@@ -30,7 +33,7 @@ def command(files: tuple[str, ...]) -> None:
             failed = True
             click.echo(exc.format(), err=True)
             continue
-        for warning in model.warnings:
+        for warning in (*model.warnings, *dt_warnings(model)):
             click.echo(warning.format(), err=True)
         click.echo(f"{file}: ok ({_count(model.bodies, 'body', 'bodies')}, "
                    f"{_count(model.joints, 'joint', 'joints')}, "

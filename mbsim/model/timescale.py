@@ -1,0 +1,206 @@
+"""Is ``dt`` short enough for the motion? Time scales of a model, estimated before a run.
+
+HWP conserves energy exactly and keeps the rods at their lengths at any ``dt``, so a step far
+longer than the motion's time scale still "succeeds", with a result that looks right and is
+not. This module estimates, from the model alone, how fast the tree can move:
+
+* the small-oscillation frequencies about the hanging equilibrium: the generalised eigen-
+  problem ``K v = ω² M v`` of the minimum-coordinate form linearised there (the derivation
+  is in ``docs/derivation.md``, section 8);
+* the initial joint rates ``|θ̇₀|``;
+* a bound on the rate each joint can ever reach with the initial energy.
+
+and :func:`dt_warnings` turns them into ``warning:`` rows (:class:`mbsim.errors.Problem`).
+NumPy only: the model layer does not import numba.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from mbsim.errors import Problem
+from mbsim.model.types import GROUND, Model
+
+# Fewer steps than this per period of the fastest small oscillation is too coarse. HWP is
+# the implicit midpoint rule on a linear oscillator: it turns by 2·atan(ω dt/2) per step
+# instead of ω dt, a relative frequency error of (ω dt)²/12: 0.8% at 20 steps per period,
+# 3.3% at 10, 13% at 5; at fewer than 2 the motion is aliased (the scheme cannot turn by
+# more than π per step) and is wrong outright while energy and rods stay exact.
+STEPS_PER_PERIOD = 20
+# Largest angle a joint may turn in one step (rad), before a run (from its rates) and after
+# one (measured in the compiled loop). At 0.5 rad the midpoint rule's 2·atan(Δθ/2) lags a
+# uniform turn by 2%; and a swing that passes the 20-steps-per-period test peaks at
+# amplitude × 2π/20 rad per step, under 0.5 for amplitudes up to 90°, so this limit fires
+# on motion faster than the small-oscillation estimate (whirling, large gravity, chaos),
+# not again on what that test accepted.
+MAX_TURN_PER_STEP = 0.5
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A small-oscillation mode: ω (rad/s) and the joint with the largest angle in it."""
+
+    omega: float
+    joint: str
+    number: int  # 1 = the slowest
+
+    @property
+    def period(self) -> float:
+        return 2.0 * math.pi / self.omega
+
+
+def _tree(model: Model):
+    """Per joint (model order): the index of the parent joint (−1: ground), child mass,
+    parent mass (0: ground), subtree mass S_j, and ``path[j, k]``: k on the path ground → j."""
+    n = len(model.joints)
+    mass = {b.name: b.mass for b in model.bodies}
+    holder = {jt.child: i for i, jt in enumerate(model.joints)}
+    parent = np.array([-1 if jt.parent == GROUND else holder[jt.parent]
+                       for jt in model.joints], dtype=np.int64)
+    path = np.eye(n, dtype=bool)
+    for j in range(n):  # parents first: the parent's row is complete
+        if parent[j] >= 0:
+            path[j] |= path[parent[j]]
+    child_mass = np.array([mass[jt.child] for jt in model.joints])
+    parent_mass = np.array([0.0 if jt.parent == GROUND else mass[jt.parent]
+                            for jt in model.joints])
+    subtree = path.T.astype(float) @ child_mass  # S_j: the masses at and below j's child
+    return parent, child_mass, parent_mass, subtree, path
+
+
+def hanging_matrices(model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """``(M, K)`` of the tree linearised about its hanging equilibrium (every rod along g).
+
+    ``M_jk = m_jk L_j L_k`` with ``m_jk`` the subtree mass of the deeper of j, k when one
+    lies on the other's path from ground (else 0), and ``K = diag(|g| S_j L_j)``.
+    """
+    _p, _mc, _mp, subtree, path = _tree(model)
+    length = np.array([jt.length for jt in model.joints])
+    related = path | path.T
+    deeper = np.where(path, subtree[:, None], subtree[None, :])  # path[j,k]: j is deeper
+    m = np.where(related, deeper, 0.0)
+    g = math.hypot(*model.gravity)
+    return m * np.outer(length, length), np.diag(g * subtree * length)
+
+
+def modes(model: Model) -> list[Mode]:
+    """The small-oscillation modes about the hanging equilibrium, slowest first ([] without
+    gravity: nothing restores a displaced rod, so there is no oscillation)."""
+    M, K = hanging_matrices(model)
+    if not np.any(K):
+        return []
+    # K v = ω² M v with M = C Cᵀ (SPD): (C⁻¹ K C⁻ᵀ) w = ω² w, v = C⁻ᵀ w
+    C = np.linalg.cholesky(M)
+    Ci = np.linalg.inv(C)
+    w2, w = np.linalg.eigh(Ci @ K @ Ci.T)
+    v = Ci.T @ w
+    names = [jt.name for jt in model.joints]
+    return [Mode(math.sqrt(max(float(w2[i]), 0.0)), names[int(np.argmax(np.abs(v[:, i])))],
+                 i + 1) for i in range(len(w2))]
+
+
+def rate_bounds(model: Model) -> np.ndarray:
+    """Per joint, the largest rate |θ̇_j| (rad/s) the initial energy allows, ever.
+
+    The kinetic energy is at most E(0) minus the potential's minimum (every rod hanging
+    along g): ``T_max = T(0) + V(0) − V_min``. The child c and parent p (a body, or ground)
+    of joint j move with ``v_c − v_p = L_j θ̇_j e_j``, and ``½ m_c |v_c|² + ½ m_p |v_p|²`` is
+    least, for that difference, at ``½ μ_j L_j² θ̇_j²`` (μ_j the reduced mass, m_c for a
+    ground parent); it is part of T, so ``|θ̇_j| ≤ √(2 T_max / (μ_j L_j²))``.
+    """
+    _p, child_mass, parent_mass, subtree, _path = _tree(model)
+    mass = {b.name: b.mass for b in model.bodies}
+    kinetic = 0.5 * sum(mass[b.name] * (v[0] ** 2 + v[1] ** 2)
+                        for b, v in zip(model.bodies, model.initial.velocity))
+    g = np.asarray(model.gravity, dtype=float)
+    theta = np.asarray(model.initial.angle, dtype=float)
+    length = np.array([jt.length for jt in model.joints])
+    # V − V_min = Σ_j S_j L_j (|g| − g·u_j), u_j = (sin θ_j, −cos θ_j)
+    g_along = g[0] * np.sin(theta) - g[1] * np.cos(theta)
+    potential = float(np.sum(subtree * length * np.maximum(np.hypot(*g) - g_along, 0.0)))
+    reduced = np.where(parent_mass > 0,
+                       child_mass * parent_mass / (child_mass + parent_mass), child_mass)
+    return np.sqrt(2.0 * (kinetic + potential) / (reduced * length ** 2))
+
+
+def nice_dt(limit: float) -> float:
+    """The largest 1, 2 or 5 × 10^k not above ``limit`` (a dt to suggest)."""
+    e = math.floor(math.log10(limit))
+    for f in (5.0, 2.0, 1.0):
+        if f * 10.0 ** e <= limit * (1 + 1e-12):
+            return float(f"{f * 10.0 ** e:.1g}")
+    return float(f"{10.0 ** (e - 1) * 5:.1g}")  # pragma: no cover - f = 1 always fits
+
+
+def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]:
+    """``warning:`` rows when ``model.simulation.dt`` is too long for the tree's motion.
+
+    At most one per kind: the fastest small oscillation (fewer than STEPS_PER_PERIOD steps
+    per period), the fastest initial rate (more than MAX_TURN_PER_STEP rad per step), and,
+    only when neither fired, the energy's rate bound (the same limit). Rows point at ``simulation.dt`` (or the joint's initial
+    rate) in the model's file; ``dt_from`` (e.g. ``"--dt"``) says where dt came from instead.
+    """
+    dt = model.simulation.dt
+    where = _where(model, dt_from)
+    said = f"dt = {dt:g} s" + (f" (from {dt_from})" if dt_from else "")
+    rows = []
+    fast = modes(model)
+    if fast and fast[-1].omega * dt > 2.0 * math.pi / STEPS_PER_PERIOD:
+        mode = fast[-1]
+        which = ("the small oscillation" if len(fast) == 1 else
+                 f"the fastest small oscillation (mode {mode.number} of {len(fast)})")
+        rows.append(where(("simulation", "dt"),
+                          f"warning: {said} gives {mode.period / dt:.2g} steps per period of "
+                          f"{which}, mostly joint '{mode.joint}': period {mode.period:.3g} s, "
+                          f"ω = {mode.omega:.3g} rad/s; below {STEPS_PER_PERIOD} steps per "
+                          f"period the motion is wrong although energy and rod lengths stay "
+                          f"exact",
+                          f"use dt ≤ {nice_dt(mode.period / STEPS_PER_PERIOD):g} s"))
+    names = [jt.name for jt in model.joints]
+    rates = np.abs(np.asarray(model.initial.rate, dtype=float))
+    j = int(np.argmax(rates))
+    if rates[j] * dt > MAX_TURN_PER_STEP:
+        rows.append(where(("initial", names[j]),
+                          f"warning: joint '{names[j]}' starts at {rates[j]:.3g} rad/s, "
+                          f"{rates[j] * dt:.3g} rad per step of {said}; above "
+                          f"{MAX_TURN_PER_STEP:g} rad per step the steps cannot follow the "
+                          f"turning although energy and rod lengths stay exact",
+                          f"use dt ≤ {nice_dt(MAX_TURN_PER_STEP / rates[j]):g} s"))
+        return rows
+    if rows:  # the bound is looser than either: only when neither fired
+        return rows
+    bound = rate_bounds(model)
+    j = int(np.argmax(bound))
+    if bound[j] * dt > MAX_TURN_PER_STEP:
+        rows.append(where(("initial",),
+                          f"warning: with the initial energy joint '{names[j]}' can reach "
+                          f"{bound[j]:.3g} rad/s, {bound[j] * dt:.3g} rad per step of {said}; "
+                          f"above {MAX_TURN_PER_STEP:g} rad per step the steps cannot follow "
+                          f"the turning although energy and rod lengths stay exact",
+                          f"use dt ≤ {nice_dt(MAX_TURN_PER_STEP / bound[j]):g} s, or check "
+                          f"that the joint stays slower: the bound is an upper one"))
+    return rows
+
+
+def _where(model: Model, dt_from: Optional[str]):
+    """``(path, message, hint) → Problem`` at that place of the model's file, if known."""
+    source = None
+    if model.source_text and model.source_path:
+        from mbsim.model.yamlsource import parse
+
+        try:
+            source = parse(model.source_path, model.source_text)
+        except Exception:  # noqa: BLE001 - a location is a courtesy; the warning stands
+            source = None
+
+    def problem(path: tuple, message: str, hint: str) -> Problem:
+        if dt_from and path[:1] == ("simulation",):
+            return Problem(message, hint, file=model.source_path)
+        if source is not None:
+            return source.problem(path, message, hint)
+        return Problem(message, hint, file=model.source_path)
+
+    return problem
