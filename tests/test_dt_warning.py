@@ -171,8 +171,9 @@ def test_no_warning_on_the_model_files():
     assert result.exit_code == 0 and warnings_of(result) == []
 
 
-@pytest.mark.parametrize("name", ["double_pendulum.yaml", "double_pendulum_chaotic.yaml"])
-def test_no_warning_running_the_seed_cases(tmp_path, name):
+@pytest.mark.parametrize("name", [os.path.basename(f) for f in MODEL_FILES])
+def test_no_warning_running_the_model_files(tmp_path, name):
+    """Every model in models/ (the seed cases among them) at its own dt and t_end."""
     result = invoke("run", os.path.join(MODELS, name), "--every", 1000, "-o",
                     tmp_path / "r.h5")
     assert result.exit_code == 0 and warnings_of(result) == []

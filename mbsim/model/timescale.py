@@ -53,8 +53,8 @@ class Mode:
 
 
 def _tree(model: Model):
-    """Per joint (model order): the index of the parent joint (−1: ground), child mass,
-    parent mass (0: ground), subtree mass S_j, and ``path[j, k]``: k on the path ground → j."""
+    """Per joint (model order): child mass, parent mass (0: ground), subtree mass S_j, and
+    ``path[j, k]``: joint k is on the path from ground to joint j (k = j included)."""
     n = len(model.joints)
     mass = {b.name: b.mass for b in model.bodies}
     holder = {jt.child: i for i, jt in enumerate(model.joints)}
@@ -68,7 +68,7 @@ def _tree(model: Model):
     parent_mass = np.array([0.0 if jt.parent == GROUND else mass[jt.parent]
                             for jt in model.joints])
     subtree = path.T.astype(float) @ child_mass  # S_j: the masses at and below j's child
-    return parent, child_mass, parent_mass, subtree, path
+    return child_mass, parent_mass, subtree, path
 
 
 def hanging_matrices(model: Model) -> tuple[np.ndarray, np.ndarray]:
@@ -77,7 +77,7 @@ def hanging_matrices(model: Model) -> tuple[np.ndarray, np.ndarray]:
     ``M_jk = m_jk L_j L_k`` with ``m_jk`` the subtree mass of the deeper of j, k when one
     lies on the other's path from ground (else 0), and ``K = diag(|g| S_j L_j)``.
     """
-    _p, _mc, _mp, subtree, path = _tree(model)
+    _mc, _mp, subtree, path = _tree(model)
     length = np.array([jt.length for jt in model.joints])
     related = path | path.T
     deeper = np.where(path, subtree[:, None], subtree[None, :])  # path[j,k]: j is deeper
@@ -111,7 +111,7 @@ def rate_bounds(model: Model) -> np.ndarray:
     least, for that difference, at ``½ μ_j L_j² θ̇_j²`` (μ_j the reduced mass, m_c for a
     ground parent); it is part of T, so ``|θ̇_j| ≤ √(2 T_max / (μ_j L_j²))``.
     """
-    _p, child_mass, parent_mass, subtree, _path = _tree(model)
+    child_mass, parent_mass, subtree, _path = _tree(model)
     mass = {b.name: b.mass for b in model.bodies}
     kinetic = 0.5 * sum(mass[b.name] * (v[0] ** 2 + v[1] ** 2)
                         for b, v in zip(model.bodies, model.initial.velocity))
