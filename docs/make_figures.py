@@ -74,13 +74,14 @@ def main() -> None:
     def fig(name: str) -> str:
         return os.path.join(FIGURES, name)
 
-    mbsim("poincare", ode_long, hwp, "--degrees", "-o", fig("nonlinear-poincare.png"))
-    mbsim("phase", ode, hwp, "--joint", "shoulder", "-o", fig("nonlinear-phase-upper.png"))
-    mbsim("phase", ode, hwp, "--joint", "elbow", "-o", fig("nonlinear-phase-lower.png"))
-    mbsim("poincare", chaos_long, "--degrees", "-o", fig("chaotic-poincare.png"))
-    mbsim("energy", ode, hwp, "-o", fig("nonlinear-energy.png"))
-    mbsim("energy", chaos_ode, chaos_hwp, "-o", fig("chaotic-energy.png"))
-    mbsim("compare", hwp, ode, "--window", PERIOD, "-o", fig("nonlinear-l2-norm.png"))
+    mbsim("poincare", "--force", ode_long, hwp, "--degrees", "-o", fig("nonlinear-poincare.png"))
+    mbsim("phase", "--force", ode, hwp, "--joint", "shoulder", "-o",
+          fig("nonlinear-phase-upper.png"))
+    mbsim("phase", "--force", ode, hwp, "--joint", "elbow", "-o", fig("nonlinear-phase-lower.png"))
+    mbsim("poincare", "--force", chaos_long, "--degrees", "-o", fig("chaotic-poincare.png"))
+    mbsim("energy", "--force", ode, hwp, "-o", fig("nonlinear-energy.png"))
+    mbsim("energy", "--force", chaos_ode, chaos_hwp, "-o", fig("chaotic-energy.png"))
+    mbsim("compare", "--force", hwp, ode, "--window", PERIOD, "-o", fig("nonlinear-l2-norm.png"))
 
     captions = {
         "nonlinear-poincare.png": "Nonlinear case (30°, 30°), Poincaré map of the elbow as "

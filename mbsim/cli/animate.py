@@ -14,19 +14,23 @@ TRACE_POINTS = 120  # points of the fading trace, whatever its length
 @options.output("<model>.gif")
 @click.option("--fps", type=click.IntRange(min=1, max=60), default=20, show_default=True,
               help="Frames per second of the movie.")
-@click.option("--speed", type=click.FloatRange(min=0, min_open=True), default=1.0,
+@click.option("--speed", type=options.FiniteFloat(min=1e-6, max=1e6, hint="give a speed "
+                                                                    "from 1e-06 to 1e+06"),
+              default=1.0,
               show_default=True, help="Simulated seconds per second of movie (2 = twice as "
                                       "fast as real time).")
 @options.t_from
 @options.until
-@click.option("--max-frames", type=click.IntRange(min=1), default=400, show_default=True,
+@click.option("--max-frames", type=options.count(1, 100_000), default=400, show_default=True,
               help="At most this many frames; a longer span is cut (and says so).")
-@click.option("--trace", type=click.FloatRange(min=0), default=3.0, show_default=True,
+@click.option("--trace", type=options.FiniteFloat(min=0, max=1e6), default=3.0,
+              show_default=True,
               help="Length of the last body's fading trace (simulated s); 0 for none.")
 @click.option("--dpi", type=click.IntRange(min=20, max=300), default=80, show_default=True,
               help="Resolution: the movie is 5 x 5 in, so 80 dpi gives 400 x 400 px.")
+@options.force
 @options.reports_errors
-def command(file, output, fps, speed, t_from, until, max_frames, trace, dpi):
+def command(file, output, fps, speed, t_from, until, max_frames, trace, dpi, force):
     """Animate the rods and bobs of a run, with a fading trace of the last body.
 
     \b
@@ -40,9 +44,10 @@ def command(file, output, fps, speed, t_from, until, max_frames, trace, dpi):
     velocities), so the cost depends on the number of frames, not on the run's length.
     The rods come from the mechanism stored in the file. The time is shown in a corner.
     """
-    (res,) = options.open_all([file])
+    (res,) = options.open_all([file], samples=2)
     out = output or f"{res.name}.gif"
     options.check_image_path(out, MOVIE_EXTENSIONS)
+    options.check_outputs([(out, "-o")], [file], force)
     from matplotlib import animation
 
     if out.lower().endswith(".mp4") and not animation.writers.is_available("ffmpeg"):
@@ -99,8 +104,11 @@ def _movie(res, frames, trace, fps, dpi, out) -> None:
     ax.add_collection(trail)
     if trace > 0:
         t = res.time
-        dense = np.arange(max(frames.time[0] - trace, t[0]), frames.time[-1],
-                          trace / TRACE_POINTS)
+        # spacing: TRACE_POINTS per trace, but no finer than needed between two frames
+        step = trace / TRACE_POINTS
+        if len(frames.time) > 1:
+            step = max(step, (frames.time[1] - frames.time[0]) / TRACE_POINTS)
+        dense = np.arange(max(frames.time[0] - trace, t[0]), frames.time[-1], step)
         tip = interpolate_positions(t, res.body(res.bodies[last], "position"),
                                     res.body(res.bodies[last], "velocity"), dense)
     rgb = np.array(to_rgb(figures.colour(last)))
@@ -134,11 +142,12 @@ def _movie(res, frames, trace, fps, dpi, out) -> None:
             ax.draw_artist(artist)
         return np.asarray(canvas.buffer_rgba())
 
-    if out.lower().endswith(".gif"):
-        _write_gif(out, (render(f) for f in range(len(frames.time))), fps)
-    else:
-        _write_mp4(out, (render(f) for f in range(len(frames.time))), fps,
-                   canvas.get_width_height())
+    with options.replacing(out) as tmp:
+        if out.lower().endswith(".gif"):
+            _write_gif(tmp, (render(f) for f in range(len(frames.time))), fps)
+        else:
+            _write_mp4(tmp, (render(f) for f in range(len(frames.time))), fps,
+                       canvas.get_width_height())
     import matplotlib.pyplot as plt
 
     plt.close(fig)

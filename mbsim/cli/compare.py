@@ -11,7 +11,7 @@ from mbsim.cli import options
 @click.argument("file_b", metavar="B.h5", type=click.Path(dir_okay=False))
 @options.t_from
 @options.until
-@click.option("--window", type=click.FloatRange(min=0, min_open=True),
+@click.option("--window", type=options.POSITIVE,
               help="With -o: plot the norm over consecutive windows of this width (s; "
                    "seed Fig. 11 uses 4.86 s, the longer natural period) instead of the "
                    "running norm. Default: the running norm.")
@@ -21,8 +21,9 @@ from mbsim.cli import options
               help="Also plot the norm against time: PNG, SVG or PDF by the extension. "
                    "Default: no plot.")
 @options.size
+@options.force
 @options.reports_errors
-def command(file_a, file_b, t_from, until, window, as_json, output, size):
+def command(file_a, file_b, t_from, until, window, as_json, output, size, force):
     """Print, per body, the RMS over time of the distance between its positions in A and B.
 
     \b
@@ -45,13 +46,20 @@ def command(file_a, file_b, t_from, until, window, as_json, output, size):
     """
     if output:
         options.check_image_path(output)
-    a, b = options.open_all([file_a, file_b])
+    options.check_outputs([(output, "-o")], [file_a, file_b], force)
+    a, b = options.open_all([file_a, file_b], samples=2)
     from mbsim.post.norms import position_difference
 
     try:
         diff = position_difference(a, b, t_from=t_from, until=until)
     except ValueError as exc:
         raise click.BadParameter(str(exc), param_hint="A.h5/B.h5 or --from/--until") from None
+    if diff.time.shape[0] < 2:
+        raise click.BadParameter(f"the window holds {diff.time.shape[0]} sample of A at "
+                                 f"t = {diff.time[0]:g} s; an RMS over time needs two or more",
+                                 param_hint="--from/--until")
+    if window is not None:
+        _check_window(window, diff, output)
     rms, largest = diff.rms(), diff.maximum()
     t0, t1 = diff.span
     if as_json:
@@ -73,6 +81,25 @@ def command(file_a, file_b, t_from, until, window, as_json, output, size):
             click.echo(f"wrote {output}")
     a.close()
     b.close()
+
+
+def _check_window(window, diff, output) -> None:
+    """A --window must go with -o, hold at least one sample spacing and fit the span."""
+    import numpy as np
+
+    if not output:
+        raise click.BadParameter("--window sets the plot's windows: add -o FILE.png (the "
+                                 "printed norms are over the whole span)",
+                                 param_hint="--window")
+    t = diff.time
+    spacing = float(np.max(np.diff(t)))
+    if window < spacing:
+        raise click.BadParameter(f"the window ({window:g} s) is shorter than the spacing of "
+                                 f"A's samples ({spacing:g} s), so it cannot be resolved: "
+                                 f"give {spacing:g} s or more", param_hint="--window")
+    if window > t[-1] - t[0] + 1e-9 * max(1.0, abs(t[-1])):
+        raise click.BadParameter(f"the window ({window:g} s) is longer than the span "
+                                 f"compared ({t[-1] - t[0]:g} s)", param_hint="--window")
 
 
 def _figure(a, b, diff, window, out, size) -> None:
@@ -98,4 +125,5 @@ def _figure(a, b, diff, window, out, size) -> None:
     figures.finish(fig, ax, f"{a.name}: position difference, {a.method} vs {b.method}",
                    f"{what}\nA = {os.path.basename(a.path)}, B = {os.path.basename(b.path)} "
                    "interpolated at A's samples (cubic Hermite)", legend=True)
-    figures.save(fig, out)
+    with options.replacing(out) as tmp:
+        figures.save(fig, tmp)

@@ -14,8 +14,9 @@ PLOT_POINTS = 4000  # per curve: each bin's largest value, so peaks survive on l
 @options.until
 @options.output("<model>-energy.png")
 @options.size
+@options.force
 @options.reports_errors
-def command(files, t_from, until, output, size):
+def command(files, t_from, until, output, size, force):
     """Plot |E(t) − E(0)| / |E(0)| against time on a log axis, one curve per file.
 
     \b
@@ -31,8 +32,9 @@ def command(files, t_from, until, output, size):
     is the first sample in the window. Prints, per file, E(0) and the largest fractional
     change with its time. A start at rest at the bottom (E(0) = 0) is an error.
     """
-    runs = options.open_all(files)
+    runs = options.open_all(files, samples=2)
     out = options.check_image_path(output or options.default_output(runs[0], "energy"))
+    options.check_outputs([(out, "-o")], files, force)
     import numpy as np
 
     from mbsim.post import figures
@@ -53,7 +55,8 @@ def command(files, t_from, until, output, size):
     figures.finish(fig, ax, f"{runs[0].name}: fractional energy change",
                    f"E = kinetic + potential, {REFERENCE} (lowest configuration)",
                    legend=True)
-    figures.save(fig, out)
+    with options.replacing(out) as tmp:
+        figures.save(fig, tmp)
     click.echo(f"wrote {out}")
     for res in runs:
         res.close()

@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import click
 
+from mbsim.cli import options
+
 
 @click.command(short_help="Write a starter mechanism file.")
 @click.argument("kind", type=click.Choice(["chain"]), default="chain")
@@ -16,7 +18,7 @@ import click
               help="Initial angle of the first joint: a number (rad) or e.g. '30 deg'.")
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False), default=None,
               help="File to write. Default: print to stdout.")
-@click.option("--force", is_flag=True, help="Overwrite the output file if it exists.")
+@options.force
 def command(kind: str, links: int, mass: str, length: str, angle: str,
             output: str | None, force: bool) -> None:
     """Write a commented starter mechanism file that validates and runs.
@@ -32,10 +34,12 @@ def command(kind: str, links: int, mass: str, length: str, angle: str,
     Poincare section on the first joint. Without -o the file goes to stdout. An existing
     file is never overwritten unless --force is given.
     """
-    import os
+    import math
     from pathlib import Path
 
+    from mbsim.errors import MbsimError
     from mbsim.model import schema as sch
+    from mbsim.model.loader import load_model
     from mbsim.model.starter import chain_text
 
     for value, kind_, hint in ((mass, "mass", "--mass"), (length, "length", "--length"),
@@ -44,16 +48,24 @@ def command(kind: str, links: int, mass: str, length: str, angle: str,
             si = sch.parse_quantity(_number_or_text(value), kind_)
         except ValueError as exc:
             raise click.BadParameter(str(exc), param_hint=hint)
+        if not math.isfinite(si):
+            raise click.BadParameter(f"{value} is not a finite number", param_hint=hint)
         if kind_ != "angle" and not si > 0:
             raise click.BadParameter(f"{value} must be > 0", param_hint=hint)
+    options.check_outputs([(output, "-o")], force=force)
     name = Path(output).stem if output else ""
     text = chain_text(links, mass=mass, length=length, angle=angle, name=name)
+    try:  # what is written must validate, whatever the options were
+        load_model(output or "<stdout>", text=text)
+    except MbsimError as exc:
+        raise click.ClickException("the starter file would not validate with these "
+                                   f"options:\n{exc.format()}\nchange --mass, --length or "
+                                   "--angle") from None
     if output is None:
         click.echo(text, nl=False)
         return
-    if os.path.exists(output) and not force:
-        raise click.UsageError(f"{output} exists; give --force to overwrite it")
-    Path(output).write_text(text, encoding="utf-8")
+    with options.replacing(output) as tmp:
+        Path(tmp).write_text(text, encoding="utf-8")
     click.echo(f"wrote {output} ({links} link{'s' if links != 1 else ''}); check it with: mbsim validate {output}",
                err=True)
 

@@ -18,8 +18,9 @@ from mbsim.cli import options
 @options.output("<model>-phase-<joint>.png")
 @options.csv("time (s), angle (rad, wrapped or not as plotted), rate (rad/s)")
 @options.size
+@options.force
 @options.reports_errors
-def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size):
+def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size, force):
     """Plot the phase plane of a joint: its angle against its rate, one curve per file.
 
     \b
@@ -31,9 +32,12 @@ def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size):
     Several files overlay in distinct colours with a legend (the first drawn widest, so a
     curve on top of it still shows). Every stored sample is drawn.
     """
-    runs = options.open_all(files)
+    runs = options.open_all(files, samples=2)
     joint = joint or runs[0].joints[0]
     out = options.check_image_path(output or options.default_output(runs[0], f"phase-{joint}"))
+    options.check_outputs([(out, "-o"), (csv_path, "--csv")], files, force)
+    if csv_path is not None:
+        options.check_csv_path(csv_path)
     import numpy as np
 
     from mbsim.post import figures
@@ -47,8 +51,10 @@ def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size):
         t, a, w = res.time[keep], angle[keep], res.joint(joint, "rate")[keep]
         curves.append((t, wrap_angle(a) if wrap else a, w))
     if csv_path:
-        write_csv(csv_path, ["time (s)", f"{joint} angle (rad)", f"{joint} rate (rad/s)"],
-                  [(res.path, c) for res, c in zip(runs, curves)], file_column=len(runs) > 1)
+        with options.replacing(csv_path, "--csv") as tmp:
+            write_csv(tmp, ["time (s)", f"{joint} angle (rad)", f"{joint} rate (rad/s)"],
+                      [(res.path, c) for res, c in zip(runs, curves)],
+                      file_column=len(runs) > 1)
         click.echo(f"wrote {csv_path}")
 
     scale, au, ru = figures.angle_units(degrees)
@@ -69,7 +75,8 @@ def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size):
     ax.set_xlabel(figures.axis_label(f"{joint} angle{span}", au))
     ax.set_ylabel(figures.axis_label(f"{joint} rate", ru))
     figures.finish(fig, ax, f"{runs[0].name}: phase plane of {joint}", legend=len(runs) > 1)
-    figures.save(fig, out)
+    with options.replacing(out) as tmp:
+        figures.save(fig, tmp)
     click.echo(f"wrote {out}")
     for res in runs:
         res.close()

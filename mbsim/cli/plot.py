@@ -13,8 +13,9 @@ from mbsim.cli import options
 @options.until
 @options.output("<model>-plot.png")
 @options.size
+@options.force
 @options.reports_errors
-def command(file, quantities, t_from, until, output, size):
+def command(file, quantities, t_from, until, output, size, force):
     """Plot time histories of stored quantities, one panel each, sharing the time axis.
 
     \b
@@ -28,12 +29,17 @@ def command(file, quantities, t_from, until, output, size):
     (N, 2) dataset such as a position plots its x and y components. Each panel's axis
     carries the dataset's long name and its units attribute. Prints each quantity's range.
     """
+    from mbsim.errors import MbsimError
+
     (res,) = options.open_all([file])
     if quantities == ("?",):
         click.echo("\n".join(p.replace("/", ".") for p in res.dataset_paths()))
         res.close()
         return
+    if res.n < 2:
+        raise MbsimError(options.too_few_samples(res))
     out = options.check_image_path(output or options.default_output(res, "plot"))
+    options.check_outputs([(out, "-o")], [file], force)
     series = [res.series(q) for q in quantities]  # every name checked before drawing
     keep = options.window(res, t_from, until)
     t = res.time[keep]
@@ -55,9 +61,10 @@ def command(file, quantities, t_from, until, output, size):
                       fontsize="small")
         ax.set_title(long_name, fontsize="small", loc="left")
         ax.grid(True, lw=0.4, alpha=0.5)
-        click.echo(f"{q}: {values.min():.6g} … {values.max():.6g} {units}")
+        click.echo(f"{q}: {options.value_range(values)} {units}")
     axes[-1].set_xlabel(figures.axis_label("time", "s"))
     fig.suptitle(f"{res.name} ({res.label()})", fontsize="medium")
-    figures.save(fig, out)
+    with options.replacing(out) as tmp:
+        figures.save(fig, tmp)
     click.echo(f"wrote {out}")
     res.close()

@@ -11,10 +11,16 @@ def _spec(ctx, param, value):
         return None
     from mbsim.post.sections import parse_spec
 
+    import math
+
     try:
-        return parse_spec(value)
+        spec = parse_spec(value)
     except ValueError as exc:
         raise click.BadParameter(str(exc), ctx=ctx, param=param) from None
+    if not math.isfinite(spec.angle):
+        raise click.BadParameter(f"the angle of '{value}' is not a finite number: give e.g. "
+                                 "shoulder=0:decreasing or elbow=30deg", ctx=ctx, param=param)
+    return spec
 
 
 @click.command(short_help="Plot the Poincaré map of a section.")
@@ -34,8 +40,9 @@ def _spec(ctx, param, value):
 @options.csv("time (s), then each recorded joint's angle (rad, continuous as stored) and "
              "rate (rad/s)")
 @options.size
+@options.force
 @options.reports_errors
-def command(files, section, when, record, joint, degrees, output, csv_path, size):
+def command(files, section, when, record, joint, degrees, output, csv_path, size, force):
     """Plot a joint's angle (wrapped to [−π, π)) against its rate at a Poincaré section.
 
     \b
@@ -58,8 +65,11 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
     if record and when is None:
         raise click.BadParameter("--record goes with --when (a recorded section already "
                                  "says what it records)", param_hint="--record")
-    runs = options.open_all(files)
+    runs = options.open_all(files, samples=2 if when is not None else 1)
     out = options.check_image_path(output or options.default_output(runs[0], "poincare"))
+    options.check_outputs([(out, "-o"), (csv_path, "--csv")], files, force)
+    if csv_path is not None:
+        options.check_csv_path(csv_path)
     from mbsim.post.sections import recorded_section, section_after_the_fact
 
     points = []
@@ -107,7 +117,8 @@ def write_csv(path: str, runs, points) -> None:
     blocks = [(res.path, [pts.time] + [c for j in record
                                        for c in (pts.angle_of[j], pts.rate_of[j])])
               for res, pts in zip(runs, points)]
-    write(path, header, blocks, file_column=len(runs) > 1)
+    with options.replacing(path, "--csv") as tmp:
+        write(tmp, header, blocks, file_column=len(runs) > 1)
 
 
 def _figure(runs, points, joint, degrees, out, size) -> None:
@@ -129,4 +140,5 @@ def _figure(runs, points, joint, degrees, out, size) -> None:
     ax.set_ylabel(figures.axis_label(f"{joint} rate", ru))
     figures.finish(fig, ax, f"{runs[0].name}: Poincaré map", points[0].describe(degrees),
                    legend=len(runs) > 1)
-    figures.save(fig, out)
+    with options.replacing(out) as tmp:
+        figures.save(fig, tmp)

@@ -8,6 +8,8 @@ import time
 
 import click
 
+from mbsim.cli import options as opts  # "options" is the reference method's dict below
+
 METHODS = ("hwp", "reference")
 DEFAULT_MAX_SIZE = "4GB"
 _SIZE_UNITS = {"": 1, "B": 1, "KB": 1e3, "MB": 1e6, "GB": 1e9, "TB": 1e12,
@@ -198,22 +200,22 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
                 required=False)
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Results file to write. Default: <model name>.h5 in the current folder.")
-@click.option("--t-end", type=float, help="End time (s). Default: simulation.t_end.")
-@click.option("--dt", type=click.FloatRange(min=0, min_open=True),
+@click.option("--t-end", type=opts.FINITE, help="End time (s). Default: simulation.t_end.")
+@click.option("--dt", type=opts.POSITIVE,
               help="Time step (s). Default: simulation.dt.")
-@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True),
+@click.option("--tolerance", type=opts.POSITIVE,
               help="Relative Newton tolerance. Default: simulation.tolerance.")
-@click.option("--every", type=click.IntRange(min=1),
+@click.option("--every", type=opts.count(1),
               help="Keep every k-th step in the file. Default: output.every.")
 @click.option("--method", type=click.Choice(METHODS), default="hwp", show_default=True,
               help="hwp: Hamilton's weak principle in maximum coordinates. reference: the "
                    "minimum-coordinate ODE of the chain, by scipy (open chains and trees).")
-@click.option("--rtol", type=click.FloatRange(min=0, min_open=True), default=1e-12,
+@click.option("--rtol", type=opts.RTOL, default=1e-12,
               show_default=True, help="Relative tolerance of --method reference.")
 @click.option("--integrator", type=click.Choice(INTEGRATORS), default="DOP853",
               show_default=True, help="scipy integrator of --method reference.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar and no summary.")
-@click.option("--force", is_flag=True, help="Overwrite an existing results file.")
+@opts.force
 @click.option("--max-size", default=DEFAULT_MAX_SIZE, show_default=True, callback=_parse_size,
               help="Refuse to start a run whose results file would be larger than this "
                    "(e.g. 500MB, 20GB), or larger than the free disk space.")
@@ -265,9 +267,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             model = model.with_output(every=every)
         for problem in _check_settings(model.simulation):
             raise click.BadParameter(problem, param_hint="--t-end/--dt")
-        if os.path.exists(out) and not force:
-            raise click.ClickException(f"{out} exists: choose another -o or pass --force to "
-                                       "overwrite it")
+        opts.check_outputs([(out, "-o")], [model_file], force)
     out_dir = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(out_dir) or not os.access(out_dir, os.W_OK):
         raise click.ClickException(f"{out}: cannot write in {out_dir} (no such folder or no "

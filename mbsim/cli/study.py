@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 
 import click
 
@@ -12,27 +11,6 @@ from mbsim.cli import options
 METHODS = ("hwp", "reference")
 DEFAULT_RTOLS = "1e-4,1e-6,1e-8,1e-10"
 REFERENCES = ("auto", "ode", "richardson")
-
-
-def _floats(ctx, param, value):
-    """A comma-separated list of positive floats (None when the option is not given)."""
-    if value is None:
-        return None
-    out = []
-    for item in value.split(","):
-        item = item.strip()
-        try:
-            x = float(item)
-        except ValueError:
-            raise click.BadParameter(f"{item!r} is not a number: give comma-separated "
-                                     "positive numbers, e.g. 0.02,0.01,0.005",
-                                     ctx=ctx, param=param) from None
-        if not (x > 0 and math.isfinite(x)):
-            raise click.BadParameter(f"{item} must be a positive number", ctx=ctx, param=param)
-        out.append(x)
-    if len(set(out)) != len(out):
-        raise click.BadParameter(f"{value!r} lists a value twice", ctx=ctx, param=param)
-    return out
 
 
 def _methods(ctx, param, value):
@@ -94,7 +72,7 @@ def write_csv(study, path: str) -> None:
                "iterations_per_step", "rms_error_m", "max_error_m"] + body_cols
               + ["energy_change", "max_violation_m", "substepped_steps", "roundoff_steps",
                  "reference"])
-    with open(path, "w", newline="") as f:
+    with options.replacing(path, "-o") as tmp, open(tmp, "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(header)
         for r in study.runs:
@@ -112,23 +90,23 @@ def write_csv(study, path: str) -> None:
 
 @click.command(short_help="Convergence and work–precision of a model over many settings.")
 @click.argument("model_file", metavar="MODEL.yaml", type=click.Path(dir_okay=False))
-@click.option("--dt", "dts", callback=_floats, metavar="DT[,DT...]",
+@click.option("--dt", "dts", callback=options.float_list(), metavar="DT[,DT...]",
               help="HWP time steps (s), comma-separated. Default: simulation.dt.")
-@click.option("--tolerance", "tolerances", callback=_floats, metavar="TOL[,TOL...]",
+@click.option("--tolerance", "tolerances", callback=options.float_list(example="1e-6,1e-10"), metavar="TOL[,TOL...]",
               help="HWP Newton tolerances, comma-separated; every dt runs at every "
                    "tolerance. Default: simulation.tolerance.")
-@click.option("--t-end", type=float, help="End time (s). Default: simulation.t_end.")
+@click.option("--t-end", type=options.FINITE, help="End time (s). Default: simulation.t_end.")
 @click.option("--method", "methods", default="hwp", show_default=True, callback=_methods,
               metavar="hwp|reference|hwp,reference",
               help="Which solvers to study: hwp, the reference ODE, or both on one diagram.")
-@click.option("--rtol", "rtols", callback=_floats, metavar="RTOL[,RTOL...]",
+@click.option("--rtol", "rtols", callback=options.float_list(options.RTOL, "1e-6,1e-9"), metavar="RTOL[,RTOL...]",
               help=f"rtols of the reference ODE (DOP853, atol 1e-2 rtol), with --method "
                    f"reference or hwp,reference only. Default: {DEFAULT_RTOLS}.")
 @click.option("--reference", type=click.Choice(REFERENCES), default="auto", show_default=True,
               help="What errors are measured against. auto: the ODE at rtol 1e-13 where the "
                    "topology is an open tree, else a Richardson estimate from the two finest "
                    "HWP runs. ode / richardson: force one.")
-@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,
+@click.option("--repeats", type=options.count(1, 1000), default=3, show_default=True,
               help="Time each run as the best of this many (runs over 2 s: once).")
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Also write the table as CSV: a header row, then one row per run. "
@@ -137,9 +115,10 @@ def write_csv(study, path: str) -> None:
               help="Draw the work–precision diagram and error against dt (PNG, SVG or "
                    "PDF by the extension). Default: none.")
 @options.size
+@options.force
 @click.option("-q", "--quiet", is_flag=True, help="No progress lines on stderr.")
 def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repeats, output,
-            plot, size, quiet):
+            plot, size, force, quiet):
     """Run MODEL.yaml at every setting and measure each run against a reference.
 
     \b
@@ -173,11 +152,9 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
                                  "--method hwp,reference", param_hint="--method")
     if plot is not None:
         options.check_image_path(plot, hint="--plot")
+    options.check_outputs([(output, "-o"), (plot, "--plot")], [model_file], force)
     if output is not None:
-        folder = os.path.dirname(os.path.abspath(output))
-        if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
-            raise click.BadParameter(f"cannot write in {folder} (no such folder or no "
-                                     "permission)", param_hint="-o")
+        options.check_csv_path(output, hint="-o")
     try:
         model = load_model(model_file)
     except MbsimError as exc:
@@ -226,5 +203,6 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
     if plot is not None:
         from mbsim.post.study_figures import study_figure
 
-        study_figure(study, plot, size)
+        with options.replacing(plot, "--plot") as tmp:
+            study_figure(study, tmp, size)
         click.echo(f"wrote {plot}")
