@@ -4,7 +4,7 @@ Every writing command: nothing existing is overwritten without --force; an input
 an output (also through a link); outputs that are not regular files or whose names are too
 long are refused before any work; a write that fails leaves the old file as it was. Every
 float option refuses nan and inf; integer options are bounded. Files with 0 or 1 samples
-get a message.
+get a message. Ctrl-C and SIGTERM give exit 130 and 143 with one line.
 """
 from __future__ import annotations
 
@@ -12,6 +12,10 @@ import errno
 import hashlib
 import os
 import shutil
+import signal
+import subprocess
+import sys
+import time
 
 import h5py
 import numpy as np
@@ -239,6 +243,21 @@ def test_a_full_disk_leaves_the_old_file(d, monkeypatch, what):
     assert not leftovers(d)
 
 
+def test_ctrl_c_while_writing_leaves_the_old_file(d, monkeypatch):
+    from mbsim.post import figures
+
+    def interrupted(fig, path):
+        open(path, "wb").write(b"partial")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(figures, "save", interrupted)
+    (d / "e.png").write_bytes(b"old")
+    result = invoke("energy", d / "v.h5", "-o", d / "e.png", "--force")
+    assert result.exit_code == 130, result.output
+    assert "interrupted by SIGINT" in result.output and "Traceback" not in result.output
+    assert (d / "e.png").read_bytes() == b"old" and not leftovers(d)
+
+
 def test_a_written_file_gets_ordinary_permissions(d):
     ok("energy", d / "v.h5", "-o", d / "e.png")
     umask = os.umask(0)
@@ -375,3 +394,42 @@ def test_new_writes_only_files_that_validate(d, monkeypatch):
     monkeypatch.setattr(starter, "chain_text", lambda *a, **k: "mbsim: 1\nname: x\n")
     refused("new", "-o", d / "n.yaml", words=("would not validate",), code=1)
     assert not (d / "n.yaml").exists() and not leftovers(d)
+
+
+# -- Ctrl-C and SIGTERM -------------------------------------------------------------------
+
+def _mbsim_script():
+    path = os.path.join(os.path.dirname(sys.executable), "mbsim")
+    if not os.path.exists(path) or not os.path.exists("/proc/self/status"):
+        pytest.skip("needs the mbsim console script and /proc")
+    return path
+
+
+def _handles_sigterm(pid) -> bool:
+    """Whether the process has installed its SIGTERM handler (Python's default has none)."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            caught = next(int(line.split()[1], 16) for line in f if line.startswith("SigCgt"))
+    except (OSError, StopIteration):
+        return False
+    return bool(caught >> (signal.SIGTERM - 1) & 1)
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("delay", [0.0, 0.3])
+def test_a_signal_during_start_up_exits_with_its_code(d, sig, code, delay):
+    cmd = [_mbsim_script(), "phase", str(d / "v.h5"), "-o", str(d / "x.png")]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 20
+    while not _handles_sigterm(proc.pid) and time.monotonic() < deadline \
+            and proc.poll() is None:
+        time.sleep(0.002)
+    time.sleep(delay)  # 0: while importing; 0.3 s: inside the command's own imports
+    proc.send_signal(sig)
+    out, err = proc.communicate(timeout=60)
+    if proc.returncode == 0:
+        pytest.skip("the command finished before the signal arrived")
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and "Aborted" not in err
+    assert f"interrupted by {sig.name}" in err and len(err.strip().splitlines()) == 1
+    assert not (d / "x.png").exists() and not leftovers(d)

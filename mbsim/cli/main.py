@@ -1,11 +1,52 @@
 """Root command group. One module per command; heavy imports happen inside commands."""
 from __future__ import annotations
 
-import importlib
+import os
+import signal
+import sys
 
-import click
+SIGNAL_EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}  # 128 + the signal's number
 
-from mbsim import __version__
+
+def _exit_at_once(signum, _frame):  # pragma: no cover - exercised in a subprocess
+    """While the CLI starts (imports, parsing) nothing is open or half-written: say so, go."""
+    os.write(2, f"\nmbsim: interrupted by {signal.Signals(signum).name} while starting; "
+                f"nothing was written\n".encode())
+    os._exit(SIGNAL_EXIT[signum])
+
+
+def _install(handlers) -> dict:
+    """Install ``{signal: handler}``; the previous handlers (none outside the main thread).
+
+    A signal ignored by whoever started us (a shell's ``cmd &`` ignores SIGINT) stays
+    ignored."""
+    previous = {}
+    try:
+        for s, h in handlers.items():
+            if signal.getsignal(s) != signal.SIG_IGN:
+                previous[s] = signal.signal(s, h)
+    except ValueError:  # not the main thread: signals are not ours to handle
+        pass
+    return previous
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised like KeyboardInterrupt so files being written are cleaned up."""
+
+
+def _raise_terminated(signum, _frame):
+    raise Terminated()
+
+
+# before anything slow is imported: a Ctrl-C during start-up is an exit 130, not a traceback
+# (the console script imports this module, then calls cli(), which sets them again)
+_STARTUP = _install({signal.SIGINT: _exit_at_once, signal.SIGTERM: _exit_at_once})
+
+import importlib  # noqa: E402
+
+import click  # noqa: E402
+
+from mbsim import __version__  # noqa: E402
 
 # (module under mbsim.cli, command name). A module defines ``command``, a click.Command.
 COMMANDS = (
@@ -25,7 +66,39 @@ COMMANDS = (
 )
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class Group(click.Group):
+    """The root group: Ctrl-C and SIGTERM end any command with one line and exit 130 / 143.
+
+    click's own handling turns KeyboardInterrupt into "Aborted!" and exit 1. Here the
+    command runs with KeyboardInterrupt (SIGINT) and :class:`Terminated` (SIGTERM) raised,
+    so ``finally`` blocks and temporary files are cleaned up, then the process exits with
+    128 + the signal's number. (``mbsim run`` handles both itself during the simulation.)
+    """
+
+    def main(self, *args, **kwargs):
+        previous = _install({signal.SIGINT: _exit_at_once, signal.SIGTERM: _exit_at_once})
+        try:
+            return super().main(*args, **kwargs)
+        finally:
+            _install(previous)
+
+    def invoke(self, ctx):
+        previous = _install({signal.SIGINT: signal.default_int_handler,
+                             signal.SIGTERM: _raise_terminated})
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            signum = signal.SIGINT
+        except Terminated:
+            signum = signal.SIGTERM
+        finally:
+            _install(previous)
+        click.echo(f"\nmbsim: interrupted by {signal.Signals(signum).name}; no output was "
+                   "left half-written", err=True)
+        sys.exit(SIGNAL_EXIT[signum])
+
+
+@click.group(cls=Group, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="mbsim")
 def cli() -> None:
     """mbsim: multibody simulation by Hamilton's weak principle.
@@ -44,3 +117,5 @@ def cli() -> None:
 
 for _module, _name in COMMANDS:
     cli.add_command(importlib.import_module(f"mbsim.cli.{_module}").command, name=_name)
+
+_install(_STARTUP)  # importing this module leaves the signals as they were; cli() sets them
