@@ -177,13 +177,18 @@ def test_two_outputs_may_not_be_one_file(d):
     ["run", "{d}/model.yaml", "-o", "/dev/full", "--force"],
     ["energy", "{d}/v.h5", "-o", "{d}/fifo.png", "--force"],
     ["study", "{d}/model.yaml", "-o", "{d}/fifo.csv", "--force"],
+    ["energy", "{d}/v.h5", "-o", "{d}/folder.png", "--force"],
 ])
 def test_outputs_that_are_not_regular_files_are_refused(d, args):
     os.mkfifo(d / "fifo.png")
     os.mkfifo(d / "fifo.csv")
+    os.mkdir(d / "folder.png")
     if not os.path.exists("/dev/full") and "/dev/full" in args:
         pytest.skip("no /dev/full here")
-    refused(*[a.format(d=d) for a in args], words=("not a regular file",), code=1)
+    folder = "folder" in " ".join(args)  # click says so itself, as a usage error
+    refused(*[a.format(d=d) for a in args],
+            words=("is a directory",) if folder else ("not a regular file",),
+            code=2 if folder else 1)
 
 
 @pytest.mark.parametrize("args", [
@@ -278,6 +283,7 @@ def test_a_written_file_gets_ordinary_permissions(d):
     (["run", "{m}", "--rtol", "0.5", "--method", "reference"], ("--rtol", "0.1")),
     (["run", "{m}", "--every", str(2 ** 63 + 1)], ("--every", "2147483648")),
     (["run", "{m}", "--every", "1" + "0" * 30], ("--every",)),
+    (["run", "{m}", "--max-size", "1e400GB"], ("--max-size", "not a size")),
     (["study", "{m}", "--dt", "0.01,nan"], ("--dt", "not a finite number")),
     (["study", "{m}", "--dt", "inf"], ("--dt", "not a finite number")),
     (["study", "{m}", "--dt", "-0.01"], ("--dt", "positive")),

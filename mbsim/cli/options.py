@@ -43,6 +43,11 @@ class FiniteFloat(click.FloatRange):
                 exc.message = f"{exc.message.rstrip('.')}{self._what()}"
             raise
 
+    def _describe_range(self) -> str:
+        if self.min is None and self.max is None:
+            return "finite"
+        return super()._describe_range()
+
     def _what(self) -> str:
         return f": {self.hint}" if self.hint else ""
 

@@ -25,7 +25,7 @@ def _parse_size(ctx, param, value: str) -> float:
         unit += "B"
     if unit in ("K", "M", "G", "T"):
         unit += "B"
-    if not m or unit not in _SIZE_UNITS or float(m.group(1)) <= 0:
+    if not m or unit not in _SIZE_UNITS or not 0 < float(m.group(1)) < float("inf"):
         raise click.BadParameter(f"{value!r} is not a size: use e.g. 500MB, 4GB, 2GiB",
                                  ctx=ctx, param=param)
     return float(m.group(1)) * _SIZE_UNITS[unit]
