@@ -9,7 +9,6 @@ import functools
 import math
 import os
 import stat
-import tempfile
 
 import click
 
@@ -190,6 +189,8 @@ def replacing(path: str, hint: str = "-o"):
         umask = os.umask(0)
         os.umask(umask)
         mode = 0o666 & ~umask
+    import tempfile
+
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{stem[:60]}.", suffix=f".part{ext}", dir=folder)
         os.close(fd)
