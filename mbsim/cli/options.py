@@ -1,6 +1,8 @@
-"""Options and helpers shared by the post-processing commands.
+"""Options and helpers shared by the commands.
 
-One spelling and one help text per flag, everywhere (rasterio's ``rio/options.py``).
+One spelling and one help text per flag, everywhere (rasterio's ``rio/options.py``); one
+check of every output path (:func:`check_outputs`) and one way to write a file whole or
+not at all (:func:`replacing`); one finite-float type for every number (:class:`FiniteFloat`).
 """
 from __future__ import annotations
 
@@ -53,7 +55,6 @@ class FiniteFloat(click.FloatRange):
 
 FINITE = FiniteFloat()
 POSITIVE = FiniteFloat(min=0, min_open=True)
-NONNEGATIVE = FiniteFloat(min=0)
 RTOL = FiniteFloat(min=RTOL_MIN, max=RTOL_MAX,
                    hint=f"give an rtol from {RTOL_MIN:g} (scipy's floor, 100 x float64 "
                         f"epsilon) to {RTOL_MAX:g}, e.g. 1e-12")
