@@ -8,6 +8,8 @@ import time
 
 import click
 
+from mbsim.cli import options as opts  # "options" is the reference method's dict below
+
 METHODS = ("hwp", "reference")
 DEFAULT_MAX_SIZE = "4GB"
 _SIZE_UNITS = {"": 1, "B": 1, "KB": 1e3, "MB": 1e6, "GB": 1e9, "TB": 1e12,
@@ -23,7 +25,7 @@ def _parse_size(ctx, param, value: str) -> float:
         unit += "B"
     if unit in ("K", "M", "G", "T"):
         unit += "B"
-    if not m or unit not in _SIZE_UNITS or float(m.group(1)) <= 0:
+    if not m or unit not in _SIZE_UNITS or not 0 < float(m.group(1)) < float("inf"):
         raise click.BadParameter(f"{value!r} is not a size: use e.g. 500MB, 4GB, 2GiB",
                                  ctx=ctx, param=param)
     return float(m.group(1)) * _SIZE_UNITS[unit]
@@ -277,23 +279,23 @@ def _run_warnings(summary, model, out: str) -> list:
                 required=False)
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Results file to write. Default: <model name>.h5 in the current folder.")
-@click.option("--t-end", type=float, help="End time (s). Default: simulation.t_end.")
-@click.option("--dt", type=click.FloatRange(min=0, min_open=True),
+@click.option("--t-end", type=opts.FINITE, help="End time (s). Default: simulation.t_end.")
+@click.option("--dt", type=opts.POSITIVE,
               help="Time step (s). Default: simulation.dt.")
-@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True),
+@click.option("--tolerance", type=opts.POSITIVE,
               help="Relative Newton tolerance. Default: simulation.tolerance.")
-@click.option("--every", type=click.IntRange(min=1),
+@click.option("--every", type=opts.count(1),
               help="Keep every k-th step in the file. Default: output.every.")
 @click.option("--method", type=click.Choice(METHODS), default="hwp", show_default=True,
               help="hwp: Hamilton's weak principle in maximum coordinates. reference: the "
                    "minimum-coordinate ODE of the chain, by scipy (open chains and trees).")
-@click.option("--rtol", type=click.FloatRange(min=0, min_open=True), default=1e-12,
+@click.option("--rtol", type=opts.RTOL, default=1e-12,
               show_default=True, help="Relative tolerance of --method reference.")
 @click.option("--integrator", type=click.Choice(INTEGRATORS), default="DOP853",
               show_default=True, help="scipy integrator of --method reference.")
 @click.option("-q", "--quiet", is_flag=True,
               help="No progress bar and no summary (warnings still go to stderr).")
-@click.option("--force", is_flag=True, help="Overwrite an existing results file.")
+@opts.force
 @click.option("--max-size", default=DEFAULT_MAX_SIZE, show_default=True, callback=_parse_size,
               help="Refuse to start a run whose results file would be larger than this "
                    "(e.g. 500MB, 20GB), or larger than the free disk space.")
@@ -346,14 +348,12 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             model = model.with_output(every=every)
         for problem in _check_settings(model.simulation):
             raise click.BadParameter(problem, param_hint="--t-end/--dt")
+        opts.check_outputs([(out, "-o")], [model_file], force)
         if method == "hwp":  # the reference ODE adapts its own steps; dt only samples it
             from mbsim.model.timescale import dt_warnings
 
             for warning in dt_warnings(model, dt_from="--dt" if dt is not None else None):
                 click.echo(warning.format(), err=True)
-        if os.path.exists(out) and not force:
-            raise click.ClickException(f"{out} exists: choose another -o or pass --force to "
-                                       "overwrite it")
     out_dir = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(out_dir) or not os.access(out_dir, os.W_OK):
         raise click.ClickException(f"{out}: cannot write in {out_dir} (no such folder or no "
