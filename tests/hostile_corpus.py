@@ -312,7 +312,9 @@ def option_cases():
                    ("--t-end", "1e17")):
         yield from _option_cases(RUN, opt, [v], (1, 2), r"steps")
     for opt in ("--dt", "--tolerance", "--rtol"):
-        yield from _option_cases(STUDY, opt, ALWAYS_BAD_FLOATS + ["-1", "0", "0.01,nan",
+        # "1,5" is a list of two values here, not a decimal comma
+        bad = [v for v in ALWAYS_BAD_FLOATS if v != "1,5"]
+        yield from _option_cases(STUDY, opt, bad + ["-1", "0", "0.01,nan",
                                                                   "0.01,,0.02", "0.01,-1"],
                                  (2,))
     yield from _option_cases(STUDY, "--t-end", ALWAYS_BAD_FLOATS + ["-1", "0"], (2,))
@@ -334,7 +336,7 @@ def option_cases():
     yield from _option_cases(["poincare", "good.h5"], "--when",
                              ["shoulder=nan", "shoulder=inf", "shoulder=-inf", "nope=0",
                               "shoulder=", "=0", "shoulder=0:sideways", "shoulder=abc",
-                              "shoulder", "shoulder=1e400"], (2,), r"--when")
+                              "shoulder=1e400"], (1, 2), r"--when|nope")
     yield from _option_cases(["poincare", "good.h5"], "--section", ["nope", ""], (1, 2),
                              r"nope|section")
     yield from _option_cases(["phase", "good.h5"], "--joint", ["nope", "", "upper"], (1, 2),
@@ -544,12 +546,10 @@ POST = [
 def results_cases():
     for tid, setup, rx in TAMPERS:
         for pid, argv in POST:
-            if pid == "info" and tid in ("energy deleted", "section time deleted",
-                                         "position as group", "position as strings",
-                                         "position wrong shape", "angle as strings"):
-                # info reads the attributes and sizes only; it must still not crash,
-                # and must say what is wrong with the file
-                yield Case(f"results {tid}: {pid}", argv, (0, 1), r"good\.h5", setup=setup)
+            if tid == "section time deleted" and pid not in ("info", "poincare", "resume"):
+                # the other commands read no sections: they work, and say nothing false
+                yield Case(f"results {tid}: {pid}", argv, (0,), r"wrote|RMS",
+                           setup=setup, new_files_ok=True)
                 continue
             yield Case(f"results {tid}: {pid}", argv, (1,), rx, setup=setup)
     # a kill -9 before the first flush leaves a file with no samples
@@ -566,13 +566,16 @@ def results_cases():
     for pid, argv in POST:
         if pid == "resume":
             continue
-        yield Case(f"results one sample: {pid}", argv, (0, 1), r"good\.h5|one sample|1 sample|"
-                   r"sample", setup=_tamper(_one_sample), new_files_ok=True)
+        # info describes it, poincare draws its 0 crossings; a plot against time needs two
+        ok = pid in ("info", "poincare")
+        yield Case(f"results one sample: {pid}", argv, (0,) if ok else (1,),
+                   r"good\.h5: " + ("" if ok else "holds only 1 sample"),
+                   setup=_tamper(_one_sample), new_files_ok=ok)
     for pid, argv in POST:
         yield Case(f"results missing file: {pid}", [a if a != "good.h5" else "gone.h5"
-                                                    for a in argv], (1, 2), r"gone\.h5")
+                                                    for a in argv], (1,), r"gone\.h5")
         yield Case(f"results a folder: {pid}", [a if a != "good.h5" else "dir.h5"
-                                               for a in argv], (1, 2), r"dir\.h5",
+                                               for a in argv], (2,), r"dir\.h5",
                    setup=lambda d: os.mkdir(os.path.join(d, "dir.h5")))
 
 

@@ -45,7 +45,7 @@ def command(file, output, fps, speed, t_from, until, max_frames, trace, dpi, for
     The rods come from the mechanism stored in the file. The time is shown in a corner.
     """
     (res,) = options.open_all([file], samples=2)
-    out = output or f"{res.name}.gif"
+    out = f"{res.name}.gif" if output is None else output
     options.check_image_path(out, MOVIE_EXTENSIONS)
     options.check_outputs([(out, "-o")], [file], force)
     from matplotlib import animation

@@ -33,7 +33,8 @@ def command(files, t_from, until, output, size, force):
     change with its time. A start at rest at the bottom (E(0) = 0) is an error.
     """
     runs = options.open_all(files, samples=2)
-    out = options.check_image_path(output or options.default_output(runs[0], "energy"))
+    out = options.check_image_path(
+        options.default_output(runs[0], "energy") if output is None else output)
     options.check_outputs([(out, "-o")], files, force)
     import numpy as np
 

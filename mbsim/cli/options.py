@@ -264,16 +264,28 @@ def check_image_path(path: str, extensions=IMAGE_EXTENSIONS, hint: str = "-o") -
 
 
 NOT_CSV = (".h5", ".hdf5", ".yaml", ".yml", ".json") + IMAGE_EXTENSIONS + (".gif", ".mp4")
+NOT_RESULTS = (".yaml", ".yml", ".json", ".csv", ".txt", ".py") + IMAGE_EXTENSIONS + \
+    (".gif", ".mp4")
+
+
+def _not_another_format(path: str, others, hint: str, writes: str, good: str) -> str:
+    """Refuse an output name with the extension of another format (a results file, a
+    mechanism file, an image): that name is almost surely a slip."""
+    ext = os.path.splitext(path)[1].lower()
+    if ext in others:
+        raise click.BadParameter(f"'{path}' ends in {ext}, but {hint} writes {writes}: give "
+                                 f"a name ending in {good}", param_hint=hint)
+    return path
 
 
 def check_csv_path(path: str, hint: str = "--csv") -> str:
-    """A CSV output may not carry the extension of another format (a results file, a
-    mechanism file, an image): that name is almost surely a slip."""
-    ext = os.path.splitext(path)[1].lower()
-    if ext in NOT_CSV:
-        raise click.BadParameter(f"'{path}' ends in {ext}, but {hint} writes CSV: give a "
-                                 "name ending in .csv", param_hint=hint)
-    return path
+    """A CSV output's name, checked (see :func:`_not_another_format`)."""
+    return _not_another_format(path, NOT_CSV, hint, "CSV", ".csv")
+
+
+def check_results_path(path: str, hint: str = "-o") -> str:
+    """A results file's name, checked (see :func:`_not_another_format`)."""
+    return _not_another_format(path, NOT_RESULTS, hint, "an HDF5 results file", ".h5")
 
 
 def reports_errors(func):

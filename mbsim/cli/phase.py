@@ -33,8 +33,9 @@ def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size, 
     curve on top of it still shows). Every stored sample is drawn.
     """
     runs = options.open_all(files, samples=2)
-    joint = joint or runs[0].joints[0]
-    out = options.check_image_path(output or options.default_output(runs[0], f"phase-{joint}"))
+    joint = runs[0].joints[0] if joint is None else joint
+    out = options.check_image_path(
+        options.default_output(runs[0], f"phase-{joint}") if output is None else output)
     options.check_outputs([(out, "-o"), (csv_path, "--csv")], files, force)
     if csv_path is not None:
         options.check_csv_path(csv_path)

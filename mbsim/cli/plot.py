@@ -38,7 +38,8 @@ def command(file, quantities, t_from, until, output, size, force):
         return
     if res.n < 2:
         raise MbsimError(options.too_few_samples(res))
-    out = options.check_image_path(output or options.default_output(res, "plot"))
+    out = options.check_image_path(
+        options.default_output(res, "plot") if output is None else output)
     options.check_outputs([(out, "-o")], [file], force)
     series = [res.series(q) for q in quantities]  # every name checked before drawing
     keep = options.window(res, t_from, until)

@@ -66,7 +66,8 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
         raise click.BadParameter("--record goes with --when (a recorded section already "
                                  "says what it records)", param_hint="--record")
     runs = options.open_all(files, samples=2 if when is not None else 1)
-    out = options.check_image_path(output or options.default_output(runs[0], "poincare"))
+    out = options.check_image_path(
+        options.default_output(runs[0], "poincare") if output is None else output)
     options.check_outputs([(out, "-o"), (csv_path, "--csv")], files, force)
     if csv_path is not None:
         options.check_csv_path(csv_path)
@@ -81,7 +82,7 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
             pts = section_after_the_fact(res, when, list(record) or None)
         else:
             pts = recorded_section(res, section)
-        shown = joint or points_joint(points, pts)
+        shown = points_joint(points, pts) if joint is None else joint
         if shown not in pts.record:
             raise click.BadParameter(f"joint '{shown}' is not recorded at the section of "
                                      f"{res.path} (recorded: {', '.join(pts.record)})",

@@ -334,7 +334,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             if model_file is None:
                 raise click.UsageError("give a MODEL.yaml to run, or --resume RESULTS.h5")
             model = load_model(model_file)
-            out = output or f"{model.name}.h5"
+            out = f"{model.name}.h5" if output is None else output
             for warning in model.warnings:
                 click.echo(warning.format(), err=True)
     except MbsimError as exc:
@@ -348,7 +348,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             model = model.with_output(every=every)
         for problem in _check_settings(model.simulation):
             raise click.BadParameter(problem, param_hint="--t-end/--dt")
-        opts.check_outputs([(out, "-o")], [model_file], force)
+        opts.check_outputs([(opts.check_results_path(out), "-o")], [model_file], force)
         if method == "hwp":  # the reference ODE adapts its own steps; dt only samples it
             from mbsim.model.timescale import dt_warnings
 

@@ -127,8 +127,8 @@ class Results:
         self.status = _text(self.attrs.get("status", "unknown"))
         self.message = _text(self.attrs.get("message", ""))
         self.method = _text(self.attrs.get("method", "unknown"))
-        self.bodies = _names(self.attrs.get("bodies"))
-        self.joints = _names(self.attrs.get("joints"))
+        self.bodies = self._name_list("bodies")
+        self.joints = self._name_list("joints")
         sections = file.get("sections")
         if sections is not None and not isinstance(sections, h5py.Group):
             raise self._problem("/sections is a dataset, not a group", DAMAGED)
@@ -188,6 +188,20 @@ class Results:
         span = f"t = {self.time[0]:.6g} … {self.time[-1]:.6g} s" if self.n else "no samples"
         return (f"{self.path}: the run is marked '{self.status}' ({self.message}); "
                 f"showing what is there ({span})")
+
+    def _name_list(self, key: str) -> tuple[str, ...]:
+        """@bodies / @joints: the names in model order, which must be the groups' names."""
+        if key not in self.attrs:
+            raise self._problem(f"@{key} (the list of {key} in model order) is missing",
+                                DAMAGED)
+        names = _names(self.attrs[key])
+        group = self._f.get(key)
+        stored = set(group.keys()) if isinstance(group, h5py.Group) else None
+        if not names or stored is None or set(names) != stored:
+            raise self._problem(
+                f"@{key} lists {_listing(names)}, but /{key} holds "
+                f"{'nothing' if stored is None else _listing(sorted(stored))}", DAMAGED)
+        return names
 
     def _number(self, key: str, default, kind=float):
         value = self.attrs.get(key, default)
