@@ -348,7 +348,8 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             model = model.with_output(every=every)
         for problem in _check_settings(model.simulation):
             raise click.BadParameter(problem, param_hint="--t-end/--dt")
-        opts.check_outputs([(opts.check_results_path(out), "-o")], [model_file], force)
+        opts.check_outputs([(out, "-o")], [model_file], force)
+        opts.check_results_path(out)
         if method == "hwp":  # the reference ODE adapts its own steps; dt only samples it
             from mbsim.model.timescale import dt_warnings
 
