@@ -14,13 +14,13 @@ from mbsim.kernels import hwp as K
 
 def _kernel_residual(g, z, zn, dt):
     R = np.empty(g.nz)
-    K.residual(z, zn, dt, g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength, R)
+    K.residual(z, zn, dt, g.elements, R)
     return R
 
 
 def _kernel_jacobian(g, z, zn, dt):
     J = np.empty((g.nz, g.nz))
-    K.jacobian(z, zn, dt, g.mass, g.jparent, g.jchild, g.janchor, J)
+    K.jacobian(z, zn, dt, g.elements, J)
     return J
 
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.assembly.graph import Graph
+from mbsim.elements.registry import TYPES
 
 
 @dataclass(frozen=True)
@@ -66,29 +67,12 @@ def _slots(g: Graph, part: slice) -> list[int]:
 
 
 def pattern(g: Graph) -> np.ndarray:
-    """Where the step Jacobian can be nonzero (nz, nz) bool: the union of element blocks.
-
-    Point mass b: δξ_b on ρ_b; δρ_b on ξ_b and ρ_b (component by component).
-    Hinge j (child c, parent p or ground): δξ_c, δξ_p on ξ_c, ξ_p, ρ_c, ρ_p (component by
-    component) and on λ_j, μ_j; δρ_c, δρ_p on ξ_c, ξ_p (component by component) and μ_j;
-    f_j on ξ_c, ξ_p; g_j on ξ_c, ξ_p, ρ_c, ρ_p.
-    """
+    """Where the step Jacobian can be nonzero (nz, nz) bool: the union of element blocks,
+    each element type's ``pattern`` (:mod:`mbsim.elements`) over its instances."""
     P = np.zeros((g.nz, g.nz), dtype=bool)
-    for b in range(g.nb):
-        for ix, ip in zip(_slots(g, g.xi(b)), _slots(g, g.rho(b))):
-            P[ix, ip] = P[ip, ix] = P[ip, ip] = True
-    for j in range(g.nj):
-        ends = [int(g.jchild[j])] + ([int(g.jparent[j])] if g.jparent[j] >= 0 else [])
-        il, im = g.lam(j), g.mu(j)
-        for k in range(2):
-            xs = [_slots(g, g.xi(b))[k] for b in ends]
-            ps = [_slots(g, g.rho(b))[k] for b in ends]
-            for r in xs:
-                P[r, xs + ps + [il, im]] = True
-            for r in ps:
-                P[r, xs + [im]] = True
-            P[il, xs] = True
-            P[im, xs + ps] = True
+    for t, s in zip(TYPES, g.elements):
+        for r, c in t.pattern(s):
+            P[r, c] = True
     return P
 
 

@@ -17,7 +17,39 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mbsim.elements.registry import TYPES
 from mbsim.model.types import GROUND, Model
+
+
+class Layout:
+    """Slots of the unknown vector z: ξ (x, y) of every body, then ρ (p, q), then the
+    multipliers λ of every joint, then μ. The one place that knows the layout: element
+    types look their slots up here when they build their tables (``build(model, layout)``).
+    """
+
+    def __init__(self, model: Model):
+        self.nb = len(model.bodies)
+        self.nj = len(model.joints)
+        self._index = {b.name: i for i, b in enumerate(model.bodies)}
+        self.nz = 4 * self.nb + 2 * self.nj
+
+    def body(self, name: str) -> int:
+        return self._index[name]
+
+    def xi(self, b: int) -> tuple[int, int]:
+        return 2 * b, 2 * b + 1
+
+    def rho(self, b: int) -> tuple[int, int]:
+        return 2 * self.nb + 2 * b, 2 * self.nb + 2 * b + 1
+
+    def multipliers(self, j: int) -> tuple[int, int]:
+        return 4 * self.nb + j, 4 * self.nb + self.nj + j
+
+
+def elements(model: Model, layout: Layout) -> tuple:
+    """Every element type's struct of arrays for ``model``, in registry order (the ``E`` of
+    the kernels); contiguous, so their types are the same for every model."""
+    return tuple(tuple(np.ascontiguousarray(a) for a in t.build(model, layout)) for t in TYPES)
 
 
 @dataclass(frozen=True)
@@ -37,6 +69,8 @@ class Graph:
     z0 : (nz,) float64, the unknowns at t_start (multipliers zero)
     rlow : (nb, 2) float64, each body's position when every rod hangs along gravity: the
         zero of the potential energy, so that energy is never negative (m)
+    elements : tuple, every element type's struct of arrays in registry order (the kernels'
+        ``E``; see :mod:`mbsim.elements.base`)
     """
 
     model: Model
@@ -52,6 +86,7 @@ class Graph:
     rows: tuple
     z0: np.ndarray
     rlow: np.ndarray
+    elements: tuple = ()
 
     @property
     def nb(self) -> int:
@@ -159,4 +194,4 @@ def build(model: Model) -> Graph:
         base = janchor[j] if jt.parent == GROUND else rlow[index[jt.parent]]
         rlow[index[jt.child]] = base + jt.length * ghat
     return Graph(model, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
-                 unknowns, rows, z0, rlow)
+                 unknowns, rows, z0, rlow, elements(model, Layout(model)))

@@ -1,7 +1,7 @@
 """The assembled residual as the paper's Table 1 shows it: which element adds which term.
 
-Each element type has one function here that writes its terms symbolically, mirroring its
-numeric terms in :mod:`mbsim.kernels.hwp` (``point_mass_*``, ``gravity_*``, ``hinge_*``).
+Each element type writes its own terms symbolically (``rows`` in its module of
+:mod:`mbsim.elements`, beside the numeric terms they mirror); this module collects them.
 Notation: ``x⁺`` is a value at t_{n+1}, ``x`` at t_n, ``x̄ = (x + x⁺)/2``; the rows
 ``δx[b]``, ``δy[b]`` are body b's momentum balance and ``δp[b]``, ``δq[b]`` its kinematic
 relation, as in the paper; ``f[j]``, ``g[j]`` are hinge j's constraints.
@@ -11,60 +11,10 @@ from __future__ import annotations
 from collections import OrderedDict
 
 from mbsim.assembly.graph import Graph
+from mbsim.elements.registry import TYPES
 
 BODY, JOINT, FORCE = "Body", "Joint", "Force"
-
-
-def _num(v: float) -> str:
-    return f"{v:.6g}"
-
-
-def point_mass_rows(graph: Graph, b: int):
-    name = graph.model.bodies[b].name
-    m = _num(graph.mass[b])
-    for c, mom in (("x", "p"), ("y", "q")):
-        yield f"δ{c}[{name}]", f"{mom}⁺[{name}] − {mom}[{name}]"
-        yield f"δ{mom}[{name}]", f"{c}⁺[{name}] − {c}[{name}] − Δt {mom}̄[{name}]/{m}"
-
-
-def gravity_rows(graph: Graph, b: int):
-    name = graph.model.bodies[b].name
-    for k, c in enumerate(("x", "y")):
-        mg = graph.mass[b] * graph.gravity[k]
-        if mg != 0.0:
-            yield f"δ{c}[{name}]", f"{'−' if mg > 0 else '+'} Δt·{_num(abs(mg))}"
-
-
-def hinge_rows(graph: Graph, j: int):
-    jt = graph.model.joints[j]
-    lam, mu = f"λ[{jt.name}]", f"μ[{jt.name}]"
-    c, mc = jt.child, _num(graph.mass[graph.jchild[j]])
-    ground = graph.jparent[j] < 0
-    p = jt.parent
-    mp = None if ground else _num(graph.mass[graph.jparent[j]])
-
-    def d(coord: str, when: str) -> str:
-        if ground:
-            a = graph.janchor[j][0 if coord == "x" else 1]
-            off = "" if a == 0 else (f" − {_num(a)}" if a > 0 else f" + {_num(-a)}")
-            return f"{coord}{when}[{c}]{off}" if not off else f"({coord}{when}[{c}]{off})"
-        return f"({coord}{when}[{c}] − {coord}{when}[{p}])"
-
-    def u(mom: str, when: str) -> str:
-        if ground:
-            return f"{mom}{when}[{c}]/{mc}"
-        return f"({mom}{when}[{c}]/{mc} − {mom}{when}[{p}]/{mp})"
-
-    for coord, mom in (("x", "p"), ("y", "q")):
-        force = f"Δt (2{lam} {d(coord, '̄')} + {mu} {u(mom, '̄')})"
-        yield f"δ{coord}[{c}]", f"− {force}"
-        yield f"δ{mom}[{c}]", f"+ Δt {mu} {d(coord, '̄')}/{mc}"
-        if not ground:
-            yield f"δ{coord}[{p}]", f"+ {force}"
-            yield f"δ{mom}[{p}]", f"− Δt {mu} {d(coord, '̄')}/{mp}"
-    yield f"f[{jt.name}]", (f"{d('x', '⁺')}² + {d('y', '⁺')}² − {d('x', '')}² − "
-                            f"{d('y', '')}²")
-    yield f"g[{jt.name}]", f"{d('x', '⁺')} {u('p', '⁺')} + {d('y', '⁺')} {u('q', '⁺')}"
+COLUMN = {"body": BODY, "joint": JOINT, "force": FORCE}
 
 
 def terms(graph: Graph) -> "OrderedDict[str, list[tuple[str, str, str]]]":
@@ -72,14 +22,12 @@ def terms(graph: Graph) -> "OrderedDict[str, list[tuple[str, str, str]]]":
     order = [f"δ{c}[{b.name}]" for b in graph.model.bodies for c in ("x", "y", "p", "q")]
     order += [r for r in graph.rows if r[0] in "fg"]
     table: OrderedDict = OrderedDict((row, []) for row in order)
-    for b, body in enumerate(graph.model.bodies):
-        for row, text in point_mass_rows(graph, b):
-            table[row].append((BODY, body.name, text))
-        for row, text in gravity_rows(graph, b):
-            table[row].append((FORCE, "gravity", text))
-    for j, jt in enumerate(graph.model.joints):
-        for row, text in hinge_rows(graph, j):
-            table[row].append((JOINT, jt.name, text))
+    for t, s in zip(TYPES, graph.elements):
+        column = COLUMN[t.kind]
+        for e in range(len(s[0])):
+            element = t.label(graph, e) if t.label is not None else t.name
+            for row, text in t.rows(graph, e):
+                table[row].append((column, element, text))
     return table
 
 

@@ -1,13 +1,16 @@
-"""Compiled HWP time marching: element terms, Newton–Raphson, sections, the step loop.
+"""Compiled HWP time marching: Newton–Raphson, sections, the step loop.
 
 This module (with the rest of :mod:`mbsim.kernels`) is the only place that imports numba.
-Everything works on plain float64/int64 arrays prepared by :mod:`mbsim.assembly`; the
-readable NumPy twin of the residual (the compact matrix form) is
+Everything works on plain float64/int64 arrays prepared by :mod:`mbsim.assembly`: the
+model enters as ``E``, the tuple of every element type's struct of arrays
+(:attr:`mbsim.assembly.graph.Graph.elements`), whose terms the generated
+:mod:`mbsim.kernels._assembled` sums. The readable NumPy twin of the residual (the compact matrix form) is
 :func:`mbsim.assembly.compact.residual`, and the tests check that the two agree and that the
 analytic Jacobian here matches finite differences.
 
-Unknown vector ``z`` (length ``nz = 4 nb + 2 nj``) of one step, for ``nb`` planar point masses
-and ``nj`` hinges::
+Unknown vector ``z`` of one step. Its layout is :class:`mbsim.assembly.graph.Layout`'s: the
+element terms read their slots from per-instance tables and never compute an offset. For
+``nb`` planar point masses and ``nj`` hinges (format 1) it is::
 
     z[2b + k]            ξ   displacement x (k=0) / y (k=1) of body b at t_{n+1}
     z[2nb + 2b + k]      ρ   momentum p (k=0) / q (k=1) of body b at t_{n+1}
@@ -20,7 +23,7 @@ equation, the kinematic relation; the rows at λ and μ are the constraints f an
 
     R_δξ = ρ_{n+1} − ρ_n − Δt [Q + f_ξ(ξ̄)ᵀ λ + g_ξ(ξ̄, ρ̄)ᵀ μ]
     R_δρ = ξ_{n+1} − ξ_n − Δt [M⁻¹ ρ̄ − g_ρ(ξ̄)ᵀ μ]
-    R_f  = f(ξ_{n+1})            (the paper: f(ξ_{n+1}) − f(ξ_n); see hinge_residual)
+    R_f  = f(ξ_{n+1})            (the paper: f(ξ_{n+1}) − f(ξ_n); see mbsim.elements.rod_hinge)
     R_g  = g(ξ_{n+1}, ρ_{n+1})
 
 with ξ̄, ρ̄ the step midpoints (Eq. 12). The derivation from Eq. (8) is in
@@ -33,6 +36,7 @@ import math
 import numpy as np
 from numba import njit
 
+from mbsim.kernels._assembled import add_jacobian, jacobian, kinematics, residual
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
@@ -77,170 +81,11 @@ MAX_HALVINGS = 6
 NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)
 
 
-# -- element terms: each element type owns its residual rows and Jacobian blocks ----------
-# Residual and Jacobian are separate functions (not one with a flag): most Newton
-# iterations need only the residual, and a residual-only loop compiles to far less code.
-@njit(cache=True, inline="always", error_model="numpy")
-def point_mass_residual(b, m, z, zn, dt, nb, R):
-    """Body terms of planar point mass ``b`` (the paper's Table 1, 'Body' column).
-
-    δξ rows: ρ_{n+1} − ρ_n;  δρ rows: ξ_{n+1} − ξ_n − Δt ρ̄ / m.
-    """
-    for k in range(2):
-        ix = 2 * b + k
-        ip = 2 * nb + 2 * b + k
-        R[ix] += z[ip] - zn[ip]
-        R[ip] += z[ix] - zn[ix] - dt * 0.5 * (z[ip] + zn[ip]) / m
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def point_mass_jacobian(b, m, dt, nb, J):
-    """∂/∂z of :func:`point_mass_residual`."""
-    for k in range(2):
-        ix = 2 * b + k
-        ip = 2 * nb + 2 * b + k
-        J[ix, ip] += 1.0
-        J[ip, ix] += 1.0
-        J[ip, ip] -= 0.5 * dt / m
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def gravity_residual(b, m, g, dt, R):
-    """Force terms of constant gravity on body ``b``: δξ rows −Δt m g (generalized force Q).
-
-    Constant, so it has no Jacobian block.
-    """
-    for k in range(2):
-        R[2 * b + k] -= dt * m * g[k]
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _relative(z, zn, nb, p, c, mc, mp, anchor, k):
-    """Component k of d = r_c − r_p and u = v_c − v_p at t_{n+1} and t_n."""
-    cx = 2 * c + k
-    cp = 2 * nb + 2 * c + k
-    if p >= 0:
-        px = 2 * p + k
-        pp = 2 * nb + 2 * p + k
-        return (z[cx] - z[px], zn[cx] - zn[px],
-                z[cp] / mc - z[pp] / mp, zn[cp] / mc - zn[pp] / mp)
-    return z[cx] - anchor[k], zn[cx] - anchor[k], z[cp] / mc, zn[cp] / mc
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _hinge_unknowns(j, p, c, mass, z, nb, nj):
-    """Slots of hinge j's λ and μ, their values, and the masses at its two ends (1 for ground)."""
-    il = 4 * nb + j
-    im = 4 * nb + nj + j
-    return il, im, z[il], z[im], mass[c], (mass[p] if p >= 0 else 1.0)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def hinge_residual(j, p, c, anchor, length, mass, z, zn, dt, nb, nj, R):
-    """Joint terms of hinge ``j`` joining parent ``p`` (−1: ground at ``anchor``) to child ``c``.
-
-    With d = r_c − r_p and u = ρ_c/m_c − ρ_p/m_p (u = ρ_c/m_c for a ground parent),
-    f = d·d − L² and g = d·u, so f_ξ = ±2d, g_ξ = ±u, g_ρ = ±d/m (+ child, − parent).
-    Rows: δξ_c −= Δt (2λ d̄ + μ ū), δρ_c += Δt μ d̄/m_c (the parent takes the opposite
-    signs), f = |d_{n+1}|² − L², g = d_{n+1}·u_{n+1}.
-    """
-    il, im, lam, mu, mc, mp = _hinge_unknowns(j, p, c, mass, z, nb, nj)
-    f = 0.0
-    g = 0.0
-    for k in range(2):
-        d1, d0, u1, u0 = _relative(z, zn, nb, p, c, mc, mp, anchor, k)
-        f += d1 * d1
-        g += d1 * u1
-        db = 0.5 * (d1 + d0)
-        force = dt * (2.0 * lam * db + mu * 0.5 * (u1 + u0))  # Δt (f_ξᵀλ + g_ξᵀμ)
-        R[2 * c + k] -= force
-        R[2 * nb + 2 * c + k] += dt * mu * db / mc
-        if p >= 0:
-            R[2 * p + k] += force
-            R[2 * nb + 2 * p + k] -= dt * mu * db / mp
-    # Departure from the paper's f(ξ_{n+1}) − f(ξ_n) = 0: we enforce f(ξ_{n+1}) = 0. The two
-    # agree while f(ξ_n) = 0 (the loader's initial states are consistent to round-off), and
-    # the energy argument is unchanged, but the difference form lets round-off in f random-
-    # walk from step to step (seen: 4e-12 m after 5e5 steps), while this form keeps the rod
-    # lengths at round-off for any run length.
-    R[il] += f - length * length
-    R[im] += g
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def hinge_jacobian(j, p, c, anchor, mass, z, zn, dt, nb, nj, J):
-    """∂/∂z of :func:`hinge_residual` (ξ̄ = (ξ_n + ξ_{n+1})/2, so ∂ξ̄/∂ξ_{n+1} = 1/2)."""
-    il, im, lam, mu, mc, mp = _hinge_unknowns(j, p, c, mass, z, nb, nj)
-    for k in range(2):
-        d1, d0, u1, u0 = _relative(z, zn, nb, p, c, mc, mp, anchor, k)
-        db = 0.5 * (d1 + d0)
-        ub = 0.5 * (u1 + u0)
-        cx = 2 * c + k
-        cp = 2 * nb + 2 * c + k
-        J[cx, cx] -= dt * lam
-        J[cx, cp] -= 0.5 * dt * mu / mc
-        J[cx, il] -= 2.0 * dt * db
-        J[cx, im] -= dt * ub
-        J[cp, cx] += 0.5 * dt * mu / mc
-        J[cp, im] += dt * db / mc
-        J[il, cx] += 2.0 * d1
-        J[im, cx] += u1
-        J[im, cp] += d1 / mc
-        if p >= 0:
-            px = 2 * p + k
-            pp = 2 * nb + 2 * p + k
-            J[cx, px] += dt * lam
-            J[cx, pp] += 0.5 * dt * mu / mp
-            J[px, cx] += dt * lam
-            J[px, px] -= dt * lam
-            J[px, cp] += 0.5 * dt * mu / mc
-            J[px, pp] -= 0.5 * dt * mu / mp
-            J[px, il] += 2.0 * dt * db
-            J[px, im] += dt * ub
-            J[cp, px] -= 0.5 * dt * mu / mc
-            J[pp, cx] -= 0.5 * dt * mu / mp
-            J[pp, px] += 0.5 * dt * mu / mp
-            J[pp, im] -= dt * db / mp
-            J[il, px] -= 2.0 * d1
-            J[im, px] -= u1
-            J[im, pp] -= d1 / mp
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R):
-    """Residual ``R`` (nz,) of one step from ``zn`` to ``z``: the sum of all element terms."""
-    nb = mass.shape[0]
-    nj = jparent.shape[0]
-    for i in range(R.shape[0]):
-        R[i] = 0.0
-    for b in range(nb):
-        point_mass_residual(b, mass[b], z, zn, dt, nb, R)
-        gravity_residual(b, mass[b], gravity, dt, R)
-    for j in range(nj):
-        hinge_residual(j, jparent[j], jchild[j], janchor[j], jlength[j], mass, z, zn, dt, nb,
-                       nj, R)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
-    """Jacobian ``J`` (nz, nz) = ∂R/∂z of one step: the sum of all element blocks."""
-    for i in range(J.shape[0]):
-        for k in range(J.shape[1]):
-            J[i, k] = 0.0
-    add_jacobian(z, zn, dt, mass, jparent, jchild, janchor, J)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def add_jacobian(z, zn, dt, mass, jparent, jchild, janchor, J):
-    """Add every element block of the step Jacobian to ``J`` (cleared by the caller)."""
-    nb = mass.shape[0]
-    nj = jparent.shape[0]
-    for b in range(nb):
-        point_mass_jacobian(b, mass[b], dt, nb, J)
-    for j in range(nj):
-        hinge_jacobian(j, jparent[j], jchild[j], janchor[j], mass, z, zn, dt, nb, nj, J)
-
-
+# -- element terms: each element type owns its residual rows and Jacobian blocks in its
+# module of mbsim.elements; the generated mbsim.kernels._assembled loops over them (one loop
+# per type over its struct of arrays E[i]). Residual and Jacobian are separate functions
+# (not one with a flag): most Newton iterations need only the residual, and a residual-only
+# loop compiles to far less code.
 # -- linear algebra --------------------------------------------------------------------------
 @njit(cache=True, inline="always", error_model="numpy")
 def lu_factor(A, perm):
@@ -348,7 +193,7 @@ def lu_solve(LU, perm, b):
 
 # -- one step ----------------------------------------------------------------------------
 @njit(cache=True, inline="always", error_model="numpy")
-def _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale, rscale, J, perm,
+def _refresh_jacobian(z, zn, dt, E, zscale, rscale, J, perm,
                       plan, pivoting):
     """Evaluate and factor the Jacobian at ``z``; False if singular (or a plan pivot is zero).
 
@@ -361,10 +206,10 @@ def _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale, rscale,
     if not pivoting:
         for a in range(zrow.shape[0]):
             J[zrow[a], zcol[a]] = 0.0
-        add_jacobian(z, zn, dt, mass, jparent, jchild, janchor, J)
+        add_jacobian(z, zn, dt, E, J)
         return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
     nz = z.shape[0]
-    jacobian(z, zn, dt, mass, jparent, jchild, janchor, J)
+    jacobian(z, zn, dt, E, J)
     for i in range(nz):
         inv = 1.0 / rscale[i]
         for k in range(nz):
@@ -373,7 +218,7 @@ def _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale, rscale,
 
 
 @njit(**NO_REFCOUNT)
-def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol,
+def newton(z, zn, dt, E, zscale, rscale, tol,
            maxit, R, J, perm, y, out, plan, pivoting):
     """Solve one HWP step for ``z`` (in place) by Newton–Raphson, starting from ``z``.
 
@@ -402,7 +247,7 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
     n_jac = 0
     fresh = False
     for it in range(maxit + 1):
-        residual(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, R)
+        residual(z, zn, dt, E, R)
         res = 0.0
         for i in range(nz):
             v = abs(R[i] / rscale[i])
@@ -428,7 +273,7 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
         # one call site: _refresh_jacobian is inlined, and each copy costs compile time
         if it == 0 or (not fresh and upd > JAC_REFRESH_RATE * prev_upd):
             n_jac += 1
-            if not _refresh_jacobian(z, zn, dt, mass, jparent, jchild, janchor, zscale,
+            if not _refresh_jacobian(z, zn, dt, E, zscale,
                                      rscale, J, perm, plan, pivoting):
                 return SINGULAR, it, n_jac, False
             fresh = True
@@ -457,43 +302,7 @@ def newton(z, zn, dt, mass, gravity, jparent, jchild, janchor, jlength, zscale, 
 
 
 @njit(**NO_REFCOUNT)
-def joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta_prev, omega_prev,
-                     theta, omega):
-    """Joint angles θ (continuous) and rates ω from ``z``, a step ``h`` after ``theta_prev``.
-
-    The rate is unambiguous (ω = d × u / |d|²); the angle is atan2's value shifted by the
-    multiple of 2π nearest θ_prev + h (ω_prev + ω)/2, so a joint may turn by more than π in a
-    step (a whirling start, a large dt) without losing a turn.
-    Returns the largest length violation max_j | |d_j| − L_j | (m).
-    """
-    nb = mass.shape[0]
-    viol = 0.0
-    for j in range(jparent.shape[0]):
-        p = jparent[j]
-        c = jchild[j]
-        if p >= 0:
-            dx = z[2 * c] - z[2 * p]
-            dy = z[2 * c + 1] - z[2 * p + 1]
-            ux = z[2 * nb + 2 * c] / mass[c] - z[2 * nb + 2 * p] / mass[p]
-            uy = z[2 * nb + 2 * c + 1] / mass[c] - z[2 * nb + 2 * p + 1] / mass[p]
-        else:
-            dx = z[2 * c] - janchor[j, 0]
-            dy = z[2 * c + 1] - janchor[j, 1]
-            ux = z[2 * nb + 2 * c] / mass[c]
-            uy = z[2 * nb + 2 * c + 1] / mass[c]
-        d2 = dx * dx + dy * dy
-        omega[j] = (dx * uy - dy * ux) / d2
-        guess = theta_prev[j] + 0.5 * h * (omega_prev[j] + omega[j])
-        a = math.atan2(dx, -dy)
-        theta[j] = a + 2.0 * math.pi * math.floor((guess - a) / (2.0 * math.pi) + 0.5)
-        v = abs(math.sqrt(d2) - jlength[j])
-        if v > viol:
-            viol = v
-    return viol
-
-
-@njit(**NO_REFCOUNT)
-def _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
+def _retry_pivoting(code, z, zp, zn, h, E,
                     zscale, rscale, tol, maxit, R, J, perm, y, nout, plan):
     """After :func:`newton` with the plan ended with ``code``: if the plan broke down (a zero
     pivot, a non-finite value), solve the step again from its start ``zp`` with the pivoting
@@ -505,30 +314,29 @@ def _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent, jchild, janchor,
         return code, 0, 0, False, False
     for i in range(z.shape[0]):
         z[i] = zp[i]
-    code, its, njac, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
+    code, its, njac, ro = newton(z, zn, h, E,
                                  zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, True)
     return code, its, njac, ro, True
 
 
 @njit(**NO_REFCOUNT)
-def _solve_substep(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
+def _solve_substep(z, zn, h, E, zscale, rscale,
                    tol, maxit, R, J, perm, y, nout, plan, zp):
     """One sub-step by :func:`newton` with the plan, then :func:`_retry_pivoting`. Returns
     ``(code, iterations, jacobians, roundoff, pivoted)``."""
     for i in range(z.shape[0]):
         zp[i] = z[i]
-    code, its, njac, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
+    code, its, njac, ro = newton(z, zn, h, E,
                                  zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, False)
     if code == OK:
         return code, its, njac, ro, False
-    code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent,
-                                                 jchild, janchor, jlength, zscale, rscale,
+    code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, h, E, zscale, rscale,
                                                  tol, maxit, R, J, perm, y, nout, plan)
     return code, its + its2, njac + njac2, ro or ro2, pv
 
 
 @njit(**NO_REFCOUNT)
-def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength, zscale,
+def recover(code, zn, h, z, zp, E, zscale,
             rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan):
     """Retry a step that failed with the elimination plan (result ``code``).
 
@@ -540,8 +348,7 @@ def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength
     sub-step that failed.
     """
     nz = zn.shape[0]
-    code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, h, mass, gravity,
-                                                         jparent, jchild, janchor, jlength,
+    code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, h, E,
                                                          zscale, rscale, tol, maxit, R, J,
                                                          perm, y, nout, plan)
     if code == OK:
@@ -555,8 +362,7 @@ def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength
         for _k in range(n):
             for i in range(nz):
                 z[i] = zs0[i]
-            code, it, nj, ro, pv = _solve_substep(z, zs0, hs, mass, gravity, jparent, jchild,
-                                                  janchor, jlength, zscale, rscale, tol,
+            code, it, nj, ro, pv = _solve_substep(z, zs0, hs, E, zscale, rscale, tol,
                                                   maxit, R, J, perm, y, nout, plan, zs1)
             its += it
             njac += nj
@@ -638,7 +444,7 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
 # -- the marching loop -------------------------------------------------------------------
 @njit(cache=True, error_model="numpy")
 def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end, every,
-          mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale, tol, maxit, plan,
+          E, zscale, rscale, tol, maxit, plan,
           sec_joint, sec_angle, sec_dir,
           out_t, out_z, out_th, out_w, out_it, out_viol,
           c_sec, c_t, c_th, c_w, counters):
@@ -657,7 +463,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     Returns ``(code, step, n_samples, n_crossings, n_hist)``.
     """
     nz = hist.shape[1]
-    nj = jparent.shape[0]
+    nj = theta.shape[0]
     R = np.empty(nz)
     J = np.empty((nz, nz))
     perm = np.empty(nz, dtype=np.int64)
@@ -693,13 +499,11 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         # _solve_substep's first half, written out: calling it here measured 10–20% slower
         for i in range(nz):
             zp[i] = z[i]
-        code, its, njac, roundoff = newton(z, zn, h, mass, gravity, jparent, jchild, janchor,
-                                           jlength, zscale, rscale, tol, maxit, R, J, perm, y,
+        code, its, njac, roundoff = newton(z, zn, h, E, zscale, rscale, tol, maxit, R, J, perm, y,
                                            nout, plan, False)
         counters[C_JAC] += njac
         if code != OK:
-            code, its2, njac2, nsub, ro2, pv = recover(code, zn, h, z, zp, mass, gravity,
-                                                       jparent, jchild, janchor, jlength,
+            code, its2, njac2, nsub, ro2, pv = recover(code, zn, h, z, zp, E,
                                                        zscale, rscale, tol, maxit, R, J, perm,
                                                        y, nout, zs0, zs1, plan)
             its += its2
@@ -714,8 +518,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         counters[C_LAST_UPD] = nout[1]
         if code != OK:
             return code, step, ns, nc, n_hist
-        viol = joint_kinematics(z, mass, jparent, jchild, janchor, jlength, h, theta, omega,
-                                th1, w1)
+        viol = kinematics(z, E, h, theta, omega, th1, w1)
         t0 = t_start + step * dt
         nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
                              c_sec, c_t, c_th, c_w, nc)

@@ -9,6 +9,7 @@ import numpy as np
 
 from mbsim.assembly.elimination import plan
 from mbsim.assembly.graph import Graph, build
+from mbsim.elements import registry, rod_hinge
 from mbsim.kernels import hwp as K
 from mbsim.model.types import Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
@@ -86,7 +87,7 @@ class HWPMarcher(Marcher):
         g = self.graph
         z = g.z0[None, :]
         pos, mom, _lam, _mu = g.split(z)
-        viol = np.abs(np.hypot(*(self._rods(pos[0]).T)) - g.jlength).max(initial=0.0)
+        viol = np.abs(np.hypot(*(self._rods(g.z0).T)) - g.jlength).max(initial=0.0)
         nan = np.full((1, g.nj), np.nan)  # multipliers live on steps; none has been taken
         return Chunk(np.array([self.model.simulation.t_start]), pos.copy(),
                      mom / g.mass[None, :, None], self.theta[None, :].copy(),
@@ -116,8 +117,7 @@ class HWPMarcher(Marcher):
             code, self.step, got, nc, self.n_hist = K.march(
                 self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
                 sim.dt, self.dt_last, sim.t_start, sim.t_end, self.model.output.every,
-                g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength,
-                g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
+                g.elements, g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
                 self.sec_joint, self.sec_angle, self.sec_dir,
                 out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
                 c_sec, c_t, c_th, c_w, self._counters)
@@ -142,11 +142,9 @@ class HWPMarcher(Marcher):
         return chunk, cr, self._status(code)
 
     # -- helpers ---------------------------------------------------------------------------
-    def _rods(self, pos: np.ndarray) -> np.ndarray:
-        """Rod vectors d_j = child − pivot (nj, 2) for body positions (nb, 2)."""
-        g = self.graph
-        pivot = np.where((g.jparent < 0)[:, None], g.janchor, pos[np.maximum(g.jparent, 0)])
-        return pos[g.jchild] - pivot
+    def _rods(self, z: np.ndarray) -> np.ndarray:
+        """Rod vectors d_j = child − pivot (nj, 2) from the unknowns z (nz,)."""
+        return rod_hinge.rods(self.graph.elements[registry.index("rod_hinge")], z)
 
     def _publish_counters(self) -> None:
         c = self._counters

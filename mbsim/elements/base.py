@@ -1,0 +1,66 @@
+"""The element-type protocol: what one module declares about one element type.
+
+An element type is one :class:`ElementType` value, ``TYPE``, in its own module of
+:mod:`mbsim.elements`, listed once in :mod:`mbsim.elements.registry`. It owns:
+
+* ``build(model, layout)``: its instances in the model as a *struct of arrays* (a tuple of
+  contiguous float64/int64 arrays, first axis the instance), with the z-vector slots each
+  instance reads and writes looked up from ``layout`` (:class:`mbsim.assembly.graph.Layout`)
+  and stored per instance: the terms never compute an offset. A model without instances
+  gets the same arrays with length zero, so every model has the same array types and one
+  compiled signature serves all.
+* ``residual(e, s, z, zn, dt, R)`` and ``jacobian(e, s, z, zn, dt, J)``: plain Python on
+  scalars and arrays, instance ``e`` of struct ``s``, *adding* its rows of the step residual
+  R and its blocks of ∂R/∂z. They are compiled (inlined) by the generated
+  :mod:`mbsim.kernels._assembled`; called from Python on NumPy arrays they are the same
+  terms uncompiled (the twin the tests compare to the compact form of
+  :mod:`mbsim.assembly.compact`).
+* ``pattern(s)``: the (row, column) entries its Jacobian block may write (the elimination
+  plan's input; a test checks the kernels write nowhere else).
+* ``kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)`` (joints only): the
+  joint's angle and rate after a step, into its angle slot; returns its constraint
+  violation (m).
+* ``dissipation(e, s, z, zn, dt)`` (optional): work removed by the instance over the step
+  (J, ≥ 0), summed into ``/energy/dissipated`` inside the compiled loop.
+* ``potential(s, position, gravity)`` (optional): its potential energy, per sample (NumPy).
+* ``rows(graph, e)``: its terms as ``mbsim graph`` prints them, ``(row name, text)`` pairs,
+  under the name ``label(graph, e)`` (default: the type's name).
+* ``reference``: how the minimum-coordinate reference solver (:mod:`mbsim.solver.reference`)
+  treats it — ``"native"`` (the tree ODE models it), or the message refusing models that
+  use it.
+
+``kind`` is ``"body"``, ``"joint"`` or ``"force"`` (the paper's Table 1 columns).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Optional
+
+
+@dataclass(frozen=True)
+class ElementType:
+    name: str  # the registry key, a valid Python identifier (names the generated loop)
+    kind: str  # "body" | "joint" | "force"
+    build: Callable
+    residual: Callable
+    jacobian: Optional[Callable]  # None: the terms do not depend on z (no Jacobian block)
+    pattern: Callable
+    rows: Callable
+    kinematics: Optional[Callable] = None
+    dissipation: Optional[Callable] = None
+    potential: Optional[Callable] = None
+    reference: str = "native"
+    label: Optional[Callable] = None  # (graph, e) -> the instance's name in ``mbsim graph``
+    doc: str = ""
+
+
+def empty_int(n: int, *tail: int):
+    import numpy as np
+
+    return np.zeros((n,) + tail, dtype=np.int64)
+
+
+def empty_float(n: int, *tail: int):
+    import numpy as np
+
+    return np.zeros((n,) + tail, dtype=np.float64)
