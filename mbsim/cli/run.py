@@ -219,7 +219,11 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
     frac = summary.wall_time / simulated if simulated > 0 else float("nan")
     lines.append(f"wall time {summary.wall_time:.3g} s ({frac:.3g} of real time), after "
                  f"{summary.prepare_time:.2g} s loading the kernels")
-    change = (f"fractional energy change {summary.energy_change:.3g}"
+    worked = summary.dissipated != 0.0 or summary.input != 0.0
+    what = ("energy balance drift (total − input + dissipated; dissipated "
+            f"{summary.dissipated:.6g} J, input {summary.input:.6g} J)" if worked else
+            "energy change")
+    change = (f"fractional {what} {summary.energy_change:.3g}"
               if summary.energy_reference > 0 else
               f"energy change {summary.energy_change:.3g} J (E(0) = 0: at rest hanging along "
               f"gravity, so no fractional change)")

@@ -36,7 +36,8 @@ import math
 import numpy as np
 from numba import njit
 
-from mbsim.kernels._assembled import add_jacobian, jacobian, kinematics, residual
+from mbsim.kernels._assembled import (add_jacobian, dissipation, jacobian, kinematics,
+                                      residual)
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
@@ -446,8 +447,8 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
 def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end, every,
           E, zscale, rscale, tol, maxit, plan,
           sec_joint, sec_angle, sec_dir,
-          out_t, out_z, out_th, out_w, out_it, out_viol,
-          c_sec, c_t, c_th, c_w, counters):
+          out_t, out_z, out_th, out_w, out_it, out_viol, out_e,
+          c_sec, c_t, c_th, c_w, counters, budget):
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
 
     ``hist`` (4, nz) holds z_n, z_{n−1}, z_{n−2}, z_{n−3} (``n_hist`` valid) and is updated
@@ -459,6 +460,9 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     Each step's linear solves use the elimination ``plan`` (the arrays of
     :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
     by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
+    ``budget`` (2,) accumulates, every accepted step, the work removed by dissipative
+    elements (budget[0], J) and the work put in by drives and loads (budget[1], J; none
+    exists yet); ``out_e`` (n, 2) stores both at each sample.
 
     Returns ``(code, step, n_samples, n_crossings, n_hist)``.
     """
@@ -553,6 +557,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
             counters[C_MAXVIOL] = viol
         if roundoff:
             counters[C_ROUNDOFF] += 1
+        budget[0] += dissipation(z, zn, h, E)
         if step % every == 0 or step == n_total:
             out_t[ns] = t_start + step * dt if step < n_total else t_end
             for i in range(nz):
@@ -562,5 +567,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
                 out_w[ns, q] = w1[q]
             out_it[ns] = its
             out_viol[ns] = viol
+            out_e[ns, 0] = budget[0]
+            out_e[ns, 1] = budget[1]
             ns += 1
     return OK, step, ns, nc, n_hist

@@ -16,6 +16,7 @@ netCDF/xarray readers see labelled arrays without mbsim. The tree::
     /joints/<joint>/rate           (N,)   rad/s
     /joints/<joint>/lambda, /mu    (N,)   multipliers of the displacement / momentum constraint
     /energy/kinetic, /potential, /total   (N,)  J
+    /energy/dissipated, /input            (N,)  J  total − input + dissipated = E(0)
     /solver/iterations             (N,)   Newton iterations of the step ending at the sample
     /solver/constraint_violation   (N,)   m, max over joints of | |child − pivot| − length |
     /sections/<name>/time          (K,)   s          @joint @angle @direction @record
@@ -59,6 +60,9 @@ ENERGY = {
     "kinetic": ("J", "kinetic energy"),
     "potential": ("J", "potential energy, zero with every rod hanging along gravity"),
     "total": ("J", "total mechanical energy"),
+    "dissipated": ("J", "work removed by dampers since the start (cumulative, >= 0)"),
+    "input": ("J", "work done on the system by drives and loads since the start "
+                   "(cumulative; zero until such elements exist)"),
 }
 SOLVER = {
     "iterations": ("1", "Newton iterations of the step ending at the sample"),

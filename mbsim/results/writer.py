@@ -86,7 +86,7 @@ class ResultsWriter:
         self.size = 0  # bytes, after the last flush
         self.t_written = float("nan")  # the last sample time in the file
         # bytes a sample row and a crossing row of each section add (data, not metadata)
-        self._row_bytes = 8 * (1 + 4 * len(model.bodies) + 4 * len(model.joints) + 5)
+        self._row_bytes = 8 * (1 + 4 * len(model.bodies) + 4 * len(model.joints) + 7)
         self._crossing_bytes = np.array([8 * (1 + 2 * len(s.record)) for s in model.sections],
                                         dtype=np.float64)
         self._settings_digest = ""
@@ -229,7 +229,8 @@ class ResultsWriter:
 
     def append(self, chunk: Chunk, energy: tuple, crossings: Crossings,
                checkpoint: Optional[dict] = None) -> None:
-        """Append a chunk of samples, their (kinetic, potential, total) energy, crossings,
+        """Append a chunk of samples, their energy (kinetic, potential, total, dissipated,
+        input: the keys of ``layout.ENERGY``), crossings,
         and the checkpoint after them; then flush.
 
         With ``max_bytes``: a chunk that would grow the file past it is not written and
@@ -253,7 +254,7 @@ class ResultsWriter:
                 self._extend(group["rate"], chunk.rate[:, j])
                 self._extend(group["lambda"], chunk.lam[:, j])
                 self._extend(group["mu"], chunk.mu[:, j])
-            for key, values in zip(("kinetic", "potential", "total"), energy):
+            for key, values in zip(L.ENERGY, energy):
                 self._extend(self._energy[key], values)
             self._extend(self._solver["iterations"], chunk.iterations)
             self._extend(self._solver["constraint_violation"], chunk.violation)

@@ -75,6 +75,10 @@ class Chunk:
     mu: np.ndarray  # (n, n_joints) momentum-constraint multiplier μ
     iterations: np.ndarray  # (n,) int, Newton iterations of the step (0 where not applicable)
     violation: np.ndarray  # (n,) m, max over joints of | |child - pivot| - length |
+    # The energy budget, accumulated step by step by the marcher (exact whatever the output
+    # stride): work removed by dampers and work done by drives and loads since t_start.
+    dissipated: np.ndarray  # (n,) J, ≥ 0
+    input: np.ndarray  # (n,) J
 
     def __len__(self) -> int:
         return int(self.time.shape[0])
@@ -84,7 +88,7 @@ class Chunk:
         z = np.zeros
         return cls(z(0), z((0, n_bodies, 2)), z((0, n_bodies, 2)), z((0, n_joints)),
                    z((0, n_joints)), z((0, n_joints)), z((0, n_joints)),
-                   z(0, dtype=np.int64), z(0))
+                   z(0, dtype=np.int64), z(0), z(0), z(0))
 
 
 @dataclass

@@ -13,7 +13,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from mbsim.assembly.compact import energy as _energy
+from mbsim.assembly.compact import energy as _mechanical
 from mbsim.assembly.graph import build
 from mbsim.model.types import Model
 from mbsim.solver.base import FAILED, FINISHED, Crossings, Marcher, Status
@@ -38,9 +38,13 @@ class RunSummary:
     t_reached: float
     wall_time: float  # s, marching and output, after prepare
     prepare_time: float  # s, loading or compiling kernels (once per process)
-    energy_change: float  # max |E − E(0)| / |E(0)| over the stored samples (J if E(0) = 0)
+    # max |E − input + dissipated − E(0)| / |E(0)| over the stored samples (J if E(0) = 0):
+    # the drift of the energy balance, which is that of E when nothing does work
+    energy_change: float
     max_violation: float  # m
     energy_reference: float = 0.0  # |E(0)|, J (potential zero hanging along gravity)
+    dissipated: float = 0.0  # J, work removed by dampers over the run (to t_reached)
+    input: float = 0.0  # J, work done by drives and loads over the run
 
     @property
     def simulated(self) -> float:
@@ -50,7 +54,8 @@ class RunSummary:
     def as_dict(self) -> dict:
         d = {k: v for k, v in self.counters.items() if isinstance(v, (int, float))}
         d.update(samples=self.samples, t_reached=self.t_reached, wall_time=self.wall_time,
-                 prepare_time=self.prepare_time, energy_change=self.energy_change, max_violation=self.max_violation)
+                 prepare_time=self.prepare_time, energy_change=self.energy_change, max_violation=self.max_violation,
+                 dissipated=self.dissipated, input=self.input)
         return d
 
 
@@ -65,6 +70,16 @@ def make_marcher(model: Model, method: str = "hwp", **options) -> Marcher:
 
         return ReferenceMarcher(model, **options)
     raise ValueError(f"unknown method {method!r}: use 'hwp' or 'reference'")
+
+
+def _energy(graph, chunk):
+    """(kinetic, potential, total, dissipated, input) of the chunk's samples (J)."""
+    return _mechanical(graph, chunk.position, chunk.velocity) + (chunk.dissipated, chunk.input)
+
+
+def _balance(en):
+    """total − input + dissipated: constant (E(0)) for any model, dissipative or not."""
+    return en[2] - en[4] + en[3]
 
 
 def chunk_samples(every: int) -> int:
@@ -104,8 +119,9 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
     t_wall = time.perf_counter()
     prepare_time = t_wall - t_prep
     first = marcher.initial_sample()
-    e0 = _energy(graph, first.position, first.velocity)
+    e0 = _energy(graph, first)
     e_ref = abs(float(e0[2][0]))
+    budget = (float(first.dissipated[-1]), float(first.input[-1]))
     if resume is None:
         worst = 0.0
         samples = len(first)
@@ -120,11 +136,12 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
     n = chunk_samples(model.output.every)
     while True:
         chunk, crossings, status = marcher.advance(n)
-        en = _energy(graph, chunk.position, chunk.velocity)
+        en = _energy(graph, chunk)
         if len(chunk):
-            worst = max(worst, float(np.max(np.abs(en[2] - e0[2][0]))))
+            worst = max(worst, float(np.max(np.abs(_balance(en) - e0[2][0]))))
             t_reached = float(chunk.time[-1])
             samples += len(chunk)
+            budget = (float(chunk.dissipated[-1]), float(chunk.input[-1]))
         if sink is not None:
             sink.append(chunk, en, crossings, checkpoint(marcher, samples, worst, t_reached))
         if progress is not None:
@@ -139,7 +156,7 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
     counters = dict(marcher.counters)
     return RunSummary(status, marcher.method, counters, samples, model.simulation.t_start,
                       t_reached, wall, prepare_time, worst / e_ref if e_ref > 0 else worst,
-                      float(counters.get("max_violation", 0.0)), e_ref)
+                      float(counters.get("max_violation", 0.0)), e_ref, *budget)
 
 
 __all__ = ["simulate", "make_marcher", "RunSummary", "FINISHED", "FAILED", "INTERRUPTED"]

@@ -46,15 +46,18 @@ class HWPMarcher(Marcher):
         self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
         self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
         self._counters = np.zeros(K.N_COUNTERS)
+        self._budget = np.zeros(2)  # J: dissipated, input (see K.march)
 
     # -- checkpoints (resume) -------------------------------------------------------------
     def checkpoint(self) -> tuple[np.ndarray, np.ndarray]:
         """The whole marching state as (float64 vector, int64 vector), fixed sizes per model.
 
         Restoring it with :meth:`restore` continues bit for bit as if never stopped: the
-        predictor history, joint angles and rates, step index and counters.
+        predictor history, joint angles and rates, counters, the energy budget (dissipated
+        and input work so far) and the step index.
         """
-        floats = np.concatenate([self.hist.ravel(), self.theta, self.omega, self._counters])
+        floats = np.concatenate([self.hist.ravel(), self.theta, self.omega, self._counters,
+                                 self._budget])
         return floats, np.array([self.step, self.n_hist], dtype=np.int64)
 
     def restore(self, floats: np.ndarray, ints: np.ndarray) -> None:
@@ -62,12 +65,15 @@ class HWPMarcher(Marcher):
         floats = np.asarray(floats, dtype=np.float64)
         if floats.size == nh + 2 * nj + K.C_MAXTURN:  # written before C_MAXTURN existed
             floats = np.concatenate([floats, np.zeros(K.N_COUNTERS - K.C_MAXTURN)])
-        if floats.size != nh + 2 * nj + K.N_COUNTERS or len(ints) != 2:
+        if floats.size == nh + 2 * nj + K.N_COUNTERS:  # written before the energy budget
+            floats = np.concatenate([floats, np.zeros(2)])
+        if floats.size != nh + 2 * nj + K.N_COUNTERS + 2 or len(ints) != 2:
             raise ValueError("checkpoint does not match this model")
         self.hist[:] = floats[:nh].reshape(self.hist.shape)
         self.theta[:] = floats[nh:nh + nj]
         self.omega[:] = floats[nh + nj:nh + 2 * nj]
-        self._counters[:] = floats[nh + 2 * nj:]
+        self._counters[:] = floats[nh + 2 * nj:nh + 2 * nj + K.N_COUNTERS]
+        self._budget[:] = floats[nh + 2 * nj + K.N_COUNTERS:]
         self.step, self.n_hist = int(ints[0]), int(ints[1])
         if self.step > self.n_total:
             raise ValueError(f"checkpoint at step {self.step} is past the run's "
@@ -92,7 +98,7 @@ class HWPMarcher(Marcher):
         return Chunk(np.array([self.model.simulation.t_start]), pos.copy(),
                      mom / g.mass[None, :, None], self.theta[None, :].copy(),
                      self.omega[None, :].copy(), nan, nan.copy(), np.zeros(1, np.int64),
-                     np.array([viol]))
+                     np.array([viol]), self._budget[:1].copy(), self._budget[1:].copy())
 
     def advance(self, n_samples: int, _n_total: int | None = None
                 ) -> tuple[Chunk, Crossings, Status]:
@@ -106,6 +112,7 @@ class HWPMarcher(Marcher):
         out_w = np.empty((n_samples, nj))
         out_it = np.empty(n_samples, dtype=np.int64)
         out_viol = np.empty(n_samples)
+        out_e = np.empty((n_samples, 2))
         c_sec = np.empty(CROSSING_BUFFER, dtype=np.int64)
         c_t = np.empty(CROSSING_BUFFER)
         c_th = np.empty((CROSSING_BUFFER, nj))
@@ -120,7 +127,7 @@ class HWPMarcher(Marcher):
                 g.elements, g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
                 self.sec_joint, self.sec_angle, self.sec_dir,
                 out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
-                c_sec, c_t, c_th, c_w, self._counters)
+                out_e[ns:], c_sec, c_t, c_th, c_w, self._counters, self._budget)
             ns += got
             if nc:
                 crossings.append((c_sec[:nc].copy(), c_t[:nc].copy(), c_th[:nc].copy(),
@@ -134,7 +141,8 @@ class HWPMarcher(Marcher):
         self._publish_counters()
         pos, mom, lam, mu = g.split(out_z[:ns])
         chunk = Chunk(out_t[:ns], pos, mom / g.mass[None, :, None], out_th[:ns], out_w[:ns],
-                      lam, mu, out_it[:ns], out_viol[:ns])
+                      lam, mu, out_it[:ns], out_viol[:ns], out_e[:ns, 0].copy(),
+                      out_e[:ns, 1].copy())
         if crossings:
             cr = Crossings(*(np.concatenate(parts) for parts in zip(*crossings)))
         else:

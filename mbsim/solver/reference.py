@@ -304,7 +304,8 @@ class ReferenceMarcher(Marcher):
         position, velocity, lam = tree_samples(np.ascontiguousarray(y), *self.tree.sample_args())
         return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
                      rate=y[:, n:].copy(), lam=lam, mu=np.zeros((m, n)),
-                     iterations=np.zeros(m, dtype=np.int64), violation=np.zeros(m))
+                     iterations=np.zeros(m, dtype=np.int64), violation=np.zeros(m),
+                     dissipated=np.zeros(m), input=np.zeros(m))  # nothing it models does work
 
 
 def _locate(f, a: float, b: float) -> float:
