@@ -74,7 +74,7 @@ BROKEN = [
     ("nul-bytes", "mbsim: 1\nname: x\0\0\n", 2, None, "NUL bytes"),
     ("python-tag", edit("name: dp", "name: !!python/object/apply:os.system ['echo hi']"), 2,
      "name", "unsupported YAML tag !!python/object/apply:os.system"),
-    ("billion-laughs", BILLION_LAUGHS, None, "lol.", "too many nested or repeated values"),
+    ("billion-laughs", BILLION_LAUGHS, None, "lol.", "expand into too much data"),
     ("t-end-negative", BASE + "simulation: {t_end: -1}\n", 10, "simulation.t_end",
      "must be after t_start"),
     ("t-end-equals-start", BASE + "simulation: {t_start: 5, t_end: 5 s}\n", 10,

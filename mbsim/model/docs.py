@@ -9,6 +9,7 @@ import json
 from typing import Any
 
 from mbsim.model import schema as sch
+from mbsim.model import yamlsource as ys
 
 HEADER = (
     "<!-- DO NOT EDIT — generated from schemas/mechanism.schema.json by "
@@ -38,6 +39,12 @@ def render() -> str:
         "For completion and checks in an editor, begin a file with",
         "`# yaml-language-server: $schema=PATH/TO/schemas/mechanism.schema.json`",
         "(`mbsim schema` prints the schema). The files in `models/` are commented examples.",
+        "",
+        f"A file is at most {ys.MAX_BYTES // 1024} KiB of UTF-8 text, nested at most "
+        f"{ys.MAX_DEPTH} levels deep; aliases",
+        f"(`*name`) and merge keys (`<<`) may build at most {ys.NODES_PER_WRITTEN} times the "
+        f"values written in the file plus {ys.NODES_EXTRA:,}",
+        "(a file without aliases never reaches it; an alias bomb does).",
         "",
     ]
     for heading, prefix, pointer in TABLES:

@@ -6,6 +6,7 @@ settings make sense. All problems are collected and reported at once.
 """
 from __future__ import annotations
 
+import heapq
 import math
 from typing import Any
 
@@ -101,9 +102,10 @@ class _Checker:
                          f"of joint '{names[0]}': closed loops are not supported yet in "
                          "format 1", "each body is the child of exactly one joint")
         order = self._parents_first()
+        in_order = set(order)
         reported: set[str] = set()
         for name, joint in self.joints.items():
-            if name in order or name in reported or joint["parent"] not in self.bodies:
+            if name in in_order or name in reported or joint["parent"] not in self.bodies:
                 continue
             loop = self._loop_from(name)
             if loop:
@@ -115,21 +117,30 @@ class _Checker:
         return order
 
     def _parents_first(self) -> list[str]:
-        """Joints reachable from ground, each after its parent's joint, else in file order."""
+        """Joints reachable from ground, each after its parent's joint, else in file order.
+
+        At each point the earliest joint in file order whose parent is placed (and whose
+        child is a body not yet placed) goes next: a heap of ready joints by file index,
+        so a long chain takes n log n, not n^2.
+        """
+        index = {name: i for i, name in enumerate(self.joints)}
+        by_parent: dict[str, list[str]] = {}
+        for name, joint in self.joints.items():
+            by_parent.setdefault(joint["parent"], []).append(name)
         order: list[str] = []
         placed = {GROUND}
+        ready = [index[name] for name in by_parent.get(GROUND, [])]
+        heapq.heapify(ready)
         names = list(self.joints)
-        progress = True
-        while progress:
-            progress = False
-            for name in names:
-                joint = self.joints[name]
-                if name not in order and joint["parent"] in placed \
-                        and joint["child"] not in placed and joint["child"] in self.bodies:
-                    order.append(name)
-                    placed.add(joint["child"])
-                    progress = True
-                    break  # restart: the earliest ready joint in file order goes next
+        while ready:
+            name = names[heapq.heappop(ready)]
+            child = self.joints[name]["child"]
+            if child in placed or child not in self.bodies:
+                continue
+            order.append(name)
+            placed.add(child)
+            for nxt in by_parent.get(child, []):
+                heapq.heappush(ready, index[nxt])
         return order
 
     def _loop_from(self, name: str) -> list[str]:

@@ -6,7 +6,11 @@ build plain ``dict``/``list``/scalars ourselves. That lets us
 
 * accept only the standard tags (str, int, float, bool, null, map, seq; merge keys ``<<``),
 * refuse duplicate keys (PyYAML keeps the last one silently) naming both lines,
-* bound the number of nodes built, so an alias bomb ("billion laughs") is refused,
+* refuse nesting deeper than :data:`MAX_DEPTH` while composing (before PyYAML's own
+  recursion could overflow Python's stack),
+* bound the number of nodes built relative to the nodes written in the file
+  (:func:`node_limit`), so an alias bomb ("billion laughs") is refused but a long file
+  without aliases is not,
 * record where every key and value sits, for error messages.
 
 Every failure raises :class:`mbsim.errors.MbsimError`.
@@ -15,6 +19,8 @@ from __future__ import annotations
 
 import os
 import re
+import stat
+import unicodedata
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -23,8 +29,12 @@ import yaml
 from mbsim.errors import MbsimError, Problem
 
 MAX_BYTES = 1024 * 1024  # 1 MiB: a mechanism file is a few kB; anything bigger is a mistake
-MAX_NODES = 10_000  # nodes built, aliases expanded: bounds alias bombs
-MAX_DEPTH = 64  # nesting depth: format 1 needs 5; bounds recursive aliases
+# Nodes built (aliases expanded) may not exceed NODES_PER_WRITTEN x the nodes written in the
+# file plus NODES_EXTRA: aliases and merge keys may repeat a few values, an alias bomb
+# ("billion laughs") expands exponentially and is refused.
+NODES_PER_WRITTEN = 4
+NODES_EXTRA = 10_000
+MAX_DEPTH = 64  # nesting depth: format 1 needs 5; bounds deep nesting and recursive aliases
 
 _TAG = "tag:yaml.org,2002:"
 _SCALAR_TAGS = {_TAG + t for t in ("str", "int", "float", "bool", "null")}
@@ -88,14 +98,15 @@ def read_text(path: str | os.PathLike, text: Optional[str] = None) -> str:
     if text is None:
         if not os.path.exists(file):
             raise MbsimError(Problem("no such file", "check the path", file=file))
-        if os.path.isdir(file):
-            raise MbsimError(Problem("is a directory, not a mechanism file",
-                                     "give the path of a .yaml file", file=file))
         try:
-            size = os.path.getsize(file)
-            if size > MAX_BYTES:
-                raise MbsimError(_too_big(file, size))
-            with open(file, "rb") as stream:
+            _check_regular(file, os.stat(file).st_mode)
+            # O_NONBLOCK: a FIFO swapped in after the check does not block the open
+            fd = os.open(file, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+            with open(fd, "rb") as stream:
+                info = os.fstat(stream.fileno())
+                _check_regular(file, info.st_mode)
+                if info.st_size > MAX_BYTES:
+                    raise MbsimError(_too_big(file, info.st_size))
                 raw = stream.read(MAX_BYTES + 1)
         except OSError as exc:
             raise MbsimError(Problem(f"cannot read the file: {exc.strerror}",
@@ -106,10 +117,52 @@ def read_text(path: str | os.PathLike, text: Optional[str] = None) -> str:
     elif len(text) > MAX_BYTES:
         raise MbsimError(_too_big(file, len(text)))
     if "\0" in text:
-        line = text.count("\n", 0, text.index("\0")) + 1
+        line, col = line_col(text, text.index("\0"))
         raise MbsimError(Problem("the file contains NUL bytes: it is binary, not YAML text",
-                                 "give a YAML text file", file=file, line=line))
+                                 "give a YAML text file", file=file, line=line, column=col))
     return text
+
+
+_KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a named pipe (FIFO)"),
+          (stat.S_ISSOCK, "a socket"), (stat.S_ISCHR, "a character device"),
+          (stat.S_ISBLK, "a block device"))
+
+
+def _check_regular(file: str, mode: int) -> None:
+    """Refuse anything but a regular file (a FIFO or a device would block or never end)."""
+    if stat.S_ISREG(mode):
+        return
+    kind = next((name for test, name in _KINDS if test(mode)), "not a regular file")
+    raise MbsimError(Problem(f"is {kind}, not a mechanism file",
+                             "give the path of a .yaml file", file=file))
+
+
+def line_col(text: str, index: int) -> Mark:
+    """The 1-based line and column of character ``index`` of ``text``."""
+    line = text.count("\n", 0, index) + 1
+    return line, index - (text.rfind("\n", 0, index) + 1) + 1
+
+
+_C0 = ("NUL SOH STX ETX EOT ENQ ACK BEL BS TAB LF VT FF CR SO SI DLE DC1 DC2 DC3 DC4 NAK "
+       "SYN ETB CAN EM SUB ESC FS GS RS US").split()
+
+
+def _character_problem(file: str, text: str, exc: yaml.reader.ReaderError) -> Problem:
+    """A character YAML refuses (control characters, U+FFFE...), at its line and column."""
+    index = exc.position
+    if not (0 <= index < len(text)) or ord(text[index]) != exc.character:
+        found = next((i for i, ch in enumerate(text) if ord(ch) == exc.character), None)
+        index = found if found is not None else -1
+    line, col = line_col(text, index) if index >= 0 else (None, None)
+    code = exc.character
+    name = (f"{_C0[code]}, a control character" if code < len(_C0) else
+            "a control character" if code == 0x7F or 0x80 <= code < 0xA0 else
+            unicodedata.name(chr(code), "not a character"))
+    hint = "remove it"
+    if code < 0x100:
+        hint += f"; inside a double-quoted string write it as the escape \\x{code:02x}"
+    return Problem(f"the character U+{code:04X} ({name}) is not allowed in YAML", hint,
+                   file=file, line=line, column=col)
 
 
 def _too_big(file: str, size: int) -> Problem:
@@ -133,17 +186,28 @@ def parse(file: str, text: str) -> Source:
     """Compose ``text`` safely and build plain data with marks (see the module docstring)."""
     source = Source(file=file, text=text)
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        loader = _Loader(text)
+        try:
+            root = loader.get_single_node()
+        finally:
+            loader.dispose()
+    except _TooDeep as exc:
+        raise MbsimError(Problem(
+            f"values nested more than {MAX_DEPTH} levels deep", "a mechanism file needs 5 "
+            "levels at most: check the brackets [ ] and { } near this place", file=file,
+            line=exc.mark.line + 1, column=exc.mark.column + 1))
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow
+        raise MbsimError(_character_problem(file, text, exc))
     except yaml.MarkedYAMLError as exc:
         raise MbsimError(_yaml_problem(file, exc))
-    except yaml.YAMLError as exc:  # unmarked reader errors
+    except yaml.YAMLError as exc:  # any other unmarked error
         raise MbsimError(Problem(f"not valid YAML: {exc}", file=file))
     if root is None or (isinstance(root, yaml.ScalarNode) and root.tag == _TAG + "null"
                         and not root.value):
         raise MbsimError(Problem("file is empty", "a mechanism needs at least 'mbsim: 1', "
                                  "'name', 'bodies' and 'joints'; `mbsim new` writes a starter",
                                  file=file, line=1, column=1))
-    builder = _Builder(source)
+    builder = _Builder(source, node_limit(loader.written))
     source.data = builder.build(root, ())
     if builder.problems:
         raise MbsimError(builder.problems)
@@ -152,6 +216,37 @@ def parse(file: str, text: str) -> Source:
                                         "mapping", "write keys such as 'mbsim: 1', "
                                         "'name: ...', 'bodies:' at the top level"))
     return source
+
+
+def node_limit(written: int) -> int:
+    """The most nodes a file of ``written`` nodes may build with its aliases expanded."""
+    return NODES_PER_WRITTEN * written + NODES_EXTRA
+
+
+class _TooDeep(Exception):
+    def __init__(self, mark):
+        super().__init__("too deep")
+        self.mark = mark
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader's composer, refusing deep nesting and counting the nodes written."""
+
+    def __init__(self, stream):
+        super().__init__(stream)
+        self.depth = 0
+        self.written = 0  # nodes in the file (an alias is not a new node)
+
+    def compose_node(self, parent, index):
+        if not self.check_event(yaml.AliasEvent):
+            self.written += 1
+            if self.depth >= MAX_DEPTH:
+                raise _TooDeep(self.peek_event().start_mark)
+        self.depth += 1
+        try:
+            return super().compose_node(parent, index)
+        finally:
+            self.depth -= 1
 
 
 def _yaml_problem(file: str, exc: yaml.MarkedYAMLError) -> Problem:
@@ -182,10 +277,11 @@ def _mark(node: yaml.Node) -> Mark:
 class _Builder:
     """Builds plain data from a node tree, counting nodes and recording marks."""
 
-    def __init__(self, source: Source):
+    def __init__(self, source: Source, limit: int):
         self.source = source
         self.problems: list[Problem] = []
         self.count = 0
+        self.limit = limit
         self.constructor = yaml.SafeLoader("")  # only its scalar constructors are used
 
     def fail(self, node: yaml.Node, path: KeyPath, message: str, hint: str = "") -> None:
@@ -195,11 +291,13 @@ class _Builder:
 
     def build(self, node: yaml.Node, path: KeyPath) -> Any:
         self.count += 1
-        if self.count > MAX_NODES or len(path) > MAX_DEPTH:
+        if self.count > self.limit or len(path) > MAX_DEPTH:
             line, col = _mark(node)
+            what = (f"more than {self.limit:,} values (the limit is {NODES_PER_WRITTEN} x the "
+                    f"values written in the file + {NODES_EXTRA:,})"
+                    if self.count > self.limit else f"more than {MAX_DEPTH} levels deep")
             raise MbsimError(Problem(
-                f"too many nested or repeated values (more than {MAX_NODES} nodes or "
-                f"{MAX_DEPTH} levels): aliases (*name) expand into too much data",
+                f"aliases (*name) expand into too much data: {what}",
                 "write the values out; a mechanism file needs no aliases",
                 file=self.source.file, line=line, column=col, path=dotted(path)))
         self.source.values.setdefault(path, _mark(node))
