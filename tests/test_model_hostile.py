@@ -7,7 +7,9 @@ import re
 import threading
 
 import pytest
+from click.testing import CliRunner
 
+from mbsim.cli.main import cli
 from mbsim.errors import MbsimError
 from mbsim.model import yamlsource
 from mbsim.model.loader import load_model
@@ -123,3 +125,103 @@ def test_an_alias_bomb_is_still_refused_and_says_the_limit():
     assert "expand into too much data" in p.message
     assert re.search(r"4 x the values written in the file \+ 10,000", p.message)
     assert yamlsource.node_limit(100) == 10_400
+
+
+# -- 2. numbers that do not fit ---------------------------------------------------------------
+@pytest.mark.parametrize("text, path", [
+    (BASE.replace("mass: 1", "mass: 1" + "0" * 400), "bodies.a.mass"),
+    (BASE + "simulation: {tolerance: -1" + "0" * 320 + "}\n", "simulation.tolerance"),
+    (BASE + "simulation: {t_end: 1" + "0" * 309 + "}\n", "simulation.t_end"),
+], ids=["mass", "tolerance", "t_end"])
+def test_an_integer_beyond_float64_is_a_clean_row(text, path):
+    p = one(text)
+    assert p.path == path and "too large" in p.message and "float64" in p.message
+    assert p.line is not None and p.column is not None
+
+
+@pytest.mark.parametrize("key, value, limit", [
+    ("output: {every: %d}", 2 ** 63, "1000000000000"),
+    ("simulation: {max_iterations: %d}", 2 ** 63, "1000"),
+    ("output: {every: %d}", 10 ** 12 + 1, "1000000000000"),
+    ("simulation: {max_iterations: %d}", 1001, "1000"),
+])
+def test_counts_have_maxima_that_say_why(key, value, limit):
+    p = one(BASE + key % value + "\n")
+    assert f"must be <= {limit}" in p.message and "give a whole number from 1 to" in p.hint
+
+
+def test_counts_at_their_maxima_are_accepted():
+    model = load_model("m.yaml", text=BASE + "simulation: {max_iterations: 1000}\n"
+                       "output: {every: 1000000000000}\n")
+    assert model.simulation.max_iterations == 1000 and model.output.every == 10 ** 12
+
+
+# -- 5. names that collide with the results layout --------------------------------------
+TIME_JOINT = """mbsim: 1
+name: p
+bodies:
+  a: {mass: 1}
+joints:
+  time: {parent: ground, child: a, length: 1}
+"""
+
+
+def test_a_joint_named_time_recorded_by_default_is_refused_at_the_joint():
+    p = one(TIME_JOINT + "sections:\n  s: {joint: time}\n")
+    assert p.path == "joints.time" and (p.line, p.column) == (6, 3)
+    assert "/sections/s/time" in p.message and "record" in p.hint
+
+
+def test_a_joint_named_time_in_a_record_list_is_refused_at_the_entry():
+    p = one(TIME_JOINT + "sections:\n  s: {joint: time, record: [time]}\n")
+    assert p.path == "sections.s.record[0]" and "/sections/s/time" in p.message
+
+
+def test_a_joint_named_time_that_no_section_records_is_fine(tmp_path):
+    model = load_model("m.yaml", text=TIME_JOINT)
+    assert model.joints[0].name == "time"
+
+
+def test_the_layout_accepts_every_valid_name_a_section_records(tmp_path):
+    """Bodies, joints and sections named like the layout's own groups and datasets run."""
+    text = """mbsim: 1
+name: p
+gravity: [0, -9.807]
+bodies:
+  angle: {mass: 1}
+  _: {mass: 1}
+joints:
+  rate: {parent: ground, child: angle, length: 1}
+  a.b-c: {parent: angle, child: _, length: 1}
+initial:
+  rate: {angle: 1}
+simulation: {t_end: 0.05, dt: 0.01}
+sections:
+  time: {joint: rate, direction: both}
+  energy: {joint: a.b-c}
+"""
+    path = tmp_path / "m.yaml"
+    path.write_text(text)
+    out = tmp_path / "r.h5"
+    run = CliRunner().invoke(cli, ["run", str(path), "-o", str(out), "-q"])
+    assert run.exit_code == 0, run.output
+    info = CliRunner().invoke(cli, ["info", str(out)])
+    assert info.exit_code == 0 and "complete" in info.output, info.output
+
+
+@pytest.mark.parametrize("where", ["bodies", "joints", "sections"])
+def test_names_longer_than_100_characters_are_refused(where):
+    long = "n" * 101
+    text = {
+        "bodies": BASE.replace("  a: {mass: 1}", f"  a: {{mass: 1}}\n  {long}: {{mass: 1}}"),
+        "joints": BASE.replace("  j: {", f"  {long}: {{"),
+        "sections": BASE + f"sections:\n  {long}: {{joint: j}}\n",
+    }[where]
+    rows = problems(text)
+    p = next(r for r in rows if "101 characters" in r.message)
+    assert p.path == f"{where}.{long}" and "at most 100 characters" in p.hint
+
+
+def test_a_mechanism_name_longer_than_100_characters_is_refused():
+    p = one(BASE.replace("name: p", "name: " + "n" * 101))
+    assert p.path == "name" and "more than 100" in p.message

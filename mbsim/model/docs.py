@@ -123,9 +123,12 @@ def _unit(node: dict) -> str:
 
 def _range(node: dict) -> str:
     parts = []
-    for word, sign in (("exclusiveMinimum", ">"), ("minimum", "≥")):
+    for word, sign in (("exclusiveMinimum", ">"), ("minimum", "≥"), ("maximum", "≤")):
         if word in node:
-            parts.append(f"{sign} {node[word]}")
+            parts.append(f"{sign} {node[word]:,}" if isinstance(node[word], int)
+                         else f"{sign} {node[word]}")
+    if "maxLength" in node:
+        parts.append(f"at most {node['maxLength']} characters")
     if "pattern" in node and "x-units" not in node:
         parts.append(f"`{node['pattern']}`")
     return ", ".join(parts)

@@ -18,6 +18,7 @@ from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
 
 JOINT_FORM = ("angle", "rate")
+TIME = "time"  # the name of a section's crossing-time dataset (mbsim.results.layout)
 BODY_FORM = ("position", "velocity")
 
 
@@ -204,6 +205,17 @@ class _Checker:
                     self.add(path + ("record", i), f"unknown joint '{joint}'",
                              suggest(joint, self.joints)
                              or f"use a joint: {', '.join(self.joints)}")
+            # the results file keeps /sections/<name>/time next to /sections/<name>/<joint>
+            recorded = section["record"] if "record" in section else list(self.joints)
+            if TIME in recorded:
+                where = (path + ("record", recorded.index(TIME)) if "record" in section
+                         else ("joints", TIME))
+                self.add(where, f"section '{name}' records a joint named '{TIME}', which "
+                         f"the results file cannot hold: /sections/{name}/{TIME} is the "
+                         "section's crossing times", f"rename the joint '{TIME}', or "
+                         + ("leave it out of 'record'" if "record" in section else
+                            f"give section '{name}' a 'record' list without it"),
+                         key="record" not in section)
 
     def _check_time(self) -> None:
         sim = self.data["simulation"]

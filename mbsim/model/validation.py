@@ -59,8 +59,12 @@ def _translate(error: jsonschema.ValidationError, source: Source) -> list[Proble
     value = error.instance
     todo = node.get("x-error", "")
     if "propertyNames" in error.absolute_schema_path:  # a bad name: point at the key
-        message = ("'ground' is reserved" if how == "not"
-                   else f"'{value}' is not a valid name")
+        if how == "maxLength":
+            message = f"the name is {len(value)} characters long, more than {error.validator_value}"
+            todo = f"give a name of at most {error.validator_value} characters"
+        else:
+            message = ("'ground' is reserved" if how == "not"
+                       else f"{_show(value)} is not a valid name")
         return [source.problem(path + (value,), message, todo, key=True)]
     if how == "additionalProperties":
         allowed = list(node.get("properties", {}))
@@ -99,6 +103,9 @@ def _message(how: str, expected: Any, value: Any, node: dict, todo: str) -> tupl
                 f"{', '.join(str(a) for a in allowed)}", todo)
     if how == "pattern":
         return f"{_show(value)} is not valid", todo
+    if how == "maxLength":
+        return (f"{len(value)} characters, more than {expected}",
+                f"give at most {expected} characters")
     if how in ("exclusiveMinimum", "minimum", "exclusiveMaximum", "maximum"):
         sign = {"exclusiveMinimum": ">", "minimum": ">=", "exclusiveMaximum": "<",
                 "maximum": "<="}[how]

@@ -308,7 +308,17 @@ class _Builder:
         if isinstance(node, yaml.ScalarNode) and node.tag in _SCALAR_TAGS:
             if node.tag == _TAG + "str" and node.style is None and _EXP_FLOAT.match(node.value):
                 return float(node.value)  # YAML 1.2 reads 1e-10 as a number, 1.1 as text
-            return self.constructor.construct_object(node, deep=True)
+            value = self.constructor.construct_object(node, deep=True)
+            if isinstance(value, int) and not isinstance(value, bool):
+                try:
+                    float(value)
+                except OverflowError:
+                    digits = len(str(abs(value)))
+                    self.fail(node, path, f"the number ({digits} digits) is too large: "
+                              "numbers must fit a float64 (at most about 1.8e308)",
+                              "give a smaller number")
+                    return None
+            return value
         self.fail(node, path, f"unsupported YAML tag {node.tag.replace(_TAG, '!!')}",
                   "use plain values (numbers, strings, lists, mappings); quote a value "
                   "that should be a string")
