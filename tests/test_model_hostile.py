@@ -2,9 +2,11 @@
 traceback, a hang or a wrong answer that looks right."""
 from __future__ import annotations
 
+import math
 import os
 import re
 import threading
+import warnings
 
 import pytest
 from click.testing import CliRunner
@@ -225,3 +227,86 @@ def test_names_longer_than_100_characters_are_refused(where):
 def test_a_mechanism_name_longer_than_100_characters_is_refused():
     p = one(BASE.replace("name: p", "name: " + "n" * 101))
     assert p.path == "name" and "more than 100" in p.message
+
+
+# -- 3, 4. the time axis: step counts and resolution --------------------------------------
+@pytest.mark.parametrize("sim, key, words", [
+    ("{dt: 5.0e-324}", "simulation.dt", "more than the limit of 1e12 steps"),
+    ("{t_end: 1.0e308}", "simulation.dt", "more than the limit of 1e12 steps"),
+    ("{t_end: 1.0e11, dt: 0.01}", "simulation.dt", "1e13 steps"),
+    ("{t_start: 1.0e17, t_end: 1.00000000001e17, dt: 1}", "simulation.t_start",
+     "16 s apart"),
+    ("{t_start: -1.0e12, t_end: -9.99999999e11, dt: 1.0e-6}", "simulation.t_start",
+     "cannot resolve the steps"),
+])
+def test_time_axes_that_cannot_run_are_refused(sim, key, words):
+    p = one(BASE + f"simulation: {sim}\n")
+    assert p.path == key and words in p.message, p.format()
+    if key == "simulation.t_start":
+        assert "shift time to start at 0" in p.hint
+
+
+def test_the_largest_runs_from_zero_pass_the_resolution_check():
+    from mbsim.solver.base import MAX_STEPS, time_axis_problems
+
+    assert time_axis_problems(0.0, MAX_STEPS * 0.01, 0.01) == []
+    assert time_axis_problems(0.0, MAX_STEPS * 1e-9, 1e-9) == []
+    assert time_axis_problems(0.0, 1.01 * MAX_STEPS * 0.01, 0.01)[0].code == "steps"
+    assert time_axis_problems(1e6, 1e6 + 1, 1e-6) == []  # ulp(1e6) = 1.2e-10 s
+
+
+@pytest.mark.parametrize("args", [(0.0, 10.0, 5e-324), (0.0, 1e308, 0.01), (0, 1, math.nan),
+                                  (1e17, 1e17 + 1e6, 1.0), (0.0, math.inf, 1.0)])
+def test_step_count_refuses_what_it_cannot_count(args):
+    from mbsim.solver.base import step_count
+
+    with pytest.raises(MbsimError):
+        step_count(*args)
+
+
+def test_step_count_keeps_its_one_step_cases():
+    from mbsim.solver.base import step_count
+
+    assert step_count(0.0, 1.0, 2.0) == (1, 1.0)
+    assert step_count(0.0, 1.0, 0.1) == (10, 0.1)
+
+
+@pytest.fixture
+def model_file(tmp_path):
+    path = tmp_path / "m.yaml"
+    path.write_text(BASE + "simulation: {t_end: 0.05, dt: 0.01}\n")
+    return path
+
+
+def _cli(*args):
+    result = CliRunner().invoke(cli, [str(a) for a in args])
+    assert result.exit_code in (1, 2), result.output
+    assert not isinstance(result.exception, (OverflowError, ValueError, TypeError)), \
+        result.exception
+    assert "Traceback" not in result.output
+    return result.output
+
+
+@pytest.mark.parametrize("extra", [("--t-end", "1e308"), ("--dt", "1e-300"),
+                                   ("--t-end", "1e17", "--dt", "1e-3")])
+def test_run_refuses_too_many_steps_before_any_work(model_file, tmp_path, extra):
+    out = tmp_path / "r.h5"
+    text = _cli("run", model_file, "-o", out, *extra)
+    assert "more than the limit of 1e12 steps" in text
+    assert not out.exists()
+
+
+def test_resume_refuses_too_many_steps(model_file, tmp_path):
+    out = tmp_path / "r.h5"
+    assert CliRunner().invoke(cli, ["run", str(model_file), "-o", str(out), "-q"]).exit_code == 0
+    before = out.read_bytes()
+    text = _cli("run", "--resume", out, "--t-end", "1e308")
+    assert "more than the limit of 1e12 steps" in text and "--t-end" in text
+    assert out.read_bytes() == before
+
+
+@pytest.mark.parametrize("extra", [("--t-end", "1e300"), ("--dt", "1e-300"),
+                                   ("--dt", "0.01,1e-300")])
+def test_study_refuses_too_many_steps(model_file, extra):
+    text = _cli("study", model_file, *extra)
+    assert "more than the limit of 1e12 steps" in text

@@ -84,13 +84,11 @@ class _Progress:
 
 
 def _check_settings(sim) -> list[str]:
-    problems = []
-    if not (sim.t_end > sim.t_start):
-        problems.append(f"t_end ({sim.t_end:g} s) must be after t_start ({sim.t_start:g} s)")
-    elif sim.dt > sim.t_end - sim.t_start:
-        problems.append(f"dt ({sim.dt:g} s) is longer than the run "
-                        f"({sim.t_end - sim.t_start:g} s): lower --dt or raise --t-end")
-    return problems
+    """The time axis after --t-end/--dt (mbsim.solver.base.time_axis_problems), as text."""
+    from mbsim.solver.base import time_axis_problems
+
+    return [f"{p.message}: {p.hint}"
+            for p in time_axis_problems(sim.t_start, sim.t_end, sim.dt)]
 
 
 def _guard_size(model, out_dir: str, max_size: float) -> None:
@@ -148,6 +146,9 @@ def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output
                                      "the model again with the new --t-end",
                                      param_hint="--t-end")
         model = model.with_simulation(t_end=t_end)
+        for problem in _check_settings(model.simulation):
+            source.close()
+            raise click.BadParameter(problem, param_hint="--t-end")
     elif source.status == layout.STATUS_COMPLETE:
         source.close()
         raise click.UsageError(f"{path} is complete (t_end = {st['t_end']:g} s): give a later "

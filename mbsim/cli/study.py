@@ -79,7 +79,8 @@ def table_lines(study) -> list[str]:
     lines.append(f"reference: {study.reference.description}")
     o = study.order
     if o is None:
-        lines.append("observed order: needs HWP errors at two dts at least")
+        lines.append("observed order: " + (getattr(study, "order_note", "")
+                                           or "needs HWP errors at two dts at least"))
     else:
         pairs = ", ".join(f"{a:g}→{b:g}: {p:.3f}" for a, b, p in o.pairwise)
         lines.append(f"observed order (HWP, tol {o.tolerance:g}): {o.slope:.3f} "
@@ -185,16 +186,14 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
     if t_end is not None:
         model = model.with_simulation(t_end=t_end)
     sim = model.simulation
-    span = sim.t_end - sim.t_start
-    if not span > 0:
-        raise click.BadParameter(f"t_end ({sim.t_end:g} s) must be after t_start "
-                                 f"({sim.t_start:g} s)", param_hint="--t-end")
-    for dt in dts or [sim.dt]:
-        if dt > span:
-            raise click.BadParameter(f"dt {dt:g} s is longer than the run ({span:g} s): "
-                                     "lower --dt or raise --t-end", param_hint="--dt")
+    from mbsim.solver.base import time_axis_problems
 
-    from mbsim.solver.study import run_study, settings_grid
+    for dt in dts or [sim.dt]:  # the run's time axis at every dt (one check, before any run)
+        for p in time_axis_problems(sim.t_start, sim.t_end, dt):
+            raise click.BadParameter(f"{p.message}: {p.hint}",
+                                     param_hint="--t-end" if p.code == "order" else "--dt")
+
+    from mbsim.solver.study import ReferenceFailed, run_study, settings_grid
 
     if "reference" in methods and rtols is None:
         rtols = [float(x) for x in DEFAULT_RTOLS.split(",")]
@@ -211,6 +210,10 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
     try:
         study = run_study(model, settings, reference=reference, repeats=repeats,
                           on_run=on_run, on_done=on_done)
+    except ReferenceFailed as exc:
+        if not quiet:
+            click.echo("", err=True)
+        raise click.ClickException(exc.format()) from None
     except MbsimError as exc:
         if not quiet:
             click.echo("", err=True)

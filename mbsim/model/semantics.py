@@ -16,6 +16,7 @@ from mbsim.model.types import (GROUND, Body, InitialState, Joint, Model, Output,
                                Simulation)
 from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
+from mbsim.solver.base import time_axis_problems
 
 JOINT_FORM = ("angle", "rate")
 TIME = "time"  # the name of a section's crossing-time dataset (mbsim.results.layout)
@@ -219,13 +220,8 @@ class _Checker:
 
     def _check_time(self) -> None:
         sim = self.data["simulation"]
-        span = sim["t_end"] - sim["t_start"]
-        if not span > 0:
-            self.add(("simulation", "t_end"), f"t_end = {sim['t_end']:g} s must be after "
-                     f"t_start = {sim['t_start']:g} s", "give a later t_end")
-        elif sim["dt"] > span:
-            self.add(("simulation", "dt"), f"dt = {sim['dt']:g} s is longer than the run "
-                     f"(t_end - t_start = {span:g} s)", "give a smaller dt or a later t_end")
+        for problem in time_axis_problems(sim["t_start"], sim["t_end"], sim["dt"]):
+            self.add(("simulation", problem.key), problem.message, problem.hint)
 
     # -- initial state ------------------------------------------------------------------
     def initial_state(self, order: list[str]) -> InitialState:

@@ -31,12 +31,105 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+# The most steps a run may take: 1e12 steps are about 17 days at 1.5 µs a step (the double
+# pendulum); more is a mistake in dt or t_end (a unit, a missing minus sign).
+MAX_STEPS = 10 ** 12
+# float64 times near T are math.ulp(T) apart; that spacing must stay below this fraction of
+# dt, or the time axis cannot tell the steps apart (t_start = 1e17 s, dt = 1 s: times are
+# 16 s apart). From t_start = 0 any run of at most MAX_STEPS steps passes (ulp(T) <= 2.2e-16 T).
+TIME_RESOLUTION = 1e-3
+
+
+@dataclass(frozen=True)
+class TimeProblem:
+    """What is wrong with a run's time axis: ``key`` is ``t_start``, ``t_end`` or ``dt``;
+    ``code`` one of ``not-finite``, ``dt``, ``order``, ``longer``, ``steps``, ``resolution``."""
+
+    key: str
+    message: str
+    hint: str
+    code: str
+
+
+def time_axis_problems(t_start: float, t_end: float, dt: float) -> list[TimeProblem]:
+    """Everything wrong with running from ``t_start`` to ``t_end`` in steps of ``dt``.
+
+    The one check of a run's time settings, used by the model's semantic checks, ``mbsim
+    run`` (its --t-end/--dt and --resume --t-end) and ``mbsim study``, before any work:
+    finite values, ``dt > 0``, ``t_end > t_start``, ``dt <= t_end - t_start``, at most
+    :data:`MAX_STEPS` steps, and a time axis whose float64 spacing at ``max(|t_start|,
+    |t_end|)`` is below :data:`TIME_RESOLUTION` x ``dt``. Returns at most one problem.
+    """
+    for key, value in (("t_start", t_start), ("t_end", t_end), ("dt", dt)):
+        if not math.isfinite(value):
+            return [TimeProblem(key, f"{key} = {value} s is not a finite number",
+                                "give a finite value", "not-finite")]
+    if not dt > 0:
+        return [TimeProblem("dt", f"dt = {_g(dt)} s must be > 0", "give a positive dt", "dt")]
+    span = t_end - t_start
+    if not span > 0:
+        return [TimeProblem("t_end", f"t_end = {_g(t_end)} s must be after t_start = "
+                            f"{_g(t_start)} s", "give a later t_end", "order")]
+    if dt > span:
+        return [TimeProblem("dt", f"dt = {_g(dt)} s is longer than the run (t_end - t_start = "
+                            f"{_g(span)} s)", "give a smaller dt or a later t_end", "longer")]
+    steps = span / dt
+    if not steps <= MAX_STEPS:
+        count = _g(steps, 3) if math.isfinite(steps) else "more than 1e308"
+        return [TimeProblem("dt", f"the run would take {count} steps (t_end - t_start = "
+                            f"{_g(span)} s in steps of dt = {_g(dt)} s), more than the limit "
+                            f"of {_g(MAX_STEPS)} steps (about 17 days of computing)",
+                            "give a larger dt or an earlier t_end", "steps")]
+    scale = max(abs(t_start), abs(t_end))
+    spacing = math.ulp(scale)
+    if spacing > TIME_RESOLUTION * dt:
+        shifted = t_start != 0
+        return [TimeProblem(
+            "t_start" if shifted else "dt",
+            f"times near {_g(scale)} s are float64 numbers {_g(spacing, 3)} s apart, more "
+            f"than {_g(TIME_RESOLUTION)} x dt = {_g(TIME_RESOLUTION * dt, 3)} s: the time axis "
+            "cannot resolve the steps (times would repeat or round)",
+            f"shift time to start at 0 (t_start: 0, t_end: {_g(span)})" if shifted else
+            "give a larger dt or an earlier t_end", "resolution")]
+    return []
+
+
+def _g(x: float, digits: int = 6) -> str:
+    """``1e12`` rather than ``1e+12``."""
+    return f"{x:.{digits}g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
+def check_time_axis(t_start: float, t_end: float, dt: float) -> None:
+    """Raise :class:`~mbsim.errors.MbsimError` with :func:`time_axis_problems`' rows."""
+    problems = time_axis_problems(t_start, t_end, dt)
+    if problems:
+        _raise(problems)
+
+
+def _raise(problems: list[TimeProblem]) -> None:
+    from mbsim.errors import MbsimError, Problem
+
+    raise MbsimError([Problem(p.message, p.hint, path=f"simulation.{p.key}")
+                      for p in problems])
+
+
 def step_count(t_start: float, t_end: float, dt: float) -> tuple[int, float]:
     """Number of steps covering [t_start, t_end] and the size of the last one.
 
     All steps are ``dt`` except the last, which ends exactly at ``t_end``; a remainder
     shorter than 1e-9 dt is absorbed into the previous step rather than taken alone.
+
+    Raises
+    ------
+    MbsimError
+        When :func:`time_axis_problems` refuses the time axis (non-finite values, dt <= 0,
+        more than :data:`MAX_STEPS` steps, a time axis that cannot resolve dt). A run
+        shorter than dt, or an empty one, is one step.
     """
+    problems = [p for p in time_axis_problems(t_start, t_end, dt)
+                if p.code not in ("order", "longer")]
+    if problems:
+        _raise(problems)
     span = t_end - t_start
     n = max(1, math.ceil(span / dt - 1e-9))
     last = span - (n - 1) * dt

@@ -31,15 +31,15 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from mbsim.errors import MbsimError
+from mbsim.errors import MbsimError, Problem
 from mbsim.model.types import Model
-from mbsim.solver.base import FINISHED
+from mbsim.solver.base import FINISHED, time_axis_problems
 from mbsim.solver.driver import RunSummary, simulate
 from mbsim.solver.hwp import HWPMarcher
 from mbsim.solver.reference import ReferenceMarcher, tree_arrays
 
 __all__ = ["Setting", "RunResult", "Reference", "Order", "StudyResult", "settings_grid",
-           "run_study", "observed_order", "REFERENCE_RTOL"]
+           "run_study", "observed_order", "REFERENCE_RTOL", "ReferenceFailed"]
 
 HWP, ODE = "hwp", "reference"
 REFERENCE_RTOL = 1e-13  # the reference ODE: tight, yet above DOP853's round-off floor
@@ -52,6 +52,10 @@ REPEAT_BELOW = 2.0  # s: only runs faster than this are repeated for the best-of
 # how the reference was obtained (RunResult.reference and the report)
 REF_ODE, REF_RICHARDSON, REF_FINEST = "ode", "richardson", "finest-hwp"
 REFERENCE_CHOICES = ("auto", REF_ODE, REF_RICHARDSON)
+
+
+class ReferenceFailed(MbsimError):
+    """The reference run a study measures every run against did not reach t_end."""
 
 
 @dataclass(frozen=True)
@@ -128,6 +132,7 @@ class StudyResult:
     runs: list[RunResult]
     reference: Reference
     order: Optional[Order]
+    order_note: str = ""  # why there is no order (when ``order`` is None)
 
 
 @dataclass
@@ -199,7 +204,10 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
     Raises
     ------
     MbsimError
-        ``reference="ode"`` on a model that is not an open tree; or an ODE setting then.
+        ``reference="ode"`` on a model that is not an open tree; or an ODE setting then;
+        a setting whose time axis :func:`~mbsim.solver.base.time_axis_problems` refuses.
+    ReferenceFailed
+        (an MbsimError) The reference ODE run failed: which one, why and what to try.
     ValueError
         An unknown ``reference`` or method, or no settings.
     """
@@ -210,6 +218,12 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
     for s in settings:
         if s.method not in (HWP, ODE):
             raise ValueError(f"unknown method {s.method!r}: use 'hwp' or 'reference'")
+    sim = model.simulation
+    for s in settings:  # the one time-axis check (mbsim.solver.base), before any run
+        problems = time_axis_problems(sim.t_start, sim.t_end, s.dt)
+        if problems:
+            raise MbsimError([Problem(f"{s.label()}: {p.message}", p.hint,
+                                      path=f"simulation.{p.key}") for p in problems])
     kind = _reference_kind(model, reference, settings)
     ref_grids = _grids([s.dt for s in settings]) if kind == REF_ODE else []
     total = len(settings) + len(ref_grids)
@@ -232,8 +246,12 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
                 on_run(len(settings) + k + 1, total, label)
             _, traj, summary = _simulate(model, Setting(ODE, grid, REFERENCE_RTOL),
                                          atol=REFERENCE_ATOL)
-            if summary.status.state != FINISHED:
-                raise RuntimeError(f"the reference ODE failed: {summary.status.message}")
+            st = summary.status
+            if st.state != FINISHED:
+                raise ReferenceFailed(Problem(
+                    f"the reference run ({label}) failed, so no run can be measured: "
+                    f"{st.message}", "measure against the HWP runs themselves: "
+                    "--reference richardson", file=model.source_path))
             refs.append(traj)
             if on_done is not None:
                 on_done(None, summary.wall_time)
@@ -251,7 +269,7 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
                 _measure(result, traj, estimate)
     return StudyResult(model.name, tuple(b.name for b in model.bodies),
                        float(model.simulation.t_start), float(model.simulation.t_end),
-                       runs, ref, _order(runs))
+                       runs, ref, _order(runs), _order_note(runs))
 
 
 def observed_order(dts: Sequence[float], errors: Sequence[float]
@@ -412,6 +430,17 @@ def _hwp_reference(model, runs, trajectories, reference):
     desc = (f"the finest HWP run as is (dt {h:g} s, tol {tight:g}): no Richardson estimate "
             f"because {note}; errors of runs near it are underestimated; {why}")
     return Reference(REF_FINEST, desc, []), trajectories[kh], runs[kh]
+
+
+def _order_note(runs: Sequence[RunResult]) -> str:
+    """Why :func:`_order` finds no order ("" when it finds one)."""
+    if _order(runs) is not None:
+        return ""
+    measured = [r for r in runs if r.setting.method == HWP and r.ok and np.isfinite(r.rms_error)]
+    if len({r.setting.dt for r in measured}) >= 2 and all(r.rms_error == 0 for r in measured):
+        return ("every HWP error is zero (the runs match the reference exactly, e.g. a "
+                "mechanism at rest): there is no order to measure")
+    return "needs HWP errors at two dts at least"
 
 
 def _order(runs: Sequence[RunResult]) -> Optional[Order]:
