@@ -310,3 +310,118 @@ def test_resume_refuses_too_many_steps(model_file, tmp_path):
 def test_study_refuses_too_many_steps(model_file, extra):
     text = _cli("study", model_file, *extra)
     assert "more than the limit of 1e12 steps" in text
+
+
+# -- 8. the reference method: bounded work, valid tolerances -----------------------------------
+def stiff_model(t_end: float = 10.0):
+    """The seed double pendulum with a 2e12 kg lower bob: mass ratio 1e12, stiff."""
+    from _models import tree_model
+
+    return tree_model([2.0, 2e12], [5.0, 2.0], [-1, 0], [math.radians(30)] * 2,
+                      t_end=t_end, dt=0.01)
+
+
+def test_the_reference_fails_fast_on_a_stiff_mechanism():
+    import time
+
+    from mbsim.solver.driver import simulate
+    from mbsim.solver.reference import ReferenceMarcher
+
+    model = stiff_model()
+    marcher = ReferenceMarcher(model)
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numpy's invalid-value warnings in scipy's DOP853
+        summary = simulate(model, None, marcher=marcher)
+    assert time.perf_counter() - start < 20
+    st = summary.status
+    assert st.state == "failed" and st.code == "stiff", st.message
+    assert "mass ratio 1e12" in st.message and "more than the limit of 1e6" in st.message
+    assert "--method hwp" in st.remedy and "Radau" in st.remedy
+
+
+def test_the_reference_work_bound_leaves_ordinary_runs_alone():
+    from _models import seed_double_pendulum
+    from mbsim.solver.driver import simulate
+    from mbsim.solver.reference import MAX_WORK, ReferenceMarcher
+
+    model = seed_double_pendulum(t_end=20.0)
+    marcher = ReferenceMarcher(model, rtol=1e-13)
+    assert marcher.max_work == max(MAX_WORK, 1000 * 2000)
+    assert simulate(model, None, marcher=marcher).status.state == "finished"
+
+
+@pytest.mark.parametrize("rtol", [math.inf, math.nan, 0.0, -1.0, 1.0, 2.0])
+def test_the_reference_refuses_a_bad_rtol(rtol):
+    from _models import seed_double_pendulum
+    from mbsim.solver.reference import ReferenceMarcher
+
+    with pytest.raises(MbsimError, match="rtol"):
+        ReferenceMarcher(seed_double_pendulum(t_end=1.0), rtol=rtol)
+
+
+@pytest.mark.parametrize("atol", [math.inf, math.nan, 0.0])
+def test_the_reference_refuses_a_bad_atol(atol):
+    from _models import seed_double_pendulum
+    from mbsim.solver.reference import ReferenceMarcher
+
+    with pytest.raises(MbsimError, match="atol"):
+        ReferenceMarcher(seed_double_pendulum(t_end=1.0), atol=atol)
+
+
+# -- 9. a study whose reference fails --------------------------------------------------------
+def test_a_study_whose_reference_fails_says_which_run_and_why():
+    from mbsim.solver import study as S
+
+    model = stiff_model(t_end=0.2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(S.ReferenceFailed) as info:
+            S.run_study(model, S.settings_grid(model, [0.02, 0.01]))
+    text = info.value.format()
+    assert "the reference run (reference ODE DOP853 rtol=1e-13 sampled every 0.01 s) failed" \
+        in text and "too much work" in text and "--reference richardson" in text
+
+
+def test_mbsim_study_whose_reference_fails_is_a_clean_error(tmp_path):
+    path = tmp_path / "stiff.yaml"
+    path.write_text(BASE.replace("  a: {mass: 1}", "  a: {mass: 2}\n  b: {mass: 2.0e12}")
+                    .replace("length: 1}", "length: 5}\n  k: {parent: a, child: b, length: 2}")
+                    + "initial:\n  j: {angle: 30 deg}\n  k: {angle: 30 deg}\n")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        result = CliRunner().invoke(cli, ["study", str(path), "--t-end", "0.2",
+                                          "--dt", "0.02,0.01", "-q"])
+    assert result.exit_code == 1 and isinstance(result.exception, SystemExit), result.exception
+    assert "the reference run" in result.output and "failed" in result.output
+    assert "needs an open tree" not in result.output
+
+
+def test_a_study_of_a_mechanism_at_rest_says_why_there_is_no_order():
+    """Every error is zero: no division by it, and the report says why there is no order."""
+    from _models import seed_double_pendulum
+    from mbsim.solver import study as S
+
+    model = seed_double_pendulum(angles=(0.0, 0.0), t_end=0.2)
+    result = S.run_study(model, S.settings_grid(model, [0.02, 0.01]))
+    assert all(r.rms_error == 0 for r in result.runs)
+    assert result.order is None and "every HWP error is zero" in result.order_note
+
+
+def test_a_study_with_one_dt_and_richardson_has_no_order_and_no_error():
+    from _models import seed_double_pendulum
+    from mbsim.solver import study as S
+
+    model = seed_double_pendulum(t_end=0.2)
+    result = S.run_study(model, S.settings_grid(model, [0.01]), reference="richardson")
+    assert result.reference.kind == "finest-hwp" and result.order is None
+    assert "two dts" in result.order_note
+
+
+def test_run_study_checks_the_time_axis_of_every_setting():
+    from _models import seed_double_pendulum
+    from mbsim.solver import study as S
+
+    model = seed_double_pendulum(t_end=1.0)
+    with pytest.raises(MbsimError, match="1e12 steps"):
+        S.run_study(model, S.settings_grid(model, [0.01, 1e-300]))

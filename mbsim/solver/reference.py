@@ -22,6 +22,7 @@ Design notes
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +42,14 @@ ATOL_PER_RTOL = 1e-2  # default atol = 1e-2 * rtol: angles and rates are O(1) ra
 SECTION_SUBPOINTS = 3  # interior points per step where section crossings are also looked for
 ROOT_RTOL = 1e-13  # relative time tolerance of a located crossing (brentq)
 ROOT_XTOL = 1e-15  # absolute time tolerance (s), for crossings near t = 0
+# The work bound: a run may take at most the larger of MAX_WORK integrator steps and
+# WORK_PER_STEP per step of dt. From WORK_WARMUP integrator steps on, the steps the whole
+# run would need at the pace so far are projected; a run projected over the bound fails at
+# once ("stiff") instead of crawling for hours (an explicit integrator on a stiff mechanism
+# takes steps of 1e-10 s). At ~15,000 integrator steps/s MAX_WORK is about a minute.
+MAX_WORK = 1_000_000
+WORK_PER_STEP = 1_000
+WORK_WARMUP = 2_000
 
 
 @dataclass(frozen=True)
@@ -145,11 +154,13 @@ class ReferenceMarcher(Marcher):
                  integrator: str = "DOP853"):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator: {integrator!r} is not one of {', '.join(INTEGRATORS)}")
-        if not rtol > 0:
-            raise ValueError(f"rtol: must be > 0, got {rtol!r}")
+        if not 0 < rtol < 1:  # also refuses nan and inf (an infinite rtol never steps on)
+            raise MbsimError(Problem(f"rtol = {rtol!r} is not a relative tolerance",
+                                     "give a number between 0 and 1, e.g. 1e-10", path="rtol"))
         atol = ATOL_PER_RTOL * rtol if atol is None else atol
-        if not atol > 0:
-            raise ValueError(f"atol: must be > 0, got {atol!r}")
+        if not 0 < atol < math.inf:
+            raise MbsimError(Problem(f"atol = {atol!r} is not an absolute tolerance",
+                                     "give a positive finite number, e.g. 1e-12", path="atol"))
         self.model = model
         self.rtol, self.atol, self.integrator = float(rtol), float(atol), integrator
         self.tree = tree_arrays(model)
@@ -159,6 +170,7 @@ class ReferenceMarcher(Marcher):
         self.every = int(model.output.every)
         n_steps, _ = step_count(self.t_start, self.t_end, self.dt)
         self.last_index = -(-n_steps // self.every)  # index of the sample at t_end
+        self.max_work = max(MAX_WORK, WORK_PER_STEP * n_steps)  # integrator steps
         self._sections = [(model.joint_index(s.joint),
                            float(s.angle), s.direction) for s in model.sections]
         self.y0 = np.concatenate([np.asarray(model.initial.angle, dtype=float),
@@ -231,6 +243,9 @@ class ReferenceMarcher(Marcher):
                 "loosen rtol/atol, or try integrator='Radau' or 'LSODA' for a stiff mechanism")
             return 0
         t_old, t_new = solver.t_old, solver.t
+        if self._too_much_work(t_new):
+            self._dense = None
+            return 0
         self._dense = dense = solver.dense_output()
         hi = min(self._last_index_before(t_new), self._next + wanted)
         t_samples = self._sample_times(self._next, hi)
@@ -247,6 +262,29 @@ class ReferenceMarcher(Marcher):
             self._find_crossings(dense, grid_t, grid_y)
         self._y_old = solver.y.copy()
         return len(t_samples)
+
+    def _too_much_work(self, t: float) -> bool:
+        """Fail (status ``stiff``) when the run would take more than ``max_work`` steps."""
+        steps = self.counters["steps"]
+        if steps < WORK_WARMUP:
+            return False
+        done = t - self.t_start
+        projected = steps * (self.t_end - self.t_start) / done if done > 0 else math.inf
+        if projected <= self.max_work:
+            return False
+        masses = [b.mass for b in self.model.bodies]
+        lengths = [j.length for j in self.model.joints]
+        self._status = Status(
+            FAILED, "stiff",
+            f"too much work for the {self.integrator} integrator: {steps:,} steps reached only "
+            f"t = {t:.6g} s, so the run to t_end = {self.t_end:g} s would take about "
+            f"{_e(projected)} steps, more than the limit of {_e(self.max_work)} (the larger of "
+            f"{_e(MAX_WORK)} and {WORK_PER_STEP:,} per step of dt); the mechanism is probably "
+            f"stiff (mass ratio {_e(max(masses) / min(masses))}, length ratio "
+            f"{_e(max(lengths) / min(lengths))})",
+            "use --method hwp, a looser --rtol, or --integrator Radau or LSODA (implicit, "
+            "made for stiff problems)")
+        return True
 
     def _find_crossings(self, dense, grid_t: np.ndarray, grid_y: np.ndarray) -> None:
         """Locate every section level crossed between consecutive grid points of a step.
@@ -305,6 +343,11 @@ class ReferenceMarcher(Marcher):
         return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
                      rate=y[:, n:].copy(), lam=lam, mu=np.zeros((m, n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=np.zeros(m))
+
+
+def _e(x: float) -> str:
+    """``1e7`` rather than ``1e+07``."""
+    return f"{x:.2g}".replace("e+0", "e").replace("e+", "e")
 
 
 def _locate(f, a: float, b: float) -> float:
