@@ -425,3 +425,9 @@ def test_run_study_checks_the_time_axis_of_every_setting():
     model = seed_double_pendulum(t_end=1.0)
     with pytest.raises(MbsimError, match="1e12 steps"):
         S.run_study(model, S.settings_grid(model, [0.01, 1e-300]))
+
+
+def test_run_every_beyond_the_step_limit_is_a_usage_error(model_file, tmp_path):
+    out = tmp_path / "r.h5"
+    text = _cli("run", model_file, "-o", out, "--every", str(2 ** 63))
+    assert "1<=x<=1000000000000" in text and not out.exists()

@@ -204,8 +204,8 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
               help="Time step (s). Default: simulation.dt.")
 @click.option("--tolerance", type=click.FloatRange(min=0, min_open=True),
               help="Relative Newton tolerance. Default: simulation.tolerance.")
-@click.option("--every", type=click.IntRange(min=1),
-              help="Keep every k-th step in the file. Default: output.every.")
+@click.option("--every", type=click.IntRange(min=1, max=10 ** 12),
+              help="Keep every k-th step in the file (1 to 1e12). Default: output.every.")
 @click.option("--method", type=click.Choice(METHODS), default="hwp", show_default=True,
               help="hwp: Hamilton's weak principle in maximum coordinates. reference: the "
                    "minimum-coordinate ODE of the chain, by scipy (open chains and trees).")
