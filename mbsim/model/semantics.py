@@ -6,6 +6,7 @@ settings make sense. All problems are collected and reported at once.
 """
 from __future__ import annotations
 
+import heapq
 import math
 from typing import Any
 
@@ -15,8 +16,10 @@ from mbsim.model.types import (GROUND, Body, InitialState, Joint, Model, Output,
                                Simulation)
 from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
+from mbsim.solver.base import time_axis_problems
 
 JOINT_FORM = ("angle", "rate")
+TIME = "time"  # the name of a section's crossing-time dataset (mbsim.results.layout)
 BODY_FORM = ("position", "velocity")
 
 
@@ -101,9 +104,10 @@ class _Checker:
                          f"of joint '{names[0]}': closed loops are not supported yet in "
                          "format 1", "each body is the child of exactly one joint")
         order = self._parents_first()
+        in_order = set(order)
         reported: set[str] = set()
         for name, joint in self.joints.items():
-            if name in order or name in reported or joint["parent"] not in self.bodies:
+            if name in in_order or name in reported or joint["parent"] not in self.bodies:
                 continue
             loop = self._loop_from(name)
             if loop:
@@ -115,21 +119,30 @@ class _Checker:
         return order
 
     def _parents_first(self) -> list[str]:
-        """Joints reachable from ground, each after its parent's joint, else in file order."""
+        """Joints reachable from ground, each after its parent's joint, else in file order.
+
+        At each point the earliest joint in file order whose parent is placed (and whose
+        child is a body not yet placed) goes next: a heap of ready joints by file index,
+        so a long chain takes n log n, not n^2.
+        """
+        index = {name: i for i, name in enumerate(self.joints)}
+        by_parent: dict[str, list[str]] = {}
+        for name, joint in self.joints.items():
+            by_parent.setdefault(joint["parent"], []).append(name)
         order: list[str] = []
         placed = {GROUND}
+        ready = [index[name] for name in by_parent.get(GROUND, [])]
+        heapq.heapify(ready)
         names = list(self.joints)
-        progress = True
-        while progress:
-            progress = False
-            for name in names:
-                joint = self.joints[name]
-                if name not in order and joint["parent"] in placed \
-                        and joint["child"] not in placed and joint["child"] in self.bodies:
-                    order.append(name)
-                    placed.add(joint["child"])
-                    progress = True
-                    break  # restart: the earliest ready joint in file order goes next
+        while ready:
+            name = names[heapq.heappop(ready)]
+            child = self.joints[name]["child"]
+            if child in placed or child not in self.bodies:
+                continue
+            order.append(name)
+            placed.add(child)
+            for nxt in by_parent.get(child, []):
+                heapq.heappush(ready, index[nxt])
         return order
 
     def _loop_from(self, name: str) -> list[str]:
@@ -193,16 +206,22 @@ class _Checker:
                     self.add(path + ("record", i), f"unknown joint '{joint}'",
                              suggest(joint, self.joints)
                              or f"use a joint: {', '.join(self.joints)}")
+            # the results file keeps /sections/<name>/time next to /sections/<name>/<joint>
+            recorded = section["record"] if "record" in section else list(self.joints)
+            if TIME in recorded:
+                where = (path + ("record", recorded.index(TIME)) if "record" in section
+                         else ("joints", TIME))
+                self.add(where, f"section '{name}' records a joint named '{TIME}', which "
+                         f"the results file cannot hold: /sections/{name}/{TIME} is the "
+                         "section's crossing times", f"rename the joint '{TIME}', or "
+                         + ("leave it out of 'record'" if "record" in section else
+                            f"give section '{name}' a 'record' list without it"),
+                         key="record" not in section)
 
     def _check_time(self) -> None:
         sim = self.data["simulation"]
-        span = sim["t_end"] - sim["t_start"]
-        if not span > 0:
-            self.add(("simulation", "t_end"), f"t_end = {sim['t_end']:g} s must be after "
-                     f"t_start = {sim['t_start']:g} s", "give a later t_end")
-        elif sim["dt"] > span:
-            self.add(("simulation", "dt"), f"dt = {sim['dt']:g} s is longer than the run "
-                     f"(t_end - t_start = {span:g} s)", "give a smaller dt or a later t_end")
+        for problem in time_axis_problems(sim["t_start"], sim["t_end"], sim["dt"]):
+            self.add(("simulation", problem.key), problem.message, problem.hint)
 
     # -- initial state ------------------------------------------------------------------
     def initial_state(self, order: list[str]) -> InitialState:
