@@ -249,8 +249,9 @@ BAD_TEXTS = [
     ("format 99", "x.yaml", BASE_TEXT.replace("mbsim: 1", "mbsim: 99"), None, 1,
      r"x\.yaml:1:\d+: mbsim"),
     ("FIFO", "pipe.yaml", None, _fifo, 1, r"pipe\.yaml.*(regular|FIFO|pipe)"),
-    ("directory", "adir.yaml", None, _dir, (1, 2), r"adir\.yaml"),
-    ("missing", "nothere.yaml", None, None, (1, 2), r"nothere\.yaml"),
+    # validate reads any path it is given; the other commands' click.Path refuses a folder
+    ("directory", "adir.yaml", None, _dir, None, r"adir\.yaml"),
+    ("missing", "nothere.yaml", None, None, 1, r"nothere\.yaml"),
     ("/dev/zero", "/dev/zero", None, None, 1, r"/dev/zero"),
     ("/dev/urandom", "/dev/urandom", None, None, 1, r"/dev/urandom"),
     ("/dev/null", "/dev/null", None, None, 1, r"/dev/null"),
@@ -269,9 +270,9 @@ GOOD_TEXTS = [
 def file_cases():
     for cid, name, content, setup, code, rx in BAD_TEXTS:
         files = {} if content is None else {name: content}
-        codes = code if isinstance(code, tuple) else (code,)
         for argv in (["validate", name], ["run", name, "-o", "out.h5", "-q"], ["graph", name],
                      ["study", name, "--dt", "0.01", "-q"]):
+            codes = ((1,) if argv[0] == "validate" else (2,)) if code is None else (code,)
             yield Case(f"text {cid}: {argv[0]}", argv, codes, rx, files, setup)
     for cid, name, content, setup in GOOD_TEXTS:
         files = {} if content is None else {name: content}
@@ -310,7 +311,7 @@ def option_cases():
     # step counts beyond any run: refused before any work (usage or mbsim refusal)
     for opt, v in (("--t-end", "1e308"), ("--dt", "1e-300"), ("--dt", "5e-324"),
                    ("--t-end", "1e17")):
-        yield from _option_cases(RUN, opt, [v], (1, 2), r"steps")
+        yield from _option_cases(RUN, opt, [v], (2,), r"steps")
     for opt in ("--dt", "--tolerance", "--rtol"):
         # "1,5" is a list of two values here, not a decimal comma
         bad = [v for v in ALWAYS_BAD_FLOATS if v != "1,5"]
@@ -318,8 +319,8 @@ def option_cases():
                                                                   "0.01,,0.02", "0.01,-1"],
                                  (2,))
     yield from _option_cases(STUDY, "--t-end", ALWAYS_BAD_FLOATS + ["-1", "0"], (2,))
-    yield from _option_cases(STUDY, "--t-end", ["1e308"], (1, 2), r"steps")
-    yield from _option_cases(STUDY, "--dt", ["1e-300"], (1, 2), r"steps")
+    yield from _option_cases(STUDY, "--t-end", ["1e308"], (2,), r"steps")
+    yield from _option_cases(STUDY, "--dt", ["1e-300"], (2,), r"steps")
     yield from _option_cases(STUDY, "--repeats", ["0", "-1", str(2 ** 70), "abc"], (2,))
     yield from _option_cases(STUDY, "--method", ["ode", "hwp,ode", ""], (2,))
     for cmd in (["phase", "good.h5"], ["energy", "good.h5"], ["compare", "good.h5", "good.h5"],
@@ -334,16 +335,18 @@ def option_cases():
     yield from _option_cases(["compare", "good.h5", "good.h5", "-o", "c.png"], "--window",
                              ALWAYS_BAD_FLOATS + ["0", "-1", "1e-300"], (2,))
     yield from _option_cases(["poincare", "good.h5"], "--when",
-                             ["shoulder=nan", "shoulder=inf", "shoulder=-inf", "nope=0",
+                             ["shoulder=nan", "shoulder=inf", "shoulder=-inf",
                               "shoulder=", "=0", "shoulder=0:sideways", "shoulder=abc",
-                              "shoulder=1e400"], (1, 2), r"--when|nope")
-    yield from _option_cases(["poincare", "good.h5"], "--section", ["nope", ""], (1, 2),
+                              "shoulder=1e400"], (2,), r"--when")
+    yield from _option_cases(["poincare", "good.h5"], "--when", ["nope=0"], (1,),
+                             r"no joint 'nope'")
+    yield from _option_cases(["poincare", "good.h5"], "--section", ["nope", ""], (1,),
                              r"nope|section")
-    yield from _option_cases(["phase", "good.h5"], "--joint", ["nope", "", "upper"], (1, 2),
+    yield from _option_cases(["phase", "good.h5"], "--joint", ["nope", "", "upper"], (1,),
                              r"joint")
     yield from _option_cases(["plot", "good.h5", "{V}"], "dataset",
                              ["nope", "bodies.nope.position", "bodies", "",
-                              "joints.elbow.angle.x", "time.x", "..", "/etc/passwd"], (1, 2),
+                              "joints.elbow.angle.x", "time.x", "..", "/etc/passwd"], (1,),
                              r"dataset|no |not ")
     anim = ["animate", "good.h5", "-o", "a.gif"]
     yield from _option_cases(anim, "--speed", ALWAYS_BAD_FLOATS + ["0", "-1"], (2,))
@@ -354,8 +357,8 @@ def option_cases():
     yield from _option_cases(new, "--links", ["0", "-1", str(2 ** 70), "abc", "2.5"], (2,))
     for opt in ("--mass", "--length"):
         yield from _option_cases(new, opt, ALWAYS_BAD_FLOATS + ["-1", "0", "1e309",
-                                                                "5 furlongs"], (1, 2))
-    yield from _option_cases(new, "--angle", ALWAYS_BAD_FLOATS + ["1e309", "5 kg"], (1, 2))
+                                                                "5 furlongs"], (2,))
+    yield from _option_cases(new, "--angle", ALWAYS_BAD_FLOATS + ["1e309", "5 kg"], (2,))
 
 
 # -- 4. outputs: nothing existing is overwritten, an input is never an output ------------------
@@ -390,34 +393,37 @@ def output_cases():
     for prefix, opt, ext, inputs in WRITERS:
         tag = f"output {prefix[0]} {opt}"
         keep = "keep" + ext
-        yield Case(f"{tag} exists", prefix + [opt, keep], (1, 2), EXISTS)
+        # an image's name must end in its format first (a usage error, 2); then the
+        # refusals of mbsim (1)
+        image = ext in (".png", ".gif")
+        yield Case(f"{tag} exists", prefix + [opt, keep], (1,), EXISTS)
         for inp in inputs:
-            yield Case(f"{tag} is its input {inp}", prefix + [opt, inp, "--force"], (1, 2),
-                       IS_INPUT + "|must end in")
+            yield Case(f"{tag} is its input {inp}", prefix + [opt, inp, "--force"],
+                       (2,) if image else (1,), "must end in" if image else IS_INPUT)
             yield Case(f"{tag} symlink to input {inp}", prefix + [opt, "link" + ext, "--force"],
-                       (1, 2), IS_INPUT, setup=_link(inp, "link" + ext))
+                       (1,), IS_INPUT, setup=_link(inp, "link" + ext))
             yield Case(f"{tag} hard link to input {inp}",
-                       prefix + [opt, "hard" + ext, "--force"], (1, 2), IS_INPUT,
+                       prefix + [opt, "hard" + ext, "--force"], (1,), IS_INPUT,
                        setup=_link(inp, "hard" + ext, hard=True))
         for target in ("/dev/full", "/dev/null"):
-            yield Case(f"{tag} {target}", prefix + [opt, target, "--force"], (1, 2),
-                       NOT_WRITABLE + "|must end in")
-        yield Case(f"{tag} name too long", prefix + [opt, "x" * 300 + ext], (1, 2),
+            yield Case(f"{tag} {target}", prefix + [opt, target, "--force"],
+                       (2,) if image else (1,), "must end in" if image else NOT_WRITABLE)
+        yield Case(f"{tag} name too long", prefix + [opt, "x" * 300 + ext], (1,),
                    r"too long|255")
-        yield Case(f"{tag} no such folder", prefix + [opt, "nowhere/x" + ext], (1, 2),
+        yield Case(f"{tag} no such folder", prefix + [opt, "nowhere/x" + ext], (1,),
                    NOT_WRITABLE)
-        yield Case(f"{tag} a folder", prefix + [opt, "adir" + ext, "--force"], (1, 2),
+        yield Case(f"{tag} a folder", prefix + [opt, "adir" + ext, "--force"], (2,),
                    NOT_WRITABLE + "|directory|folder", setup=lambda d, e=ext: os.mkdir(
                        os.path.join(d, "adir" + e)))
     yield Case("output poincare -o and --csv the same file",
-               ["poincare", "good.h5", "-o", "same.png", "--csv", "same.png"], (1, 2),
+               ["poincare", "good.h5", "-o", "same.png", "--csv", "same.png"], (1,),
                r"same")
     yield Case("output run -o model with --force", ["run", "model.yaml", "-o", "model.yaml",
-                                                    "--force", "-q"], (1, 2), IS_INPUT)
+                                                    "--force", "-q"], (1,), IS_INPUT)
     yield Case("output run -o a .yaml file", ["run", "model.yaml", "-o", "keep.yaml",
-                                              "--force", "-q"], (1, 2), r"\.h5|yaml")
+                                              "--force", "-q"], (2,), r"ends in \.yaml.*\.h5")
     yield Case("output run default name too long",
-               ["run", "long.yaml", "-q"], (1, 2), r"too long|255",
+               ["run", "long.yaml", "-q"], (1,), r"long\.yaml:\d+:\d+: name: .*more than 100",
                files={"long.yaml": mutated(("name",), "n" * 250)})
 
 
@@ -551,7 +557,9 @@ def results_cases():
                 yield Case(f"results {tid}: {pid}", argv, (0,), r"wrote|RMS",
                            setup=setup, new_files_ok=True)
                 continue
-            yield Case(f"results {tid}: {pid}", argv, (1,), rx, setup=setup)
+            # resume checks the root attributes against the checkpoint's digest first
+            yield Case(f"results {tid}: {pid}", argv, (1,),
+                       rx + r"|good\.h5: .*altered" if pid == "resume" else rx, setup=setup)
     # a kill -9 before the first flush leaves a file with no samples
     for pid, argv in POST:
         if pid == "info":
