@@ -17,7 +17,7 @@ from mbsim.cli.main import cli
 from hostile_corpus import BASE_TEXT, PRECIOUS, all_cases
 
 CASES = all_cases()
-CASE_SECONDS = 60  # a case that runs longer has hung (a FIFO read, an endless loop)
+CASE_SECONDS = int(os.environ.get("MBSIM_CASE_SECONDS", "60"))  # longer: hung (a FIFO read)
 
 
 def test_the_corpus_is_large():
