@@ -205,13 +205,16 @@ def test_names_longer_than_a_file_name_may_be_are_refused(d, args):
 
 def test_a_default_name_from_a_long_model_name_is_refused_before_running(d, monkeypatch):
     monkeypatch.chdir(d)
-    long_name = "n" * 253  # <name>.h5 is 256 bytes
+    long_name = "n" * 253  # <name>.h5 would be 256 bytes
     text = open(DP).read()
     model = d / "long.yaml"
     model.write_text(text.replace("name: double-pendulum", f"name: {long_name}"))
     assert long_name in model.read_text()
-    refused("run", model, "--t-end", "1e9", "--dt", "1e-3", words=("bytes long",), code=1)
-    ok("run", model, "-o", "short.h5", "--t-end", "0.1", "-q")
+    # the model refuses names over 100 characters, so <name>.h5 always fits
+    refused("run", model, "--t-end", "1e9", "--dt", "1e-3", words=("more than 100",), code=1)
+    ok("run", DP, "-o", "short.h5", "--t-end", "0.1", "-q")
+    with h5py.File(d / "short.h5", "r+") as f:  # a name from elsewhere may still be long
+        f.attrs["name"] = long_name
     refused("energy", "short.h5", words=("bytes long", "-o"), code=1)  # <name>-energy.png
     assert sorted(os.listdir(d)) == ["long.yaml", "model.yaml", "short.h5", "v.h5"]
 
@@ -281,7 +284,7 @@ def test_a_written_file_gets_ordinary_permissions(d):
     (["run", "{m}", "--rtol", "nan"], ("--rtol", "not a finite number")),
     (["run", "{m}", "--rtol", "1e-20", "--method", "reference"], ("--rtol", "2.22e-14")),
     (["run", "{m}", "--rtol", "0.5", "--method", "reference"], ("--rtol", "0.1")),
-    (["run", "{m}", "--every", str(2 ** 63 + 1)], ("--every", "2147483648")),
+    (["run", "{m}", "--every", str(2 ** 63 + 1)], ("--every", "1000000000000")),
     (["run", "{m}", "--every", "1" + "0" * 30], ("--every",)),
     (["run", "{m}", "--max-size", "1e400GB"], ("--max-size", "not a size")),
     (["study", "{m}", "--dt", "0.01,nan"], ("--dt", "not a finite number")),
