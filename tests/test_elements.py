@@ -44,3 +44,20 @@ def test_element_terms_run_uncompiled():
     Rk = np.empty(g.nz)
     K.residual(z, zn, 0.01, g.elements, Rk)
     np.testing.assert_array_equal(R, Rk)
+
+
+def test_the_shipped_schema_is_generated_from_the_fragments():
+    """schemas/mechanism.schema.json is schema_base.json with every element type's fragment
+    (run ``python -m mbsim.model.schemagen`` after changing one)."""
+    from mbsim.model import schemagen
+
+    assert open(schemagen.TARGET, encoding="utf-8").read() == schemagen.source()
+
+
+def test_no_module_outside_an_element_names_the_generated_loops():
+    """The kernels call the generated assembly, never an element type's terms directly."""
+    import mbsim.kernels.hwp as K
+
+    src = open(K.__file__).read()
+    for t in TYPES:
+        assert f"{t.name}_residual" not in src and f"{t.name}_jacobian" not in src

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.assembly.graph import Graph
+from mbsim.elements.registry import TYPES
 
 
 def _incidence(graph: Graph) -> np.ndarray:
@@ -69,9 +70,16 @@ def energy(graph: Graph, position: np.ndarray, velocity: np.ndarray):
     """Kinetic, potential and total energy (J) of states ``position``, ``velocity`` (..., nb, 2).
 
     The potential V = −Σ m g·(r − r_low) is zero with every rod hanging along gravity
-    (``graph.rlow``), so it is never negative and E(0) is non-zero for any moving start.
+    (``graph.rlow``), so it is never negative and E(0) is non-zero for any moving start;
+    element types with a potential (a spring's) add theirs.
     Returns three arrays of shape (...).
     """
     kinetic = 0.5 * np.sum(velocity ** 2, axis=-1) @ graph.mass
     potential = -np.sum((position - graph.rlow) * graph.gravity, axis=-1) @ graph.mass
+    xi = None
+    for t, s in zip(TYPES, graph.elements):  # element types with a potential of their own
+        if t.potential is not None and len(s[0]):
+            if xi is None:  # the ξ part of z, indexed by ξ slots (Layout: ξ first)
+                xi = np.asarray(position).reshape(np.shape(position)[:-2] + (-1,))
+            potential = potential + t.potential(s, xi)
     return kinetic, potential, kinetic + potential

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbsim.assembly.graph import Graph
+from mbsim.assembly.graph import Graph, free_bodies
 from mbsim.elements.registry import TYPES
 
 
@@ -87,6 +87,10 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
             cols += [ix, ip]
         rows += [g.lam(j), g.mu(j)]
         cols += [g.lam(j), g.mu(j)]
+    for b in free_bodies(g.model):  # bodies held by forces only come last
+        for ix, ip in zip(_slots(g, g.xi(b)), _slots(g, g.rho(b))):
+            rows += [ip, ix]
+            cols += [ix, ip]
     return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
 
 

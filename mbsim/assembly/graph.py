@@ -122,10 +122,18 @@ class Graph:
         return pos, mom, z[..., 4 * nb: 4 * nb + nj], z[..., 4 * nb + nj:]
 
 
-def _path_lengths(model: Model) -> np.ndarray:
-    """For each body, the summed rod length from its ground pivot (m)."""
+def free_bodies(model: Model) -> list[int]:
+    """Indices of the bodies no joint holds (held by forces only)."""
+    held = {jt.child for jt in model.joints}
+    return [i for i, b in enumerate(model.bodies) if b.name not in held]
+
+
+def _path_lengths(model: Model, free: float = 0.0) -> np.ndarray:
+    """For each body, the summed rod length from its ground pivot (m); a free body and
+    the chain below it count from ``free``."""
     index = {b.name: i for i, b in enumerate(model.bodies)}
     out = np.zeros(len(model.bodies))
+    out[free_bodies(model)] = free
     for jt in model.joints:  # parents first
         base = 0.0 if jt.parent == GROUND else out[index[jt.parent]]
         out[index[jt.child]] = base + jt.length
@@ -148,7 +156,13 @@ def build(model: Model) -> Graph:
     # Natural scales: lengths from the chain, a speed from gravity and the initial motion,
     # forces from the mass carried by each rod. They make the Newton tolerance relative and
     # equilibrate the Jacobian for extreme mass and length ratios.
-    lpath = _path_lengths(model)
+    layout = Layout(model)
+    E = elements(model, layout)
+    # a free body's length scale: the longest a force element declares (a spring's length)
+    lforce = max([float(t.length(s)) for t, s in zip(TYPES, E) if t.length is not None],
+                 default=0.0)
+    free = free_bodies(model)
+    lpath = _path_lengths(model, lforce if lforce > 0.0 else 1.0)
     lref = float(lpath.max())
     vel0 = np.asarray(model.initial.velocity, dtype=np.float64).reshape(nb, 2)
     vref = math.sqrt(float(np.hypot(*gravity)) * lref) + float(np.abs(vel0).max(initial=0.0))
@@ -190,8 +204,9 @@ def build(model: Model) -> Graph:
     z0[2 * nb: 4 * nb] = (vel0 * mass[:, None]).ravel()
     ghat = gravity / gnorm if gnorm > 0.0 else np.zeros(2)
     rlow = np.zeros((nb, 2))
+    rlow[free] = pos0[free]  # a free body has no lowest place: its potential is 0 at its start
     for j, jt in enumerate(model.joints):  # parents first
         base = janchor[j] if jt.parent == GROUND else rlow[index[jt.parent]]
         rlow[index[jt.child]] = base + jt.length * ghat
     return Graph(model, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
-                 unknowns, rows, z0, rlow, elements(model, Layout(model)))
+                 unknowns, rows, z0, rlow, E)

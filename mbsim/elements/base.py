@@ -25,6 +25,14 @@ An element type is one :class:`ElementType` value, ``TYPE``, in its own module o
 * ``potential(s, position, gravity)`` (optional): its potential energy, per sample (NumPy).
 * ``rows(graph, e)``: its terms as ``mbsim graph`` prints them, ``(row name, text)`` pairs,
   under the name ``label(graph, e)`` (default: the type's name).
+* ``schema``: its fragment of the mechanism schema: for a type of format 1 placed where
+  ``mbsim/model/schema_base.json`` says ``{"x-element": NAME}``; for a type with a
+  ``collection`` (e.g. ``"forces"``) the schema of one entry (``type: TYPE_NAME`` plus its
+  parameters), under ``$defs/NAME`` and the collection's ``additionalProperties``.
+  :mod:`mbsim.model.schemagen` writes ``schemas/mechanism.schema.json`` from them.
+* ``check(checker, name, entry)``, ``bodies(entry)``: resolution checks of a collection
+  entry (its bodies exist, …) and the bodies it acts on (a body no joint holds but a force
+  acts on is *free*: its initial state is given in body form).
 * ``reference``: how the minimum-coordinate reference solver (:mod:`mbsim.solver.reference`)
   treats it — ``"native"`` (the tree ODE models it), or the message refusing models that
   use it.
@@ -51,6 +59,12 @@ class ElementType:
     potential: Optional[Callable] = None
     reference: str = "native"
     label: Optional[Callable] = None  # (graph, e) -> the instance's name in ``mbsim graph``
+    schema: Optional[dict] = None  # its JSON Schema fragment (see mbsim.model.schemagen)
+    collection: Optional[str] = None  # top-level key whose entries it is (e.g. "forces")
+    type_name: str = ""  # its ``type:`` in a mechanism file (entries of a collection)
+    check: Optional[Callable] = None  # (checker, name, entry) -> add problems; see semantics
+    bodies: Optional[Callable] = None  # (entry) -> names of the bodies an entry acts on
+    length: Optional[Callable] = None  # (s) -> a characteristic length (m), for scales
     doc: str = ""
 
 

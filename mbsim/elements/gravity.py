@@ -37,7 +37,18 @@ def rows(graph, e):
         if mg != 0.0:
             yield f"δ{c}[{name}]", f"{'−' if mg > 0 else '+'} Δt·{abs(mg):.6g}"
 
+# Its schema fragment (placed where schema_base.json says ``x-element: gravity``).
+SCHEMA = {'type': 'array',
+          'description': 'The gravitational acceleration [gx, gy] in the scene frame (x right, y '
+                         'up), e.g. [0, -9.807]. The default [0, 0] is no gravity: a pendulum file '
+                         'almost always wants [0, -9.807].',
+          'x-unit': 'm/s^2',
+          'items': {'$ref': '#/$defs/acceleration'},
+          'minItems': 2,
+          'maxItems': 2,
+          'default': [0, 0]}
 
-TYPE = ElementType(name="gravity", kind="force", build=build, residual=residual,
+
+TYPE = ElementType(schema=SCHEMA, name="gravity", kind="force", build=build, residual=residual,
                    jacobian=None, pattern=pattern, rows=rows,
                    doc="uniform gravity on every body")

@@ -60,8 +60,22 @@ def rows(graph, e):
         yield f"δ{c}[{name}]", f"{mom}⁺[{name}] − {mom}[{name}]"
         yield f"δ{mom}[{name}]", f"{c}⁺[{name}] − {c}[{name}] − Δt {mom}̄[{name}]/{m}"
 
+# Its schema fragment (placed where schema_base.json says ``x-element: point_mass``).
+SCHEMA = {'type': 'object',
+          'additionalProperties': False,
+          'required': ['mass'],
+          'description': 'A body. Format 1 has one type: a planar point mass.',
+          'properties': {'type': {'type': 'string',
+                                  'enum': ['point-mass'],
+                                  'default': 'point-mass',
+                                  'description': "The body type: 'point-mass' (a particle with two "
+                                                 'translational coordinates).'},
+                         'mass': {'$ref': '#/$defs/mass',
+                                  'exclusiveMinimum': 0,
+                                  'description': 'The mass (> 0, finite).'}}}
 
-TYPE = ElementType(name="point_mass", kind="body", build=build, residual=residual,
+
+TYPE = ElementType(schema=SCHEMA, name="point_mass", kind="body", build=build, residual=residual,
                    jacobian=jacobian, pattern=pattern, rows=rows,
                    label=lambda graph, e: graph.model.bodies[e].name,
                    doc="planar point mass: x, y, p, q")

@@ -241,8 +241,41 @@ def rows(graph, e):
                             f"{d('y', '')}²")
     yield f"g[{jt.name}]", f"{d('x', '⁺')} {u('p', '⁺')} + {d('y', '⁺')} {u('q', '⁺')}"
 
+# Its schema fragment (placed where schema_base.json says ``x-element: rod_hinge``).
+SCHEMA = {'type': 'object',
+          'additionalProperties': False,
+          'required': ['parent', 'child', 'length'],
+          'description': 'A hinge: `parent` (ground or a body) and `child` joined by a rigid '
+                         'massless rod of `length`. Its angle is measured from straight down (-y), '
+                         'counter-clockwise positive: child = pivot + length * (sin(angle), '
+                         '-cos(angle)).',
+          'properties': {'type': {'type': 'string',
+                                  'enum': ['hinge'],
+                                  'default': 'hinge',
+                                  'description': "The joint type: 'hinge' (a rigid massless rod, "
+                                                 'free to turn in the plane).'},
+                         'parent': {'type': 'string',
+                                    'description': "'ground' or the name of a body: where the rod "
+                                                   'starts.'},
+                         'child': {'type': 'string',
+                                   'description': 'The name of the body at the end of the rod; each '
+                                                  'body is the child of exactly one joint.'},
+                         'length': {'$ref': '#/$defs/length',
+                                    'exclusiveMinimum': 0,
+                                    'description': 'The rod length (> 0, finite).'},
+                         'at': {'type': 'array',
+                                'description': 'The pivot [x, y] in the scene frame; only for a '
+                                               'joint whose parent is ground (the pivot of any '
+                                               'other joint is its parent body).',
+                                'x-unit': 'm',
+                                'items': {'$ref': '#/$defs/length'},
+                                'minItems': 2,
+                                'maxItems': 2}},
+          'if': {'properties': {'parent': {'const': 'ground'}}},
+          'then': {'properties': {'at': {'default': [0, 0]}}}}
 
-TYPE = ElementType(name="rod_hinge", kind="joint", build=build, residual=residual,
+
+TYPE = ElementType(schema=SCHEMA, name="rod_hinge", kind="joint", build=build, residual=residual,
                    jacobian=jacobian, pattern=pattern, rows=rows,
                    label=lambda graph, e: graph.model.joints[e].name, kinematics=kinematics,
                    doc="hinge of format 1: a massless rod of fixed length")

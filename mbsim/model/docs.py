@@ -47,7 +47,15 @@ def render() -> str:
         "(a file without aliases never reaches it; an alias bomb does).",
         "",
     ]
-    for heading, prefix, pointer in TABLES:
+    from mbsim.elements.registry import TYPES
+
+    tables = list(TABLES)
+    for t in TYPES:  # entries of element collections (forces), after the joints
+        if t.collection is not None:
+            at = next(i for i, row in enumerate(tables) if row[1] == "joints.<name>") + 1
+            tables.insert(at, (f"`{t.collection}.<name>` of type `{t.type_name}`",
+                               f"{t.collection}.<name>", f"#/$defs/{t.name}"))
+    for heading, prefix, pointer in tables:
         node = sch.resolve({"$ref": pointer}, root) if pointer != "#" else root
         intro = node["description"] if pointer != "#" else "The keys of a file's top level."
         out += [f"## {heading}", "", intro, ""]

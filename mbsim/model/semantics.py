@@ -12,8 +12,9 @@ from typing import Any
 
 from mbsim.errors import MbsimError, Problem
 from mbsim.model import schema as sch
-from mbsim.model.types import (GROUND, Body, InitialState, Joint, Model, Output, Section,
-                               Simulation)
+from mbsim.elements.registry import TYPES
+from mbsim.model.types import (GROUND, Body, Element, InitialState, Joint, Model, Output,
+                               Section, Simulation)
 from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
 from mbsim.solver.base import time_axis_problems
@@ -48,7 +49,10 @@ class _Checker:
         self.raw = source.data  # as written, before defaults
         self.problems: list[Problem] = []
         self.bodies: dict[str, dict] = data["bodies"]
-        self.joints: dict[str, dict] = data["joints"]
+        self.joints: dict[str, dict] = data.get("joints", {})
+        self.forces: dict[str, dict] = data.get("forces", {})
+        # bodies that forces act on but no joint holds: free, their initial state in body form
+        self.free: set[str] = set()
 
     def add(self, path: tuple, message: str, hint: str = "", *, key: bool = False) -> None:
         self.problems.append(self.source.problem(path, message, hint, key=key))
@@ -62,11 +66,27 @@ class _Checker:
                          "names must be unique across bodies and joints", key=True)
         for name, joint in self.joints.items():
             self._check_joint(name, joint)
+        self._check_forces()
         order = self._tree()
         self._check_initial()
         self._check_sections()
         self._check_time()
         return order
+
+    def _check_forces(self) -> None:
+        """Each force entry by its element type's own checks (:mod:`mbsim.elements`)."""
+        by_type = {t.type_name: t for t in TYPES if t.collection == "forces"}
+        held = {j["child"] for j in self.joints.values()}
+        for name, entry in self.forces.items():
+            if name in self.bodies or name in self.joints:
+                self.add(("forces", name), f"'{name}' is already the name of a "
+                         f"{'body' if name in self.bodies else 'joint'}",
+                         "names must be unique across bodies, joints and forces", key=True)
+            t = by_type[entry["type"]]
+            t.check(self, name, entry)
+            for body in t.bodies(entry):
+                if body in self.bodies and body not in held:
+                    self.free.add(body)
 
     def _check_joint(self, name: str, joint: dict) -> None:
         parent, child = joint["parent"], joint["child"]
@@ -95,7 +115,7 @@ class _Checker:
             if joint["child"] in holders:
                 holders[joint["child"]].append(name)
         for body, names in holders.items():
-            if not names:
+            if not names and body not in self.free:
                 self.add(("bodies", body), f"body '{body}' is not connected to ground: no "
                          "joint has it as its child", "add a joint with 'child: "
                          f"{body}'", key=True)
@@ -130,8 +150,8 @@ class _Checker:
         for name, joint in self.joints.items():
             by_parent.setdefault(joint["parent"], []).append(name)
         order: list[str] = []
-        placed = {GROUND}
-        ready = [index[name] for name in by_parent.get(GROUND, [])]
+        placed = {GROUND} | self.free
+        ready = [index[name] for root in sorted(placed) for name in by_parent.get(root, [])]
         heapq.heapify(ready)
         names = list(self.joints)
         while ready:
@@ -242,6 +262,17 @@ class _Checker:
         written: dict[str, tuple[tuple[float, float], tuple[float, float]]] = {}
         angle: list[float] = []
         rate: list[float] = []
+        for body in self.bodies:
+            if body in self.free:
+                entry = entries.get(body, {})
+                if "position" not in entry:
+                    self.add(("bodies", body), f"body '{body}' is free (held by forces, by "
+                             f"no joint): give its initial position", f"add 'initial.{body}: "
+                             "{position: [x, y]}' (velocity defaults to [0, 0])", key=True)
+                    pos[body], vel[body] = (0.0, 0.0), (0.0, 0.0)
+                    continue
+                pos[body] = tuple(entry["position"])
+                vel[body] = tuple(entry["velocity"])
         for name in order:
             joint = self.joints[name]
             child, length = joint["child"], joint["length"]
@@ -319,4 +350,6 @@ def _build(source: Source, data: dict, order: list[str], initial: InitialState) 
                               t_start=sim["t_start"]),
         output=Output(every=int(data["output"]["every"])), sections=sections,
         description=data["description"], space=data["space"],
+        forces=tuple(Element(n, {t.type_name: t.name for t in TYPES}[f["type"]], dict(f))
+                     for n, f in data.get("forces", {}).items()),
         format_version=int(data["mbsim"]), source_path=source.file, source_text=source.text)

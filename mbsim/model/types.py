@@ -86,6 +86,17 @@ class InitialState:
 
 
 @dataclass(frozen=True)
+class Element:
+    """One entry of an element collection (``forces``): its name, its element type (the
+    registry name, :mod:`mbsim.elements.registry`) and its parameters in SI, defaulted, as
+    the type's schema fragment gives them (the type reads them when it builds its arrays)."""
+
+    name: str
+    element: str
+    params: dict = field(hash=False, compare=True)
+
+
+@dataclass(frozen=True)
 class Model:
     """A validated, resolved mechanism in SI units."""
 
@@ -98,6 +109,7 @@ class Model:
     output: Output
     sections: tuple[Section, ...] = ()
     description: str = ""
+    forces: tuple = ()  # Element, file order
     space: str = "planar"
     format_version: int = 1
     source_path: Optional[str] = None

@@ -162,6 +162,7 @@ class ReferenceMarcher(Marcher):
             raise MbsimError(Problem(f"atol = {atol!r} is not an absolute tolerance",
                                      "give a positive finite number, e.g. 1e-12", path="atol"))
         self.model = model
+        refuse_unsupported(model)
         self.rtol, self.atol, self.integrator = float(rtol), float(atol), integrator
         self.tree = tree_arrays(model)
         self.n = len(model.joints)
@@ -349,6 +350,18 @@ class ReferenceMarcher(Marcher):
 def _e(x: float) -> str:
     """``1e7`` rather than ``1e+07``."""
     return f"{x:.2g}".replace("e+0", "e").replace("e+", "e")
+
+
+def refuse_unsupported(model: Model) -> None:
+    """Raise MbsimError when ``model`` uses an element type the reference does not model
+    (each type declares it, with the reason: :attr:`mbsim.elements.base.ElementType.reference`)."""
+    from mbsim.elements.registry import BY_NAME
+
+    for entry in model.forces:
+        t = BY_NAME[entry.element]
+        if t.reference != "native":
+            raise MbsimError(Problem(f"--method reference cannot run this model ("
+                                     f"{entry.name}): {t.reference}", "run it with --method hwp"))
 
 
 def _locate(f, a: float, b: float) -> float:
