@@ -7,13 +7,16 @@ module and one line here, then ``python -m mbsim.kernels.generate``.
 """
 from __future__ import annotations
 
-from mbsim.elements import gravity, point_mass, rod_hinge
+from importlib import import_module
 
-TYPES = (
-    point_mass.TYPE,
-    gravity.TYPE,
-    rod_hinge.TYPE,
+# one line per type: its module in mbsim.elements, which defines TYPE
+MODULES = (
+    "point_mass",
+    "gravity",
+    "rod_hinge",
 )
+
+TYPES = tuple(import_module(f"mbsim.elements.{name}").TYPE for name in MODULES)
 
 BY_NAME = {t.name: t for t in TYPES}
 
