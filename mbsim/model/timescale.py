@@ -143,6 +143,8 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
     only when neither fired, the energy's rate bound (the same limit). Rows point at ``simulation.dt`` (or the joint's initial
     rate) in the model's file; ``dt_from`` (e.g. ``"--dt"``) says where dt came from instead.
     """
+    if not model.joints:  # the estimates are the joints' (a tree's small oscillations)
+        return []
     dt = model.simulation.dt
     where = _where(model, dt_from)
     said = f"dt = {dt:g} s" + (f" (from {dt_from})" if dt_from else "")
