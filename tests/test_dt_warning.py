@@ -178,7 +178,9 @@ def test_no_warning_running_the_model_files(tmp_path, name):
                     tmp_path / "r.h5")
     assert result.exit_code == 0 and warnings_of(result) == []
     with h5py.File(tmp_path / "r.h5", "r") as f:
-        assert 0 < f["summary"].attrs["max_turn"] < T.MAX_TURN_PER_STEP / 2
+        turn = f["summary"].attrs["max_turn"]
+        assert (0 < turn if len(f.attrs["joints"]) else turn == 0) and \
+            turn < T.MAX_TURN_PER_STEP / 2
 
 
 @pytest.mark.parametrize("model", [

@@ -40,9 +40,13 @@ def test_every_model_loads_and_is_consistent(path):
 
 
 def _assert_consistent(model: Model) -> None:
-    """Positions and velocities agree with angles and rates to round-off."""
-    pos = {}
-    vel = {}
+    """Positions and velocities agree with angles and rates to round-off (a free body, held
+    by forces only, is where the file puts it)."""
+    held = {j.child for j in model.joints}
+    pos = {b.name: model.initial.position[i] for i, b in enumerate(model.bodies)
+           if b.name not in held}
+    vel = {b.name: model.initial.velocity[i] for i, b in enumerate(model.bodies)
+           if b.name not in held}
     for k, joint in enumerate(model.joints):
         if joint.parent == "ground":
             pivot, pv = joint.at, (0.0, 0.0)

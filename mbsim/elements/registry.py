@@ -14,6 +14,7 @@ MODULES = (
     "point_mass",
     "gravity",
     "rod_hinge",
+    "spring_damper",
 )
 
 TYPES = tuple(import_module(f"mbsim.elements.{name}").TYPE for name in MODULES)

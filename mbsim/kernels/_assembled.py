@@ -2,7 +2,7 @@
 do not edit (a test regenerates it and compares).
 
 The step residual and Jacobian of any model as a sum of element terms: ``E`` is the tuple
-of the element types' structs of arrays, in registry order (point_mass, gravity, rod_hinge); each loop runs over
+of the element types' structs of arrays, in registry order (point_mass, gravity, rod_hinge, spring_damper); each loop runs over
 one type's instances (none when the model has none of it).
 """
 from __future__ import annotations
@@ -12,6 +12,7 @@ from numba import njit
 from mbsim.elements import point_mass as _point_mass
 from mbsim.elements import gravity as _gravity
 from mbsim.elements import rod_hinge as _rod_hinge
+from mbsim.elements import spring_damper as _spring_damper
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
 _NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)  # see mbsim.kernels.hwp
@@ -22,6 +23,9 @@ gravity_residual = njit(**_INLINE)(_gravity.residual)
 rod_hinge_residual = njit(**_INLINE)(_rod_hinge.residual)
 rod_hinge_jacobian = njit(**_INLINE)(_rod_hinge.jacobian)
 rod_hinge_kinematics = njit(**_INLINE)(_rod_hinge.kinematics)
+spring_damper_residual = njit(**_INLINE)(_spring_damper.residual)
+spring_damper_jacobian = njit(**_INLINE)(_spring_damper.jacobian)
+spring_damper_dissipation = njit(**_INLINE)(_spring_damper.dissipation)
 
 
 @njit(**_INLINE)
@@ -38,6 +42,9 @@ def residual(z, zn, dt, E, R):
     s = E[2]  # rod_hinge
     for e in range(s[0].shape[0]):
         rod_hinge_residual(e, s, z, zn, dt, R)
+    s = E[3]  # spring_damper
+    for e in range(s[0].shape[0]):
+        spring_damper_residual(e, s, z, zn, dt, R)
 
 
 @njit(**_INLINE)
@@ -49,6 +56,9 @@ def add_jacobian(z, zn, dt, E, J):
     s = E[2]  # rod_hinge
     for e in range(s[0].shape[0]):
         rod_hinge_jacobian(e, s, z, zn, dt, J)
+    s = E[3]  # spring_damper
+    for e in range(s[0].shape[0]):
+        spring_damper_jacobian(e, s, z, zn, dt, J)
 
 
 @njit(**_INLINE)
@@ -77,4 +87,7 @@ def kinematics(z, E, h, theta_prev, omega_prev, theta, omega):
 def dissipation(z, zn, dt, E):
     """Work removed over the step by every dissipative element (J, ≥ 0)."""
     w = 0.0
+    s = E[3]  # spring_damper
+    for e in range(s[0].shape[0]):
+        w += spring_damper_dissipation(e, s, z, zn, dt)
     return w

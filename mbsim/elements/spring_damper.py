@@ -1,0 +1,290 @@
+"""Linear spring-damper between two bodies, or a body and a fixed point (a 'Force').
+
+With d = r_b − r_a (r_a the fixed point ``at`` when one end is ground), stiffness k, rest
+length L₀ and damping coefficient c, the spring's potential is V = ½ k (|d| − L₀)² and the
+damper's force on b is −c (u·e) e along e = d/|d| (u the relative velocity); a takes the
+opposite force. Over a step both act through one scalar σ on the midpoint d̄:
+
+    force on b = −σ d̄,   σ = k (1 − 2 L₀ / (|d₊| + |d|)) + c (d̄·Δd) / (Δt |d̄|²)
+
+with d₊, d the ends of the step, Δd = d₊ − d. Rows: δξ_b += Δt σ d̄, δξ_a −= Δt σ d̄.
+
+* The first term is the **discrete gradient** of V = U(½|d|²): with c = ½|d|²,
+  (U(c₊) − U(c)) / (c₊ − c) = k (1 − 2L₀/(|d₊| + |d|)) exactly (the factor |d₊| − |d| cancels
+  in closed form, so there is no 0/0 as c₊ → c and no threshold), and c₊ − c = d̄·Δd, so
+  the spring's discrete work equals −ΔV exactly: energy stays conserved to round-off
+  (``docs/derivation.md`` §9).
+* The second is the damper on midpoint quantities: e = d̄/|d̄|, u = Δd/Δt (the step's mean
+  relative velocity). It removes W = c (d̄·Δd)² / (Δt |d̄|²) ≥ 0 per step, exactly the
+  decrease of the mechanical energy; :func:`dissipation` returns it for ``/energy/dissipated``.
+
+Struct of arrays (n springs): ``(xb (n, 2) slots of body b's ξ, xa (n, 2) of body a's
+(−1: the fixed point), anchor (n, 2) the fixed point (m), k (n,) N/m, L0 (n,) m,
+c (n,) N s/m)``. The minimum-coordinate reference solver does not model it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mbsim.elements.base import ElementType
+from mbsim.model.types import GROUND
+
+NAME = "spring_damper"
+
+
+def _entries(model):
+    return [f for f in model.forces if f.element == NAME]
+
+
+def build(model, layout):
+    entries = _entries(model)
+    n = len(entries)
+    xb = np.full((n, 2), -1, dtype=np.int64)
+    xa = np.full((n, 2), -1, dtype=np.int64)
+    anchor = np.zeros((n, 2))
+    k = np.zeros(n)
+    L0 = np.zeros(n)
+    c = np.zeros(n)
+    for i, f in enumerate(entries):
+        p = f.params
+        a, b = p["between"]
+        if b == GROUND:  # the body end is b
+            a, b = b, a
+        xb[i] = layout.xi(layout.body(b))
+        if a == GROUND:
+            anchor[i] = p["at"]
+        else:
+            xa[i] = layout.xi(layout.body(a))
+        k[i], L0[i], c[i] = p["stiffness"], p["rest_length"], p["damping"]
+    return xb, xa, anchor, k, L0, c
+
+
+def residual(e, s, z, zn, dt, R):
+    xb, xa, anchor, k, L0, c = s
+    ground = xa[e, 0] < 0
+    d1x = z[xb[e, 0]]
+    d1y = z[xb[e, 1]]
+    d0x = zn[xb[e, 0]]
+    d0y = zn[xb[e, 1]]
+    if ground:
+        d1x -= anchor[e, 0]
+        d1y -= anchor[e, 1]
+        d0x -= anchor[e, 0]
+        d0y -= anchor[e, 1]
+    else:
+        d1x -= z[xa[e, 0]]
+        d1y -= z[xa[e, 1]]
+        d0x -= zn[xa[e, 0]]
+        d0y -= zn[xa[e, 1]]
+    s1 = math.sqrt(d1x * d1x + d1y * d1y)
+    s0 = math.sqrt(d0x * d0x + d0y * d0y)
+    dbx = 0.5 * (d1x + d0x)
+    dby = 0.5 * (d1y + d0y)
+    sigma = k[e]
+    if s1 + s0 > 0.0:
+        sigma = k[e] * (1.0 - 2.0 * L0[e] / (s1 + s0))
+    nn = dbx * dbx + dby * dby
+    if nn > 0.0:
+        sigma += c[e] * (dbx * (d1x - d0x) + dby * (d1y - d0y)) / (dt * nn)
+    fx = dt * sigma * dbx
+    fy = dt * sigma * dby
+    R[xb[e, 0]] += fx
+    R[xb[e, 1]] += fy
+    if not ground:
+        R[xa[e, 0]] -= fx
+        R[xa[e, 1]] -= fy
+
+
+def jacobian(e, s, z, zn, dt, J):
+    """∂/∂z of :func:`residual`: d₊ depends on ξ_b (+1) and ξ_a (−1); ∂d̄/∂d₊ = ½."""
+    xb, xa, anchor, k, L0, c = s
+    ground = xa[e, 0] < 0
+    d1x = z[xb[e, 0]]
+    d1y = z[xb[e, 1]]
+    d0x = zn[xb[e, 0]]
+    d0y = zn[xb[e, 1]]
+    if ground:
+        d1x -= anchor[e, 0]
+        d1y -= anchor[e, 1]
+        d0x -= anchor[e, 0]
+        d0y -= anchor[e, 1]
+    else:
+        d1x -= z[xa[e, 0]]
+        d1y -= z[xa[e, 1]]
+        d0x -= zn[xa[e, 0]]
+        d0y -= zn[xa[e, 1]]
+    s1 = math.sqrt(d1x * d1x + d1y * d1y)
+    s0 = math.sqrt(d0x * d0x + d0y * d0y)
+    dbx = 0.5 * (d1x + d0x)
+    dby = 0.5 * (d1y + d0y)
+    ddx = d1x - d0x
+    ddy = d1y - d0y
+    sigma = k[e]
+    gx = 0.0  # ∂σ/∂d₊
+    gy = 0.0
+    if s1 + s0 > 0.0:
+        sigma = k[e] * (1.0 - 2.0 * L0[e] / (s1 + s0))
+        if s1 > 0.0:
+            q = 2.0 * k[e] * L0[e] / ((s1 + s0) * (s1 + s0) * s1)
+            gx += q * d1x
+            gy += q * d1y
+    nn = dbx * dbx + dby * dby
+    if nn > 0.0:
+        a = dbx * ddx + dby * ddy
+        w = c[e] / (dt * nn)
+        sigma += w * a
+        # ∂a/∂d₊ = Δd/2 + d̄, ∂n/∂d₊ = d̄
+        gx += w * (0.5 * ddx + dbx - a * dbx / nn)
+        gy += w * (0.5 * ddy + dby - a * dby / nn)
+    # ∂(Δt σ d̄_k)/∂d₊_m = Δt (d̄_k g_m + ½ σ δ_km)
+    jxx = dt * (dbx * gx + 0.5 * sigma)
+    jxy = dt * dbx * gy
+    jyx = dt * dby * gx
+    jyy = dt * (dby * gy + 0.5 * sigma)
+    bx = xb[e, 0]
+    by = xb[e, 1]
+    J[bx, bx] += jxx
+    J[bx, by] += jxy
+    J[by, bx] += jyx
+    J[by, by] += jyy
+    if not ground:
+        ax = xa[e, 0]
+        ay = xa[e, 1]
+        J[bx, ax] -= jxx
+        J[bx, ay] -= jxy
+        J[by, ax] -= jyx
+        J[by, ay] -= jyy
+        J[ax, bx] -= jxx
+        J[ax, by] -= jxy
+        J[ay, bx] -= jyx
+        J[ay, by] -= jyy
+        J[ax, ax] += jxx
+        J[ax, ay] += jxy
+        J[ay, ax] += jyx
+        J[ay, ay] += jyy
+
+
+def dissipation(e, s, z, zn, dt):
+    """Work the damper removes over the step, c (d̄·Δd)² / (Δt |d̄|²) ≥ 0 (J)."""
+    xb, xa, anchor, k, L0, c = s
+    if c[e] == 0.0:
+        return 0.0
+    dbx = 0.5 * (z[xb[e, 0]] + zn[xb[e, 0]])
+    dby = 0.5 * (z[xb[e, 1]] + zn[xb[e, 1]])
+    ddx = z[xb[e, 0]] - zn[xb[e, 0]]
+    ddy = z[xb[e, 1]] - zn[xb[e, 1]]
+    if xa[e, 0] < 0:
+        dbx -= anchor[e, 0]
+        dby -= anchor[e, 1]
+    else:
+        dbx -= 0.5 * (z[xa[e, 0]] + zn[xa[e, 0]])
+        dby -= 0.5 * (z[xa[e, 1]] + zn[xa[e, 1]])
+        ddx -= z[xa[e, 0]] - zn[xa[e, 0]]
+        ddy -= z[xa[e, 1]] - zn[xa[e, 1]]
+    nn = dbx * dbx + dby * dby
+    if not nn > 0.0:
+        return 0.0
+    a = dbx * ddx + dby * ddy
+    return c[e] * a * a / (dt * nn)
+
+
+def potential(s, xi):
+    """½ k (|d| − L₀)² summed over the springs, per sample; ``xi`` (…, n_ξ) by ξ slot."""
+    xb, xa, anchor, k, L0, c = s
+    rb = xi[..., xb]
+    ra = np.where(xa >= 0, xi[..., np.maximum(xa, 0)], anchor)
+    length = np.hypot(*np.moveaxis(rb - ra, -1, 0))
+    return np.sum(0.5 * k * (length - L0) ** 2, axis=-1)
+
+
+def pattern(s):
+    """δξ_b, δξ_a on ξ_b, ξ_a (both components)."""
+    xb, xa = s[0], s[1]
+    for e in range(xb.shape[0]):
+        ends = [int(v) for v in xb[e]] + ([] if xa[e, 0] < 0 else [int(v) for v in xa[e]])
+        for r in ends:
+            for col in ends:
+                yield r, col
+
+
+def rows(graph, e):
+    f = _entries(graph.model)[e]
+    p = f.params
+    a, b = p["between"]
+    if b == GROUND:
+        a, b = b, a
+    k, L0, c = (f"{p[key]:.6g}" for key in ("stiffness", "rest_length", "damping"))
+    sigma = f"σ[{f.name}]"
+    for i, coord in enumerate(("x", "y")):
+        if a == GROUND:
+            v = p["at"][i]
+            d = f"{coord}̄[{b}]" + ("" if v == 0 else f" − {v:.6g}" if v > 0 else f" + {-v:.6g}")
+        else:
+            d = f"{coord}̄[{b}] − {coord}̄[{a}]"
+        yield f"δ{coord}[{b}]", f"+ Δt {sigma} ({d})"
+        if a != GROUND:
+            yield f"δ{coord}[{a}]", f"− Δt {sigma} ({d})"
+    yield f"δx[{b}]", (f"  where {sigma} = {k} (1 − 2·{L0}/(|d⁺| + |d|)) + {c} (d̄·(d⁺ − d))"
+                       f"/(Δt |d̄|²), d = r[{b}] − r[{a if a != GROUND else 'at'}]")
+
+
+def check(checker, name, entry):
+    """Both ends exist, are different and not both ground; ``at`` only with a ground end."""
+    path = ("forces", name)
+    ends = entry["between"]
+    for i, end in enumerate(ends):
+        if end != GROUND and end not in checker.bodies:
+            checker.add(path + ("between", i), f"unknown body '{end}'",
+                        f"use 'ground' or a body: {', '.join(checker.bodies)}")
+    if ends[0] == ends[1]:
+        checker.add(path + ("between",), f"the spring joins '{ends[0]}' to itself",
+                    "give two different ends")
+    if GROUND not in ends and "at" in checker.raw["forces"][name]:
+        checker.add(path + ("at",), "'at' is only for a spring with a ground end",
+                    "remove it, or make one end 'ground'", key=True)
+
+
+def bodies(entry):
+    return [b for b in entry["between"] if b != GROUND]
+
+
+def length(s):
+    return float(np.max(s[4], initial=0.0))
+
+
+SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["type", "between", "stiffness"],
+    "description": "A linear spring-damper between two bodies, or a body and a fixed point "
+                   "`at` (one end 'ground'): potential 1/2 stiffness (|d| - rest_length)^2 "
+                   "and a damping force -damping (u.e) e along the spring (energy-exact in "
+                   "the HWP scheme; not modelled by --method reference).",
+    "properties": {
+        "type": {"type": "string", "const": "spring-damper",
+                 "description": "The force type: 'spring-damper'."},
+        "between": {"type": "array", "items": {"type": "string"}, "minItems": 2,
+                    "maxItems": 2, "description": "The two ends: body names, or one body and "
+                    "'ground' (the fixed point `at`)."},
+        "at": {"type": "array", "description": "The fixed point [x, y] of a spring with a "
+               "ground end.", "x-unit": "m", "items": {"$ref": "#/$defs/length"},
+               "minItems": 2, "maxItems": 2, "default": [0, 0]},
+        "stiffness": {"type": "number", "minimum": 0, "x-unit": "N/m",
+                      "description": "The stiffness k (>= 0, finite), in N/m."},
+        "rest_length": {"$ref": "#/$defs/length", "minimum": 0, "default": 0,
+                        "description": "The rest length L0 (>= 0)."},
+        "damping": {"type": "number", "minimum": 0, "default": 0, "x-unit": "N s/m",
+                    "description": "The damping coefficient c (>= 0, finite), in N s/m."},
+    },
+}
+
+TYPE = ElementType(schema=SCHEMA, collection="forces", type_name="spring-damper", name=NAME,
+                   kind="force", build=build, residual=residual, jacobian=jacobian,
+                   pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
+                   check=check, bodies=bodies, length=length,
+                   label=lambda graph, e: _entries(graph.model)[e].name,
+                   reference="the minimum-coordinate reference models hinged trees only, not "
+                             "a spring-damper",
+                   doc="linear spring-damper (discrete gradient, exact energy budget)")
