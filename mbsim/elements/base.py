@@ -3,10 +3,13 @@
 An element type is one :class:`ElementType` value, ``TYPE``, in its own module of
 :mod:`mbsim.elements`, listed once in :mod:`mbsim.elements.registry`. It owns:
 
-* ``build(model, layout)``: its instances in the model as a *struct of arrays* (a tuple of
-  contiguous float64/int64 arrays, first axis the instance), with the z-vector slots each
-  instance reads and writes looked up from ``layout`` (:class:`mbsim.assembly.graph.Layout`)
-  and stored per instance: the terms never compute an offset. A model without instances
+* ``build(model, layout)``: its instances in the model as a *struct of arrays* ``(I, F)``:
+  an int64 table (n, n_I) of the z-slots each instance reads and writes (looked up from
+  ``layout``, :class:`mbsim.assembly.graph.Layout`, and stored per instance: the terms never
+  compute an offset) and a float64 table (n, n_F) of its parameters, columns named by
+  module constants. Two arrays per type, not one per field: numba passes every field of
+  every array as its own argument to a non-inlined function (``newton``, once a step), and
+  one array per field measured 13 % slower on the seed case. A model without instances
   gets the same arrays with length zero, so every model has the same array types and one
   compiled signature serves all.
 * ``residual(e, s, z, zn, dt, R)`` and ``jacobian(e, s, z, zn, dt, J)``: plain Python on

@@ -3,7 +3,8 @@
 δξ rows of body b: −Δt m_b g (the generalized force Q). Constant, so no Jacobian block.
 Its potential, V = −Σ m g·(r − r_low), is zero with every rod hanging along gravity.
 
-Struct of arrays: ``(mass (n,), g (n, 2), xs (n, 2))``, one instance per body.
+Struct of arrays ``(I, F)``, one instance per body: ``I`` (n, 2) the body's ξ slots;
+``F`` (n, 3) its mass (kg, column M) and g (m/s², columns G, G+1).
 """
 from __future__ import annotations
 
@@ -12,18 +13,24 @@ import numpy as np
 from mbsim.elements.base import ElementType
 
 
+M, G = 0, 1  # columns of F
+
+
 def build(model, layout):
     n = len(model.bodies)
-    mass = np.array([b.mass for b in model.bodies], dtype=np.float64)
-    g = np.tile(np.array(model.gravity, dtype=np.float64), (n, 1)).reshape(n, 2)
-    xs = np.array([layout.xi(i) for i in range(n)], dtype=np.int64).reshape(n, 2)
-    return mass, g, xs
+    I = np.zeros((n, 2), dtype=np.int64)
+    F = np.zeros((n, 3))
+    for i, b in enumerate(model.bodies):
+        I[i] = layout.xi(i)
+        F[i, M] = b.mass
+        F[i, G:G + 2] = model.gravity
+    return I, F
 
 
 def residual(e, s, z, zn, dt, R):
-    m, g, xs = s
+    I, F = s
     for k in range(2):
-        R[xs[e, k]] -= dt * m[e] * g[e, k]
+        R[I[e, k]] -= dt * F[e, M] * F[e, G + k]
 
 
 def pattern(s):

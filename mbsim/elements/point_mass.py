@@ -3,7 +3,8 @@
 Owns four slots: displacements ξ = (x, y) and momenta ρ = (p, q) at t_{n+1}.
 δξ rows: ρ_{n+1} − ρ_n;  δρ rows: ξ_{n+1} − ξ_n − Δt ρ̄ / m.
 
-Struct of arrays: ``(mass (n,), xs (n, 2), ps (n, 2))`` — mass (kg) and the slots of ξ and ρ.
+Struct of arrays ``(I, F)``: ``I`` (n, 4) int64 the slots of ξ (columns X, X+1) and ρ
+(P, P+1); ``F`` (n, 1) float64 the mass (kg, column M).
 """
 from __future__ import annotations
 
@@ -12,38 +13,48 @@ import numpy as np
 from mbsim.elements.base import ElementType
 
 
+X, P = 0, 2  # columns of I
+M = 0  # column of F
+
+
 def build(model, layout):
-    mass = np.array([b.mass for b in model.bodies], dtype=np.float64)
-    xs = np.array([layout.xi(i) for i in range(len(model.bodies))], dtype=np.int64)
-    ps = np.array([layout.rho(i) for i in range(len(model.bodies))], dtype=np.int64)
-    return mass, xs.reshape(-1, 2), ps.reshape(-1, 2)
+    n = len(model.bodies)
+    I = np.zeros((n, 4), dtype=np.int64)
+    F = np.zeros((n, 1))
+    for i, b in enumerate(model.bodies):
+        I[i, X:X + 2] = layout.xi(i)
+        I[i, P:P + 2] = layout.rho(i)
+        F[i, M] = b.mass
+    return I, F
 
 
 def residual(e, s, z, zn, dt, R):
-    m, xs, ps = s
+    I, F = s
+    m = F[e, M]
     for k in range(2):
-        ix = xs[e, k]
-        ip = ps[e, k]
+        ix = I[e, X + k]
+        ip = I[e, P + k]
         R[ix] += z[ip] - zn[ip]
-        R[ip] += z[ix] - zn[ix] - dt * 0.5 * (z[ip] + zn[ip]) / m[e]
+        R[ip] += z[ix] - zn[ix] - dt * 0.5 * (z[ip] + zn[ip]) / m
 
 
 def jacobian(e, s, z, zn, dt, J):
-    m, xs, ps = s
+    I, F = s
+    m = F[e, M]
     for k in range(2):
-        ix = xs[e, k]
-        ip = ps[e, k]
+        ix = I[e, X + k]
+        ip = I[e, P + k]
         J[ix, ip] += 1.0
         J[ip, ix] += 1.0
-        J[ip, ip] -= 0.5 * dt / m[e]
+        J[ip, ip] -= 0.5 * dt / m
 
 
 def pattern(s):
     """δξ on ρ; δρ on ξ and ρ (component by component)."""
-    _m, xs, ps = s
-    for e in range(xs.shape[0]):
+    I = s[0]
+    for e in range(I.shape[0]):
         for k in range(2):
-            ix, ip = int(xs[e, k]), int(ps[e, k])
+            ix, ip = int(I[e, X + k]), int(I[e, P + k])
             yield ix, ip
             yield ip, ix
             yield ip, ip

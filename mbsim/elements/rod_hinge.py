@@ -12,10 +12,10 @@ argument is unchanged, but the difference form lets round-off in f random-walk f
 to step (seen: 4e-12 m after 5e5 steps), while this form keeps the rod lengths at round-off
 for any run length.
 
-Struct of arrays (n hinges): ``(cx, cp, px, pp (n, 2) slots of the child's ξ, ρ and the
-parent's (−1 for ground), il, im (n,) slots of λ and μ, ia (n,) the joint's angle slot,
-mc, mp (n,) masses at the ends (1 for ground), anchor (n, 2) the ground pivot (zeros for
-a body parent), length (n,))``.
+Struct of arrays ``(I, F)`` (n hinges): ``I`` (n, 11) int64 the slots of the child's ξ and ρ
+(columns CX, CP, two each), the parent's (PX, PP; −1 for ground), of λ and μ (IL, IM) and the
+joint's angle slot (IA); ``F`` (n, 5) float64 the masses at the ends (MC, MP; 1 for ground),
+the ground pivot (A, A+1; zeros for a body parent, m) and the length (L, m).
 """
 from __future__ import annotations
 
@@ -28,57 +28,53 @@ from mbsim.elements.base import ElementType
 from mbsim.model.types import GROUND  # noqa: E402
 
 
+CX, CP, PX, PP, IL, IM, IA = 0, 2, 4, 6, 8, 9, 10  # columns of I
+MC, MP, A, L = 0, 1, 2, 4  # columns of F
+
+
 def build(model, layout):
     n = len(model.joints)
-    cx = np.full((n, 2), -1, dtype=np.int64)
-    cp = np.full((n, 2), -1, dtype=np.int64)
-    px = np.full((n, 2), -1, dtype=np.int64)
-    pp = np.full((n, 2), -1, dtype=np.int64)
-    il = np.zeros(n, dtype=np.int64)
-    im = np.zeros(n, dtype=np.int64)
-    ia = np.zeros(n, dtype=np.int64)
-    mc = np.zeros(n)
-    mp = np.ones(n)
-    anchor = np.zeros((n, 2))
-    length = np.zeros(n)
+    I = np.full((n, 11), -1, dtype=np.int64)
+    F = np.zeros((n, 5))
+    F[:, MP] = 1.0
     for j, jt in enumerate(model.joints):
         c = layout.body(jt.child)
-        cx[j], cp[j] = layout.xi(c), layout.rho(c)
-        mc[j] = model.bodies[c].mass
+        I[j, CX:CX + 2], I[j, CP:CP + 2] = layout.xi(c), layout.rho(c)
+        F[j, MC] = model.bodies[c].mass
         if jt.parent == GROUND:
-            anchor[j] = jt.at if jt.at is not None else (0.0, 0.0)
+            F[j, A:A + 2] = jt.at if jt.at is not None else (0.0, 0.0)
         else:
             p = layout.body(jt.parent)
-            px[j], pp[j] = layout.xi(p), layout.rho(p)
-            mp[j] = model.bodies[p].mass
-        il[j], im[j] = layout.multipliers(j)
-        ia[j] = j
-        length[j] = jt.length
-    return cx, cp, px, pp, il, im, ia, mc, mp, anchor, length
+            I[j, PX:PX + 2], I[j, PP:PP + 2] = layout.xi(p), layout.rho(p)
+            F[j, MP] = model.bodies[p].mass
+        I[j, IL], I[j, IM] = layout.multipliers(j)
+        I[j, IA] = j
+        F[j, L] = jt.length
+    return I, F
 
 
 def residual(e, s, z, zn, dt, R):
-    cx, cp, px, pp, il, im, ia, mc_, mp_, anchor, length = s
-    lam = z[il[e]]
-    mu = z[im[e]]
-    mc = mc_[e]
-    mp = mp_[e]
-    ground = px[e, 0] < 0
+    I, F = s
+    lam = z[I[e, IL]]
+    mu = z[I[e, IM]]
+    mc = F[e, MC]
+    mp = F[e, MP]
+    ground = I[e, PX] < 0
     f = 0.0
     g = 0.0
     for k in range(2):
-        c1 = cx[e, k]
-        c2 = cp[e, k]
+        c1 = I[e, CX + k]
+        c2 = I[e, CP + k]
         if not ground:
-            p1 = px[e, k]
-            p2 = pp[e, k]
+            p1 = I[e, PX + k]
+            p2 = I[e, PP + k]
             d1 = z[c1] - z[p1]
             d0 = zn[c1] - zn[p1]
             u1 = z[c2] / mc - z[p2] / mp
             u0 = zn[c2] / mc - zn[p2] / mp
         else:
-            d1 = z[c1] - anchor[e, k]
-            d0 = zn[c1] - anchor[e, k]
+            d1 = z[c1] - F[e, A + k]
+            d0 = zn[c1] - F[e, A + k]
             u1 = z[c2] / mc
             u0 = zn[c2] / mc
         f += d1 * d1
@@ -88,35 +84,36 @@ def residual(e, s, z, zn, dt, R):
         R[c1] -= force
         R[c2] += dt * mu * db / mc
         if not ground:
-            R[px[e, k]] += force
-            R[pp[e, k]] -= dt * mu * db / mp
-    R[il[e]] += f - length[e] * length[e]
-    R[im[e]] += g
+            R[I[e, PX + k]] += force
+            R[I[e, PP + k]] -= dt * mu * db / mp
+    length = F[e, L]
+    R[I[e, IL]] += f - length * length
+    R[I[e, IM]] += g
 
 
 def jacobian(e, s, z, zn, dt, J):
     """∂/∂z of :func:`residual` (ξ̄ = (ξ_n + ξ_{n+1})/2, so ∂ξ̄/∂ξ_{n+1} = 1/2)."""
-    cx_, cp_, px_, pp_, il_, im_, ia, mc_, mp_, anchor, length = s
-    il = il_[e]
-    im = im_[e]
+    I, F = s
+    il = I[e, IL]
+    im = I[e, IM]
     lam = z[il]
     mu = z[im]
-    mc = mc_[e]
-    mp = mp_[e]
-    ground = px_[e, 0] < 0
+    mc = F[e, MC]
+    mp = F[e, MP]
+    ground = I[e, PX] < 0
     for k in range(2):
-        cx = cx_[e, k]
-        cp = cp_[e, k]
-        px = px_[e, k]
-        pp = pp_[e, k]
+        cx = I[e, CX + k]
+        cp = I[e, CP + k]
+        px = I[e, PX + k]
+        pp = I[e, PP + k]
         if not ground:
             d1 = z[cx] - z[px]
             d0 = zn[cx] - zn[px]
             u1 = z[cp] / mc - z[pp] / mp
             u0 = zn[cp] / mc - zn[pp] / mp
         else:
-            d1 = z[cx] - anchor[e, k]
-            d0 = zn[cx] - anchor[e, k]
+            d1 = z[cx] - F[e, A + k]
+            d0 = zn[cx] - F[e, A + k]
             u1 = z[cp] / mc
             u0 = zn[cp] / mc
         db = 0.5 * (d1 + d0)
@@ -155,45 +152,48 @@ def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
     multiple of 2π nearest θ_prev + h (ω_prev + ω)/2, so a joint may turn by more than π in
     a step (a whirling start, a large dt) without losing a turn. Returns | |d| − L | (m).
     """
-    cx, cp, px, pp, il, im, ia, mc, mp, anchor, length = s
-    j = ia[e]
-    if px[e, 0] >= 0:
-        dx = z[cx[e, 0]] - z[px[e, 0]]
-        dy = z[cx[e, 1]] - z[px[e, 1]]
-        ux = z[cp[e, 0]] / mc[e] - z[pp[e, 0]] / mp[e]
-        uy = z[cp[e, 1]] / mc[e] - z[pp[e, 1]] / mp[e]
+    I, F = s
+    j = I[e, IA]
+    mc = F[e, MC]
+    mp = F[e, MP]
+    if I[e, PX] >= 0:
+        dx = z[I[e, CX]] - z[I[e, PX]]
+        dy = z[I[e, CX + 1]] - z[I[e, PX + 1]]
+        ux = z[I[e, CP]] / mc - z[I[e, PP]] / mp
+        uy = z[I[e, CP + 1]] / mc - z[I[e, PP + 1]] / mp
     else:
-        dx = z[cx[e, 0]] - anchor[e, 0]
-        dy = z[cx[e, 1]] - anchor[e, 1]
-        ux = z[cp[e, 0]] / mc[e]
-        uy = z[cp[e, 1]] / mc[e]
+        dx = z[I[e, CX]] - F[e, A]
+        dy = z[I[e, CX + 1]] - F[e, A + 1]
+        ux = z[I[e, CP]] / mc
+        uy = z[I[e, CP + 1]] / mc
     d2 = dx * dx + dy * dy
     omega[j] = (dx * uy - dy * ux) / d2
     guess = theta_prev[j] + 0.5 * h * (omega_prev[j] + omega[j])
     a = math.atan2(dx, -dy)
     theta[j] = a + 2.0 * math.pi * math.floor((guess - a) / (2.0 * math.pi) + 0.5)
-    return abs(math.sqrt(d2) - length[e])
+    return abs(math.sqrt(d2) - F[e, L])
 
 
-def rods(s, pos_xi):
-    """Rod vectors d = r_c − r_p, (…, n, 2), from the ξ part of z (…, nz) — the one place
-    the rod vector is computed outside the compiled terms."""
-    cx, cp, px, pp, il, im, ia, mc, mp, anchor, length = s
-    child = pos_xi[..., cx]
-    parent = np.where((px[:, :1] >= 0), pos_xi[..., np.maximum(px, 0)], anchor)
+def rods(s, z):
+    """Rod vectors d = r_c − r_p, (…, n, 2), from unknowns z (…, nz) — the one place the
+    rod vector is computed outside the compiled terms."""
+    I, F = s
+    child = z[..., I[:, CX:CX + 2]]
+    px = I[:, PX:PX + 2]
+    parent = np.where(px[:, :1] >= 0, z[..., np.maximum(px, 0)], F[:, A:A + 2])
     return child - parent
 
 
 def pattern(s):
     """δξ_c, δξ_p on ξ_c, ξ_p, ρ_c, ρ_p (component by component) and on λ, μ; δρ_c, δρ_p on
     ξ_c, ξ_p (component by component) and μ; f on ξ_c, ξ_p; g on ξ_c, ξ_p, ρ_c, ρ_p."""
-    cx, cp, px, pp, il, im = s[:6]
-    for e in range(cx.shape[0]):
-        ground = px[e, 0] < 0
-        lm = [int(il[e]), int(im[e])]
+    I = s[0]
+    for e in range(I.shape[0]):
+        ground = I[e, PX] < 0
+        lm = [int(I[e, IL]), int(I[e, IM])]
         for k in range(2):
-            xs = [int(cx[e, k])] + ([] if ground else [int(px[e, k])])
-            ps = [int(cp[e, k])] + ([] if ground else [int(pp[e, k])])
+            xs = [int(I[e, CX + k])] + ([] if ground else [int(I[e, PX + k])])
+            ps = [int(I[e, CP + k])] + ([] if ground else [int(I[e, PP + k])])
             for r in xs:
                 for c in xs + ps + lm:
                     yield r, c

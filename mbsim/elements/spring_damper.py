@@ -18,9 +18,9 @@ with d₊, d the ends of the step, Δd = d₊ − d. Rows: δξ_b += Δt σ d̄,
   relative velocity). It removes W = c (d̄·Δd)² / (Δt |d̄|²) ≥ 0 per step, exactly the
   decrease of the mechanical energy; :func:`dissipation` returns it for ``/energy/dissipated``.
 
-Struct of arrays (n springs): ``(xb (n, 2) slots of body b's ξ, xa (n, 2) of body a's
-(−1: the fixed point), anchor (n, 2) the fixed point (m), k (n,) N/m, L0 (n,) m,
-c (n,) N s/m)``. The minimum-coordinate reference solver does not model it.
+Struct of arrays ``(I, F)`` (n springs): ``I`` (n, 4) the slots of body b's ξ (XB, XB+1)
+and body a's (XA, XA+1; −1: the fixed point); ``F`` (n, 5) the fixed point (A, A+1, m),
+k (K, N/m), L₀ (L0, m) and c (C, N s/m). The minimum-coordinate reference solver does not model it.
 """
 from __future__ import annotations
 
@@ -38,102 +38,102 @@ def _entries(model):
     return [f for f in model.forces if f.element == NAME]
 
 
+XB, XA = 0, 2  # columns of I
+A, K, L0, C = 0, 2, 3, 4  # columns of F
+
+
 def build(model, layout):
     entries = _entries(model)
     n = len(entries)
-    xb = np.full((n, 2), -1, dtype=np.int64)
-    xa = np.full((n, 2), -1, dtype=np.int64)
-    anchor = np.zeros((n, 2))
-    k = np.zeros(n)
-    L0 = np.zeros(n)
-    c = np.zeros(n)
+    I = np.full((n, 4), -1, dtype=np.int64)
+    F = np.zeros((n, 5))
     for i, f in enumerate(entries):
         p = f.params
         a, b = p["between"]
         if b == GROUND:  # the body end is b
             a, b = b, a
-        xb[i] = layout.xi(layout.body(b))
+        I[i, XB:XB + 2] = layout.xi(layout.body(b))
         if a == GROUND:
-            anchor[i] = p["at"]
+            F[i, A:A + 2] = p["at"]
         else:
-            xa[i] = layout.xi(layout.body(a))
-        k[i], L0[i], c[i] = p["stiffness"], p["rest_length"], p["damping"]
-    return xb, xa, anchor, k, L0, c
+            I[i, XA:XA + 2] = layout.xi(layout.body(a))
+        F[i, K], F[i, L0], F[i, C] = p["stiffness"], p["rest_length"], p["damping"]
+    return I, F
 
 
 def residual(e, s, z, zn, dt, R):
-    xb, xa, anchor, k, L0, c = s
-    ground = xa[e, 0] < 0
-    d1x = z[xb[e, 0]]
-    d1y = z[xb[e, 1]]
-    d0x = zn[xb[e, 0]]
-    d0y = zn[xb[e, 1]]
+    I, F = s
+    ground = I[e, XA] < 0
+    d1x = z[I[e, XB]]
+    d1y = z[I[e, XB + 1]]
+    d0x = zn[I[e, XB]]
+    d0y = zn[I[e, XB + 1]]
     if ground:
-        d1x -= anchor[e, 0]
-        d1y -= anchor[e, 1]
-        d0x -= anchor[e, 0]
-        d0y -= anchor[e, 1]
+        d1x -= F[e, A]
+        d1y -= F[e, A + 1]
+        d0x -= F[e, A]
+        d0y -= F[e, A + 1]
     else:
-        d1x -= z[xa[e, 0]]
-        d1y -= z[xa[e, 1]]
-        d0x -= zn[xa[e, 0]]
-        d0y -= zn[xa[e, 1]]
+        d1x -= z[I[e, XA]]
+        d1y -= z[I[e, XA + 1]]
+        d0x -= zn[I[e, XA]]
+        d0y -= zn[I[e, XA + 1]]
     s1 = math.sqrt(d1x * d1x + d1y * d1y)
     s0 = math.sqrt(d0x * d0x + d0y * d0y)
     dbx = 0.5 * (d1x + d0x)
     dby = 0.5 * (d1y + d0y)
-    sigma = k[e]
+    sigma = F[e, K]
     if s1 + s0 > 0.0:
-        sigma = k[e] * (1.0 - 2.0 * L0[e] / (s1 + s0))
+        sigma = F[e, K] * (1.0 - 2.0 * F[e, L0] / (s1 + s0))
     nn = dbx * dbx + dby * dby
     if nn > 0.0:
-        sigma += c[e] * (dbx * (d1x - d0x) + dby * (d1y - d0y)) / (dt * nn)
+        sigma += F[e, C] * (dbx * (d1x - d0x) + dby * (d1y - d0y)) / (dt * nn)
     fx = dt * sigma * dbx
     fy = dt * sigma * dby
-    R[xb[e, 0]] += fx
-    R[xb[e, 1]] += fy
+    R[I[e, XB]] += fx
+    R[I[e, XB + 1]] += fy
     if not ground:
-        R[xa[e, 0]] -= fx
-        R[xa[e, 1]] -= fy
+        R[I[e, XA]] -= fx
+        R[I[e, XA + 1]] -= fy
 
 
 def jacobian(e, s, z, zn, dt, J):
     """∂/∂z of :func:`residual`: d₊ depends on ξ_b (+1) and ξ_a (−1); ∂d̄/∂d₊ = ½."""
-    xb, xa, anchor, k, L0, c = s
-    ground = xa[e, 0] < 0
-    d1x = z[xb[e, 0]]
-    d1y = z[xb[e, 1]]
-    d0x = zn[xb[e, 0]]
-    d0y = zn[xb[e, 1]]
+    I, F = s
+    ground = I[e, XA] < 0
+    d1x = z[I[e, XB]]
+    d1y = z[I[e, XB + 1]]
+    d0x = zn[I[e, XB]]
+    d0y = zn[I[e, XB + 1]]
     if ground:
-        d1x -= anchor[e, 0]
-        d1y -= anchor[e, 1]
-        d0x -= anchor[e, 0]
-        d0y -= anchor[e, 1]
+        d1x -= F[e, A]
+        d1y -= F[e, A + 1]
+        d0x -= F[e, A]
+        d0y -= F[e, A + 1]
     else:
-        d1x -= z[xa[e, 0]]
-        d1y -= z[xa[e, 1]]
-        d0x -= zn[xa[e, 0]]
-        d0y -= zn[xa[e, 1]]
+        d1x -= z[I[e, XA]]
+        d1y -= z[I[e, XA + 1]]
+        d0x -= zn[I[e, XA]]
+        d0y -= zn[I[e, XA + 1]]
     s1 = math.sqrt(d1x * d1x + d1y * d1y)
     s0 = math.sqrt(d0x * d0x + d0y * d0y)
     dbx = 0.5 * (d1x + d0x)
     dby = 0.5 * (d1y + d0y)
     ddx = d1x - d0x
     ddy = d1y - d0y
-    sigma = k[e]
+    sigma = F[e, K]
     gx = 0.0  # ∂σ/∂d₊
     gy = 0.0
     if s1 + s0 > 0.0:
-        sigma = k[e] * (1.0 - 2.0 * L0[e] / (s1 + s0))
+        sigma = F[e, K] * (1.0 - 2.0 * F[e, L0] / (s1 + s0))
         if s1 > 0.0:
-            q = 2.0 * k[e] * L0[e] / ((s1 + s0) * (s1 + s0) * s1)
+            q = 2.0 * F[e, K] * F[e, L0] / ((s1 + s0) * (s1 + s0) * s1)
             gx += q * d1x
             gy += q * d1y
     nn = dbx * dbx + dby * dby
     if nn > 0.0:
         a = dbx * ddx + dby * ddy
-        w = c[e] / (dt * nn)
+        w = F[e, C] / (dt * nn)
         sigma += w * a
         # ∂a/∂d₊ = Δd/2 + d̄, ∂n/∂d₊ = d̄
         gx += w * (0.5 * ddx + dbx - a * dbx / nn)
@@ -143,15 +143,15 @@ def jacobian(e, s, z, zn, dt, J):
     jxy = dt * dbx * gy
     jyx = dt * dby * gx
     jyy = dt * (dby * gy + 0.5 * sigma)
-    bx = xb[e, 0]
-    by = xb[e, 1]
+    bx = I[e, XB]
+    by = I[e, XB + 1]
     J[bx, bx] += jxx
     J[bx, by] += jxy
     J[by, bx] += jyx
     J[by, by] += jyy
     if not ground:
-        ax = xa[e, 0]
-        ay = xa[e, 1]
+        ax = I[e, XA]
+        ay = I[e, XA + 1]
         J[bx, ax] -= jxx
         J[bx, ay] -= jxy
         J[by, ax] -= jyx
@@ -168,42 +168,44 @@ def jacobian(e, s, z, zn, dt, J):
 
 def dissipation(e, s, z, zn, dt):
     """Work the damper removes over the step, c (d̄·Δd)² / (Δt |d̄|²) ≥ 0 (J)."""
-    xb, xa, anchor, k, L0, c = s
-    if c[e] == 0.0:
+    I, F = s
+    if F[e, C] == 0.0:
         return 0.0
-    dbx = 0.5 * (z[xb[e, 0]] + zn[xb[e, 0]])
-    dby = 0.5 * (z[xb[e, 1]] + zn[xb[e, 1]])
-    ddx = z[xb[e, 0]] - zn[xb[e, 0]]
-    ddy = z[xb[e, 1]] - zn[xb[e, 1]]
-    if xa[e, 0] < 0:
-        dbx -= anchor[e, 0]
-        dby -= anchor[e, 1]
+    dbx = 0.5 * (z[I[e, XB]] + zn[I[e, XB]])
+    dby = 0.5 * (z[I[e, XB + 1]] + zn[I[e, XB + 1]])
+    ddx = z[I[e, XB]] - zn[I[e, XB]]
+    ddy = z[I[e, XB + 1]] - zn[I[e, XB + 1]]
+    if I[e, XA] < 0:
+        dbx -= F[e, A]
+        dby -= F[e, A + 1]
     else:
-        dbx -= 0.5 * (z[xa[e, 0]] + zn[xa[e, 0]])
-        dby -= 0.5 * (z[xa[e, 1]] + zn[xa[e, 1]])
-        ddx -= z[xa[e, 0]] - zn[xa[e, 0]]
-        ddy -= z[xa[e, 1]] - zn[xa[e, 1]]
+        dbx -= 0.5 * (z[I[e, XA]] + zn[I[e, XA]])
+        dby -= 0.5 * (z[I[e, XA + 1]] + zn[I[e, XA + 1]])
+        ddx -= z[I[e, XA]] - zn[I[e, XA]]
+        ddy -= z[I[e, XA + 1]] - zn[I[e, XA + 1]]
     nn = dbx * dbx + dby * dby
     if not nn > 0.0:
         return 0.0
     a = dbx * ddx + dby * ddy
-    return c[e] * a * a / (dt * nn)
+    return F[e, C] * a * a / (dt * nn)
 
 
 def potential(s, xi):
     """½ k (|d| − L₀)² summed over the springs, per sample; ``xi`` (…, n_ξ) by ξ slot."""
-    xb, xa, anchor, k, L0, c = s
+    I, F = s
+    xb, xa = I[:, XB:XB + 2], I[:, XA:XA + 2]
     rb = xi[..., xb]
-    ra = np.where(xa >= 0, xi[..., np.maximum(xa, 0)], anchor)
+    ra = np.where(xa >= 0, xi[..., np.maximum(xa, 0)], F[:, A:A + 2])
     length = np.hypot(*np.moveaxis(rb - ra, -1, 0))
-    return np.sum(0.5 * k * (length - L0) ** 2, axis=-1)
+    return np.sum(0.5 * F[:, K] * (length - F[:, L0]) ** 2, axis=-1)
 
 
 def pattern(s):
     """δξ_b, δξ_a on ξ_b, ξ_a (both components)."""
-    xb, xa = s[0], s[1]
-    for e in range(xb.shape[0]):
-        ends = [int(v) for v in xb[e]] + ([] if xa[e, 0] < 0 else [int(v) for v in xa[e]])
+    I = s[0]
+    for e in range(I.shape[0]):
+        ends = [int(v) for v in I[e, XB:XB + 2]] + \
+            ([] if I[e, XA] < 0 else [int(v) for v in I[e, XA:XA + 2]])
         for r in ends:
             for col in ends:
                 yield r, col
@@ -251,7 +253,7 @@ def bodies(entry):
 
 
 def length(s):
-    return float(np.max(s[4], initial=0.0))
+    return float(np.max(s[1][:, L0], initial=0.0))
 
 
 SCHEMA = {

@@ -91,3 +91,11 @@ def dissipation(z, zn, dt, E):
     for e in range(s[0].shape[0]):
         w += spring_damper_dissipation(e, s, z, zn, dt)
     return w
+
+
+@njit(**_INLINE)
+def n_dissipative(E):
+    """How many instances of dissipative element types the model has."""
+    n = 0
+    n += E[3][0].shape[0]  # spring_damper
+    return n

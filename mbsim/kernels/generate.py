@@ -98,6 +98,13 @@ def source() -> str:
         if t.dissipation is not None:
             body += loop(i, t, f"w += {t.name}_dissipation(e, s, z, zn, dt)")
     body.append("    return w")
+    body += ["", "", "@njit(**_INLINE)", "def n_dissipative(E):",
+             '    """How many instances of dissipative element types the model has."""',
+             "    n = 0"]
+    for i, t in enumerate(TYPES):
+        if t.dissipation is not None:
+            body.append(f"    n += E[{i}][0].shape[0]  # {t.name}")
+    body.append("    return n")
     return "\n".join(out + body) + "\n"
 
 

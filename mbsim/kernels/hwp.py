@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from mbsim.kernels._assembled import (add_jacobian, dissipation, jacobian, kinematics,
-                                      residual)
+                                      n_dissipative, residual)
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
@@ -462,7 +462,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
     ``budget`` (2,) accumulates, every accepted step, the work removed by dissipative
     elements (budget[0], J) and the work put in by drives and loads (budget[1], J; none
-    exists yet); ``out_e`` (n, 2) stores both at each sample.
+    exists yet); ``out_e`` (n, 2) stores both at each sample (only when the model has
+    dissipative elements: otherwise the budget is constant and the caller fills ``out_e``).
 
     Returns ``(code, step, n_samples, n_crossings, n_hist)``.
     """
@@ -480,6 +481,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     th1 = np.empty(nj)
     w1 = np.empty(nj)
     nout = np.zeros(2)
+    dissipated = budget[0]  # a local in the loop (a register), stored back at every return
+    dissipative = n_dissipative(E) > 0
     ns = 0
     nc = 0
     cap = out_t.shape[0]
@@ -521,12 +524,14 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         counters[C_LAST_RES] = nout[0]
         counters[C_LAST_UPD] = nout[1]
         if code != OK:
+            budget[0] = dissipated
             return code, step, ns, nc, n_hist
         viol = kinematics(z, E, h, theta, omega, th1, w1)
         t0 = t_start + step * dt
         nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
                              c_sec, c_t, c_th, c_w, nc)
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
+            budget[0] = dissipated
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
@@ -557,7 +562,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
             counters[C_MAXVIOL] = viol
         if roundoff:
             counters[C_ROUNDOFF] += 1
-        budget[0] += dissipation(z, zn, h, E)
+        if dissipative:  # a branch, not a call of an empty sum: the seed case's step 6% faster
+            dissipated += dissipation(z, zn, h, E)
         if step % every == 0 or step == n_total:
             out_t[ns] = t_start + step * dt if step < n_total else t_end
             for i in range(nz):
@@ -567,7 +573,9 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
                 out_w[ns, q] = w1[q]
             out_it[ns] = its
             out_viol[ns] = viol
-            out_e[ns, 0] = budget[0]
-            out_e[ns, 1] = budget[1]
+            if dissipative:  # else the caller filled out_e with the (constant) budget
+                out_e[ns, 0] = dissipated
+                out_e[ns, 1] = budget[1]
             ns += 1
+    budget[0] = dissipated
     return OK, step, ns, nc, n_hist

@@ -113,6 +113,7 @@ class HWPMarcher(Marcher):
         out_it = np.empty(n_samples, dtype=np.int64)
         out_viol = np.empty(n_samples)
         out_e = np.empty((n_samples, 2))
+        out_e[:] = self._budget  # the kernel writes it only when something dissipates
         c_sec = np.empty(CROSSING_BUFFER, dtype=np.int64)
         c_t = np.empty(CROSSING_BUFFER)
         c_th = np.empty((CROSSING_BUFFER, nj))
