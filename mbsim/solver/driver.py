@@ -43,6 +43,13 @@ class RunSummary:
     energy_reference: float = 0.0  # |E(0)|, J (potential zero hanging along gravity)
 
     @property
+    def scheme(self):
+        """The registered scheme that ran (None for a marcher of no registered scheme)."""
+        from mbsim.schemes import registry
+
+        return registry.find(self.method)
+
+    @property
     def simulated(self) -> float:
         """Simulated time covered (s)."""
         return self.t_reached - self.t_start
@@ -54,17 +61,17 @@ class RunSummary:
         return d
 
 
-def make_marcher(model: Model, method: str = "hwp", **options) -> Marcher:
-    """The marcher of ``method``: ``"hwp"`` or ``"reference"`` (options: rtol, integrator)."""
-    if method == "hwp":
-        from mbsim.solver.hwp import HWPMarcher
+def make_marcher(model: Model, method: Optional[str] = None, **options) -> Marcher:
+    """The marcher of the scheme ``method`` (default: the registry's first) with ``options``.
 
-        return HWPMarcher(model)
-    if method == "reference":
-        from mbsim.solver.reference import ReferenceMarcher
+    Raises ValueError for an unknown method, and
+    :class:`~mbsim.schemes.base.SchemeOptionError` (a ValueError) for an option the scheme
+    does not take, naming it and listing those it takes.
+    """
+    from mbsim.schemes import registry
 
-        return ReferenceMarcher(model, **options)
-    raise ValueError(f"unknown method {method!r}: use 'hwp' or 'reference'")
+    return registry.get(registry.DEFAULT if method is None else method).marcher(model,
+                                                                                **options)
 
 
 def chunk_samples(every: int) -> int:
@@ -81,7 +88,8 @@ def checkpoint(marcher: Marcher, samples: int, worst: float, t_reached: float):
             "driver": np.array([samples, worst, t_reached], dtype=np.float64)}
 
 
-def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[Marcher] = None,
+def simulate(model: Model, sink=None, *, method: Optional[str] = None,
+             marcher: Optional[Marcher] = None,
              progress: Optional[Callable[[float], None]] = None,
              should_stop: Optional[Callable[[], bool]] = None, resume: Optional[dict] = None,
              **options) -> RunSummary:
@@ -95,7 +103,9 @@ def simulate(model: Model, sink=None, *, method: str = "hwp", marcher: Optional[
         status ``interrupted``
     resume : a checkpoint (as passed to the sink) to continue from instead of t_start; the
         sink already holds the samples up to it
-    options : passed to the marcher (reference: ``rtol``, ``atol``, ``integrator``)
+    method : a registered scheme's name (default: :data:`mbsim.schemes.registry.DEFAULT`);
+        ignored when ``marcher`` is given
+    options : the scheme's options (:attr:`mbsim.schemes.base.Scheme.options`)
     """
     graph = build(model)
     t_prep = time.perf_counter()

@@ -1,0 +1,99 @@
+"""The HWP scheme: Hamilton's weak principle time elements (the seed paper), Newton per step.
+
+Its marcher is :class:`mbsim.solver.hwp.HWPMarcher` (the compiled loop
+:func:`mbsim.kernels.hwp.march`); this module declares what it is and reads its counters.
+"""
+from __future__ import annotations
+
+from mbsim.schemes.base import SIMULATION_TOLERANCE, Scheme
+
+# More than this fraction of steps retried in sub-steps is warned about: a retry now and then
+# (a close pass through an awkward configuration) is harmless, but when one step in a
+# hundred needs one, Newton from the predictor is failing routinely, the mark of a dt
+# longer than the motion's time scale (and of a run slower than at a shorter dt).
+SUBSTEP_FRACTION = 0.01
+
+
+class HWP(Scheme):
+    name = "hwp"
+    description = "Hamilton's weak principle in maximum coordinates."
+    label = "HWP"
+    options = ()  # everything it needs is in the model's simulation settings
+    predictor = ("polynomial extrapolation through the last solutions (up to four: cubic, "
+                 "so that from O(dt^4) a step converges in two Newton iterations)")
+    dense_output = ("cubic Hermite of each joint's angle and rate over the step (where "
+                    "sections are located, in the compiled loop and after the fact)")
+    implementation = {"predictor": "mbsim.kernels.hwp:march",
+                      "dense_output": "mbsim.kernels.hermite:hermite",
+                      "marcher": "mbsim.solver.hwp:HWPMarcher"}
+    fixed_step = True
+    tolerance = SIMULATION_TOLERANCE
+    iterative = True
+    exact_constraints = False
+    resumable = True
+    checkpoint = ("floats: the predictor history (4, nz), joint angles and rates, the "
+                  "compiled loop's counters; ints: step index, history length")
+
+    def order(self, options=None):
+        """2: constant states and linear variations per time element."""
+        return 2
+
+    def _marcher(self, model):
+        from mbsim.solver.hwp import HWPMarcher
+
+        return HWPMarcher(model)
+
+    def summary_lines(self, c: dict, model) -> list[str]:
+        steps = c.get("steps", 0)
+        mean = c.get("iterations", 0) / steps if steps else 0.0
+        lines = [f"steps {steps:,}; Newton iterations mean {mean:.2f}, max "
+                 f"{c.get('max_iterations', 0)}; Jacobians {c.get('jacobians', 0):,}"]
+        if c.get("substepped_steps"):
+            lines.append(f"{c['substepped_steps']:,} steps did not converge at dt and were "
+                         f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")
+        if c.get("pivoted_steps"):
+            lines.append(f"{c['pivoted_steps']:,} steps were solved again with the pivoting "
+                         f"dense LU after the tree elimination broke down on them")
+        if c.get("roundoff_steps"):
+            lines.append(f"warning: {c['roundoff_steps']:,} steps stopped at the attainable "
+                         f"accuracy (float64 round-off times the step's conditioning) before "
+                         f"reaching tolerance {model.simulation.tolerance:g}; their residuals "
+                         f"are converged. Below about 1e-14, or with extreme mass or length "
+                         f"ratios, this is expected; a looser --tolerance silences it")
+        return lines
+
+    def run_warnings(self, summary, model, file: str) -> list:
+        """``warning:`` rows (Problems) when what the run measured says dt was too long.
+
+        The largest turn of a joint in one step (the compiled loop's C_MAXTURN) above
+        :data:`mbsim.model.timescale.MAX_TURN_PER_STEP`, and sub-stepping in more than
+        SUBSTEP_FRACTION of the steps. Each gives the measured number and a dt to try.
+        """
+        from mbsim.errors import Problem
+        from mbsim.model.timescale import MAX_TURN_PER_STEP, nice_dt
+
+        c = summary.counters
+        dt = model.simulation.dt
+        found = []  # (message, the dt it suggests)
+        turn = c.get("max_turn", 0.0)
+        if turn > MAX_TURN_PER_STEP:
+            joint = model.joints[c.get("max_turn_joint", 0)].name
+            found.append((f"warning: joint '{joint}' turned {turn:.3g} rad in one step of dt = "
+                          f"{dt:g} s (the most in the run); above {MAX_TURN_PER_STEP:g} rad per "
+                          f"step the steps cannot follow the motion although energy and rod "
+                          f"lengths stay exact", dt * MAX_TURN_PER_STEP / turn))
+        steps, retried = c.get("steps", 0), c.get("substepped_steps", 0)
+        if steps and retried > SUBSTEP_FRACTION * steps:
+            each = c.get("substeps", 0) / retried
+            found.append((f"warning: {retried:,} of {steps:,} steps "
+                          f"({100 * retried / steps:.2g}%) did not converge at dt = {dt:g} s "
+                          f"and were retried in {each:.3g} sub-steps each on average: the "
+                          f"motion is faster than dt resolves", dt / each))
+        if not found:
+            return []
+        # one suggestion for all: the shortest dt any of them asks for
+        hint = f"run again with --dt {nice_dt(min(d for _m, d in found)):g} or shorter"
+        return [Problem(message, hint, file=file) for message, _d in found]
+
+
+SCHEME = HWP()
