@@ -33,8 +33,11 @@ def command(files, as_json):
         click.echo(f"{facts['file']}: model {facts['model']}")
         status = facts["status"] + (f" ({facts['message']})" if facts["message"] else "")
         click.echo(f"  status   {status}")
-        click.echo(f"  method   {facts['method']}, dt {facts['dt']:g} s, every "
-                   f"{facts['every']} step(s)")
+        how = ", ".join([f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                         for k, v in facts["options"].items()]
+                        + ([f"order {facts['order']:g}"] if facts["order"] is not None else []))
+        click.echo(f"  method   {facts['method']}{f' ({how})' if how else ''}, dt "
+                   f"{facts['dt']:g} s, every {facts['every']} step(s)")
         if facts["samples"]:
             click.echo(f"  span     t = {facts['t_first']:.6g} … {facts['t_last']:.6g} s, "
                        f"{facts['samples']:,} samples; file {facts['bytes'] / 1e6:.3g} MB")
@@ -60,8 +63,24 @@ def describe(res) -> dict:
                               record=list(sec.record), points=len(sec))
     import os
 
+    from mbsim.schemes import registry
+
+    # the scheme says which of the root attributes are its options, and its order with them
+    scheme = registry.find(res.method)
+    options, order = {}, None
+    if scheme is not None:
+        for name in scheme.option_names():
+            if name in res.attrs:
+                v = res.attrs[name]
+                options[name] = v.decode() if isinstance(v, bytes) else (
+                    v.item() if hasattr(v, "item") else v)
+        try:
+            order = scheme.order(options)
+        except (ValueError, KeyError):  # options the scheme refuses: the file says no order
+            order = None
     return dict(file=res.path, bytes=os.path.getsize(res.path), model=res.name, status=res.status, message=res.message,
-                method=res.method, dt=res.dt, every=res.every,
+                method=res.method, scheme=scheme.description if scheme is not None else None,
+                options=options, order=order, dt=res.dt, every=res.every,
                 samples=int(res.n), t_first=float(t[0]) if res.n else None,
                 t_last=float(t[-1]) if res.n else None, bodies=list(res.bodies),
                 joints=list(res.joints), sections=sections)

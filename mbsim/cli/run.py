@@ -8,9 +8,10 @@ import time
 
 import click
 
-from mbsim.cli import options as opts  # "options" is the reference method's dict below
+from mbsim.cli import options as opts  # "options" is the scheme's options dict below
+from mbsim.schemes import registry
+from mbsim.schemes.base import SchemeOptionError
 
-METHODS = ("hwp", "reference")
 DEFAULT_MAX_SIZE = "4GB"
 _SIZE_UNITS = {"": 1, "B": 1, "KB": 1e3, "MB": 1e6, "GB": 1e9, "TB": 1e12,
                "KIB": 2 ** 10, "MIB": 2 ** 20, "GIB": 2 ** 30, "TIB": 2 ** 40}
@@ -66,7 +67,51 @@ def estimated_size(model) -> tuple[float, int, float]:
     return overhead + samples * per_sample, samples, per_sample
 
 
-INTEGRATORS = ("DOP853", "RK45", "Radau", "LSODA")
+class _SchemeChoice(click.Choice):
+    """``--method``: the registry's names, read when the option is parsed (so a scheme
+    registered after this module was imported is a choice too)."""
+
+    def __init__(self):
+        super().__init__(registry.names())
+
+    @property
+    def choices(self):
+        return registry.names()
+
+    @choices.setter
+    def choices(self, value):  # click.Choice.__init__ sets it
+        pass
+
+
+# how the command line reads each Option.kind (mbsim.schemes.base.KINDS)
+_OPTION_TYPES = {"float": opts.FINITE, "positive": opts.POSITIVE, "rtol": opts.RTOL}
+
+
+def _scheme_options(command):
+    """One flag per option of the registered schemes (an option several take is one flag).
+
+    Each defaults to None (not given): the scheme fills in its own default, and refuses an
+    option it does not take (mbsim.schemes.base.Scheme.check_options).
+    """
+    flags: dict = {}
+    for sc in registry.schemes():
+        for o in sc.options:
+            flags.setdefault(o.name, (o, []))[1].append(sc)
+    for name, (o, owners) in reversed(list(flags.items())):
+        kind = click.Choice(o.choices) if o.kind == "choice" else _OPTION_TYPES[o.kind]
+        each = {sc.name: next(x for x in sc.options if x.name == name).describe_default()
+                for sc in owners}
+        default = (next(iter(each.values())) if len(set(each.values())) == 1 else
+                   ", ".join(f"{k} {v}" for k, v in each.items()))
+        command = click.option(
+            f"--{name.replace('_', '-')}", name, type=kind, default=None,
+            help=f"{o.help.rstrip('.')} (--method {' or '.join(each)}). "
+                 f"Default: {default}.")(command)
+    return command
+
+
+def _method_help() -> str:
+    return " ".join(f"{sc.name}: {sc.description}" for sc in registry.schemes())
 
 
 class _Progress:
@@ -129,29 +174,32 @@ def _guard_size(model, out_dir: str, max_size: float) -> None:
         f"{what}: {fewer}shorten --t-end, or raise --max-size")
 
 
-def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output):
+def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output, given):
     """The model of the run in ``path``, to continue, and what it left (a Resumable)."""
     from mbsim.results import layout
     from mbsim.results.resume import Resumable
     from mbsim.solver.base import step_count
-    from mbsim.solver.driver import checkpoint, make_marcher
+    from mbsim.solver.driver import checkpoint
 
     if model_file is not None or output is not None:
         raise click.UsageError("--resume continues the file in place, with the model stored in "
                                "it: give no MODEL.yaml and no -o")
-    for name, value in (("--dt", dt), ("--tolerance", tolerance), ("--every", every)):
+    for name, value in [("--dt", dt), ("--tolerance", tolerance), ("--every", every)] + [
+            (f"--{k.replace('_', '-')}", v) for k, v in given.items()]:
         if value is not None:
             raise click.UsageError(f"{name} cannot change on --resume: the run continues with "
                                    "the settings stored in the file")
-    if method != "hwp":
-        raise click.UsageError("--resume continues HWP runs (the file says which method)")
     source = Resumable(path)  # checks the file, its model and settings against their digest
+    if method is not None and method != source.method:
+        source.close()
+        raise click.UsageError(f"--method {method}: the run in {path} is method "
+                               f"{source.method}, and --resume continues it with that one")
     st = source.settings
     model = source.model.with_simulation(t_start=st["t_start"], t_end=st["t_end"],
                                          dt=st["dt"], tolerance=st["tolerance"],
                                          max_iterations=int(st["max_iterations"]))
     model = model.with_output(every=int(st["every"]))
-    source.choose(checkpoint(make_marcher(model, "hwp"), 0, 0.0, 0.0))  # ... each slot
+    source.choose(checkpoint(source.scheme.marcher(model, **source.options), 0, 0.0, 0.0))
     if t_end is None and st["t_end"] < source.t_reached:
         source.close()
         raise click.ClickException(f"{path}: @t_end ({st['t_end']:g} s) is before the "
@@ -192,29 +240,9 @@ def _hold_write_lock(path: str) -> None:
 
 
 def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
-    c = summary.counters
-    steps = c.get("steps", 0)
     lines = [f"wrote {out}: {summary.samples} samples, t = {model.simulation.t_start:g} … "
              f"{summary.t_reached:.6g} s, method {summary.method}"]
-    if summary.method == "hwp":
-        mean = c.get("iterations", 0) / steps if steps else 0.0
-        lines.append(f"steps {steps:,}; Newton iterations mean {mean:.2f}, max "
-                     f"{c.get('max_iterations', 0)}; Jacobians {c.get('jacobians', 0):,}")
-        if c.get("substepped_steps"):
-            lines.append(f"{c['substepped_steps']:,} steps did not converge at dt and were "
-                         f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")
-        if c.get("pivoted_steps"):
-            lines.append(f"{c['pivoted_steps']:,} steps were solved again with the pivoting "
-                         f"dense LU after the tree elimination broke down on them")
-        if c.get("roundoff_steps"):
-            lines.append(f"warning: {c['roundoff_steps']:,} steps stopped at the attainable "
-                         f"accuracy (float64 round-off times the step's conditioning) before "
-                         f"reaching tolerance {model.simulation.tolerance:g}; their residuals "
-                         f"are converged. Below about 1e-14, or with extreme mass or length "
-                         f"ratios, this is expected; a looser --tolerance silences it")
-    else:
-        lines.append(f"integrator steps {steps:,}; right-hand side evaluations "
-                     f"{c.get('nfev', 0):,}")
+    lines += summary.scheme.summary_lines(summary.counters, model)
     simulated = summary.simulated
     frac = summary.wall_time / simulated if simulated > 0 else float("nan")
     lines.append(f"wall time {summary.wall_time:.3g} s ({frac:.3g} of real time), after "
@@ -229,51 +257,6 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
     return lines
 
 
-# More than this fraction of steps retried in sub-steps is warned about: a retry now and then
-# (a close pass through an awkward configuration) is harmless, but when one step in a
-# hundred needs one, Newton from the predictor is failing routinely, the mark of a dt
-# longer than the motion's time scale (and of a run slower than at a shorter dt).
-SUBSTEP_FRACTION = 0.01
-
-
-def _run_warnings(summary, model, out: str) -> list:
-    """``warning:`` rows (Problems) when what the HWP run measured says dt was too long.
-
-    The largest turn of a joint in one step (the compiled loop's C_MAXTURN) above
-    :data:`mbsim.model.timescale.MAX_TURN_PER_STEP`, and sub-stepping in more than
-    SUBSTEP_FRACTION of the steps. Each gives the measured number and a dt to try.
-    """
-    from mbsim.errors import Problem
-    from mbsim.model.timescale import MAX_TURN_PER_STEP, nice_dt
-
-    if summary.method != "hwp":
-        return []
-    c = summary.counters
-    dt = model.simulation.dt
-    file = model.source_path or out
-    found = []  # (message, the dt it suggests)
-    turn = c.get("max_turn", 0.0)
-    if turn > MAX_TURN_PER_STEP:
-        joint = model.joints[c.get("max_turn_joint", 0)].name
-        found.append((f"warning: joint '{joint}' turned {turn:.3g} rad in one step of dt = "
-                      f"{dt:g} s (the most in the run); above {MAX_TURN_PER_STEP:g} rad per "
-                      f"step the steps cannot follow the motion although energy and rod "
-                      f"lengths stay exact", dt * MAX_TURN_PER_STEP / turn))
-    steps, retried = c.get("steps", 0), c.get("substepped_steps", 0)
-    if steps and retried > SUBSTEP_FRACTION * steps:
-        each = c.get("substeps", 0) / retried
-        found.append((f"warning: {retried:,} of {steps:,} steps ({100 * retried / steps:.2g}%) "
-                      f"did not converge at dt = {dt:g} s and were retried in {each:.3g} "
-                      f"sub-steps each on average: the motion is faster than dt resolves",
-                      dt / each))
-    if not found:
-        return []
-    # one suggestion for all: the shortest dt any of them asks for
-    hint = f"run again with --dt {nice_dt(min(d for _m, d in found)):g} or shorter"
-    rows = [Problem(message, hint, file=file) for message, _d in found]
-    return rows
-
-
 @click.command(short_help="Simulate a mechanism file into an HDF5 results file.")
 @click.argument("model_file", metavar="MODEL.yaml", type=click.Path(dir_okay=False),
                 required=False)
@@ -286,13 +269,10 @@ def _run_warnings(summary, model, out: str) -> list:
               help="Relative Newton tolerance. Default: simulation.tolerance.")
 @click.option("--every", type=opts.count(1),
               help="Keep every k-th step in the file. Default: output.every.")
-@click.option("--method", type=click.Choice(METHODS), default="hwp", show_default=True,
-              help="hwp: Hamilton's weak principle in maximum coordinates. reference: the "
-                   "minimum-coordinate ODE of the chain, by scipy (open chains and trees).")
-@click.option("--rtol", type=opts.RTOL, default=1e-12,
-              show_default=True, help="Relative tolerance of --method reference.")
-@click.option("--integrator", type=click.Choice(INTEGRATORS), default="DOP853",
-              show_default=True, help="scipy integrator of --method reference.")
+@click.option("--method", type=_SchemeChoice(), default=None,
+              help=f"The time scheme. {_method_help()} Default: {registry.DEFAULT} (on "
+                   "--resume: the file's).")
+@_scheme_options
 @click.option("-q", "--quiet", is_flag=True,
               help="No progress bar and no summary (warnings still go to stderr).")
 @opts.force
@@ -302,8 +282,8 @@ def _run_warnings(summary, model, out: str) -> list:
 @click.option("--resume", "resume_file", type=click.Path(dir_okay=False), metavar="RESULTS.h5",
               help="Continue an interrupted or killed run in RESULTS.h5 to its t_end (or a new "
                    "--t-end), with the model and settings stored in the file.")
-def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integrator, quiet,
-            force, max_size, resume_file):
+def command(model_file, output, t_end, dt, tolerance, every, method, quiet, force, max_size,
+            resume_file, **scheme_options):
     """Simulate MODEL.yaml and write every stored step to an HDF5 results file.
 
     \b
@@ -324,11 +304,12 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     from mbsim.model.loader import load_model
 
     source = None
+    given = {k: v for k, v in scheme_options.items() if v is not None}
     try:
         if resume_file is not None:
             _hold_write_lock(resume_file)  # before reading it: a live run is refused here
             model, source = _resumed_model(resume_file, model_file, t_end, dt, tolerance,
-                                           every, method, output)
+                                           every, method, output, given)
             out = resume_file
         else:
             if model_file is None:
@@ -350,7 +331,13 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
             raise click.BadParameter(problem, param_hint="--t-end/--dt")
         opts.check_outputs([(out, "-o")], [model_file], force)
         opts.check_results_path(out)
-        if method == "hwp":  # the reference ODE adapts its own steps; dt only samples it
+        scheme = registry.get(registry.DEFAULT if method is None else method)
+        try:  # an option the scheme does not take is refused by name, never dropped
+            options = scheme.check_options(given)
+        except SchemeOptionError as exc:
+            raise click.BadParameter(str(exc), param_hint=f"--{exc.option.replace('_', '-')}") \
+                from None
+        if scheme.fixed_step:  # an adaptive scheme chooses its own steps; dt only samples it
             from mbsim.model.timescale import dt_warnings
 
             for warning in dt_warnings(model, dt_from="--dt" if dt is not None else None):
@@ -365,12 +352,12 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
 
     from mbsim.results import layout
     from mbsim.results.writer import ResultsWriter
-    from mbsim.solver.driver import INTERRUPTED, checkpoint, make_marcher, simulate
+    from mbsim.solver.driver import INTERRUPTED, checkpoint, simulate
 
-    # the reference method's options, also recorded in the file's attributes
-    options = {"rtol": rtol, "integrator": integrator} if method == "reference" else {}
+    if source is not None:
+        scheme, options = source.scheme, source.options
     try:
-        marcher = make_marcher(model, method, **options)
+        marcher = scheme.marcher(model, **options)
     except MbsimError as exc:
         raise click.ClickException(exc.format()) from None
     template = checkpoint(marcher, 0, 0.0, 0.0)
@@ -393,7 +380,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     finished = False
     try:
-        with ResultsWriter(target, model, method=method, settings=options,
+        with ResultsWriter(target, model, method=scheme, settings=options,
                            checkpoint=template, copy_from=source,
                            max_bytes=max_size) as writer:
             summary = simulate(model, writer, marcher=marcher, progress=progress,
@@ -436,7 +423,8 @@ def command(model_file, output, t_end, dt, tolerance, every, method, rtol, integ
     if not quiet:
         for line in _summary_lines(summary, model, out, writer.section_counts):
             click.echo(line)
-    for warning in _run_warnings(summary, model, out):  # on stderr, even with -q
+    # on stderr, even with -q
+    for warning in summary.scheme.run_warnings(summary, model, model.source_path or out):
         click.echo(warning.format(), err=True)
     if status == layout.STATUS_FAILED:
         raise click.ClickException(f"run failed: {st.message} — try: {st.remedy}. The "

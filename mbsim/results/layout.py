@@ -7,7 +7,8 @@ netCDF/xarray readers see labelled arrays without mbsim. The tree::
     /                    @format="mbsim-results" @format_version=1 @mbsim_version
                          @status = running | complete | interrupted | failed   @message
                          @model (the mechanism file's text) @model_path @created (ISO 8601)
-                         @method  @dt @t_start @t_end @tolerance @every @rtol (reference)
+                         @method  @dt @t_start @t_end @tolerance @every, and the scheme's
+                         options that are set (reference: @rtol @integrator [@atol])
                          @bodies, @joints (name lists in model order)
     /time                          (N,)   s
     /bodies/<body>/position        (N,2)  m

@@ -20,6 +20,7 @@ from mbsim.errors import MbsimError, Problem
 from mbsim.results import layout as L
 from mbsim.results.checkpoint import SLOT_ARRAYS, settings_digest, slot_digest
 from mbsim.results.reader import checked_dataset, open_h5  # noqa: F401 (open_h5: API)
+from mbsim.schemes import registry
 
 COPY_BLOCK = 1_000_000  # rows copied at a time: constant memory for any run length
 ALTERED = ("the file was altered or damaged after the run wrote it; it is left as it is: "
@@ -92,13 +93,27 @@ class Resumable:
         if self.status == L.STATUS_FAILED:
             raise self._fail("this run failed; resuming would fail the same way",
                              "run it again with a smaller --dt or a looser --tolerance")
+        # the scheme says whether its runs resume (and with which options they ran)
+        self.scheme = registry.find(self.method)
         if "checkpoint" not in f:
-            if self.method == "reference":
+            if self.scheme is not None and not self.scheme.resumable:
                 raise self._fail(f"method '{self.method}' runs cannot be resumed",
-                                 "run the model again (the reference ODE is cheap to redo)")
+                                 self.scheme.resume_hint or "run the model again")
             raise self._fail("the file has no /checkpoint")
-        if self.method != "hwp":
-            raise self._fail(f"@method is {_show(a.get('method'))}, but only HWP runs resume")
+        if self.scheme is None or not self.scheme.resumable:
+            can = ", ".join(s.name for s in registry.schemes() if s.resumable)
+            raise self._fail(f"@method is {_show(a.get('method'))}, but only runs of {can} "
+                             "resume")
+        self.options = {}
+        for name in self.scheme.option_names():
+            value = a.get(name)
+            if value is not None:
+                self.options[name] = _text(value) if isinstance(value, (bytes, str)) else (
+                    value.item() if isinstance(value, np.generic) else value)
+        try:
+            self.scheme.check_options(self.options)
+        except ValueError as exc:
+            raise self._fail(f"the options in the file are not those of a run: {exc}") from None
         self.model_text = _text(a.get("model"))
         self.model_path = _text(a.get("model_path"))
         if self.model_text is None or self.model_path is None:

@@ -34,6 +34,7 @@ from mbsim import __version__
 from mbsim.model.types import Model
 from mbsim.results import layout as L
 from mbsim.results.checkpoint import settings_digest, slot_digest
+from mbsim.schemes import registry
 from mbsim.solver.base import Chunk, Crossings, step_count
 
 ROWS_PER_HDF5_CHUNK = 4096  # the longest HDF5 chunk of a time series (storage, not the run)
@@ -63,18 +64,21 @@ class ResultsWriter:
     """Write one run. Use as a context manager; call :meth:`append` per chunk, then
     :meth:`finish`. Leaving the context without ``finish`` marks the file ``failed``."""
 
-    def __init__(self, path: str, model: Model, *, method: str, settings: Optional[dict] = None,
+    def __init__(self, path: str, model: Model, *, method, settings: Optional[dict] = None,
                  checkpoint: Optional[dict] = None, copy_from=None,
                  max_bytes: Optional[float] = None):
-        """``checkpoint``: a template checkpoint (shapes of its arrays) or None when the
+        """``method``: the scheme (or its registered name); ``settings``: its options, of
+        which the scheme says which are stored as root attributes
+        (:meth:`mbsim.schemes.base.Scheme.recorded`). ``checkpoint``: a template checkpoint (shapes of its arrays) or None when the
         method cannot resume; ``copy_from``: a :class:`mbsim.results.resume.Resumable`
         whose samples (up to its checkpoint) start this file; ``max_bytes``: after each
         flush, :attr:`over_limit` says whether the file has grown past it (the caller
         stops the run)."""
         self.path = str(path)
         self.model = model
-        self.method = method
-        self.settings = dict(settings or {})
+        self.scheme = registry.get(method) if isinstance(method, str) else method
+        self.method = self.scheme.name
+        self.settings = self.scheme.recorded(settings)
         self.checkpoint_template = checkpoint
         self.copy_from = copy_from
         self._file: Optional[h5py.File] = None
