@@ -12,6 +12,7 @@ from click.testing import CliRunner
 from _models import seed_double_pendulum
 from mbsim.cli.main import cli
 from mbsim.errors import MbsimError
+from mbsim.solver import reference as R  # the reference scheme asks it whether a model is a tree
 from mbsim.solver import study as S
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -57,7 +58,7 @@ def test_observed_order_of_exact_powers():
 
 
 def test_richardson_estimate_is_close_to_the_ode_error(seed_study, monkeypatch):
-    monkeypatch.setattr(S, "tree_arrays", not_a_tree)
+    monkeypatch.setattr(R, "tree_arrays", not_a_tree)
     model = seed_double_pendulum(t_end=PERIOD)
     rich = S.run_study(model, S.settings_grid(model, DTS, [1e-10]))
     assert rich.reference.kind == "richardson"
@@ -68,7 +69,7 @@ def test_richardson_estimate_is_close_to_the_ode_error(seed_study, monkeypatch):
 
 
 def test_without_ratio_two_the_finest_run_is_the_reference(monkeypatch):
-    monkeypatch.setattr(S, "tree_arrays", not_a_tree)
+    monkeypatch.setattr(R, "tree_arrays", not_a_tree)
     model = seed_double_pendulum(t_end=1.2)
     res = S.run_study(model, S.settings_grid(model, [0.03, 0.01], [1e-10]))
     assert res.reference.kind == "finest-hwp" and "not in ratio 2" in res.reference.description
@@ -156,6 +157,6 @@ def test_bad_arguments_are_usage_errors(args, message):
 
 
 def test_the_ode_on_a_model_that_is_no_tree_is_a_clear_error(monkeypatch):
-    monkeypatch.setattr(S, "tree_arrays", not_a_tree)
+    monkeypatch.setattr(R, "tree_arrays", not_a_tree)
     result, text = invoke("study", DP, "--t-end", "1", "--method", "reference", "-q")
     assert result.exit_code == 1 and "needs an open tree" in text, text

@@ -7,19 +7,31 @@ import math
 import click
 
 from mbsim.cli import options
+from mbsim.schemes import registry
+from mbsim.schemes.base import SIMULATION_TOLERANCE
 
-METHODS = ("hwp", "reference")
 DEFAULT_RTOLS = "1e-4,1e-6,1e-8,1e-10"
 REFERENCES = ("auto", "ode", "richardson")
 
 
 def _methods(ctx, param, value):
-    names = [v.strip() for v in value.split(",") if v.strip()]
-    bad = [n for n in names if n not in METHODS]
+    names = [v.strip() for v in (value or registry.DEFAULT).split(",") if v.strip()]
+    known = registry.names()  # at call time: a scheme registered later is a choice too
+    bad = [n for n in names if n not in known]
     if bad or not names:
-        raise click.BadParameter(f"{value!r}: use hwp, reference or hwp,reference",
+        raise click.BadParameter(f"{value!r}: use {', '.join(known)} or {','.join(known)}",
                                  ctx=ctx, param=param)
     return tuple(dict.fromkeys(names))
+
+
+def _fixed(methods) -> list[str]:
+    """The fixed-step schemes among ``methods`` (those swept over --dt and --tolerance)."""
+    return [m for m in methods if registry.get(m).fixed_step]
+
+
+def _adaptive(methods) -> list[str]:
+    """The adaptive schemes among ``methods`` (those swept over --rtol)."""
+    return [m for m in methods if not registry.get(m).fixed_step]
 
 
 def _g(x: float, digits: int = 3) -> str:
@@ -40,12 +52,13 @@ def table_lines(study) -> list[str]:
     notes = []
     for r in study.runs:
         s = r.setting
-        hwp = s.method == "hwp"
+        sc = s.scheme
         lines.append(row([
-            s.method, f"{s.dt:g}" if hwp else "—", f"{s.tolerance:g}", _g(r.wall_time),
-            f"{r.steps:,}", f"{r.iterations_per_step:.2f}" if hwp else "—",
+            s.method, f"{s.dt:g}" if sc.fixed_step else "—",
+            f"{s.tolerance:g}" if sc.tolerance else "—", _g(r.wall_time),
+            f"{r.steps:,}", f"{r.iterations_per_step:.2f}" if sc.iterative else "—",
             _g(r.rms_error), _g(r.max_error), _g(r.energy_change, 2),
-            _g(r.max_violation, 2) if hwp else "0 (exact)"]))
+            "0 (exact)" if sc.exact_constraints else _g(r.max_violation, 2)]))
         if not r.ok:
             notes.append(f"{s.label()}: {r.status}")
         if r.substepped_steps:
@@ -56,11 +69,15 @@ def table_lines(study) -> list[str]:
     lines += notes
     lines.append(f"reference: {study.reference.description}")
     o = study.order
+    first = next((r.setting.scheme for r in study.runs if r.setting.scheme.fixed_step), None)
     if o is None:
-        lines.append("observed order: needs HWP errors at two dts at least")
+        who = first.label if first is not None else "fixed-step"
+        lines.append(f"observed order: needs {who} errors at two dts at least")
     else:
+        sc = registry.get(o.method)
         pairs = ", ".join(f"{a:g}→{b:g}: {p:.3f}" for a, b, p in o.pairwise)
-        lines.append(f"observed order (HWP, tol {o.tolerance:g}): {o.slope:.3f} "
+        tol = f", tol {o.tolerance:g}" if sc.tolerance else ""
+        lines.append(f"observed order ({sc.label}{tol}): {o.slope:.3f} "
                      f"(least-squares slope of log RMS error against log dt); pairwise {pairs}")
     return lines
 
@@ -77,10 +94,14 @@ def write_csv(study, path: str) -> None:
         w.writerow(header)
         for r in study.runs:
             s = r.setting
-            hwp = s.method == "hwp"
+            sc = s.scheme
             per_body = list(r.body_rms_error) or [math.nan] * len(study.bodies)
-            w.writerow([s.method, repr(s.dt) if hwp else "", repr(s.tolerance) if hwp else "",
-                        "" if hwp else repr(s.tolerance), r.status, f"{r.wall_time:.6g}",
+            # the tolerance goes in the column named by what it sets (tolerance or rtol)
+            tol = {"tolerance" if sc.tolerance == SIMULATION_TOLERANCE else sc.tolerance:
+                   repr(s.tolerance)}
+            w.writerow([s.method, repr(s.dt) if sc.fixed_step else "",
+                        tol.get("tolerance", ""), tol.get("rtol", ""), r.status,
+                        f"{r.wall_time:.6g}",
                         r.steps, f"{r.iterations_per_step:.4f}", f"{r.rms_error:.6e}",
                         f"{r.max_error:.6e}"] + [f"{e:.6e}" for e in per_body]
                        + [f"{r.energy_change:.3e}", f"{r.max_violation:.3e}",
@@ -91,17 +112,22 @@ def write_csv(study, path: str) -> None:
 @click.command(short_help="Convergence and work–precision of a model over many settings.")
 @click.argument("model_file", metavar="MODEL.yaml", type=click.Path(dir_okay=False))
 @click.option("--dt", "dts", callback=options.float_list(), metavar="DT[,DT...]",
-              help="HWP time steps (s), comma-separated. Default: simulation.dt.")
-@click.option("--tolerance", "tolerances", callback=options.float_list(example="1e-6,1e-10"), metavar="TOL[,TOL...]",
-              help="HWP Newton tolerances, comma-separated; every dt runs at every "
-                   "tolerance. Default: simulation.tolerance.")
+              help="Time steps (s) of the fixed-step schemes (hwp), comma-separated. "
+                   "Default: simulation.dt.")
+@click.option("--tolerance", "tolerances", callback=options.float_list(example="1e-6,1e-10"),
+              metavar="TOL[,TOL...]",
+              help="Newton tolerances of the fixed-step schemes (hwp), comma-separated; every "
+                   "dt runs at every tolerance. Default: simulation.tolerance.")
 @click.option("--t-end", type=options.FINITE, help="End time (s). Default: simulation.t_end.")
-@click.option("--method", "methods", default="hwp", show_default=True, callback=_methods,
-              metavar="hwp|reference|hwp,reference",
-              help="Which solvers to study: hwp, the reference ODE, or both on one diagram.")
+@click.option("--method", "methods", default=registry.DEFAULT, show_default=True,
+              callback=_methods,
+              metavar="|".join(registry.names() + (",".join(registry.names()),)),
+              help="Which schemes to study, comma-separated, on one diagram: "
+                   + "; ".join(f"{s.name}: {s.description.rstrip('.')}"
+                               for s in registry.schemes()) + ".")
 @click.option("--rtol", "rtols", callback=options.float_list(options.RTOL, "1e-6,1e-9"), metavar="RTOL[,RTOL...]",
-              help=f"rtols of the reference ODE (DOP853, atol 1e-2 rtol), with --method "
-                   f"reference or hwp,reference only. Default: {DEFAULT_RTOLS}.")
+              help=f"rtols of the adaptive schemes (the reference ODE: DOP853, atol 1e-2 rtol), "
+                   f"with --method reference or hwp,reference only. Default: {DEFAULT_RTOLS}.")
 @click.option("--reference", type=click.Choice(REFERENCES), default="auto", show_default=True,
               help="What errors are measured against. auto: the ODE at rtol 1e-13 where the "
                    "topology is an open tree, else a Richardson estimate from the two finest "
@@ -144,12 +170,19 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
 
-    if rtols is not None and "reference" not in methods:
-        raise click.BadParameter("--rtol sets the reference ODE's tolerances: add "
-                                 "--method reference (or hwp,reference)", param_hint="--rtol")
-    if "hwp" not in methods and (dts and len(dts) > 1 or tolerances):
-        raise click.BadParameter("--dt lists and --tolerance are HWP settings: add "
-                                 "--method hwp,reference", param_hint="--method")
+    every = registry.names()
+    if rtols is not None and not _adaptive(methods):
+        some = _adaptive(every)[0]
+        raise click.BadParameter(f"--rtol sets the tolerances of the adaptive schemes "
+                                 f"({', '.join(_adaptive(every))}): add --method {some} (or "
+                                 f"{','.join(dict.fromkeys(methods + (some,)))})",
+                                 param_hint="--rtol")
+    if not _fixed(methods) and (dts and len(dts) > 1 or tolerances):
+        some = _fixed(every)[0]
+        raise click.BadParameter(f"--dt lists and --tolerance are settings of the fixed-step "
+                                 f"schemes ({', '.join(_fixed(every))}): add --method "
+                                 f"{','.join(dict.fromkeys((some,) + methods))}",
+                                 param_hint="--method")
     if plot is not None:
         options.check_image_path(plot, hint="--plot")
     options.check_outputs([(output, "-o"), (plot, "--plot")], [model_file], force)
@@ -173,9 +206,9 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
 
     from mbsim.solver.study import run_study, settings_grid
 
-    if "reference" in methods and rtols is None:
+    if _adaptive(methods) and rtols is None:
         rtols = [float(x) for x in DEFAULT_RTOLS.split(",")]
-    settings = settings_grid(model, dts, tolerances, rtols or (), hwp="hwp" in methods)
+    settings = settings_grid(model, dts, tolerances, rtols or (), methods=methods)
 
     def on_run(i, n, label):
         if not quiet:

@@ -1,24 +1,29 @@
 """Convergence and work–precision studies: run one model at many settings and measure each.
 
-A *study* runs a model at every setting asked for (HWP at each time step and Newton tolerance,
-optionally the reference ODE at each rtol), then measures every run against one reference:
+A *study* runs a model at every setting asked for (each fixed-step scheme, e.g. HWP, at each
+time step and tolerance; each adaptive scheme, e.g. the reference ODE, at each rtol), then
+measures every run against one reference. What a setting means for a scheme (whether dt is
+its step, what its tolerance sets, its order) is asked of the scheme
+(:class:`mbsim.schemes.base.Scheme`), never read from its name:
 
 * **The reference.** The minimum-coordinate ODE (:class:`~mbsim.solver.reference.ReferenceMarcher`,
   DOP853 at rtol 1e-13) wherever the model is an open tree, sampled on a grid that holds every
   run's sample times (one reference run per grid when the time steps are not all whole
   multiples of one). Where :func:`~mbsim.solver.reference.tree_arrays` refuses the topology,
-  the finest two HWP runs at the tightest tolerance give a Richardson estimate
-  ``x_ref ≈ x_h + (x_h − x_2h) / (2^p − 1)`` with the scheme's order p = 2, on the coarser
-  run's sample times; if the two finest steps are not in ratio 2, the finest run itself is the
-  reference, and the report says so.
+  the finest two runs of the first fixed-step scheme (HWP) at the tightest tolerance give a
+  Richardson estimate ``x_ref ≈ x_h + (x_h − x_2h) / (2^p − 1)`` with the order p the scheme
+  declares (HWP: 2), on the coarser run's sample times; if the two finest steps are not in
+  ratio 2, or the scheme declares no fixed order, the finest run itself is the reference, and
+  the report says so.
 * **Errors.** At every common sample time, |Δr| of every body; the RMS over time and bodies
   (and per body), and the maximum.
 * **Work.** Wall time of :func:`~mbsim.solver.driver.simulate` with an in-memory sink and no
   results file, kernel loading excluded (``RunSummary.wall_time``); best of ``repeats``.
 * **Conservation.** ``RunSummary.energy_change`` (max |E − E0| / |E0|, with the potential zero
   with every rod hanging along gravity) and the largest constraint violation.
-* **Observed order.** The least-squares slope of log(RMS error) against log(dt) over the HWP
-  runs at the tightest tolerance, and the order between each pair of neighbouring steps.
+* **Observed order.** The least-squares slope of log(RMS error) against log(dt) over the runs
+  of the first fixed-step scheme at the tightest tolerance, and the order between each pair
+  of neighbouring steps.
 
 Nothing here prints, plots or writes files: :mod:`mbsim.cli.study` and
 :mod:`mbsim.post.study_figures` do.
@@ -34,18 +39,17 @@ import numpy as np
 from mbsim.errors import MbsimError
 from mbsim.model.types import Model
 from mbsim.solver.base import FINISHED
+from mbsim.schemes import registry
+from mbsim.schemes.base import SIMULATION_TOLERANCE, Scheme
+from mbsim.schemes.reference import SCHEME as ODE  # the baseline: chosen as an object
 from mbsim.solver.driver import RunSummary, simulate
-from mbsim.solver.hwp import HWPMarcher
-from mbsim.solver.reference import ReferenceMarcher, tree_arrays
 
 __all__ = ["Setting", "RunResult", "Reference", "Order", "StudyResult", "settings_grid",
            "run_study", "observed_order", "REFERENCE_RTOL"]
 
-HWP, ODE = "hwp", "reference"
 REFERENCE_RTOL = 1e-13  # the reference ODE: tight, yet above DOP853's round-off floor
 REFERENCE_ATOL = 1e-15  # rad, rad/s: angles and rates are O(1)
 REFERENCE_INTEGRATOR = "DOP853"
-RICHARDSON_ORDER = 2  # the HWP scheme's order (constant states, linear variations)
 GRID_SLACK = 1e-9  # two sample times closer than this times the grid's dt are the same time
 REPEAT_BELOW = 2.0  # s: only runs faster than this are repeated for the best-of timing
 
@@ -58,19 +62,27 @@ REFERENCE_CHOICES = ("auto", REF_ODE, REF_RICHARDSON)
 class Setting:
     """One run of a study.
 
-    ``dt`` is the HWP time step, or for the reference ODE the spacing of its samples (its own
-    steps are adaptive); ``tolerance`` is the Newton tolerance (HWP) or the rtol (ODE).
+    ``dt`` is the time step of a fixed-step scheme (HWP), or for an adaptive one (the
+    reference ODE) the spacing of its samples; ``tolerance`` is what the scheme's
+    :attr:`~mbsim.schemes.base.Scheme.tolerance` says (HWP: the Newton tolerance; ODE: rtol).
     """
 
-    method: str  # "hwp" | "reference"
+    method: str  # a registered scheme's name
     dt: float  # s
     tolerance: float
 
+    @property
+    def scheme(self) -> Scheme:
+        return registry.get(self.method)
+
     def label(self) -> str:
         """``hwp dt=0.01 tol=1e-10`` or ``reference rtol=1e-08``."""
-        if self.method == HWP:
-            return f"hwp dt={self.dt:g} tol={self.tolerance:g}"
-        return f"reference rtol={self.tolerance:g}"
+        sc = self.scheme
+        parts = [self.method] + ([f"dt={self.dt:g}"] if sc.fixed_step else [])
+        if sc.tolerance:
+            key = "tol" if sc.tolerance == SIMULATION_TOLERANCE else sc.tolerance
+            parts.append(f"{key}={self.tolerance:g}")
+        return " ".join(parts)
 
 
 @dataclass
@@ -110,8 +122,9 @@ class Reference:
 
 @dataclass
 class Order:
-    """Observed order of convergence of the HWP runs at one tolerance."""
+    """Observed order of convergence of one fixed-step scheme's runs at one tolerance."""
 
+    method: str  # the scheme's name
     tolerance: float
     slope: float  # least-squares slope of log(RMS error) against log(dt)
     pairwise: list[tuple[float, float, float]]  # (coarser dt, finer dt, order), coarse first
@@ -153,23 +166,36 @@ class _MemorySink:
 
 def settings_grid(model: Model, dts: Optional[Sequence[float]] = None,
                   tolerances: Optional[Sequence[float]] = None,
-                  rtols: Sequence[float] = (), hwp: bool = True) -> list[Setting]:
-    """The settings of a study: HWP over dts × tolerances, then the ODE at each rtol.
+                  rtols: Sequence[float] = (), methods: Optional[Sequence[str]] = None
+                  ) -> list[Setting]:
+    """The settings of a study: each fixed-step scheme over dts × tolerances, then each
+    adaptive scheme at each rtol.
 
     Parameters
     ----------
     dts, tolerances : sequences of float, optional
-        Default: the model's ``simulation.dt`` and ``simulation.tolerance``.
+        Default: the model's ``simulation.dt`` and ``simulation.tolerance``. A fixed-step
+        scheme whose ``tolerance`` is ``""`` runs once per dt.
     rtols : sequence of float
-        The reference ODE's rtols; its samples are spaced by the finest dt.
-    hwp : bool
-        Whether to include the HWP runs at all.
+        The adaptive schemes' tolerances; their samples are spaced by the finest dt.
+    methods : sequence of scheme names, optional
+        Default: the default scheme, and the reference ODE when ``rtols`` are given.
     """
     sim = model.simulation
     dts = [float(sim.dt)] if not dts else [float(d) for d in dts]
     tolerances = [float(sim.tolerance)] if not tolerances else [float(t) for t in tolerances]
-    out = [Setting(HWP, d, t) for d in dts for t in tolerances] if hwp else []
-    return out + [Setting(ODE, min(dts), float(r)) for r in rtols]
+    if methods is None:
+        methods = (registry.DEFAULT,) + ((ODE.name,) if rtols else ())
+    chosen = [registry.get(m) for m in dict.fromkeys(methods)]
+    out = []
+    for sc in chosen:
+        if sc.fixed_step:
+            tols = tolerances if sc.tolerance else [float(sim.tolerance)]
+            out += [Setting(sc.name, d, t) for d in dts for t in tols]
+    for sc in chosen:
+        if not sc.fixed_step:
+            out += [Setting(sc.name, min(dts), float(r)) for r in rtols]
+    return out
 
 
 def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "auto",
@@ -208,8 +234,7 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
     if not settings:
         raise ValueError("settings: give at least one")
     for s in settings:
-        if s.method not in (HWP, ODE):
-            raise ValueError(f"unknown method {s.method!r}: use 'hwp' or 'reference'")
+        registry.get(s.method)  # ValueError naming the registered schemes
     kind = _reference_kind(model, reference, settings)
     ref_grids = _grids([s.dt for s in settings]) if kind == REF_ODE else []
     total = len(settings) + len(ref_grids)
@@ -230,8 +255,8 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
                      f"sampled every {grid:g} s")
             if on_run is not None:
                 on_run(len(settings) + k + 1, total, label)
-            _, traj, summary = _simulate(model, Setting(ODE, grid, REFERENCE_RTOL),
-                                         atol=REFERENCE_ATOL)
+            _, traj, summary = _simulate(model, Setting(ODE.name, grid, REFERENCE_RTOL),
+                                         atol=REFERENCE_ATOL, integrator=REFERENCE_INTEGRATOR)
             if summary.status.state != FINISHED:
                 raise RuntimeError(f"the reference ODE failed: {summary.status.message}")
             refs.append(traj)
@@ -245,7 +270,7 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
             if result.ok:
                 _measure(result, traj, _covering(refs, traj))
     else:
-        ref, estimate, itself = _hwp_reference(model, runs, trajectories, reference)
+        ref, estimate, itself = _richardson_reference(runs, trajectories, reference)
         for result, traj in zip(runs, trajectories):
             if result.ok and estimate is not None and result is not itself:
                 _measure(result, traj, estimate)
@@ -283,17 +308,18 @@ def observed_order(dts: Sequence[float], errors: Sequence[float]
 
 
 # -- running ---------------------------------------------------------------------------------
-def _simulate(model: Model, s: Setting, atol: Optional[float] = None
-              ) -> tuple[Model, _Trajectory, RunSummary]:
-    """One run of setting ``s``, every step (HWP) or every ``dt`` (ODE) kept in memory."""
+def _simulate(model: Model, s: Setting, **options) -> tuple[Model, _Trajectory, RunSummary]:
+    """One run of setting ``s``, every step (fixed-step) or every ``dt`` (adaptive) kept in
+    memory; ``options`` go to the scheme with the one its ``tolerance`` names."""
+    sc = s.scheme
     m = model.with_output(every=1)
-    if s.method == HWP:
+    if sc.tolerance == SIMULATION_TOLERANCE:
         m = m.with_simulation(dt=s.dt, tolerance=s.tolerance)
-        marcher = HWPMarcher(m)
     else:
         m = m.with_simulation(dt=s.dt)
-        marcher = ReferenceMarcher(m, rtol=s.tolerance, atol=atol,
-                                   integrator=REFERENCE_INTEGRATOR)
+        if sc.tolerance:
+            options[sc.tolerance] = s.tolerance
+    marcher = sc.marcher(m, **options)
     sink = _MemorySink()
     summary = simulate(m, sink, marcher=marcher)
     return m, sink.trajectory(), summary
@@ -322,12 +348,15 @@ def _run(model: Model, s: Setting, repeats: int) -> tuple[RunResult, _Trajectory
 
 # -- the reference ---------------------------------------------------------------------------
 def _reference_kind(model: Model, reference: str, settings: Sequence[Setting]) -> str:
-    """``ode`` or ``richardson``; raises MbsimError when the ODE is needed but impossible."""
+    """``ode`` or ``richardson``; raises MbsimError when the ODE is needed but impossible, or
+    a scheme of the settings cannot march the model."""
+    for name in dict.fromkeys(s.method for s in settings):
+        registry.get(name).check_model(model)
     try:
-        tree_arrays(model)
+        ODE.check_model(model)
         tree = True
     except MbsimError:
-        if reference == REF_ODE or any(s.method == ODE for s in settings):
+        if reference == REF_ODE:
             raise
         tree = False
     if reference == REF_RICHARDSON or not tree:
@@ -382,47 +411,60 @@ def _measure(result: RunResult, traj: _Trajectory, ref: _Trajectory) -> None:
     result.compared = len(i)
 
 
-def _hwp_reference(model, runs, trajectories, reference):
-    """The Richardson estimate from the finest two HWP runs (or the finest run as is).
+def primary(runs: Sequence[RunResult]) -> Optional[Scheme]:
+    """The scheme extrapolated and whose order is observed: the first fixed-step one."""
+    return next((r.setting.scheme for r in runs if r.setting.scheme.fixed_step), None)
+
+
+def _richardson_reference(runs, trajectories, reference):
+    """The Richardson estimate from the primary scheme's finest two runs (or the finest run
+    as is), with the order the scheme declares.
 
     Returns (Reference, estimate trajectory or None, the run that is the reference or None).
     """
     why = ("forced (--reference richardson)" if reference == REF_RICHARDSON else
            "the topology is not an open tree, so the minimum-coordinate ODE is not available")
-    tight = min((r.setting.tolerance for r in runs if r.setting.method == HWP and r.ok),
-                default=None)
-    cand = sorted((r.setting.dt, k) for k, r in enumerate(runs)
-                  if r.setting.method == HWP and r.ok and r.setting.tolerance == tight)
+    sc = primary(runs)
+    label = sc.label if sc is not None else "fixed-step"
+    mine = [sc is not None and r.setting.method == sc.name and r.ok for r in runs]
+    tight = min((r.setting.tolerance for r, ok in zip(runs, mine) if ok), default=None)
+    cand = sorted((r.setting.dt, k) for k, (r, ok) in enumerate(zip(runs, mine))
+                  if ok and r.setting.tolerance == tight)
     if not cand:
-        return Reference(REF_FINEST, f"none: no HWP run completed ({why})", []), None, None
+        return Reference(REF_FINEST, f"none: no {label} run completed ({why})", []), None, None
     h, kh = cand[0]
+    tol = f", tol {tight:g}" if sc.tolerance else ""
+    p = sc.order()  # the order the scheme declares (HWP: 2)
     coarser = [(dt, k) for dt, k in cand if dt > h * (1 + GRID_SLACK)]
-    if coarser and abs(coarser[0][0] - 2 * h) <= GRID_SLACK * h:
+    if p is not None and coarser and abs(coarser[0][0] - 2 * h) <= GRID_SLACK * h:
         k2 = coarser[0][1]
         fine, coarse = trajectories[kh], trajectories[k2]
         i, j = _common(coarse.time, fine.time, h)
         xh, x2h = fine.position[j], coarse.position[i]
-        est = _Trajectory(coarse.time[i], xh + (xh - x2h) / (2 ** RICHARDSON_ORDER - 1))
-        desc = (f"Richardson estimate from the HWP runs at dt {h:g} and {2 * h:g} s "
-                f"(tol {tight:g}, order {RICHARDSON_ORDER}), on the dt {2 * h:g} s samples; "
+        est = _Trajectory(coarse.time[i], xh + (xh - x2h) / (2 ** p - 1))
+        desc = (f"Richardson estimate from the {label} runs at dt {h:g} and {2 * h:g} s "
+                f"({tol[2:] + ', ' if tol else ''}order {p}), on the dt {2 * h:g} s samples; "
                 f"{why}")
         return Reference(REF_RICHARDSON, desc, []), est, None
-    note = (f"the two finest dts are not in ratio 2 ({h:g}, {coarser[0][0]:g} s)"
+    note = ("the scheme declares no fixed order" if p is None else
+            f"the two finest dts are not in ratio 2 ({h:g}, {coarser[0][0]:g} s)"
             if coarser else "only one dt")
-    desc = (f"the finest HWP run as is (dt {h:g} s, tol {tight:g}): no Richardson estimate "
+    desc = (f"the finest {label} run as is (dt {h:g} s{tol}): no Richardson estimate "
             f"because {note}; errors of runs near it are underestimated; {why}")
     return Reference(REF_FINEST, desc, []), trajectories[kh], runs[kh]
 
 
 def _order(runs: Sequence[RunResult]) -> Optional[Order]:
-    """Observed order over the HWP runs at the tightest tolerance (None if < 2 dts)."""
-    hwp = [r for r in runs if r.setting.method == HWP and r.ok
-           and np.isfinite(r.rms_error) and r.rms_error > 0]
-    if not hwp:
+    """Observed order over the primary scheme's runs at the tightest tolerance (None if
+    < 2 dts)."""
+    sc = primary(runs)
+    mine = [r for r in runs if sc is not None and r.setting.method == sc.name and r.ok
+            and np.isfinite(r.rms_error) and r.rms_error > 0]
+    if not mine:
         return None
-    tight = min(r.setting.tolerance for r in hwp)
-    pick = [r for r in hwp if r.setting.tolerance == tight]
+    tight = min(r.setting.tolerance for r in mine)
+    pick = [r for r in mine if r.setting.tolerance == tight]
     if len({r.setting.dt for r in pick}) < 2:
         return None
     slope, pairwise = observed_order([r.setting.dt for r in pick], [r.rms_error for r in pick])
-    return Order(tight, slope, pairwise)
+    return Order(sc.name, tight, slope, pairwise)
