@@ -44,7 +44,8 @@ class _Hermite(scipy.integrate.DenseOutput):
     def _call_impl(self, t):
         h = self.t - self.t_old
         s = (np.atleast_1d(t) - self.t_old) / h
-        y = (self.y0[:, None] * (2 * s**3 - 3 * s**2 + 1) + h * self.f0[:, None] * (s**3 - 2 * s**2 + s)
+        y = (self.y0[:, None] * (2 * s**3 - 3 * s**2 + 1)
+             + h * self.f0[:, None] * (s**3 - 2 * s**2 + s)
              + self.y1[:, None] * (-2 * s**3 + 3 * s**2) + h * self.f1[:, None] * (s**3 - s**2))
         return y if np.ndim(t) else y[:, 0]
 
@@ -223,7 +224,7 @@ def test_study_takes_the_order_from_the_scheme(monkeypatch):
     monkeypatch.setattr(type(registry.get("hwp")), "order", lambda self, options=None: 3)
     three = S.run_study(model, settings, reference="richardson")
     assert "order 3" in three.reference.description
-    # the coarse run's error against x_h + (x_h − x_2h)/(2^p − 1) is |x_h − x_2h| 2^p/(2^p − 1)
+    # the coarse run's error against x_h + (x_h − x_2h)/(2^p − 1): |x_h − x_2h| 2^p/(2^p − 1)
     coarse = [r for r in two.runs if r.setting.dt == 0.02][0], \
         [r for r in three.runs if r.setting.dt == 0.02][0]
     assert coarse[1].rms_error / coarse[0].rms_error == pytest.approx((8 / 7) / (4 / 3),
@@ -245,7 +246,8 @@ def test_resume_is_refused_by_the_scheme(tmp_path):
 
 def test_no_code_branches_on_a_method_name():
     names = "|".join(registry.names())
-    branch = re.compile(rf"""(==|!=|\bin)\s*\(?\s*["']({names})["']|["']({names})["']\s*(==|!=|\bin\b)""")
+    branch = re.compile(rf"""(==|!=|\bin)\s*\(?\s*["']({names})["']"""
+                        rf"""|["']({names})["']\s*(==|!=|\bin\b)""")
     found = []
     for d, _, files in os.walk(os.path.join(ROOT, "mbsim")):
         for f in files:
@@ -291,7 +293,8 @@ def test_a_toy_scheme_runs_through_mbsim_study(toy, tmp_path):
     assert 3.6 < slope < 4.4, text  # the toy's own order, observed against the ODE
     assert re.search(r"^toy\s+0\.01\s+—", text, flags=re.M), text
     rows = open(csv_path).read().splitlines()
-    assert rows[1].startswith("toy,0.04,,,complete") and rows[-1].startswith("reference,,,1e-08,complete")
+    assert rows[1].startswith("toy,0.04,,,complete")
+    assert rows[-1].startswith("reference,,,1e-08,complete")
     result, text = invoke("study", DP, "--t-end", "1", "--dt", "0.02,0.01", "--method", "toy",
                           "--reference", "richardson", "--repeats", "1", "-q")
     assert result.exit_code == 0, text

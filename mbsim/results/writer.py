@@ -69,11 +69,11 @@ class ResultsWriter:
                  max_bytes: Optional[float] = None):
         """``method``: the scheme (or its registered name); ``settings``: its options, of
         which the scheme says which are stored as root attributes
-        (:meth:`mbsim.schemes.base.Scheme.recorded`). ``checkpoint``: a template checkpoint (shapes of its arrays) or None when the
-        method cannot resume; ``copy_from``: a :class:`mbsim.results.resume.Resumable`
-        whose samples (up to its checkpoint) start this file; ``max_bytes``: after each
-        flush, :attr:`over_limit` says whether the file has grown past it (the caller
-        stops the run)."""
+        (:meth:`mbsim.schemes.base.Scheme.recorded`). ``checkpoint``: a template
+        checkpoint (shapes of its arrays) or None when the method cannot resume;
+        ``copy_from``: a :class:`mbsim.results.resume.Resumable` whose samples (up to its
+        checkpoint) start this file; ``max_bytes``: after each flush, :attr:`over_limit`
+        says whether the file has grown past it (the caller stops the run)."""
         self.path = str(path)
         self.model = model
         self.scheme = registry.get(method) if isinstance(method, str) else method
