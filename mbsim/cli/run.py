@@ -146,13 +146,11 @@ class _Progress:
 
 
 def _check_settings(sim) -> list[str]:
-    problems = []
-    if not (sim.t_end > sim.t_start):
-        problems.append(f"t_end ({sim.t_end:g} s) must be after t_start ({sim.t_start:g} s)")
-    elif sim.dt > sim.t_end - sim.t_start:
-        problems.append(f"dt ({sim.dt:g} s) is longer than the run "
-                        f"({sim.t_end - sim.t_start:g} s): lower --dt or raise --t-end")
-    return problems
+    """The time axis after --t-end/--dt (mbsim.solver.base.time_axis_problems), as text."""
+    from mbsim.solver.base import time_axis_problems
+
+    return [f"{p.message}: {p.hint}"
+            for p in time_axis_problems(sim.t_start, sim.t_end, sim.dt)]
 
 
 def _guard_size(model, out_dir: str, max_size: float) -> None:
@@ -218,6 +216,9 @@ def _resumed_model(path, model_file, t_end, dt, tolerance, every, method, output
                                      "the model again with the new --t-end",
                                      param_hint="--t-end")
         model = model.with_simulation(t_end=t_end)
+        for problem in _check_settings(model.simulation):
+            source.close()
+            raise click.BadParameter(problem, param_hint="--t-end")
     elif source.status == layout.STATUS_COMPLETE:
         source.close()
         raise click.UsageError(f"{path} is complete (t_end = {st['t_end']:g} s): give a later "
@@ -267,8 +268,9 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
               help="Time step (s). Default: simulation.dt.")
 @click.option("--tolerance", type=opts.POSITIVE,
               help="Relative Newton tolerance. Default: simulation.tolerance.")
-@click.option("--every", type=opts.count(1),
-              help="Keep every k-th step in the file. Default: output.every.")
+@click.option("--every", type=opts.count(1, 10 ** 12),
+              help="Keep every k-th step in the file (1 to 1e12, as output.every). "
+                   "Default: output.every.")
 @click.option("--method", type=_SchemeChoice(), default=None,
               help=f"The time scheme. {_method_help()} Default: {registry.DEFAULT} (on "
                    "--resume: the file's).")
