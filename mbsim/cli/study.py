@@ -15,7 +15,7 @@ REFERENCES = ("auto", "ode", "richardson")
 
 
 def _methods(ctx, param, value):
-    names = [v.strip() for v in (value or registry.DEFAULT).split(",") if v.strip()]
+    names = [v.strip() for v in value.split(",") if v.strip()]
     known = registry.names()  # at call time: a scheme registered later is a choice too
     bad = [n for n in names if n not in known]
     if bad or not names:
