@@ -1,25 +1,32 @@
 """The results-file layout: every name, unit and description in one place.
 
-A results file is HDF5, self-describing (NeXus-style): every dataset carries ``units`` (SI)
-and ``long_name``; ``/time`` is an HDF5 dimension scale attached to every time series, so
-netCDF/xarray readers see labelled arrays without mbsim. The tree::
+A results file is HDF5, self-describing (NeXus-style) and netCDF-4-readable: every dataset
+carries ``long_name`` and, but for the ``component`` labels, ``units`` (SI); every axis of
+every dataset has an HDF5 dimension scale, named by the dims declared here, so netCDF and
+xarray read labelled arrays without mbsim (see :data:`SCALES` for the arrangement). The
+tree (dims in brackets)::
 
     /                    @format="mbsim-results" @format_version=1 @mbsim_version
                          @status = running | complete | interrupted | failed   @message
                          @model (the mechanism file's text) @model_path @created (ISO 8601)
                          @method  @dt @t_start @t_end @tolerance @every @rtol (reference)
                          @bodies, @joints (name lists in model order)
-    /time                          (N,)   s
-    /bodies/<body>/position        (N,2)  m
-    /bodies/<body>/velocity        (N,2)  m/s
+    /time                          (N,)   s     [time]  dimension scale of the samples
+    /component                     (2,)   "x", "y"  [component]  dimension scale
+    /bodies/<body>/position        (N,2)  m     [time, component]
+    /bodies/<body>/velocity        (N,2)  m/s   [time, component]
     /joints/<joint>/angle          (N,)   rad   (continuous, not wrapped)
     /joints/<joint>/rate           (N,)   rad/s
     /joints/<joint>/lambda, /mu    (N,)   multipliers of the displacement / momentum constraint
     /energy/kinetic, /potential, /total   (N,)  J
     /solver/iterations             (N,)   Newton iterations of the step ending at the sample
     /solver/constraint_violation   (N,)   m, max over joints of | |child − pivot| − length |
-    /sections/<name>/time          (K,)   s          @joint @angle @direction @record
-    /sections/<name>/<joint>/angle, /rate  (K,)
+    (every other time series: [time])
+    /sections/<name>/time          (K,)   s     [time]  the section's own dimension scale
+                                   (crossing times)   @joint @angle @direction @record
+    /sections/<name>/<joint>/angle, /rate  (K,)   [time] (the section's crossing times)
+    <group>/time, <group>/component  the scales above, hard-linked (same object, no copy)
+                                   into every group whose datasets use them
     /summary                       @steps @iterations @max_iterations @wall_time ... (at the end)
     /checkpoint/floats, /ints, /driver, /sections   (2, ...)  the marching state after the
                                    samples written so far, two alternating slots (resume)
@@ -29,8 +36,12 @@ netCDF/xarray readers see labelled arrays without mbsim. The tree::
 While a run is going the file is in HDF5's SWMR mode (every flush leaves it consistent); a
 run killed before its end leaves it so, and it opens with ``h5py.File(path, "r", swmr=True)``.
 Time series may then differ in length by a chunk: readers cut them to the shortest.
+``/summary`` (attributes only) opens in xarray as an empty dataset; ``/checkpoint`` is
+mbsim's own and has no dimension scales (xarray gives it phony dims).
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 FORMAT = "mbsim-results"
 FORMAT_VERSION = 1
@@ -43,30 +54,65 @@ STATUS_COMPLETE = "complete"
 STATUS_INTERRUPTED = "interrupted"
 STATUS_FAILED = "failed"
 
-# dataset path template -> (units, long_name)
+
+
+class Quantity(NamedTuple):
+    """A dataset of the layout: its ``units`` and ``long_name`` attributes (``{name}`` is
+    the body's or joint's name) and ``dims``, the names of its axes in order. Each name is
+    a dimension scale of :data:`SCALES`; the writer attaches it from this declaration."""
+
+    units: str
+    long_name: str
+    dims: tuple[str, ...]
+
+
+# Dimension scales. A dataset's dim resolves as a netCDF-4 dimension does: to the scale of
+# that name in the dataset's group or its nearest ancestor (``time``: /time for the time
+# series, /sections/<name>/time for a section's datasets; ``component``: /component). A scale
+# found in an ancestor is also hard-linked into the dataset's group (the same HDF5 object,
+# no copy), so a group opened alone (``xarray.open_dataset(f, group=...)``, which reads only
+# the group's own variables) has its coordinates.
+TIME = Quantity("s", "time", ("time",))
+COMPONENT = Quantity("", "component in the scene frame (x right, y up)", ("component",))
+COMPONENTS = ("x", "y")
+SCALES = {"time": TIME, "component": COMPONENT}  # at the root, created before the datasets
+SIZES = {"component": len(COMPONENTS)}  # fixed-length dims (the others grow with the run)
+
+SAMPLE = ("time",)
 BODY = {
-    "position": ("m", "position of {name} in the scene frame (x right, y up)"),
-    "velocity": ("m/s", "velocity of {name} in the scene frame"),
+    "position": Quantity("m", "position of {name} in the scene frame (x right, y up)",
+                         ("time", "component")),
+    "velocity": Quantity("m/s", "velocity of {name} in the scene frame",
+                         ("time", "component")),
 }
 JOINT = {
-    "angle": ("rad", "angle of {name} from straight down, counter-clockwise (continuous)"),
-    "rate": ("rad/s", "angular rate of {name}"),
-    "lambda": ("N/m", "multiplier λ of the displacement constraint of {name} "
-                      "(rod force on the child = 2λ(child − pivot))"),
-    "mu": ("kg", "multiplier μ of the momentum constraint of {name}"),
+    "angle": Quantity("rad", "angle of {name} from straight down, counter-clockwise "
+                             "(continuous)", SAMPLE),
+    "rate": Quantity("rad/s", "angular rate of {name}", SAMPLE),
+    "lambda": Quantity("N/m", "multiplier λ of the displacement constraint of {name} "
+                              "(rod force on the child = 2λ(child − pivot))", SAMPLE),
+    "mu": Quantity("kg", "multiplier μ of the momentum constraint of {name}", SAMPLE),
 }
 ENERGY = {
-    "kinetic": ("J", "kinetic energy"),
-    "potential": ("J", "potential energy, zero with every rod hanging along gravity"),
-    "total": ("J", "total mechanical energy"),
+    "kinetic": Quantity("J", "kinetic energy", SAMPLE),
+    "potential": Quantity("J", "potential energy, zero with every rod hanging along gravity",
+                          SAMPLE),
+    "total": Quantity("J", "total mechanical energy", SAMPLE),
 }
 SOLVER = {
-    "iterations": ("1", "Newton iterations of the step ending at the sample"),
-    "constraint_violation": ("m", "max over joints of | |child − pivot| − length |"),
+    "iterations": Quantity("1", "Newton iterations of the step ending at the sample", SAMPLE),
+    "constraint_violation": Quantity("m", "max over joints of | |child − pivot| − length |",
+                                     SAMPLE),
 }
+# a section's datasets: ``time`` is the section's own scale (its crossings), in its group
+SECTION_TIME = Quantity("s", "time of the section crossing", ("time",))
 SECTION_JOINT = {
-    "angle": ("rad", "angle of {name} at the section crossing (continuous)"),
-    "rate": ("rad/s", "angular rate of {name} at the section crossing"),
+    "angle": Quantity("rad", "angle of {name} at the section crossing (continuous)",
+                      ("time",)),
+    "rate": Quantity("rad/s", "angular rate of {name} at the section crossing", ("time",)),
 }
-TIME = ("s", "time")
-SECTION_TIME = ("s", "time of the section crossing")
+
+
+def tail(q: Quantity) -> tuple[int, ...]:
+    """The shape of a dataset after its first (growing) axis."""
+    return tuple(SIZES[d] for d in q.dims[1:])

@@ -157,11 +157,13 @@ class Results:
 
     def _series_shapes(self) -> dict:
         """Every time series of the layout: path -> shape after the sample axis."""
-        paths = {"time": ()}
-        paths.update({f"bodies/{b}/{k}": (2,) for b in self.bodies for k in L.BODY})
-        paths.update({f"joints/{j}/{k}": () for j in self.joints for k in L.JOINT})
-        paths.update({f"energy/{k}": () for k in L.ENERGY})
-        paths.update({f"solver/{k}": () for k in L.SOLVER})
+        paths = {"time": L.tail(L.TIME)}
+        paths.update({f"bodies/{b}/{k}": L.tail(q) for b in self.bodies
+                      for k, q in L.BODY.items()})
+        paths.update({f"joints/{j}/{k}": L.tail(q) for j in self.joints
+                      for k, q in L.JOINT.items()})
+        paths.update({f"energy/{k}": L.tail(q) for k, q in L.ENERGY.items()})
+        paths.update({f"solver/{k}": L.tail(q) for k, q in L.SOLVER.items()})
         return paths
 
     def _consistent_length(self) -> int:
@@ -309,11 +311,13 @@ class Results:
             rate_of={j: ds[j, "rate"][:k] for j in record})
 
     def dataset_paths(self) -> list[str]:
-        """Every time series (first axis the samples), as HDF5 paths without the slash."""
+        """Every time series (first axis the samples), as HDF5 paths without the slash; not
+        the dimension scales linked into the groups (``time``, ``component``)."""
         out: list[str] = []
 
         def visit(path, obj):
-            if isinstance(obj, h5py.Dataset) and obj.ndim >= 1:
+            if isinstance(obj, h5py.Dataset) and obj.ndim >= 1 \
+                    and path.rsplit("/", 1)[-1] not in L.SCALES:
                 out.append(f"{group}/{path}")
         for group in L.TIME_SERIES_GROUPS:
             if group in self._f:

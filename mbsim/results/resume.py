@@ -253,11 +253,13 @@ class Resumable:
     # -- data ------------------------------------------------------------------------------
     def _series_shapes(self) -> dict:
         m = self.model
-        out = {"time": ()}
-        out.update({f"bodies/{b.name}/{k}": (2,) for b in m.bodies for k in L.BODY})
-        out.update({f"joints/{j.name}/{k}": () for j in m.joints for k in L.JOINT})
-        out.update({f"energy/{k}": () for k in L.ENERGY})
-        out.update({f"solver/{k}": () for k in L.SOLVER})
+        out = {"time": L.tail(L.TIME)}
+        out.update({f"bodies/{b.name}/{k}": L.tail(q) for b in m.bodies
+                    for k, q in L.BODY.items()})
+        out.update({f"joints/{j.name}/{k}": L.tail(q) for j in m.joints
+                    for k, q in L.JOINT.items()})
+        out.update({f"energy/{k}": L.tail(q) for k, q in L.ENERGY.items()})
+        out.update({f"solver/{k}": L.tail(q) for k, q in L.SOLVER.items()})
         return out
 
     def series(self) -> Iterator[tuple[str, np.ndarray]]:

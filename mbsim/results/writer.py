@@ -59,6 +59,37 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds")
 
 
+def _scale(group: h5py.Group, dim: str) -> h5py.Dataset:
+    """The dimension scale ``dim`` resolves to for a dataset in ``group``, as netCDF-4
+    resolves a dimension: the scale of that name in the group or its nearest ancestor."""
+    g = group
+    while True:
+        obj = g.get(dim)
+        if isinstance(obj, h5py.Dataset) and obj.is_scale:
+            return obj
+        if g.name == "/":
+            raise ValueError(f"no dimension scale '{dim}' for the datasets of {group.name}")
+        g = g.parent
+
+
+def _attach_scales(ds: h5py.Dataset, dims: tuple) -> None:
+    """Attach to each axis of ``ds`` the scale its name in ``dims`` resolves to, and
+    hard-link a scale found in an ancestor into ``ds``'s group: one HDF5 object under two
+    names, so the group opened alone (xarray reads only the group's own variables) has the
+    coordinate, and netCDF-4 readers resolve the dimension to that same scale."""
+    if len(dims) != ds.ndim:
+        raise ValueError(f"{ds.name}: {len(dims)} dims {dims} for {ds.ndim} axes")
+    group = ds.parent
+    for axis, dim in enumerate(dims):
+        scale = _scale(group, dim)
+        if dim not in group:
+            group[dim] = scale
+        elif group[dim] != scale:
+            raise ValueError(f"{group.name}/{dim} is not the dimension scale '{dim}'")
+        ds.dims[axis].attach_scale(scale)
+        ds.dims[axis].label = dim
+
+
 class ResultsWriter:
     """Write one run. Use as a context manager; call :meth:`append` per chunk, then
     :meth:`finish`. Leaving the context without ``finish`` marks the file ``failed``."""
@@ -150,34 +181,35 @@ class ResultsWriter:
         f.attrs["bodies"] = np.array([b.name for b in m.bodies], dtype=h5py.string_dtype())
         f.attrs["joints"] = np.array([j.name for j in m.joints], dtype=h5py.string_dtype())
 
-        time = self._dataset(f, "time", (), *L.TIME)
+        # the dimension scales first: every dataset's dims name one of them
+        time = self._dataset(f, "time", L.TIME)
         time.make_scale("time")
         self._time = time
-        self._body = [{k: self._dataset(f, f"bodies/{b.name}/{k}", (2,), u, n.format(name=b.name))
-                       for k, (u, n) in L.BODY.items()} for b in m.bodies]
-        self._joint = [{k: self._dataset(f, f"joints/{j.name}/{k}", (), u, n.format(name=j.name))
-                        for k, (u, n) in L.JOINT.items()} for j in m.joints]
-        self._energy = {k: self._dataset(f, f"energy/{k}", (), u, n)
-                        for k, (u, n) in L.ENERGY.items()}
-        self._solver = {k: self._dataset(f, f"solver/{k}", (), u, n,
+        component = f.create_dataset("component", data=np.array(
+            L.COMPONENTS, dtype=h5py.string_dtype()))
+        component.attrs["long_name"] = L.COMPONENT.long_name
+        component.make_scale("component")
+        self._body = [{k: self._dataset(f, f"bodies/{b.name}/{k}", q, name=b.name)
+                       for k, q in L.BODY.items()} for b in m.bodies]
+        self._joint = [{k: self._dataset(f, f"joints/{j.name}/{k}", q, name=j.name)
+                        for k, q in L.JOINT.items()} for j in m.joints]
+        self._energy = {k: self._dataset(f, f"energy/{k}", q) for k, q in L.ENERGY.items()}
+        self._solver = {k: self._dataset(f, f"solver/{k}", q,
                                          dtype=np.int64 if k == "iterations" else np.float64)
-                        for k, (u, n) in L.SOLVER.items()}
-        for ds in [ds for group in self._body + self._joint for ds in group.values()] + \
-                list(self._energy.values()) + list(self._solver.values()):
-            ds.dims[0].attach_scale(time)
-            ds.dims[0].label = "time"
+                        for k, q in L.SOLVER.items()}
         self._sections = []
         for s in m.sections:
             g = f.create_group(f"sections/{s.name}")
             g.attrs.update(joint=s.joint, angle=s.angle, direction=s.direction)
             g.attrs["record"] = np.array(s.record, dtype=h5py.string_dtype())
             rows = self._section_rows
-            sec = {"time": self._dataset(f, f"sections/{s.name}/time", (), *L.SECTION_TIME,
+            sec = {"time": self._dataset(f, f"sections/{s.name}/time", L.SECTION_TIME,
                                          rows=rows)}
+            sec["time"].make_scale("time")  # the section's own: its datasets resolve to it
             for jn in s.record:
-                for k, (u, n) in L.SECTION_JOINT.items():
-                    sec[(jn, k)] = self._dataset(f, f"sections/{s.name}/{jn}/{k}", (), u,
-                                                 n.format(name=jn), rows=rows)
+                for k, q in L.SECTION_JOINT.items():
+                    sec[(jn, k)] = self._dataset(f, f"sections/{s.name}/{jn}/{k}", q,
+                                                 name=jn, rows=rows)
             self._sections.append(sec)
         if self.checkpoint_template is not None:
             g = f.create_group("checkpoint")
@@ -213,11 +245,18 @@ class ResultsWriter:
         self.n = source.samples
         self.t_written = source.t_reached
 
-    def _dataset(self, f, path, tail, units, long_name, dtype=np.float64, rows=None):
+    def _dataset(self, f, path, q: L.Quantity, *, name: str = "", dtype=np.float64,
+                 rows=None):
+        """Create the dataset of quantity ``q`` at ``path``, its first axis growing, and
+        attach the dimension scales its ``dims`` name (a dataset that is itself a scale is
+        attached to by the others)."""
+        tail = L.tail(q)
         ds = f.create_dataset(path, shape=(0,) + tail, maxshape=(None,) + tail, dtype=dtype,
                               chunks=(rows or self._rows,) + tail)
-        ds.attrs["units"] = units
-        ds.attrs["long_name"] = long_name
+        ds.attrs["units"] = q.units
+        ds.attrs["long_name"] = q.long_name.format(name=name)
+        if path.rsplit("/", 1)[-1] not in q.dims:
+            _attach_scales(ds, q.dims)
         return ds
 
     # -- data ----------------------------------------------------------------------------
