@@ -71,11 +71,17 @@ def fingerprint(model, method) -> dict:
             w.finish("complete", "run complete", s.as_dict())
         out = {}
         with h5py.File(path, "r") as f:
-            def visit(name, obj):
-                if isinstance(obj, h5py.Dataset) and name.split("/")[0] not in SKIP:
-                    a = np.ascontiguousarray(obj[()])
-                    out[name] = hashlib.sha256(a.tobytes()).hexdigest()
-            f.visititems(visit)
+            def walk(group, prefix):
+                # every path, not every object: a dimension scale hard-linked into several
+                # groups is one object that visititems would report under one name only
+                for key in group:
+                    obj, name = group[key], prefix + key
+                    if isinstance(obj, h5py.Group):
+                        walk(obj, name + "/")
+                    elif name.split("/")[0] not in SKIP:
+                        a = np.ascontiguousarray(obj[()])
+                        out[name] = hashlib.sha256(a.tobytes()).hexdigest()
+            walk(f, "")
     return out
 
 
