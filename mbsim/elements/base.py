@@ -68,6 +68,10 @@ class ElementType:
     check: Optional[Callable] = None  # (checker, name, entry) -> add problems; see semantics
     bodies: Optional[Callable] = None  # (entry) -> names of the bodies an entry acts on
     length: Optional[Callable] = None  # (s) -> a characteristic length (m), for scales
+    # Compile the terms inline into the kernels (fastest, but every inlined copy costs compile
+    # time on a first run) or as functions of their own, compiled once and called per instance
+    # (a type most models do not use: its zero-length loops cost nothing, its code little).
+    inline: bool = True
     doc: str = ""
 
 

@@ -285,7 +285,7 @@ SCHEMA = {
 TYPE = ElementType(schema=SCHEMA, collection="forces", type_name="spring-damper", name=NAME,
                    kind="force", build=build, residual=residual, jacobian=jacobian,
                    pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
-                   check=check, bodies=bodies, length=length,
+                   check=check, bodies=bodies, length=length, inline=False,
                    label=lambda graph, e: _entries(graph.model)[e].name,
                    reference="the minimum-coordinate reference models hinged trees only, not "
                              "a spring-damper",

@@ -16,6 +16,7 @@ from mbsim.elements import spring_damper as _spring_damper
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
 _NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)  # see mbsim.kernels.hwp
+_CALLED = dict(cache=True, error_model="numpy", _nrt=False, inline="never")  # compiled once
 
 point_mass_residual = njit(**_INLINE)(_point_mass.residual)
 point_mass_jacobian = njit(**_INLINE)(_point_mass.jacobian)
@@ -23,9 +24,9 @@ gravity_residual = njit(**_INLINE)(_gravity.residual)
 rod_hinge_residual = njit(**_INLINE)(_rod_hinge.residual)
 rod_hinge_jacobian = njit(**_INLINE)(_rod_hinge.jacobian)
 rod_hinge_kinematics = njit(**_INLINE)(_rod_hinge.kinematics)
-spring_damper_residual = njit(**_INLINE)(_spring_damper.residual)
-spring_damper_jacobian = njit(**_INLINE)(_spring_damper.jacobian)
-spring_damper_dissipation = njit(**_INLINE)(_spring_damper.dissipation)
+spring_damper_residual = njit(**_CALLED)(_spring_damper.residual)
+spring_damper_jacobian = njit(**_CALLED)(_spring_damper.jacobian)
+spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
 
 
 @njit(**_INLINE)

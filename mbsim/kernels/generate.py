@@ -32,6 +32,7 @@ from numba import njit
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
 _NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)  # see mbsim.kernels.hwp
+_CALLED = dict(cache=True, error_model="numpy", _nrt=False, inline="never")  # compiled once
 
 {wrapped}
 '''
@@ -50,7 +51,8 @@ def source() -> str:
         for part in ("residual", "jacobian", "kinematics", "dissipation"):
             fn = getattr(t, part)
             if fn is not None:
-                wrapped.append(f"{t.name}_{part} = njit(**_INLINE)({_alias(t)}.{fn.__name__})")
+                opts = "_INLINE" if t.inline else "_CALLED"
+                wrapped.append(f"{t.name}_{part} = njit(**{opts})({_alias(t)}.{fn.__name__})")
     out = [HEADER.format(names=", ".join(t.name for t in TYPES), imports="\n".join(imports),
                          wrapped="\n".join(wrapped))]
 
