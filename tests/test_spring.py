@@ -231,3 +231,29 @@ def test_a_body_no_joint_and_no_force_holds_is_still_refused():
     text = "mbsim: 1\nname: x\nbodies:\n  bob: {mass: 1}\n"
     with pytest.raises(MbsimError, match="not connected to ground"):
         load_model("x.yaml", text=text)
+
+
+def test_a_file_without_the_energy_budget_still_reads(tmp_path):
+    """A results file written before /energy/dissipated and /input existed opens; both read
+    as zeros; mbsim energy plots the balance of a damped file, which stays flat."""
+    import h5py
+    from click.testing import CliRunner
+
+    from mbsim.cli.main import cli
+    from mbsim.results.reader import open_results
+    from mbsim.results.writer import ResultsWriter
+
+    for name in ("double_pendulum.yaml", "damped_spring_pendulum.yaml"):
+        m = load_model(os.path.join(ROOT, "models", name)).with_simulation(t_end=1.0)
+        path = str(tmp_path / f"{name}.h5")
+        with ResultsWriter(path, m, method="hwp") as w:
+            s = simulate(m, w)
+            w.finish("complete", "run complete", s.as_dict())
+        result = CliRunner().invoke(cli, ["energy", path, "-o", str(tmp_path / f"{name}.png")])
+        assert result.exit_code == 0, result.output
+        assert float(result.output.split("= ")[2].split()[0]) < 1e-12
+    with h5py.File(path, "a") as f:
+        del f["energy/dissipated"], f["energy/input"]
+    res = open_results(path)
+    assert np.all(res.energy("dissipated") == 0.0) and len(res.energy("input")) == res.n
+    res.close()

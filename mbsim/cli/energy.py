@@ -30,7 +30,9 @@ def command(files, t_from, until, output, size, force):
     but rest at the bottom, also for the seed's chaotic case whose bobs start at the
     pivot's height (where a potential measured from the pivot would give E(0) = 0). E(0)
     is the first sample in the window. Prints, per file, E(0) and the largest fractional
-    change with its time. A start at rest at the bottom (E(0) = 0) is an error.
+    change with its time. A start at rest at the bottom (E(0) = 0) is an error. With
+    dampers (or drives) E is the balance total − input + dissipated, constant in exact
+    arithmetic.
     """
     runs = options.open_all(files, samples=2)
     out = options.check_image_path(
@@ -44,7 +46,9 @@ def command(files, t_from, until, output, size, force):
     fig, ax = figures.new_figure(size)
     for i, res in enumerate(runs):
         keep = options.window(res, t_from, until)
-        change = fractional_change(res.time[keep], res.energy("total")[keep], source=res.path)
+        # the energy balance: E itself when nothing dissipates or does work (both zero)
+        balance = res.energy("total") - res.energy("input") + res.energy("dissipated")
+        change = fractional_change(res.time[keep], balance[keep], source=res.path)
         click.echo(f"{res.path}: E(0) = {change.e0:.10g} J; max |E − E(0)|/|E(0)| = "
                    f"{change.maximum:.3e} at t = {change.t_max:.6g} s")
         t, y = envelope(change.time, change.change, PLOT_POINTS)

@@ -105,6 +105,9 @@ ENERGY = {
     "input": Quantity("J", "work done on the system by drives and loads since the start "
                            "(cumulative; zero until such elements exist)", SAMPLE),
 }
+# Datasets a file written before they existed lacks (mbsim before the energy budget): read
+# as zeros, and a resume of such a file writes zeros for its samples (nothing dissipated).
+ADDED_LATER = ("energy/dissipated", "energy/input")
 SOLVER = {
     "iterations": Quantity("1", "Newton iterations of the step ending at the sample", SAMPLE),
     "constraint_violation": Quantity("m", "max over joints of | |child − pivot| − length |",

@@ -172,7 +172,8 @@ class Results:
                                 "run the model again")
         # every object handed out later is checked here once: kind, dtype, shape
         self._ds = {p: checked_dataset(self._f, p, tail, file=self.path)
-                    for p, tail in self._series_shapes().items()}
+                    for p, tail in self._series_shapes().items()
+                    if p not in L.ADDED_LATER or p in self._f}
         n = min(ds.shape[0] for ds in self._ds.values())
         for ds in self._ds.values():  # read the last row of each: truncation fails here
             ds[max(n - 1, 0): n]
@@ -272,7 +273,10 @@ class Results:
     def energy(self, key: str = "total") -> np.ndarray:
         """(N,) ``kinetic``, ``potential`` or ``total`` energy (J)."""
         self._check_key("energy", key, L.ENERGY)
-        return self._ds[f"energy/{key}"][: self.n]
+        path = f"energy/{key}"
+        if path not in self._ds:  # L.ADDED_LATER, in a file written before it existed
+            return np.zeros(self.n)
+        return self._ds[path][: self.n]
 
     def section(self, name: Optional[str] = None) -> SectionData:
         """A section recorded during the run; ``None`` picks the only (or first) one."""

@@ -171,7 +171,10 @@ class Resumable:
     def _choose(self, template: dict) -> None:
         f, m, path = self.file, self.model, self.path
         self._series = {}
+        self._zeros = [p for p in L.ADDED_LATER if p not in f]  # an older file: zeros
         for p, tail in self._series_shapes().items():
+            if p in self._zeros:
+                continue
             kinds = "iu" if p == "solver/iterations" else "f"
             self._series[p] = checked_dataset(f, p, tail, file=path, kinds=kinds)
         length = min(ds.shape[0] for ds in self._series.values())
@@ -282,6 +285,9 @@ class Resumable:
         for path, ds in self._series.items():
             for lo in range(0, self.samples, COPY_BLOCK):
                 yield path, ds[lo:min(self.samples, lo + COPY_BLOCK)]
+        for path in self._zeros:
+            for lo in range(0, self.samples, COPY_BLOCK):
+                yield path, np.zeros(min(self.samples, lo + COPY_BLOCK) - lo)
 
     def section_values(self, name: str, sub: str) -> np.ndarray:
         return self._section_ds[name][sub][: self.section_counts[name]]
