@@ -4,7 +4,8 @@ Each element type has one function here that writes its terms symbolically, mirr
 numeric terms in :mod:`mbsim.kernels.hwp` (``point_mass_*``, ``gravity_*``, ``hinge_*``).
 Notation: ``x⁺`` is a value at t_{n+1}, ``x`` at t_n, ``x̄ = (x + x⁺)/2``; the rows
 ``δx[b]``, ``δy[b]`` are body b's momentum balance and ``δp[b]``, ``δq[b]`` its kinematic
-relation, as in the paper; ``f[j]``, ``g[j]`` are hinge j's constraints.
+relation, as in the paper; ``f[j]``, ``g[j]`` are hinge j's constraints (``f`` as the kernels
+enforce it, |d⁺|² − L², not the paper's difference form; see ``hinge_residual``).
 """
 from __future__ import annotations
 
@@ -62,8 +63,8 @@ def hinge_rows(graph: Graph, j: int):
         if not ground:
             yield f"δ{coord}[{p}]", f"+ {force}"
             yield f"δ{mom}[{p}]", f"− Δt {mu} {d(coord, '̄')}/{mp}"
-    yield f"f[{jt.name}]", (f"{d('x', '⁺')}² + {d('y', '⁺')}² − {d('x', '')}² − "
-                            f"{d('y', '')}²")
+    yield f"f[{jt.name}]", (f"{d('x', '⁺')}² + {d('y', '⁺')}² − L²   "
+                            f"(L = {_num(graph.jlength[j])})")
     yield f"g[{jt.name}]", f"{d('x', '⁺')} {u('p', '⁺')} + {d('y', '⁺')} {u('q', '⁺')}"
 
 

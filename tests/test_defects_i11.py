@@ -1,0 +1,62 @@
+"""Issue #11, item 6: one regression test (or a few) per defect."""
+from __future__ import annotations
+
+import os
+import re
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from _models import tree_model
+from mbsim.assembly import compact
+from mbsim.assembly.graph import build
+from mbsim.assembly.table import terms
+from mbsim.cli.main import cli
+from mbsim.kernels import hwp as K
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+MODELS = os.path.join(ROOT, "models")
+
+
+def invoke(*args):
+    """Run mbsim in-process; ``result.output`` holds stdout and stderr."""
+    return CliRunner().invoke(cli, [str(a) for a in args])
+
+
+# -- 1. `mbsim graph` prints the f row the kernels solve --------------------------------
+def _evaluate(text: str, g, z) -> float:
+    """The printed term ``text`` evaluated at the unknowns ``z`` (positions only)."""
+    expr, length = re.fullmatch(r"(.*) − L²\s+\(L = (\S+)\)", text).groups()
+    for b, body in enumerate(g.model.bodies):
+        for k, c in enumerate("xy"):
+            expr = expr.replace(f"{c}⁺[{body.name}]", repr(float(z[2 * b + k])))
+    expr = expr.replace("−", "-").replace("²", "**2")
+    assert re.fullmatch(r"[-+*() 0-9.e]*", expr), expr  # nothing left unsubstituted
+    return eval(expr) - float(length) ** 2
+
+
+def test_graph_f_row_is_the_kernels_residual():
+    model = tree_model(masses=[2.0, 1.0, 3.0], lengths=[1.5, 0.7, 1.1], parents=[-1, 0, 0],
+                       angles=[0.4, -0.3, 1.0], pivot=(0.5, -0.25))
+    g = build(model)
+    rng = np.random.default_rng(11)
+    zn = g.z0.copy()
+    z = zn + 0.2 * rng.standard_normal(g.nz)  # |d⁺| ≠ L
+    R = np.empty(g.nz)
+    K.residual(z, zn, 0.01, g.mass, g.gravity, g.jparent, g.jchild, g.janchor, g.jlength, R)
+    np.testing.assert_allclose(compact.residual(g, z, zn, 0.01), R, rtol=1e-12, atol=1e-12)
+    table = terms(g)
+    for j, jt in enumerate(model.joints):
+        ((_, _, text),) = table[f"f[{jt.name}]"]
+        assert "L²" in text and "x⁺" in text and "x[" not in text.replace("x⁺[", "")
+        f = R[4 * g.nb + j]
+        assert abs(f) > 1e-3  # the state really is off the rod length
+        assert _evaluate(text, g, z) == pytest.approx(f, rel=1e-12, abs=1e-12)
+
+
+def test_graph_cli_says_l_squared():
+    result = invoke("graph", os.path.join(MODELS, "double_pendulum.yaml"))
+    assert result.exit_code == 0
+    row = next(line for line in result.output.splitlines() if line.startswith("f[elbow]"))
+    assert row.rstrip().endswith("− L²   (L = 2)"), row
