@@ -60,3 +60,58 @@ def test_graph_cli_says_l_squared():
     assert result.exit_code == 0
     row = next(line for line in result.output.splitlines() if line.startswith("f[elbow]"))
     assert row.rstrip().endswith("− L²   (L = 2)"), row
+
+
+# -- 2. a loop closed onto a grounded chain: one right message, no false one -----------------
+LOOP_HEAD = ("mbsim: 1\nname: loop\ngravity: [0, -9.8]\n"
+             "bodies: {a: {mass: 1}, b: {mass: 1}, c: {mass: 1}}\njoints:\n")
+
+
+def _problems(tmp_path, joints: str) -> list[str]:
+    f = tmp_path / "loop.yaml"
+    f.write_text(LOOP_HEAD + joints)
+    result = invoke("validate", f)
+    assert result.exit_code == 1 and "Traceback" not in result.output
+    return [line for line in result.output.splitlines() if line.startswith(str(f))]
+
+
+@pytest.mark.parametrize("joints", [
+    # j1: ground->a, j2: a->b, j3: b->a, in every file order
+    "  j1: {parent: ground, child: a, length: 1}\n  j2: {parent: a, child: b, length: 1}\n"
+    "  j3: {parent: b, child: a, length: 1}\n  j4: {parent: b, child: c, length: 1}\n",
+    "  j3: {parent: b, child: a, length: 1}\n  j1: {parent: ground, child: a, length: 1}\n"
+    "  j2: {parent: a, child: b, length: 1}\n  j4: {parent: b, child: c, length: 1}\n",
+    "  j2: {parent: a, child: b, length: 1}\n  j3: {parent: b, child: a, length: 1}\n"
+    "  j4: {parent: b, child: c, length: 1}\n  j1: {parent: ground, child: a, length: 1}\n",
+], ids=["file-order", "loop-first", "ground-last"])
+def test_two_joint_loop_on_a_grounded_chain(tmp_path, joints):
+    (row,) = _problems(tmp_path, joints)
+    assert "joints.j3.child: body 'a' is already the child of joint 'j1'" in row
+
+
+@pytest.mark.parametrize("joints", [
+    # three-joint loop a->b->c->a, a also hung from ground by j1
+    "  j3: {parent: c, child: a, length: 1}\n  j1: {parent: ground, child: a, length: 1}\n"
+    "  j2: {parent: a, child: b, length: 1}\n  j4: {parent: b, child: c, length: 1}\n",
+    "  j1: {parent: ground, child: a, length: 1}\n  j2: {parent: a, child: b, length: 1}\n"
+    "  j4: {parent: b, child: c, length: 1}\n  j3: {parent: c, child: a, length: 1}\n",
+], ids=["loop-first", "ground-first"])
+def test_three_joint_loop_on_a_grounded_chain(tmp_path, joints):
+    (row,) = _problems(tmp_path, joints)
+    assert "joints.j3.child: body 'a' is already the child of joint 'j1'" in row
+    assert "never reaches ground" not in row
+
+
+def test_three_joint_loop_off_ground_names_each_joint_once(tmp_path):
+    rows = _problems(tmp_path, "  j0: {parent: ground, child: c, length: 1}\n"
+                               "  j1: {parent: b, child: a, length: 1}\n"
+                               "  j2: {parent: a, child: b, length: 1}\n"
+                               "  j3: {parent: b, child: c, length: 1}\n")
+    # c hangs from ground by j0, j3 holds it a second time; a and b hang only from each
+    # other: j3's row, and one loop row naming j1 and j2 once (it was printed twice)
+    assert len(rows) == 2, rows
+    assert any("joints.j3.child: body 'c' is already the child of joint 'j0'" in r
+               for r in rows)
+    (loop,) = [r for r in rows if "never reaches ground" in r]
+    assert "joints j1, j2 form a loop" in loop
+

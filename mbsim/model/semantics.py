@@ -88,9 +88,13 @@ class _Checker:
 
     def _tree(self) -> list[str]:
         holders: dict[str, list[str]] = {b: [] for b in self.bodies}
+        order = self._parents_first()
         for name, joint in self.joints.items():
             if joint["child"] in holders:
                 holders[joint["child"]].append(name)
+        for names in holders.values():
+            # the joint that hangs the body from ground holds it; the others close a loop
+            names.sort(key=lambda n: n not in order)
         for body, names in holders.items():
             if not names:
                 self.add(("bodies", body), f"body '{body}' is not connected to ground: no "
@@ -100,13 +104,13 @@ class _Checker:
                 self.add(("joints", extra, "child"), f"body '{body}' is already the child "
                          f"of joint '{names[0]}': closed loops are not supported yet in "
                          "format 1", "each body is the child of exactly one joint")
-        order = self._parents_first()
+        holder = {body: names[0] for body, names in holders.items() if names}
         reported: set[str] = set()
         for name, joint in self.joints.items():
             if name in order or name in reported or joint["parent"] not in self.bodies:
                 continue
-            loop = self._loop_from(name)
-            if loop:
+            loop = self._loop_from(name, holder)
+            if loop and loop[0] not in reported:  # a loop walked into from outside it: once
                 reported.update(loop)
                 self.add(("joints", loop[0]), "joints " + ", ".join(loop) + " form a loop "
                          "that never reaches ground", "one of the chain's joints needs "
@@ -132,11 +136,9 @@ class _Checker:
                     break  # restart: the earliest ready joint in file order goes next
         return order
 
-    def _loop_from(self, name: str) -> list[str]:
-        """The joints of a loop reached by walking parents up from joint ``name``, or []."""
-        by_child = {}
-        for j, joint in self.joints.items():
-            by_child.setdefault(joint["child"], j)
+    def _loop_from(self, name: str, by_child: dict[str, str]) -> list[str]:
+        """The joints of a loop reached by walking parents up from joint ``name`` through
+        each body's holding joint (``by_child``), or [] where the walk reaches ground."""
         seen: list[str] = []
         current = name
         while current is not None and current not in seen:
