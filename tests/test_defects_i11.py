@@ -115,3 +115,12 @@ def test_three_joint_loop_off_ground_names_each_joint_once(tmp_path):
     (loop,) = [r for r in rows if "never reaches ground" in r]
     assert "joints j1, j2 form a loop" in loop
 
+
+# -- 3. `mbsim animate --help` names the formats it writes ----------------------------------
+def test_animate_help_names_gif_and_mp4():
+    result = invoke("animate", "--help")
+    assert result.exit_code == 0
+    text = " ".join(result.output.split())
+    assert "GIF or MP4" in text and "PNG" not in text and "SVG" not in text
+    result = invoke("plot", "--help")
+    assert "PNG, SVG or PDF" in " ".join(result.output.split())

@@ -11,7 +11,7 @@ TRACE_POINTS = 120  # points of the fading trace, whatever its length
 
 @click.command(short_help="Animate the mechanism as a GIF or MP4.")
 @options.results_file
-@options.output("<model>.gif")
+@options.output("<model>.gif", "Animation to write: GIF or MP4 (MP4 needs ffmpeg)")
 @click.option("--fps", type=click.IntRange(min=1, max=60), default=20, show_default=True,
               help="Frames per second of the movie.")
 @click.option("--speed", type=options.FiniteFloat(min=1e-6, max=1e6, hint="give a speed "

@@ -239,10 +239,10 @@ degrees = click.option("--degrees/--radians", default=False,
                        help="Show angles in degrees or radians. Default: radians.")
 
 
-def output(default: str):
-    """``-o/--output`` for an image whose format follows its extension."""
+def output(default: str, what: str = "Image to write: PNG, SVG or PDF"):
+    """``-o/--output`` for a file whose format follows its extension (``what``: its kinds)."""
     return click.option("-o", "--output", type=click.Path(dir_okay=False), default=None,
-                        help=f"Image to write: PNG, SVG or PDF by its extension. "
+                        help=f"{what} by its extension. "
                              f"Default: {default} in the current folder.")
 
 
