@@ -124,3 +124,32 @@ def test_animate_help_names_gif_and_mp4():
     assert "GIF or MP4" in text and "PNG" not in text and "SVG" not in text
     result = invoke("plot", "--help")
     assert "PNG, SVG or PDF" in " ".join(result.output.split())
+
+
+# -- 4. hinges and no `gravity` key: a warning, gravity stays none ---------------------------
+PENDULUM = ("mbsim: 1\nname: p\n{gravity}bodies: {{a: {{mass: 1}}}}\n"
+            "joints: {{j: {{parent: ground, child: a, length: 1}}}}\n"
+            "initial: {{j: {{angle: 0.5}}}}\nsimulation: {{t_end: 0.05, dt: 0.01}}\n")
+
+
+@pytest.mark.parametrize("command", ["validate", "run"])
+def test_no_gravity_key_warns(tmp_path, command):
+    f = tmp_path / "p.yaml"
+    f.write_text(PENDULUM.format(gravity=""))
+    extra = ["-o", tmp_path / "p.h5"] if command == "run" else []
+    result = invoke(command, f, *extra)
+    assert result.exit_code == 0, result.output
+    (row,) = [line for line in result.output.splitlines() if "warning:" in line]
+    assert row.startswith(f"{f}:1:1: warning: ") and "no 'gravity' key" in row
+    assert "gravity: [0, -9.807]" in row and "defaults to none" in row
+    from mbsim.model.loader import load_model
+    assert tuple(load_model(f).gravity) == (0.0, 0.0)  # the default is unchanged
+
+
+def test_explicit_zero_gravity_and_shipped_models_do_not_warn(tmp_path):
+    f = tmp_path / "p.yaml"
+    f.write_text(PENDULUM.format(gravity="gravity: [0, 0]\n"))
+    paths = [f] + sorted(os.path.join(MODELS, m) for m in os.listdir(MODELS))
+    for path in paths:
+        result = invoke("validate", path)
+        assert result.exit_code == 0 and "warning" not in result.output, result.output

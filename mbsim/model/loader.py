@@ -46,8 +46,20 @@ def load_model(path: str | os.PathLike, *, text: Optional[str] = None) -> Model:
     if problems:
         raise MbsimError(problems)
     model = resolve_model(source, data)
-    notes = plain_angle_warnings(source)
+    notes = plain_angle_warnings(source) + gravity_warnings(source)
     return replace(model, warnings=tuple(notes)) if notes else model
+
+
+def gravity_warnings(source) -> list:
+    """Hinges and no ``gravity`` key: the default is none, so a released pendulum stays put."""
+    data = source.data
+    if "gravity" in data or not data.get("joints"):
+        return []
+    return [source.problem((), "warning: the file has hinges but no 'gravity' key, so gravity "
+                               "defaults to none ([0, 0]) and a pendulum released hanging "
+                               "stays at rest",
+                           "add 'gravity: [0, -9.807]' at the top level for Earth's gravity, "
+                           "or 'gravity: [0, 0]' to say none and silence this")]
 
 
 def plain_angle_warnings(source) -> list:
