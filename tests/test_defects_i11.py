@@ -153,3 +153,23 @@ def test_explicit_zero_gravity_and_shipped_models_do_not_warn(tmp_path):
     for path in paths:
         result = invoke("validate", path)
         assert result.exit_code == 0 and "warning" not in result.output, result.output
+
+
+# -- 5. "max Newton iterations" is per solve, never above simulation.max_iterations ----------
+def test_max_iterations_counts_one_solve_not_a_substepped_step(tmp_path):
+    from _models import seed_double_pendulum
+    from mbsim.cli.run import _summary_lines
+    from mbsim.solver.driver import simulate
+
+    model = seed_double_pendulum(angles=np.radians([90.0, 90.0]), t_end=20.0, dt=0.5)
+    model = model.with_simulation(max_iterations=8)
+    s = simulate(model)
+    c = s.counters
+    assert s.status.state == "finished" and c["substepped_steps"] > 0
+    assert 0 < c["max_iterations"] <= 8
+    # the totals stay honest: a sub-stepped step costs its failed attempt plus its sub-steps
+    assert c["iterations"] > 8 * c["substepped_steps"]
+    text = "\n".join(_summary_lines(s, model, "x.h5", {}))
+    assert f"max {c['max_iterations']} in one solve" in text
+    assert "per step (including retries and sub-steps)" in text
+

@@ -198,8 +198,11 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
              f"{summary.t_reached:.6g} s, method {summary.method}"]
     if summary.method == "hwp":
         mean = c.get("iterations", 0) / steps if steps else 0.0
-        lines.append(f"steps {steps:,}; Newton iterations mean {mean:.2f}, max "
-                     f"{c.get('max_iterations', 0)}; Jacobians {c.get('jacobians', 0):,}")
+        retried = c.get("substepped_steps") or c.get("pivoted_steps")
+        lines.append(f"steps {steps:,}; Newton iterations mean {mean:.2f} per step"
+                     f"{' (including retries and sub-steps)' if retried else ''}, max "
+                     f"{c.get('max_iterations', 0)} in one solve; Jacobians "
+                     f"{c.get('jacobians', 0):,}")
         if c.get("substepped_steps"):
             lines.append(f"{c['substepped_steps']:,} steps did not converge at dt and were "
                          f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")

@@ -45,7 +45,7 @@ INTERRUPT_BUFFER = 4  # crossing buffer full: the chunk stops early (not an erro
 # Indices into the counters array returned by march().
 C_STEPS = 0
 C_ITER = 1
-C_MAXITER = 2
+C_MAXITER = 2  # most iterations of one Newton solve (a step, a retry or a sub-step)
 C_MAXVIOL = 3
 C_ROUNDOFF = 4  # steps accepted at the round-off floor (tolerance below what is attainable)
 C_LAST_RES = 5  # scaled residual norm of the last Newton iterate (for failure messages)
@@ -514,17 +514,17 @@ def _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent, jchild, janchor,
 def _solve_substep(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
                    tol, maxit, R, J, perm, y, nout, plan, zp):
     """One sub-step by :func:`newton` with the plan, then :func:`_retry_pivoting`. Returns
-    ``(code, iterations, jacobians, roundoff, pivoted)``."""
+    ``(code, iterations, jacobians, roundoff, pivoted, most iterations of one solve)``."""
     for i in range(z.shape[0]):
         zp[i] = z[i]
     code, its, njac, ro = newton(z, zn, h, mass, gravity, jparent, jchild, janchor, jlength,
                                  zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, False)
     if code == OK:
-        return code, its, njac, ro, False
+        return code, its, njac, ro, False, its
     code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, h, mass, gravity, jparent,
                                                  jchild, janchor, jlength, zscale, rscale,
                                                  tol, maxit, R, J, perm, y, nout, plan)
-    return code, its + its2, njac + njac2, ro or ro2, pv
+    return code, its + its2, njac + njac2, ro or ro2, pv, max(its, its2)
 
 
 @njit(**NO_REFCOUNT)
@@ -535,17 +535,19 @@ def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength
     First :func:`_retry_pivoting` on the whole step from its predictor ``zp``; if the step
     still fails, 2, 4, … 2^MAX_HALVINGS equal sub-steps from ``zn``, each by
     :func:`_solve_substep`. On success ``z`` holds the state at the end of the step.
-    Returns ``(code, iterations, jacobians, n_substeps, roundoff, pivoted)`` with
-    ``n_substeps`` 1 when the whole step succeeded; on failure the code of the last
-    sub-step that failed.
+    Returns ``(code, iterations, jacobians, n_substeps, roundoff, pivoted, most)`` with
+    ``iterations`` summed over the retry and all sub-steps, ``most`` the most of any one
+    Newton solve among them, ``n_substeps`` 1 when the whole step succeeded; on failure
+    the code of the last sub-step that failed.
     """
     nz = zn.shape[0]
     code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, h, mass, gravity,
                                                          jparent, jchild, janchor, jlength,
                                                          zscale, rscale, tol, maxit, R, J,
                                                          perm, y, nout, plan)
+    most = its
     if code == OK:
-        return OK, its, njac, 1, roundoff, pivoted
+        return OK, its, njac, 1, roundoff, pivoted, most
     for level in range(1, MAX_HALVINGS + 1):
         n = 2 ** level
         hs = h / n
@@ -555,10 +557,12 @@ def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength
         for _k in range(n):
             for i in range(nz):
                 z[i] = zs0[i]
-            code, it, nj, ro, pv = _solve_substep(z, zs0, hs, mass, gravity, jparent, jchild,
-                                                  janchor, jlength, zscale, rscale, tol,
-                                                  maxit, R, J, perm, y, nout, plan, zs1)
+            code, it, nj, ro, pv, mo = _solve_substep(z, zs0, hs, mass, gravity, jparent,
+                                                      jchild, janchor, jlength, zscale, rscale,
+                                                      tol, maxit, R, J, perm, y, nout, plan,
+                                                      zs1)
             its += it
+            most = max(most, mo)
             njac += nj
             roundoff = roundoff or ro
             pivoted = pivoted or pv
@@ -568,8 +572,8 @@ def recover(code, zn, h, z, zp, mass, gravity, jparent, jchild, janchor, jlength
             for i in range(nz):
                 zs0[i] = z[i]
         if ok:
-            return OK, its, njac, n, roundoff, pivoted
-    return code, its, njac, 2 ** MAX_HALVINGS, roundoff, pivoted
+            return OK, its, njac, n, roundoff, pivoted, most
+    return code, its, njac, 2 ** MAX_HALVINGS, roundoff, pivoted, most
 
 
 # -- sections: crossings located inside the step -----------------------------------------
@@ -697,12 +701,14 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
                                            jlength, zscale, rscale, tol, maxit, R, J, perm, y,
                                            nout, plan, False)
         counters[C_JAC] += njac
+        most = its  # the step's iterations are summed over retries; the max is per solve
         if code != OK:
-            code, its2, njac2, nsub, ro2, pv = recover(code, zn, h, z, zp, mass, gravity,
-                                                       jparent, jchild, janchor, jlength,
-                                                       zscale, rscale, tol, maxit, R, J, perm,
-                                                       y, nout, zs0, zs1, plan)
+            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, h, z, zp, mass, gravity,
+                                                           jparent, jchild, janchor, jlength,
+                                                           zscale, rscale, tol, maxit, R, J,
+                                                           perm, y, nout, zs0, zs1, plan)
             its += its2
+            most = max(most, mo)
             counters[C_JAC] += njac2
             roundoff = roundoff or ro2
             if pv:
@@ -744,8 +750,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         step += 1
         counters[C_STEPS] += 1
         counters[C_ITER] += its
-        if its > counters[C_MAXITER]:
-            counters[C_MAXITER] = its
+        if most > counters[C_MAXITER]:
+            counters[C_MAXITER] = most
         if viol > counters[C_MAXVIOL]:
             counters[C_MAXVIOL] = viol
         if roundoff:
