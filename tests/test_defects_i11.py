@@ -173,3 +173,14 @@ def test_max_iterations_counts_one_solve_not_a_substepped_step(tmp_path):
     assert f"max {c['max_iterations']} in one solve" in text
     assert "per step (including retries and sub-steps)" in text
 
+
+# -- 6. a run failing at its first step: no "nan of real time" ------------------------------
+def test_run_failing_at_first_step_says_no_step_completed(tmp_path):
+    model = tmp_path / "stiff.yaml"
+    text = open(os.path.join(MODELS, "double_pendulum.yaml")).read()
+    model.write_text(text.replace("tolerance: 1.0e-10", "tolerance: 1.0e-10\n  max_iterations: 1"))
+    result = invoke("run", model, "-o", tmp_path / "failed.h5", "--t-end", "1")
+    assert result.exit_code == 1 and "did not converge" in result.output
+    assert "nan" not in result.output
+    assert "(no step completed)" in result.output
+

@@ -219,8 +219,9 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
         lines.append(f"integrator steps {steps:,}; right-hand side evaluations "
                      f"{c.get('nfev', 0):,}")
     simulated = summary.simulated
-    frac = summary.wall_time / simulated if simulated > 0 else float("nan")
-    lines.append(f"wall time {summary.wall_time:.3g} s ({frac:.3g} of real time), after "
+    pace = (f"{summary.wall_time / simulated:.3g} of real time" if simulated > 0 else
+            "no step completed")
+    lines.append(f"wall time {summary.wall_time:.3g} s ({pace}), after "
                  f"{summary.prepare_time:.2g} s loading the kernels")
     change = (f"fractional energy change {summary.energy_change:.3g}"
               if summary.energy_reference > 0 else
