@@ -184,3 +184,36 @@ def test_run_failing_at_first_step_says_no_step_completed(tmp_path):
     assert "nan" not in result.output
     assert "(no step completed)" in result.output
 
+
+# -- 7. the reference marcher's prepare() loads/compiles its kernels -------------------------
+PREPARE = """
+import sys; sys.path.insert(0, 'tests')
+from _models import seed_double_pendulum
+from mbsim.kernels.tree_ode import tree_rhs, tree_samples
+from mbsim.solver.reference import ReferenceMarcher
+m = ReferenceMarcher(seed_double_pendulum(t_end=0.1, dt=0.01))
+before = (len(tree_rhs.signatures), len(tree_samples.signatures))
+m.prepare()
+after = (len(tree_rhs.signatures), len(tree_samples.signatures))
+print(before, after)
+"""
+
+
+def test_reference_prepare_loads_the_kernels():
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", PREPARE], cwd=ROOT, check=True,
+                         capture_output=True, text=True).stdout.split("\n")[0]
+    assert out == "(0, 0) (1, 1)", out  # nothing loaded when made, both after prepare()
+
+
+def test_reference_summary_times_prepare_apart():
+    from _models import seed_double_pendulum
+    from mbsim.kernels.tree_ode import tree_rhs, tree_samples
+    from mbsim.solver.driver import simulate
+
+    s = simulate(seed_double_pendulum(t_end=0.1, dt=0.01), method="reference")
+    assert s.status.state == "finished" and s.prepare_time > 0 and s.wall_time > 0
+    assert tree_rhs.signatures and tree_samples.signatures
+

@@ -163,10 +163,7 @@ class ReferenceMarcher(Marcher):
                            float(s.angle), s.direction) for s in model.sections]
         self.y0 = np.concatenate([np.asarray(model.initial.angle, dtype=float),
                                   np.asarray(model.initial.rate, dtype=float)])
-        args = self.tree.rhs_args()
-        self._solver = getattr(scipy.integrate, integrator)(
-            lambda t, y: tree_rhs(y, *args), self.t_start, self.y0, self.t_end,
-            rtol=self.rtol, atol=self.atol)
+        self._scipy = None  # the scipy solver, made by prepare() (its setup calls tree_rhs)
         # interior points of a step where crossings are looked for too (none without sections)
         self._fractions = np.arange(1, SECTION_SUBPOINTS + 1) / (SECTION_SUBPOINTS + 1) \
             if self._sections else np.zeros(0)
@@ -179,6 +176,22 @@ class ReferenceMarcher(Marcher):
                          "iterations": 0, "max_iterations": 0, "max_violation": 0.0}
 
     # -- public contract -------------------------------------------------------------------
+    def prepare(self) -> None:
+        """Load (or, the first time ever, compile) the kernels, so the run's timing excludes
+        it: the scipy solver is made here (its setup calls ``tree_rhs``), and
+        ``tree_samples`` is called once on the initial state."""
+        self._solver  # noqa: B018 - made on first use
+        tree_samples(self.y0[None, :].copy(), *self.tree.sample_args())
+
+    @property
+    def _solver(self):
+        if self._scipy is None:
+            args = self.tree.rhs_args()
+            self._scipy = getattr(scipy.integrate, self.integrator)(
+                lambda t, y: tree_rhs(y, *args), self.t_start, self.y0, self.t_end,
+                rtol=self.rtol, atol=self.atol)
+        return self._scipy
+
     def initial_sample(self) -> Chunk:
         """The state at ``t_start`` as a one-row chunk."""
         return self._chunk(np.array([self.t_start]), self.y0[None, :])
