@@ -217,3 +217,20 @@ def test_reference_summary_times_prepare_apart():
     assert s.status.state == "finished" and s.prepare_time > 0 and s.wall_time > 0
     assert tree_rhs.signatures and tree_samples.signatures
 
+
+# -- 8. make_marcher refuses options its method does not take --------------------------------
+def test_make_marcher_refuses_unknown_options():
+    from _models import seed_double_pendulum
+    from mbsim.solver.driver import make_marcher, simulate
+
+    model = seed_double_pendulum(t_end=0.1, dt=0.01)
+    with pytest.raises(TypeError, match=r"method 'hwp' does not take option 'rtol' "
+                                        r"\(it takes: no options\)"):
+        make_marcher(model, "hwp", rtol=1e-8)
+    with pytest.raises(TypeError, match=r"'rtl' \(it takes: rtol, atol, integrator\)"):
+        make_marcher(model, "reference", rtl=1e-8)
+    with pytest.raises(TypeError, match="'tolerance'"):
+        simulate(model, method="hwp", tolerance=1e-6)
+    with pytest.raises(ValueError, match="unknown method"):
+        make_marcher(model, "rk4")
+    assert make_marcher(model, "reference", rtol=1e-8, integrator="RK45").rtol == 1e-8

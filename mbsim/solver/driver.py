@@ -54,8 +54,18 @@ class RunSummary:
         return d
 
 
+# The options each method's marcher takes (make_marcher refuses any other).
+METHOD_OPTIONS = {"hwp": (), "reference": ("rtol", "atol", "integrator")}
+
+
 def make_marcher(model: Model, method: str = "hwp", **options) -> Marcher:
-    """The marcher of ``method``: ``"hwp"`` or ``"reference"`` (options: rtol, integrator)."""
+    """The marcher of ``method``: ``"hwp"`` (no options) or ``"reference"`` (options: rtol,
+    atol, integrator). An option the method does not take raises TypeError."""
+    unknown = sorted(set(options) - set(METHOD_OPTIONS.get(method, options)))
+    if unknown:
+        takes = ", ".join(METHOD_OPTIONS[method]) or "no options"
+        raise TypeError(f"method {method!r} does not take option "
+                        f"{', '.join(repr(k) for k in unknown)} (it takes: {takes})")
     if method == "hwp":
         from mbsim.solver.hwp import HWPMarcher
 
