@@ -355,7 +355,10 @@ def option_cases():
     for opt in ("--mass", "--length"):
         yield from _option_cases(new, opt, ALWAYS_BAD_FLOATS + ["-1", "0", "1e309",
                                                                 "5 furlongs"], (1, 2))
-    yield from _option_cases(new, "--angle", ALWAYS_BAD_FLOATS + ["1e309", "5 kg"], (1, 2))
+    # "1,5" is a list of an angle per joint here (the chain has 2 joints by default)
+    yield from _option_cases(new, "--angle", [v for v in ALWAYS_BAD_FLOATS if v != "1,5"]
+                             + ["1e309", "5 kg", "0.1,nan", "0.1,,0.2", "1,2,3", "0.1,"],
+                             (1, 2))
 
 
 # -- 4. outputs: nothing existing is overwritten, an input is never an output ------------------

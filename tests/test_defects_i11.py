@@ -234,3 +234,47 @@ def test_make_marcher_refuses_unknown_options():
     with pytest.raises(ValueError, match="unknown method"):
         make_marcher(model, "rk4")
     assert make_marcher(model, "reference", rtol=1e-8, integrator="RK45").rtol == 1e-8
+
+
+# -- 9. `mbsim new chain`: any sensible length, an angle per joint; `info` summarises --------
+def test_new_chain_takes_an_angle_per_joint(tmp_path):
+    from mbsim.model.loader import load_model
+
+    f = tmp_path / "bent.yaml"
+    result = invoke("new", "--links", 4, "--angle", "90 deg,45 deg", "--angle", "-0.5",
+                    "-o", f)
+    assert result.exit_code == 0, result.output
+    m = load_model(f)
+    np.testing.assert_allclose(m.initial.angle, [np.pi / 2, np.pi / 4, -0.5, 0.0])
+    assert load_model(tmp_path / "bent.yaml").sections[0].record  # still a valid section
+    result = invoke("new", "--links", 2, "--angle", "1,2,3")
+    assert result.exit_code == 2 and "3 angles for 2 joints" in result.output
+    result = invoke("new", "--links", 2, "--angle", "1,fast")
+    assert result.exit_code == 2 and "--angle" in result.output
+    help_text = " ".join(invoke("new", "--help").output.split())
+    assert "repeat the option or give a comma list" in help_text
+
+
+def test_new_chain_of_the_most_links_validates_and_info_summarises(tmp_path):
+    from mbsim.cli.new import MAX_LINKS
+    from mbsim.model.loader import load_model
+
+    assert MAX_LINKS >= 1000
+    f = tmp_path / "long.yaml"
+    angles = ",".join(["0.1"] * MAX_LINKS)  # the longest file: an angle for every joint
+    result = invoke("new", "--links", MAX_LINKS, "--angle", angles, "-o", f)
+    assert result.exit_code == 0, result.output
+    m = load_model(f)
+    assert len(m.bodies) == MAX_LINKS and np.allclose(m.initial.angle, 0.1)
+    assert invoke("new", "--links", MAX_LINKS + 1).exit_code == 2
+    f.write_text(f.read_text().replace("t_end: 10 ", "t_end: 0.02"))
+    h5 = tmp_path / "long.h5"
+    assert invoke("run", f, "-o", h5, "-q").exit_code == 0
+    text = invoke("info", h5).output
+    rest = f"… and {MAX_LINKS - 5:,} more ({MAX_LINKS:,} in all)"
+    assert f"bodies   b1, b2, b3, b4, b5, {rest}" in text
+    assert f"joints   j1, j2, j3, j4, j5, {rest}" in text
+    assert "b6" not in text and "j999" not in text
+    assert len(text) < 1000
+    full = invoke("info", h5, "--json").output
+    assert '"b1000"' in full  # --json keeps every name

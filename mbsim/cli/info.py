@@ -19,7 +19,8 @@ def command(files, as_json):
       mbsim info dp.h5
       mbsim info dp.h5 ode.h5 --json
 
-    Reads only the file. A run marked running, failed or interrupted is described with a
+    Long lists of bodies and joints are cut to their first names (--json lists them
+    all). Reads only the file. A run marked running, failed or interrupted is described with a
     warning on stderr. Exits 1 when a file cannot be read.
     """
     import json
@@ -40,14 +41,27 @@ def command(files, as_json):
                        f"{facts['samples']:,} samples; file {facts['bytes'] / 1e6:.3g} MB")
         else:
             click.echo("  span     no samples")
-        click.echo(f"  bodies   {', '.join(facts['bodies'])}")
-        click.echo(f"  joints   {', '.join(facts['joints'])}")
+        click.echo(f"  bodies   {_names(facts['bodies'])}")
+        click.echo(f"  joints   {_names(facts['joints'])}")
         for name, sec in facts["sections"].items():
             click.echo(f"  section  {name}: {sec['joint']} = {sec['angle']:g} rad "
-                       f"({sec['direction']}), records {', '.join(sec['record'])}: "
+                       f"({sec['direction']}), records {_names(sec['record'])}: "
                        f"{sec['points']} points")
         if not facts["sections"]:
             click.echo("  sections none")
+
+
+# Longer lists of names are summarised in the text (--json keeps them whole).
+NAMES_SHOWN = 8
+
+
+def _names(names: list) -> str:
+    """``names`` joined, or the first few and '… and N more' (N of M) for a long list."""
+    if len(names) <= NAMES_SHOWN:
+        return ", ".join(names)
+    shown = NAMES_SHOWN - 3
+    return (f"{', '.join(names[:shown])}, … and {len(names) - shown:,} more "
+            f"({len(names):,} in all)")
 
 
 def describe(res) -> dict:

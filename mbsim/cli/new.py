@@ -5,21 +5,28 @@ import click
 
 from mbsim.cli import options
 
+# The longest chain whose starter file the loader still reads (its node limit, with an
+# angle for every joint); tests/test_defects_i11.py checks that it validates.
+MAX_LINKS = 1000
+
 
 @click.command(short_help="Write a starter mechanism file.")
 @click.argument("kind", type=click.Choice(["chain"]), default="chain")
-@click.option("--links", type=click.IntRange(1, 100), default=2, show_default=True,
-              help="Number of bodies in the chain.")
+@click.option("--links", type=click.IntRange(1, MAX_LINKS), default=2, show_default=True,
+              help=f"Number of bodies in the chain (at most {MAX_LINKS:,}: the largest "
+                   "file the loader reads).")
 @click.option("--mass", default="1 kg", show_default=True,
               help="Mass of every body: a number (kg) or a unit string, e.g. '500 g'.")
 @click.option("--length", default="1 m", show_default=True,
               help="Length of every rod: a number (m) or a unit string, e.g. '50 cm'.")
-@click.option("--angle", default="30 deg", show_default=True,
-              help="Initial angle of the first joint: a number (rad) or e.g. '30 deg'.")
+@click.option("--angle", "angles", multiple=True, default=["30 deg"], show_default=True,
+              help="Initial angle of joint j1, then j2, … in order: a number (rad) or e.g. "
+                   "'30 deg'; repeat the option or give a comma list ('30 deg,-10 deg'). "
+                   "Joints not given start at 0.")
 @click.option("-o", "--output", "output", type=click.Path(dir_okay=False), default=None,
               help="File to write. Default: print to stdout.")
 @options.force
-def command(kind: str, links: int, mass: str, length: str, angle: str,
+def command(kind: str, links: int, mass: str, length: str, angles: tuple[str, ...],
             output: str | None, force: bool) -> None:
     """Write a commented starter mechanism file that validates and runs.
 
@@ -27,6 +34,7 @@ def command(kind: str, links: int, mass: str, length: str, angle: str,
     Examples:
       mbsim new chain --links 2 -o my_pendulum.yaml
       mbsim new --links 3 --mass '500 g' --length '50 cm' --angle '90 deg' -o triple.yaml
+      mbsim new --links 3 --angle '90 deg,45 deg,0' -o bent.yaml
       mbsim new > pendulum.yaml
 
     KIND is the kind of mechanism; 'chain' (the default) is a chain of point masses on
@@ -42,8 +50,13 @@ def command(kind: str, links: int, mass: str, length: str, angle: str,
     from mbsim.model.loader import load_model
     from mbsim.model.starter import chain_text
 
-    for value, kind_, hint in ((mass, "mass", "--mass"), (length, "length", "--length"),
-                               (angle, "angle", "--angle")):
+    angle = [a.strip() for given in angles for a in given.split(",")]
+    if len(angle) > links:
+        raise click.BadParameter(f"{len(angle)} angles for {links} joint"
+                                 f"{'s' if links != 1 else ''}: give at most one per joint",
+                                 param_hint="--angle")
+    checks = [(mass, "mass", "--mass"), (length, "length", "--length")]
+    for value, kind_, hint in checks + [(a, "angle", "--angle") for a in angle]:
         try:
             si = sch.parse_quantity(_number_or_text(value), kind_)
         except ValueError as exc:

@@ -2,12 +2,17 @@
 from __future__ import annotations
 
 import re
+from typing import Sequence
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+# Up to this many links the section lists the joints it records; a longer chain leaves
+# `record` out (its default: every joint), which keeps a 1000-link file within the loader's
+# node limit.
+RECORD_LIST_LINKS = 10
 
 
 def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
-               angle: str = "30 deg", name: str = "") -> str:
+               angle: str | Sequence[str] = "30 deg", name: str = "") -> str:
     """A planar chain of ``links`` point masses hanging from a ground pivot at [0, 0].
 
     Parameters
@@ -15,13 +20,18 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
     links
         Number of bodies (and hinges), >= 1.
     mass, length, angle
-        Every body's mass, every rod's length, the first joint's initial angle: numbers (SI)
-        or unit strings as the format accepts them (``"500 g"``, ``"30 deg"``).
+        Every body's mass, every rod's length, and the initial angle of the first joint (a
+        string) or of the first ``len(angle)`` joints in order (a sequence, at most
+        ``links``; the others start at 0): numbers (SI) or unit strings as the format
+        accepts them (``"500 g"``, ``"30 deg"``).
     name
         The mechanism name; default ``chain-<links>``.
     """
     if links < 1:
         raise ValueError("a chain needs at least one link")
+    angles = [angle] if isinstance(angle, str) else list(angle)
+    if len(angles) > links:
+        raise ValueError(f"{len(angles)} angles for {links} joints")
     name = name if name and NAME_RE.match(name) else f"chain-{links}"
     bodies = [f"b{i}" for i in range(1, links + 1)]
     joints = [f"j{i}" for i in range(1, links + 1)]
@@ -41,7 +51,7 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
         "",
         "bodies:                   # point masses, by name",
     ]
-    mass, length, angle = mass.strip(), length.strip(), angle.strip()
+    mass, length = mass.strip(), length.strip()
     lines += [f"  {b}: {{mass: {mass}}}" for b in bodies]
     lines += [
         "",
@@ -56,8 +66,8 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
         "",
         "# Initial state per joint (angle, rate); joints not listed start at 0, 0.",
         "# Or per body: {position: [x, y], velocity: [vx, vy]}.",
-        "initial:",
-        f"  {joints[0]}: {{angle: {angle}, rate: 0}}",
+        "initial:" if angles else "initial: {}",
+        *(f"  {j}: {{angle: {a.strip()}, rate: 0}}" for j, a in zip(joints, angles)),
         "",
         "simulation:",
         "  t_end: 10               # s",
@@ -66,14 +76,16 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
         "",
         "output: {every: 1}        # keep every step",
         "",
-        "# Poincare section: record the other joints whenever j1 swings through the bottom.",
+        "# Poincare section: record the other joints whenever j1 swings through the bottom."
+        if links <= RECORD_LIST_LINKS else
+        "# Poincare section: record every joint whenever j1 swings through the bottom.",
         "sections:",
         "  bottom:",
         f"    joint: {joints[0]}",
         "    angle: 0",
         "    direction: decreasing",
     ]
-    if links > 1:
+    if 1 < links <= RECORD_LIST_LINKS:
         lines.append(f"    record: [{', '.join(joints[1:])}]")
     return "\n".join(lines) + "\n"
 
