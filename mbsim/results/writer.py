@@ -73,22 +73,34 @@ def _scale(group: h5py.Group, dim: str) -> h5py.Dataset:
         g = g.parent
 
 
-def _attach_scales(ds: h5py.Dataset, dims: tuple) -> None:
-    """Attach to each axis of ``ds`` the scale its name in ``dims`` resolves to, and
-    hard-link a scale found in an ancestor into ``ds``'s group: one HDF5 object under two
-    names, so the group opened alone (xarray reads only the group's own variables) has the
-    coordinate, and netCDF-4 readers resolve the dimension to that same scale."""
+def _attach_scales(ds: h5py.Dataset, dims: tuple, links: dict) -> None:
+    """Attach to each axis of ``ds`` the scale its name in ``dims`` resolves to, and note in
+    ``links`` (group path/dim -> scale path) each scale found in an ancestor, to be
+    hard-linked into ``ds``'s group when the run finishes: one HDF5 object under two names,
+    so the group opened alone (xarray reads only the group's own variables) has the
+    coordinate, and netCDF-4 readers resolve the dimension to that same scale.
+
+    The links are made at the finish, outside SWMR mode: HDF5 2.0's SWMR writer breaks
+    ("Child entry doesn't have a flush dependency parent array", then a crash) once a
+    few thousand multiply-linked objects are in its metadata cache (a 1000-link chain),
+    while the same links made in a file opened normally are fine."""
     if len(dims) != ds.ndim:
         raise ValueError(f"{ds.name}: {len(dims)} dims {dims} for {ds.ndim} axes")
     group = ds.parent
     for axis, dim in enumerate(dims):
         scale = _scale(group, dim)
-        if dim not in group:
-            group[dim] = scale
-        elif group[dim] != scale:
-            raise ValueError(f"{group.name}/{dim} is not the dimension scale '{dim}'")
+        if scale.parent.name != group.name:
+            links[f"{group.name.rstrip('/')}/{dim}"] = scale.name
         ds.dims[axis].attach_scale(scale)
         ds.dims[axis].label = dim
+
+
+def make_scale_links(f: h5py.File, links: dict) -> None:
+    """Hard-link each dimension scale into the groups whose datasets use it (see
+    :func:`_attach_scales`)."""
+    for path, target in links.items():
+        if path not in f:
+            f[path] = f[target]
 
 
 class ResultsWriter:
@@ -113,6 +125,7 @@ class ResultsWriter:
         self.checkpoint_template = checkpoint
         self.copy_from = copy_from
         self._file: Optional[h5py.File] = None
+        self._links: dict = {}  # group/dim -> scale path, hard-linked at the finish
         self._chunks = 0
         self.n = 0
         self.section_counts = {s.name: 0 for s in model.sections}
@@ -155,7 +168,10 @@ class ResultsWriter:
             if exc_type is not None:
                 what = "interrupted" if issubclass(exc_type, KeyboardInterrupt) else "failed"
                 status = L.STATUS_INTERRUPTED if what == "interrupted" else L.STATUS_FAILED
-                self.finish(status, f"run {what}: {exc_type.__name__}: {exc}", {})
+                try:
+                    self.finish(status, f"run {what}: {exc_type.__name__}: {exc}", {})
+                except Exception:  # noqa: BLE001 - best effort: the original error is raised
+                    self._file = None
             else:
                 self.close()
 
@@ -260,7 +276,7 @@ class ResultsWriter:
         ds.attrs["units"] = q.units
         ds.attrs["long_name"] = q.long_name.format(name=name)
         if path.rsplit("/", 1)[-1] not in q.dims:
-            _attach_scales(ds, q.dims)
+            _attach_scales(ds, q.dims, self._links)
         return ds
 
     # -- data ----------------------------------------------------------------------------
@@ -347,6 +363,7 @@ class ResultsWriter:
         g = f.require_group("summary")
         for k, v in summary.items():
             g.attrs[k] = v
+        make_scale_links(f, self._links)
         self.close()
 
     def close(self) -> None:
