@@ -84,8 +84,8 @@ class ToyMarcher(R.ReferenceMarcher):
     def __init__(self, model):
         super().__init__(model)
         args = self.tree.rhs_args()
-        self._solver = RK4(lambda t, y: R.tree_rhs(y, *args), self.t_start, self.y0,
-                           self.t_end, self.dt)
+        self._scipy = RK4(lambda t, y: R.tree_rhs(y, *args), self.t_start, self.y0,
+                          self.t_end, self.dt)
         self.integrator = "RK4"
 
 
