@@ -4,7 +4,8 @@ Each element type writes its own terms symbolically (``rows`` in its module of
 :mod:`mbsim.elements`, beside the numeric terms they mirror); this module collects them.
 Notation: ``x⁺`` is a value at t_{n+1}, ``x`` at t_n, ``x̄ = (x + x⁺)/2``; the rows
 ``δx[b]``, ``δy[b]`` are body b's momentum balance and ``δp[b]``, ``δq[b]`` its kinematic
-relation, as in the paper; ``f[j]``, ``g[j]`` are hinge j's constraints.
+relation, as in the paper; ``f[j]``, ``g[j]`` are hinge j's constraints (``f`` as the kernels
+enforce it, |d⁺|² − L², not the paper's difference form; see ``hinge_residual``).
 """
 from __future__ import annotations
 

@@ -245,8 +245,9 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
              f"{summary.t_reached:.6g} s, method {summary.method}"]
     lines += summary.scheme.summary_lines(summary.counters, model)
     simulated = summary.simulated
-    frac = summary.wall_time / simulated if simulated > 0 else float("nan")
-    lines.append(f"wall time {summary.wall_time:.3g} s ({frac:.3g} of real time), after "
+    pace = (f"{summary.wall_time / simulated:.3g} of real time" if simulated > 0 else
+            "no step completed")
+    lines.append(f"wall time {summary.wall_time:.3g} s ({pace}), after "
                  f"{summary.prepare_time:.2g} s loading the kernels")
     worked = summary.dissipated != 0.0 or summary.input != 0.0
     what = ("energy balance drift (total − input + dissipated; dissipated "
@@ -412,7 +413,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, quiet, forc
                 status, message = layout.STATUS_FAILED, f"{st.message} ({st.remedy})"
             writer.finish(status, message, summary.as_dict())
         finished = True
-    except OSError as exc:
+    except (OSError, RuntimeError) as exc:  # h5py raises both for HDF5-level failures
         raise click.ClickException(f"{target}: cannot write the results file ({exc})") \
             from None
     finally:

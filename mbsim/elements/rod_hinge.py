@@ -237,8 +237,8 @@ def rows(graph, e):
         if not ground:
             yield f"δ{coord}[{p}]", f"+ {force}"
             yield f"δ{mom}[{p}]", f"− Δt {mu} {d(coord, '̄')}/{mp}"
-    yield f"f[{jt.name}]", (f"{d('x', '⁺')}² + {d('y', '⁺')}² − {d('x', '')}² − "
-                            f"{d('y', '')}²")
+    yield f"f[{jt.name}]", (f"{d('x', '⁺')}² + {d('y', '⁺')}² − L²   "
+                            f"(L = {_num(graph.jlength[e])})")
     yield f"g[{jt.name}]", f"{d('x', '⁺')} {u('p', '⁺')} + {d('y', '⁺')} {u('q', '⁺')}"
 
 # Its schema fragment (placed where schema_base.json says ``x-element: rod_hinge``).

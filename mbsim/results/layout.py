@@ -28,7 +28,8 @@ tree (dims in brackets)::
                                    (crossing times)   @joint @angle @direction @record
     /sections/<name>/<joint>/angle, /rate  (K,)   [time] (the section's crossing times)
     <group>/time, <group>/component  the scales above, hard-linked (same object, no copy)
-                                   into every group whose datasets use them
+                                   into every group whose datasets use them, when the
+                                   run finishes (a killed run's file has none)
     /summary                       @steps @iterations @max_iterations @wall_time ... (at the end)
     /checkpoint/floats, /ints, /driver, /sections   (2, ...)  the marching state after the
                                    samples written so far, two alternating slots (resume)
@@ -73,7 +74,8 @@ class Quantity(NamedTuple):
 # series, /sections/<name>/time for a section's datasets; ``component``: /component). A scale
 # found in an ancestor is also hard-linked into the dataset's group (the same HDF5 object,
 # no copy), so a group opened alone (``xarray.open_dataset(f, group=...)``, which reads only
-# the group's own variables) has its coordinates.
+# the group's own variables) has its coordinates. The links are made when the run finishes
+# (see ``mbsim.results.writer._attach_scales`` for why not under SWMR).
 TIME = Quantity("s", "time", ("time",))
 COMPONENT = Quantity("", "component in the scene frame (x right, y up)", ("component",))
 COMPONENTS = ("x", "y")
