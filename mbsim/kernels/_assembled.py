@@ -71,19 +71,6 @@ def jacobian(z, zn, dt, E, J):
     add_jacobian(z, zn, dt, E, J)
 
 
-@njit(**_NO_REFCOUNT)
-def kinematics(z, E, h, theta_prev, omega_prev, theta, omega):
-    """Every joint's angle and rate after a step into ``theta``, ``omega`` (its angle slot);
-    returns the largest constraint violation (m)."""
-    viol = 0.0
-    s = E[2]  # rod_hinge
-    for e in range(s[0].shape[0]):
-        v = rod_hinge_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
-        if v > viol:
-            viol = v
-    return viol
-
-
 @njit(**_INLINE)
 def dissipation(z, zn, dt, E):
     """Work removed over the step by every dissipative element (J, ≥ 0)."""
@@ -92,6 +79,23 @@ def dissipation(z, zn, dt, E):
     for e in range(s[0].shape[0]):
         w += spring_damper_dissipation(e, s, z, zn, dt)
     return w
+
+
+@njit(**_NO_REFCOUNT)
+def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):
+    """After a step from ``zn`` to ``z``: every joint's angle and rate into ``theta``, ``omega``
+    (its angle slot), and the work dissipative elements removed added to ``budget[0]``;
+    returns the largest constraint violation (m). One call per step (not inlined)."""
+    w = dissipation(z, zn, h, E)
+    if w != 0.0:
+        budget[0] += w
+    viol = 0.0
+    s = E[2]  # rod_hinge
+    for e in range(s[0].shape[0]):
+        v = rod_hinge_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        if v > viol:
+            viol = v
+    return viol
 
 
 @njit(**_INLINE)

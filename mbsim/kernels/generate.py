@@ -82,17 +82,6 @@ def source() -> str:
              'blocks."""',
              "    for i in range(J.shape[0]):", "        for k in range(J.shape[1]):",
              "            J[i, k] = 0.0", "    add_jacobian(z, zn, dt, E, J)"]
-    body += ["", "", "@njit(**_NO_REFCOUNT)",
-             "def kinematics(z, E, h, theta_prev, omega_prev, theta, omega):",
-             '    """Every joint\'s angle and rate after a step into ``theta``, ``omega`` (its '
-             'angle slot);',
-             '    returns the largest constraint violation (m)."""', "    viol = 0.0"]
-    for i, t in enumerate(TYPES):
-        if t.kinematics is not None:
-            body += loop(i, t, f"v = {t.name}_kinematics(e, s, z, h, theta_prev, omega_prev, "
-                               "theta, omega)")
-            body += ["        if v > viol:", "            viol = v"]
-    body.append("    return viol")
     body += ["", "", "@njit(**_INLINE)", "def dissipation(z, zn, dt, E):",
              '    """Work removed over the step by every dissipative element (J, ≥ 0)."""',
              "    w = 0.0"]
@@ -100,6 +89,24 @@ def source() -> str:
         if t.dissipation is not None:
             body += loop(i, t, f"w += {t.name}_dissipation(e, s, z, zn, dt)")
     body.append("    return w")
+    body += ["", "", "@njit(**_NO_REFCOUNT)",
+             "def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):",
+             '    """After a step from ``zn`` to ``z``: every joint\'s angle and rate into '
+             '``theta``, ``omega``',
+             '    (its angle slot), and the work dissipative elements removed added to '
+             '``budget[0]``;',
+             '    returns the largest constraint violation (m). One call per step (not '
+             'inlined)."""']
+    if any(t.dissipation is not None for t in TYPES):
+        body += ["    w = dissipation(z, zn, h, E)", "    if w != 0.0:",
+                 "        budget[0] += w"]
+    body.append("    viol = 0.0")
+    for i, t in enumerate(TYPES):
+        if t.kinematics is not None:
+            body += loop(i, t, f"v = {t.name}_kinematics(e, s, z, h, theta_prev, omega_prev, "
+                               "theta, omega)")
+            body += ["        if v > viol:", "            viol = v"]
+    body.append("    return viol")
     body += ["", "", "@njit(**_INLINE)", "def n_dissipative(E):",
              '    """How many instances of dissipative element types the model has."""',
              "    n = 0"]

@@ -36,8 +36,8 @@ import math
 import numpy as np
 from numba import njit
 
-from mbsim.kernels._assembled import (add_jacobian, dissipation, jacobian, kinematics,
-                                      n_dissipative, residual)
+from mbsim.kernels._assembled import (add_jacobian, jacobian, kinematics, n_dissipative,
+                                      residual)
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
@@ -484,7 +484,6 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     th1 = np.empty(nj)
     w1 = np.empty(nj)
     nout = np.zeros(2)
-    dissipated = budget[0]  # a local in the loop (a register), stored back at every return
     dissipative = n_dissipative(E) > 0
     ns = 0
     nc = 0
@@ -529,14 +528,14 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         counters[C_LAST_RES] = nout[0]
         counters[C_LAST_UPD] = nout[1]
         if code != OK:
-            budget[0] = dissipated
             return code, step, ns, nc, n_hist
-        viol = kinematics(z, E, h, theta, omega, th1, w1)
+        b0 = budget[0]  # kinematics adds the step's dissipated work; undone if not accepted
+        viol = kinematics(z, zn, E, h, theta, omega, th1, w1, budget)
         t0 = t_start + step * dt
         nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
                              c_sec, c_t, c_th, c_w, nc)
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
-            budget[0] = dissipated
+            budget[0] = b0
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
@@ -567,8 +566,6 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
             counters[C_MAXVIOL] = viol
         if roundoff:
             counters[C_ROUNDOFF] += 1
-        if dissipative:  # a branch, not a call of an empty sum: the seed case's step 6% faster
-            dissipated += dissipation(z, zn, h, E)
         if step % every == 0 or step == n_total:
             out_t[ns] = t_start + step * dt if step < n_total else t_end
             for i in range(nz):
@@ -579,8 +576,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
             out_it[ns] = its
             out_viol[ns] = viol
             if dissipative:  # else the caller filled out_e with the (constant) budget
-                out_e[ns, 0] = dissipated
+                out_e[ns, 0] = budget[0]
                 out_e[ns, 1] = budget[1]
             ns += 1
-    budget[0] = dissipated
     return OK, step, ns, nc, n_hist
