@@ -1,6 +1,8 @@
 """The element registry: the generated assembly is current, every type declares its parts."""
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from _models import seed_double_pendulum, tree_model
@@ -51,7 +53,10 @@ def test_the_shipped_schema_is_generated_from_the_fragments():
     (run ``python -m mbsim.model.schemagen`` after changing one)."""
     from mbsim.model import schemagen
 
-    assert open(schemagen.TARGET, encoding="utf-8").read() == schemagen.source()
+    # the repository's copy (an installed mbsim has no schemas/ folder beside it)
+    shipped = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                           "schemas", "mechanism.schema.json")
+    assert open(shipped, encoding="utf-8").read() == schemagen.source()
 
 
 def test_no_module_outside_an_element_names_the_generated_loops():
