@@ -61,7 +61,7 @@ def _snapshot(folder) -> dict:
     return out
 
 
-class _Hung(Exception):
+class _Hung(BaseException):  # not an Exception: code that catches those must not swallow it
     pass
 
 
