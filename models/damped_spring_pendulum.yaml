@@ -3,7 +3,8 @@
 # A hinged pendulum pulled by a damped spring to a fixed point beside it. The damper
 # removes energy every step; the results file's /energy/dissipated holds the work removed
 # so far, and total − input + dissipated stays at E(0) to round-off (the run summary
-# reports the drift of that balance). Not for --method reference (a hinged-tree ODE).
+# reports the drift of that balance). --method reference integrates it too (the spring as
+# the generalised force Jᵀ F on the joint angle, the damper's work as one more state).
 
 mbsim: 1
 name: damped-spring-pendulum

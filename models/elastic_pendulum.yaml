@@ -5,7 +5,8 @@
 # given as a position (and velocity). Stretch and swing exchange energy; from a large start
 # like this one the motion is chaotic. The scheme keeps the energy constant to round-off
 # (the spring's terms are a discrete gradient: docs/derivation.md §9).
-# Not for --method reference (a hinged-tree ODE): compare with tests/test_spring.py.
+# --method reference integrates it in minimum coordinates (the bob's x, y; the spring as a
+# generalised force): tests/test_reference_spring.py compares the two.
 
 mbsim: 1
 name: elastic-pendulum

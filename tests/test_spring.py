@@ -167,11 +167,17 @@ def test_resume_carries_the_dissipated_work():
     assert chunk.dissipated[-1] == whole._budget[0]
 
 
-def test_reference_refuses_a_spring():
+def test_reference_refuses_a_type_that_declares_no_reference(monkeypatch):
+    """The refusal comes from the type's declaration (the spring itself is now a generalised
+    force in the reference: tests/test_reference_spring.py)."""
+    from mbsim.elements import registry
     from mbsim.errors import MbsimError
     from mbsim.solver.reference import ReferenceMarcher
 
-    with pytest.raises(MbsimError, match="spring-damper"):
+    t = registry.BY_NAME["spring_damper"]
+    monkeypatch.setitem(registry.BY_NAME, "spring_damper", dataclasses.replace(
+        t, reference="no reference for a wobbly spring-damper", reference_force=None))
+    with pytest.raises(MbsimError, match="wobbly spring-damper"):
         ReferenceMarcher(_elastic())
 
 

@@ -37,8 +37,14 @@ An element type is one :class:`ElementType` value, ``TYPE``, in its own module o
   entry (its bodies exist, …) and the bodies it acts on (a body no joint holds but a force
   acts on is *free*: its initial state is given in body form).
 * ``reference``: how the minimum-coordinate reference solver (:mod:`mbsim.solver.reference`)
-  treats it — ``"native"`` (the tree ODE models it), or the message refusing models that
-  use it.
+  treats it — ``"native"`` (the tree ODE models it: point mass, hinge, gravity), ``"force"``
+  (a force the type computes itself, ``reference_force``, which the solver maps to
+  generalised forces Q = Jᵀ F), or the message refusing models that use it.
+* ``reference_force(s, x, v)`` (with ``reference = "force"``): the *continuous* force of
+  its instances, written independently of its HWP terms (it is the check on them). ``x``,
+  ``v`` (…, n_ξ): positions and velocities of every body by ξ slot (as ``potential`` reads
+  them), any leading axes; returns ``(f, power)``: the force on every ξ slot (…, n_ξ) (N)
+  and the power it dissipates (…,) (W, ≥ 0), integrated into ``/energy/dissipated``.
 
 ``kind`` is ``"body"``, ``"joint"`` or ``"force"`` (the paper's Table 1 columns).
 """
@@ -61,6 +67,7 @@ class ElementType:
     dissipation: Optional[Callable] = None
     potential: Optional[Callable] = None
     reference: str = "native"
+    reference_force: Optional[Callable] = None  # (s, x, v) -> (f, power); reference "force"
     label: Optional[Callable] = None  # (graph, e) -> the instance's name in ``mbsim graph``
     schema: Optional[dict] = None  # its JSON Schema fragment (see mbsim.model.schemagen)
     collection: Optional[str] = None  # top-level key whose entries it is (e.g. "forces")

@@ -20,7 +20,11 @@ with d₊, d the ends of the step, Δd = d₊ − d. Rows: δξ_b += Δt σ d̄,
 
 Struct of arrays ``(I, F)`` (n springs): ``I`` (n, 4) the slots of body b's ξ (XB, XB+1)
 and body a's (XA, XA+1; −1: the fixed point); ``F`` (n, 5) the fixed point (A, A+1, m),
-k (K, N/m), L₀ (L0, m) and c (C, N s/m). The minimum-coordinate reference solver does not model it.
+k (K, N/m), L₀ (L0, m) and c (C, N s/m).
+
+The minimum-coordinate reference solver gets it as a generalised force (:func:`reference_force`:
+the continuous force k(|d| − L₀) + c ḋ·e along e on the bodies, which the solver maps by Jᵀ;
+``docs/derivation.md`` §10).
 """
 from __future__ import annotations
 
@@ -200,6 +204,32 @@ def potential(s, xi):
     return np.sum(0.5 * F[:, K] * (length - F[:, L0]) ** 2, axis=-1)
 
 
+def reference_force(s, x, v):
+    """The continuous spring-damper, for the reference ODE (independent of the terms above).
+
+    ``x``, ``v`` (…, n_ξ): positions and velocities by ξ slot. With d = r_b − r_a, e = d/|d|
+    and the tension T = k (|d| − L₀) + c ḋ·e, body b takes −T e and a takes +T e; the damper
+    dissipates the power c (ḋ·e)² ≥ 0. Returns ``(f, power)``: (…, n_ξ) N and (…,) W. At
+    |d| = 0 the direction is undefined and the force is taken as zero.
+    """
+    I, F = s
+    f = np.zeros(np.shape(x))
+    power = np.zeros(np.shape(x)[:-1])
+    for e in range(I.shape[0]):
+        b = I[e, XB:XB + 2]
+        d = x[..., b] - F[e, A:A + 2] if I[e, XA] < 0 else x[..., b] - x[..., I[e, XA:XA + 2]]
+        w = v[..., b] if I[e, XA] < 0 else v[..., b] - v[..., I[e, XA:XA + 2]]
+        r = np.sqrt(np.sum(d * d, axis=-1))
+        unit = np.divide(d, r[..., None], out=np.zeros_like(d), where=r[..., None] > 0.0)
+        rate = np.sum(w * unit, axis=-1)  # ḋ·e, the rate of stretch
+        force = -(F[e, K] * (r - F[e, L0]) + F[e, C] * rate)[..., None] * unit  # on b
+        f[..., b] += force
+        if I[e, XA] >= 0:
+            f[..., I[e, XA:XA + 2]] -= force
+        power = power + F[e, C] * rate * rate
+    return f, power
+
+
 def pattern(s):
     """δξ_b, δξ_a on ξ_b, ξ_a (both components)."""
     I = s[0]
@@ -263,7 +293,7 @@ SCHEMA = {
     "description": "A linear spring-damper between two bodies, or a body and a fixed point "
                    "`at` (one end 'ground'): potential 1/2 stiffness (|d| - rest_length)^2 "
                    "and a damping force -damping (u.e) e along the spring (energy-exact in "
-                   "the HWP scheme; not modelled by --method reference).",
+                   "the HWP scheme; a generalised force in --method reference).",
     "properties": {
         "type": {"type": "string", "const": "spring-damper",
                  "description": "The force type: 'spring-damper'."},
@@ -287,6 +317,5 @@ TYPE = ElementType(schema=SCHEMA, collection="forces", type_name="spring-damper"
                    pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
                    check=check, bodies=bodies, length=length, inline=False,
                    label=lambda graph, e: _entries(graph.model)[e].name,
-                   reference="the minimum-coordinate reference models hinged trees only, not "
-                             "a spring-damper",
+                   reference="force", reference_force=reference_force,
                    doc="linear spring-damper (discrete gradient, exact energy budget)")

@@ -18,7 +18,7 @@ DEFAULT_RTOL = 1e-12
 class Reference(Scheme):
     name = "reference"
     description = ("the minimum-coordinate ODE of the chain, by scipy (open chains and "
-                   "trees).")
+                   "trees; free bodies and spring-dampers).")
     label = "reference ODE"
     options = (
         Option("rtol", "Relative tolerance of the integrator.", DEFAULT_RTOL, kind="rtol"),
@@ -48,7 +48,8 @@ class Reference(Scheme):
         return f"{self.label} ({self.check_options(options)['integrator']})"
 
     def check_model(self, model) -> None:
-        """Only open trees of hinged point masses (raises MbsimError otherwise)."""
+        """Only open trees of hinged point masses, and free bodies with nothing hinged to
+        them (raises MbsimError otherwise)."""
         from mbsim.solver import reference
 
         reference.tree_arrays(model)

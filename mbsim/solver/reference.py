@@ -5,6 +5,10 @@ its Eq. (13). The ODE (a generalisation of Eq. 13 to any open tree of hinged poi
 gravity in any direction) and the exact multipliers ``λ`` are derived in
 :mod:`mbsim.kernels.tree_ode`; this module drives a scipy ``OdeSolver`` step by step and turns
 its dense output into the chunks of the :class:`~mbsim.solver.base.Marcher` contract.
+A model with free bodies or force elements (``ElementType.reference = "force"``) is integrated
+in the extended minimum coordinates of :mod:`mbsim.kernels.tree_forced` instead (NumPy, the
+elements' forces as generalised forces Jᵀ F, their dissipated work as one more state); a
+hinge-only tree keeps the compiled kernels (its results are unchanged, bit for bit).
 
 Design notes
 
@@ -23,7 +27,7 @@ Design notes
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.integrate
@@ -64,6 +68,8 @@ class TreeArrays:
     length: np.ndarray  # (n,) m
     pivot: np.ndarray  # (n, 2) m, ground pivots (zeros elsewhere)
     gravity: np.ndarray  # (2,) m/s^2
+    # (n_f,) int64: bodies no joint holds (held by forces only; two Cartesian coordinates)
+    free: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def rhs_args(self) -> tuple:
         """Arguments after ``y`` of :func:`~mbsim.kernels.tree_ode.tree_rhs`."""
@@ -78,11 +84,13 @@ class TreeArrays:
 def tree_arrays(model: Model) -> TreeArrays:
     """Describe ``model`` as an open tree; raise :class:`MbsimError` if it is not one.
 
-    Every body must be the child of exactly one joint, and every joint's parent body the
-    child of an earlier joint (the order of ``Model.joints``).
+    Every body is the child of at most one joint (a body of none is *free*: the loader has
+    checked a force holds it), and every joint's parent body the child of an earlier joint
+    (the order of ``Model.joints``); no joint hangs from a free body.
     """
     n = len(model.joints)
     problems = []
+    held = {jt.child for jt in model.joints}  # a body no joint holds is free (forces hold it)
     parent = np.full(n, -1, dtype=np.int64)
     child_body = np.zeros(n, dtype=np.int64)
     pivot = np.zeros((n, 2))
@@ -104,15 +112,21 @@ def tree_arrays(model: Model) -> TreeArrays:
                 pivot[j] = joint.at
         elif joint.parent in joint_of_body:
             parent[j] = joint_of_body[joint.parent]
+        elif joint.parent not in held:
+            problems.append(Problem(
+                f"joint hangs from body {joint.parent!r}, which no joint holds (a free body)",
+                "the reference solver models a free body as two Cartesian coordinates with "
+                "nothing hinged to it: run this model with --method hwp", path=where))
         else:
             problems.append(Problem(
                 f"parent body {joint.parent!r} is not the child of an earlier joint",
                 "order joints from ground outwards", path=where))
+    acted = _bodies_forces_act_on(model)
     for body in model.bodies:
-        if body.name not in joint_of_body:
+        if body.name not in held and body.name not in acted:
             problems.append(Problem(
-                f"body {body.name!r} hangs from no joint",
-                "the reference solver needs every body attached by a hinge",
+                f"body {body.name!r} hangs from no joint and no force holds it",
+                "the reference solver needs every body attached by a hinge or a force",
                 path=f"bodies.{body.name}"))
     if problems:
         raise MbsimError(problems)
@@ -122,10 +136,12 @@ def tree_arrays(model: Model) -> TreeArrays:
         if parent[j] >= 0:
             ancestor[j] |= ancestor[parent[j]]
     child_mass = np.array([model.bodies[b].mass for b in child_body], dtype=float)
+    free = np.array([i for i, b in enumerate(model.bodies) if b.name not in held],
+                    dtype=np.int64)
     return TreeArrays(parent=parent, ancestor=ancestor, child_body=child_body,
                       child_mass=child_mass, subtree_mass=ancestor.T @ child_mass,
                       length=np.array([jt.length for jt in model.joints], dtype=float),
-                      pivot=pivot, gravity=np.asarray(model.gravity, dtype=float))
+                      pivot=pivot, gravity=np.asarray(model.gravity, dtype=float), free=free)
 
 
 class ReferenceMarcher(Marcher):
@@ -134,7 +150,8 @@ class ReferenceMarcher(Marcher):
     Parameters
     ----------
     model : Model
-        An open tree (every body the child of exactly one hinge).
+        An open tree (every body the child of at most one hinge; one of none is free, held by
+        force elements, with nothing hinged to it).
     rtol : float
         Relative tolerance of the integrator.
     atol : float, optional
@@ -166,6 +183,10 @@ class ReferenceMarcher(Marcher):
         self.rtol, self.atol, self.integrator = float(rtol), float(atol), integrator
         self.tree = tree_arrays(model)
         self.n = len(model.joints)
+        # with free bodies or force elements: the extended ODE of mbsim.kernels.tree_forced
+        # (NumPy); a hinge-only tree keeps the compiled tree_ode kernels, bit for bit
+        self.forced = forced_tree(model, self.tree)
+        self.nq = self.n if self.forced is None else self.forced.nq  # minimum coordinates
         sim = model.simulation
         self.t_start, self.t_end, self.dt = float(sim.t_start), float(sim.t_end), float(sim.dt)
         self.every = int(model.output.every)
@@ -174,8 +195,10 @@ class ReferenceMarcher(Marcher):
         self.max_work = max(MAX_WORK, WORK_PER_STEP * n_steps)  # integrator steps
         self._sections = [(model.joint_index(s.joint),
                            float(s.angle), s.direction) for s in model.sections]
-        self.y0 = np.concatenate([np.asarray(model.initial.angle, dtype=float),
-                                  np.asarray(model.initial.rate, dtype=float)])
+        ini = model.initial
+        self.y0 = np.concatenate([np.asarray(ini.angle, dtype=float),
+                                  np.asarray(ini.rate, dtype=float)]) if self.forced is None \
+            else self.forced.initial(ini.angle, ini.rate, ini.position, ini.velocity)
         self._scipy = None  # the scipy solver, made by prepare() (its setup calls tree_rhs)
         # interior points of a step where crossings are looked for too (none without sections)
         self._fractions = np.arange(1, SECTION_SUBPOINTS + 1) / (SECTION_SUBPOINTS + 1) \
@@ -194,15 +217,17 @@ class ReferenceMarcher(Marcher):
         it: the scipy solver is made here (its setup calls ``tree_rhs``), and
         ``tree_samples`` is called once on the initial state."""
         self._solver  # noqa: B018 - made on first use
-        tree_samples(self.y0[None, :].copy(), *self.tree.sample_args())
+        if self.forced is None:
+            tree_samples(self.y0[None, :].copy(), *self.tree.sample_args())
 
     @property
     def _solver(self):
         if self._scipy is None:
             args = self.tree.rhs_args()
+            rhs = (lambda t, y: tree_rhs(y, *args)) if self.forced is None else \
+                (lambda t, y, f=self.forced.rhs: f(y))
             self._scipy = getattr(scipy.integrate, self.integrator)(
-                lambda t, y: tree_rhs(y, *args), self.t_start, self.y0, self.t_end,
-                rtol=self.rtol, atol=self.atol)
+                rhs, self.t_start, self.y0, self.t_end, rtol=self.rtol, atol=self.atol)
         return self._scipy
 
     def initial_sample(self) -> Chunk:
@@ -233,7 +258,7 @@ class ReferenceMarcher(Marcher):
         if self._next > self.last_index and not self._status.done:
             self._status = Status(FINISHED)
         t = np.concatenate(times) if times else np.zeros(0)
-        y = np.concatenate(states) if states else np.zeros((0, 2 * self.n))
+        y = np.concatenate(states) if states else np.zeros((0, len(self.y0)))
         until = t[-1] if (len(t) and not self._status.done) else np.inf
         return self._chunk(t, y), self._take_crossings(until), self._status
 
@@ -287,7 +312,7 @@ class ReferenceMarcher(Marcher):
         if projected <= self.max_work:
             return False
         masses = [b.mass for b in self.model.bodies]
-        lengths = [j.length for j in self.model.joints]
+        lengths = [j.length for j in self.model.joints] or [1.0]
         self._status = Status(
             FAILED, "stiff",
             f"too much work for the {self.integrator} integrator: {steps:,} steps reached only "
@@ -327,7 +352,8 @@ class ReferenceMarcher(Marcher):
             return Crossings.empty(self.n)
         y = np.array([c[2] for c in now])
         return Crossings(np.array([c[0] for c in now], dtype=np.int64),
-                         np.array([c[1] for c in now]), y[:, :self.n], y[:, self.n:])
+                         np.array([c[1] for c in now]), y[:, :self.n],
+                         y[:, self.nq:self.nq + self.n])
 
     # -- samples ---------------------------------------------------------------------------
     def _sample_times(self, lo: int, hi: int) -> np.ndarray:
@@ -351,13 +377,18 @@ class ReferenceMarcher(Marcher):
         return i
 
     def _chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
-        """Assemble a chunk from times (m,) and states (m, 2n)."""
-        m, n = len(t), self.n
-        position, velocity, lam = tree_samples(np.ascontiguousarray(y), *self.tree.sample_args())
+        """Assemble a chunk from times (m,) and states (m, n_y)."""
+        m, n, nq = len(t), self.n, self.nq
+        if self.forced is None:
+            position, velocity, lam = tree_samples(np.ascontiguousarray(y),
+                                                   *self.tree.sample_args())
+            dissipated = np.zeros(m)  # nothing a hinged tree under gravity dissipates
+        else:
+            position, velocity, lam, dissipated = self.forced.samples(y)
         return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
-                     rate=y[:, n:].copy(), lam=lam, mu=np.zeros((m, n)),
+                     rate=y[:, nq:nq + n].copy(), lam=lam, mu=np.zeros((m, n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=np.zeros(m),
-                     dissipated=np.zeros(m), input=np.zeros(m))  # nothing it models does work
+                     dissipated=dissipated, input=np.zeros(m))  # no drives or loads yet
 
 
 def _e(x: float) -> str:
@@ -365,14 +396,49 @@ def _e(x: float) -> str:
     return f"{x:.2g}".replace("e+0", "e").replace("e+", "e")
 
 
+def _bodies_forces_act_on(model: Model) -> set:
+    """Names of the bodies the model's force elements act on (each type says which)."""
+    from mbsim.elements.registry import BY_NAME
+
+    out: set = set()
+    for entry in model.forces:
+        t = BY_NAME[entry.element]
+        if t.bodies is not None:
+            out.update(t.bodies(entry.params))
+    return out
+
+
+def forced_tree(model: Model, tree: TreeArrays):
+    """The extended ODE (:class:`mbsim.kernels.tree_forced.ForcedTree`) when ``model`` has free
+    bodies or instances of element types with a ``reference_force``; None otherwise."""
+    from mbsim.assembly.graph import Layout, elements
+    from mbsim.elements.registry import TYPES
+    from mbsim.kernels.tree_forced import ForcedTree
+
+    if not model.forces and not len(tree.free):
+        return None
+    layout = Layout(model)
+    forces = [(t.reference_force, s) for t, s in zip(TYPES, elements(model, layout))
+              if t.reference_force is not None and len(s[0])]
+    if not forces and not len(tree.free):
+        return None
+    free = tree.free
+    return ForcedTree(tree=tree, n_bodies=len(model.bodies), free=free,
+                      free_mass=np.array([model.bodies[b].mass for b in free], dtype=float),
+                      xi=np.array([layout.xi(b) for b in range(len(model.bodies))],
+                                  dtype=np.int64).reshape(-1, 2), forces=forces)
+
+
 def refuse_unsupported(model: Model) -> None:
     """Raise MbsimError when ``model`` uses an element type the reference does not model
-    (each type declares it, with the reason: :attr:`mbsim.elements.base.ElementType.reference`)."""
+    (each type declares it, with the reason: :attr:`mbsim.elements.base.ElementType.reference`:
+    ``"native"``, ``"force"`` with a ``reference_force``, or the refusal)."""
     from mbsim.elements.registry import BY_NAME
 
     for entry in model.forces:
         t = BY_NAME[entry.element]
-        if t.reference != "native":
+        if t.reference != "native" and not (t.reference == "force"
+                                             and t.reference_force is not None):
             raise MbsimError(Problem(f"--method reference cannot run this model ("
                                      f"{entry.name}): {t.reference}", "run it with --method hwp"))
 
