@@ -151,11 +151,7 @@ def test_every_model_runs_a_few_steps(tmp_path):
             out = tmp_path / f"{name}.{method}.h5"
             result, text = invoke("run", os.path.join(MODELS, name), "-o", str(out),
                                   "--t-end", "0.5", "--method", method, "-q")
-            if method == "reference" and "forces:" in open(os.path.join(MODELS, name)).read():
-                # an element type the minimum-coordinate ODE does not model: refused, by name
-                assert result.exit_code == 1 and "cannot run this model" in text, (name, text)
-                assert not out.exists()
-                continue
+            # every shipped model runs by both (the reference gets springs as Q = Jᵀ F)
             assert result.exit_code == 0, (name, method, text)
             with h5py.File(out, "r") as f:
                 assert f.attrs["status"] == "complete"
