@@ -22,26 +22,7 @@ MODELS = os.path.join(ROOT, "models")
 SAMPLE = 0.01  # s between compared samples
 
 # two free bodies, a hinge, springs body–ground, body–body and free body–hinged body
-SPRINGS = """
-mbsim: 1
-name: springs
-gravity: [0.5, -9.0]
-bodies:
-  a: {mass: 2}
-  b: {mass: 0.5}
-  c: {mass: 1.5}
-joints:
-  rod: {parent: ground, child: c, length: 1.2, at: [0.3, 0.1]}
-forces:
-  s1: {type: spring-damper, between: [ground, a], at: [0.2, -0.1], stiffness: 30, rest_length: 0.8, damping: 0.7}
-  s2: {type: spring-damper, between: [a, b], stiffness: 12, rest_length: 0.5, damping: 0.3}
-  s3: {type: spring-damper, between: [b, c], stiffness: 5, rest_length: 0.2, damping: 1.1}
-initial:
-  a: {position: [0.9, -0.7], velocity: [0.3, 0.1]}
-  b: {position: [1.2, -1.3], velocity: [-0.2, 0.4]}
-  rod: {angle: 0.4, rate: 1.0}
-simulation: {t_end: 10, dt: 0.01}
-"""
+from test_spring import TWO_FREE as SPRINGS  # noqa: E402 - one model, two test files
 
 
 def _model(name_or_text, t_end=10.0, dt=SAMPLE, every=1):
