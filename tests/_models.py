@@ -107,3 +107,18 @@ def run_marcher(marcher, n: int):
     cat = Chunk(*(np.concatenate([getattr(c, f) for c in chunks])
                   for f in Chunk.__dataclass_fields__))
     return cat, crossings, status
+
+
+def interrupted_run(out: str, model: Model) -> None:
+    """Write ``out`` as a run of ``model`` interrupted after its first chunk (both
+    checkpoint slots written, ``@status = interrupted``), as Ctrl-C leaves it."""
+    from mbsim.results.writer import ResultsWriter
+    from mbsim.solver.driver import checkpoint, make_marcher, simulate
+
+    marcher = make_marcher(model)
+    calls = []
+    with ResultsWriter(out, model, method="hwp",
+                       checkpoint=checkpoint(marcher, 0, 0.0, 0.0)) as w:
+        summary = simulate(model, w, marcher=marcher,
+                           should_stop=lambda: calls.append(1) or len(calls) >= 1)
+        w.finish("interrupted", summary.status.message, summary.as_dict())

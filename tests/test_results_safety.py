@@ -34,18 +34,11 @@ def sha(path) -> str:
 def interrupted(tmp_path_factory):
     """An interrupted HWP run of the double pendulum: both checkpoint slots written."""
     from mbsim.model.loader import load_model
-    from mbsim.results.writer import ResultsWriter
-    from mbsim.solver.driver import checkpoint, make_marcher, simulate
+    from _models import interrupted_run
 
     out = str(tmp_path_factory.mktemp("base") / "int.h5")
     model = load_model(DP).with_simulation(t_end=300.0)
-    marcher = make_marcher(model)
-    calls = []
-    with ResultsWriter(out, model, method="hwp",
-                       checkpoint=checkpoint(marcher, 0, 0.0, 0.0)) as w:
-        summary = simulate(model, w, marcher=marcher,
-                           should_stop=lambda: calls.append(1) or len(calls) >= 1)
-        w.finish("interrupted", summary.status.message, summary.as_dict())
+    interrupted_run(out, model)
     with h5py.File(out, "r") as f:
         assert f.attrs["status"] == "interrupted" and 1 < f["time"].shape[0] < 30001
     return out

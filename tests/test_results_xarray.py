@@ -146,18 +146,11 @@ def test_summary_and_checkpoint_groups_open(results):
 
 def test_a_resumed_file_opens_the_same_way(tmp_path):
     from mbsim.model.loader import load_model
-    from mbsim.results.writer import ResultsWriter
-    from mbsim.solver.driver import checkpoint, make_marcher, simulate
+    from _models import interrupted_run
 
     out = str(tmp_path / "int.h5")
     model = load_model(_model(tmp_path)).with_simulation(t_end=100.0)
-    marcher = make_marcher(model)
-    calls = []
-    with ResultsWriter(out, model, method="hwp",
-                       checkpoint=checkpoint(marcher, 0, 0.0, 0.0)) as w:
-        summary = simulate(model, w, marcher=marcher,
-                           should_stop=lambda: calls.append(1) or len(calls) >= 1)
-        w.finish("interrupted", summary.status.message, summary.as_dict())
+    interrupted_run(out, model)
     invoke("run", "--resume", out, "-q")
     with open_results(out) as res:
         assert res.complete and res.time[-1] == 100.0
