@@ -118,19 +118,10 @@ def source() -> str:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    text = source()
-    current = open(PATH).read() if os.path.exists(PATH) else ""
-    if "--check" in argv:
-        if current != text:
-            print(f"{PATH} is not current: run python -m mbsim.kernels.generate")
-            return 1
-        return 0
-    if current != text:
-        with open(PATH, "w") as fh:
-            fh.write(text)
-    print(f"wrote {PATH}")
-    return 0
+    from mbsim.generated import write_or_check
+
+    return write_or_check(PATH, source(), sys.argv[1:] if argv is None else argv,
+                          "python -m mbsim.kernels.generate")
 
 
 if __name__ == "__main__":

@@ -76,19 +76,10 @@ def source() -> str:
 
 
 def main(argv=None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    text = source()
-    current = open(TARGET, encoding="utf-8").read() if os.path.exists(TARGET) else ""
-    if "--check" in argv:
-        if text != current:
-            print(f"{TARGET} is not current: run python -m mbsim.model.schemagen")
-            return 1
-        return 0
-    if text != current:
-        with open(TARGET, "w", encoding="utf-8") as fh:
-            fh.write(text)
-    print(f"wrote {TARGET}")
-    return 0
+    from mbsim.generated import write_or_check
+
+    return write_or_check(TARGET, source(), sys.argv[1:] if argv is None else argv,
+                          "python -m mbsim.model.schemagen")
 
 
 if __name__ == "__main__":
