@@ -127,3 +127,14 @@ SECTION_JOINT = {
 def tail(q: Quantity) -> tuple[int, ...]:
     """The shape of a dataset after its first (growing) axis."""
     return tuple(SIZES[d] for d in q.dims[1:])
+
+
+def series_shapes(bodies, joints) -> dict:
+    """Every time series of a file with these body and joint names: path -> its shape
+    after the sample axis."""
+    out = {"time": tail(TIME)}
+    out.update({f"bodies/{b}/{k}": tail(q) for b in bodies for k, q in BODY.items()})
+    out.update({f"joints/{j}/{k}": tail(q) for j in joints for k, q in JOINT.items()})
+    out.update({f"energy/{k}": tail(q) for k, q in ENERGY.items()})
+    out.update({f"solver/{k}": tail(q) for k, q in SOLVER.items()})
+    return out

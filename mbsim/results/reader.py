@@ -157,14 +157,7 @@ class Results:
 
     def _series_shapes(self) -> dict:
         """Every time series of the layout: path -> shape after the sample axis."""
-        paths = {"time": L.tail(L.TIME)}
-        paths.update({f"bodies/{b}/{k}": L.tail(q) for b in self.bodies
-                      for k, q in L.BODY.items()})
-        paths.update({f"joints/{j}/{k}": L.tail(q) for j in self.joints
-                      for k, q in L.JOINT.items()})
-        paths.update({f"energy/{k}": L.tail(q) for k, q in L.ENERGY.items()})
-        paths.update({f"solver/{k}": L.tail(q) for k, q in L.SOLVER.items()})
-        return paths
+        return L.series_shapes(self.bodies, self.joints)
 
     def _consistent_length(self) -> int:
         if "time" not in self._f:

@@ -270,15 +270,8 @@ class Resumable:
 
     # -- data ------------------------------------------------------------------------------
     def _series_shapes(self) -> dict:
-        m = self.model
-        out = {"time": L.tail(L.TIME)}
-        out.update({f"bodies/{b.name}/{k}": L.tail(q) for b in m.bodies
-                    for k, q in L.BODY.items()})
-        out.update({f"joints/{j.name}/{k}": L.tail(q) for j in m.joints
-                    for k, q in L.JOINT.items()})
-        out.update({f"energy/{k}": L.tail(q) for k, q in L.ENERGY.items()})
-        out.update({f"solver/{k}": L.tail(q) for k, q in L.SOLVER.items()})
-        return out
+        return L.series_shapes([b.name for b in self.model.bodies],
+                               [j.name for j in self.model.joints])
 
     def series(self) -> Iterator[tuple[str, np.ndarray]]:
         """(path, rows) blocks of every time series, up to the checkpoint's sample count."""
