@@ -193,22 +193,11 @@ def lu_solve(LU, perm, b):
 
 
 # -- one step ----------------------------------------------------------------------------
-@njit(cache=True, inline="always", error_model="numpy")
-def _refresh_jacobian(z, zn, dt, E, zscale, rscale, J, perm,
-                      plan, pivoting):
-    """Evaluate and factor the Jacobian at ``z``; False if singular (or a plan pivot is zero).
-
-    With the plan (``pivoting`` False) only the factors' entries are cleared and the matrix
-    is factored as it is: a fixed order makes no choices, so scaling would change nothing.
-    The pivoting LU compares entries to choose its pivots, so it gets the Jacobian scaled
-    by the natural sizes of rows and unknowns.
-    """
-    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol = plan
-    if not pivoting:
-        for a in range(zrow.shape[0]):
-            J[zrow[a], zcol[a]] = 0.0
-        add_jacobian(z, zn, dt, E, J)
-        return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
+@njit(**NO_REFCOUNT)
+def _dense_factor(z, zn, dt, E, zscale, rscale, J, perm):
+    """The pivoting LU of the Jacobian at ``z``, scaled by the natural sizes of rows and
+    unknowns (partial pivoting compares entries); False if singular. Not inlined: only the
+    fallback path calls it, and out of line it keeps the plan path's code small."""
     nz = z.shape[0]
     jacobian(z, zn, dt, E, J)
     for i in range(nz):
@@ -216,6 +205,45 @@ def _refresh_jacobian(z, zn, dt, E, zscale, rscale, J, perm,
         for k in range(nz):
             J[i, k] *= zscale[k] * inv
     return lu_factor(J, perm)
+
+
+@njit(**NO_REFCOUNT)
+def _dense_update(J, perm, R, zscale, rscale, y):
+    """The update ``y`` from the factors of :func:`_dense_factor` (scaled system)."""
+    nz = R.shape[0]
+    for i in range(nz):
+        y[i] = -R[i] / rscale[i]
+    lu_solve(J, perm, y)
+    for i in range(nz):
+        y[i] *= zscale[i]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _refresh_jacobian(z, zn, dt, E, zscale, rscale, J, perm,
+                      plan, pivoting):
+    """Evaluate and factor the Jacobian at ``z``; False if singular (or a plan pivot is zero).
+
+    With the plan (``pivoting`` False) only the factors' entries are cleared and the matrix
+    is factored as it is: a fixed order makes no choices, so scaling would change nothing.
+    """
+    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol = plan
+    if pivoting:
+        return _dense_factor(z, zn, dt, E, zscale, rscale, J, perm)
+    for a in range(zrow.shape[0]):
+        J[zrow[a], zcol[a]] = 0.0
+    add_jacobian(z, zn, dt, E, J)
+    return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _plan_covers(plan, z):
+    """Whether the elimination plan pivots every unknown (else the steps use the dense LU).
+
+    Also the one way :func:`newton`'s ``pivoting`` flag is made: a flag known only at run
+    time. A constant ``True``/``False`` argument is typed as a literal, and numba compiles
+    ``newton`` (and all it inlines) once per literal: 5 s of a cold first run.
+    """
+    return plan[0].shape[0] == z.shape[0]
 
 
 @njit(**NO_REFCOUNT)
@@ -278,12 +306,8 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
                                      rscale, J, perm, plan, pivoting):
                 return SINGULAR, it, n_jac, False
             fresh = True
-        if pivoting:  # scaled system: y is the scaled update
-            for i in range(nz):
-                y[i] = -R[i] / rscale[i]
-            lu_solve(J, perm, y)
-            for i in range(nz):
-                y[i] *= zscale[i]
+        if pivoting:
+            _dense_update(J, perm, R, zscale, rscale, y)
         else:
             for i in range(nz):
                 R[i] = -R[i]
@@ -311,12 +335,13 @@ def _retry_pivoting(code, z, zp, zn, h, E,
     the same iterates at O(nz³) cost. Returns ``(code, iterations, jacobians, roundoff,
     pivoted)`` of the retry (zeros and ``pivoted`` False when there was none).
     """
-    if code != SINGULAR and code != NEWTON_NONFINITE:
+    broke_down = code == SINGULAR or code == NEWTON_NONFINITE
+    if not broke_down:
         return code, 0, 0, False, False
     for i in range(z.shape[0]):
         z[i] = zp[i]
-    code, its, njac, ro = newton(z, zn, h, E,
-                                 zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, True)
+    code, its, njac, ro = newton(z, zn, h, E, zscale, rscale, tol, maxit, R, J, perm, y, nout,
+                                 plan, broke_down)
     return code, its, njac, ro, True
 
 
@@ -327,8 +352,8 @@ def _solve_substep(z, zn, h, E, zscale, rscale,
     ``(code, iterations, jacobians, roundoff, pivoted, most iterations of one solve)``."""
     for i in range(z.shape[0]):
         zp[i] = z[i]
-    code, its, njac, ro = newton(z, zn, h, E,
-                                 zscale, rscale, tol, maxit, R, J, perm, y, nout, plan, False)
+    code, its, njac, ro = newton(z, zn, h, E, zscale, rscale, tol, maxit, R, J, perm, y, nout,
+                                 plan, not _plan_covers(plan, z))
     if code == OK:
         return code, its, njac, ro, False, its
     code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, h, E, zscale, rscale,
@@ -485,6 +510,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     w1 = np.empty(nj)
     nout = np.zeros(2)
     dissipative = n_dissipative(E) > 0
+    plan_ok = _plan_covers(plan, z)
     ns = 0
     nc = 0
     cap = out_t.shape[0]
@@ -509,7 +535,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         for i in range(nz):
             zp[i] = z[i]
         code, its, njac, roundoff = newton(z, zn, h, E, zscale, rscale, tol, maxit, R, J, perm, y,
-                                           nout, plan, False)
+                                           nout, plan, not plan_ok)
         counters[C_JAC] += njac
         most = its  # the step's iterations are summed over retries; the max is per solve
         if code != OK:
