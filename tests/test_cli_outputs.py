@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from mbsim.cli.main import cli
+from mbsim.cli.main import cli, commands
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DP = os.path.join(ROOT, "models", "double_pendulum.yaml")
@@ -328,7 +328,7 @@ def test_every_float_option_refuses_nan():
     """No float option of any command is a bare float (which takes nan and inf)."""
     import click
 
-    bare = [f"{name} {p.name}" for name, cmd in cli.commands.items() for p in cmd.params
+    bare = [f"{name} {p.name}" for name, cmd in commands().items() for p in cmd.params
             if isinstance(p.type, click.types.FloatParamType)
             and not hasattr(p.type, "hint")]
     assert bare == []

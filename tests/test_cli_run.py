@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from mbsim.cli.main import cli
+from mbsim.cli.main import cli, commands
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODELS = os.path.join(ROOT, "models")
@@ -168,10 +168,10 @@ def test_graph_prints_the_table():
 def test_every_command_has_help():
     result, text = invoke("--help")
     assert result.exit_code == 0
-    for name, command in cli.commands.items():
+    for name, command in commands().items():
         r, t = invoke(name, "--help")
         assert r.exit_code == 0 and "Usage" in t, name
-    assert {"validate", "schema", "new", "run", "graph"} <= set(cli.commands)
+    assert {"validate", "schema", "new", "run", "graph"} <= set(commands())
 
 
 def test_output_guard_refuses_a_file_too_large(tmp_path):

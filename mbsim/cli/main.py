@@ -75,6 +75,17 @@ class Group(click.Group):
     128 + the signal's number. (``mbsim run`` handles both itself during the simulation.)
     """
 
+    def get_command(self, ctx, cmd_name):
+        """A command's module is imported when the command is asked for (``mbsim run``
+        imports none of the other twelve): click's lazy-loading pattern."""
+        if cmd_name not in self.commands and cmd_name in _MODULES:
+            module = importlib.import_module(f"mbsim.cli.{_MODULES[cmd_name]}")
+            self.add_command(module.command, name=cmd_name)
+        return super().get_command(ctx, cmd_name)
+
+    def list_commands(self, ctx):
+        return sorted(_MODULES)
+
     def main(self, *args, **kwargs):
         previous = _install({signal.SIGINT: _exit_at_once, signal.SIGTERM: _exit_at_once})
         try:
@@ -115,7 +126,13 @@ def cli() -> None:
     """
 
 
-for _module, _name in COMMANDS:
-    cli.add_command(importlib.import_module(f"mbsim.cli.{_module}").command, name=_name)
+_MODULES = {name: module for module, name in COMMANDS}
+
+
+def commands() -> dict:
+    """Every command by name, all loaded (for tests and tools that walk them)."""
+    ctx = click.Context(cli)
+    return {name: cli.get_command(ctx, name) for name in cli.list_commands(ctx)}
+
 
 _install(_STARTUP)  # importing this module leaves the signals as they were; cli() sets them

@@ -1,9 +1,11 @@
 """``mbsim run``: simulate a mechanism file into an HDF5 results file."""
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
+import threading
 import time
 
 import click
@@ -114,12 +116,24 @@ def _method_help() -> str:
     return " ".join(f"{sc.name}: {sc.description}" for sc in registry.schemes())
 
 
-class _Progress:
-    """A one-line progress bar on a terminal: simulated time, steps/s, ETA. Silent otherwise."""
+# The first run after an install compiles the kernels; later ones load them from numba's
+# on-disk cache in well under a second. Said only when loading has taken NOTICE_AFTER s.
+NOTICE_AFTER = 1.0
+COMPILING_NOTICE = ("compiling the numerical kernels to machine code (numba): once after an "
+                    "install or upgrade, about 10-20 s; later runs load them from the cache")
 
-    def __init__(self, t_start: float, t_end: float, dt: float, enabled: bool):
+
+class _Progress:
+    """A one-line progress bar on a terminal: simulated time, steps/s, ETA. Silent otherwise.
+
+    ``loud`` (not ``--quiet``) lets :meth:`preparing` say what a slow first start is doing,
+    on a terminal or not."""
+
+    def __init__(self, t_start: float, t_end: float, dt: float, enabled: bool,
+                 loud: bool = True):
         self.t0, self.t1, self.dt = t_start, t_end, dt
         self.enabled = enabled
+        self.loud = loud
         self.start = time.perf_counter()
         self.last = 0.0
 
@@ -143,6 +157,29 @@ class _Progress:
     def close(self) -> None:
         if self.enabled:
             click.echo("", err=True)
+
+    @contextlib.contextmanager
+    def preparing(self):
+        """Around the kernels' loading: if it takes over a second (numba compiling them to
+        machine code, once after an install or upgrade), say so on stderr, then how long."""
+        start = time.perf_counter()
+        said = threading.Event()
+
+        def _say():
+            said.set()
+            click.echo(COMPILING_NOTICE, err=True)
+
+        timer = threading.Timer(NOTICE_AFTER, _say)
+        timer.daemon = True
+        if self.loud:
+            timer.start()
+        try:
+            yield
+        finally:
+            timer.cancel()
+            if said.is_set():
+                click.echo(f"compiled in {time.perf_counter() - start:.0f} s", err=True)
+            self.start = time.perf_counter()  # the bar's steps/s count from the first step
 
 
 def _check_settings(sim) -> list[str]:
@@ -378,7 +415,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, quiet, forc
                    "holds the file)", err=True)
     sim = model.simulation
     progress = _Progress(sim.t_start, sim.t_end, sim.dt,
-                         enabled=not quiet and sys.stderr.isatty())
+                         enabled=not quiet and sys.stderr.isatty(), loud=not quiet)
     stop = {"signal": None}
 
     def _on_signal(signum, _frame):
@@ -391,6 +428,7 @@ def command(model_file, output, t_end, dt, tolerance, every, method, quiet, forc
                            checkpoint=template, copy_from=source,
                            max_bytes=max_size) as writer:
             summary = simulate(model, writer, marcher=marcher, progress=progress,
+                               preparing=progress.preparing,
                                should_stop=lambda: stop["signal"] is not None or
                                writer.over_limit,
                                resume=None if source is None else source.checkpoint)

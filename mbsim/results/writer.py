@@ -60,20 +60,21 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds")
 
 
-def _scale(group: h5py.Group, dim: str) -> h5py.Dataset:
-    """The dimension scale ``dim`` resolves to for a dataset in ``group``, as netCDF-4
-    resolves a dimension: the scale of that name in the group or its nearest ancestor."""
-    g = group
+def _scale(scales: dict, group: str, dim: str) -> h5py.Dataset:
+    """The dimension scale ``dim`` resolves to for a dataset in ``group`` (a path), as
+    netCDF-4 resolves a dimension: the scale of that name in the group or its nearest
+    ancestor. ``scales``: every scale made so far, by path."""
+    g = group.rstrip("/")
     while True:
-        obj = g.get(dim)
-        if isinstance(obj, h5py.Dataset) and obj.is_scale:
-            return obj
-        if g.name == "/":
-            raise ValueError(f"no dimension scale '{dim}' for the datasets of {group.name}")
-        g = g.parent
+        scale = scales.get(f"{g}/{dim}")
+        if scale is not None:
+            return scale
+        if not g:
+            raise ValueError(f"no dimension scale '{dim}' for the datasets of {group}")
+        g = g.rsplit("/", 1)[0]
 
 
-def _attach_scales(ds: h5py.Dataset, dims: tuple, links: dict) -> None:
+def _attach_scales(ds: h5py.Dataset, dims: tuple, scales: dict, links: dict) -> None:
     """Attach to each axis of ``ds`` the scale its name in ``dims`` resolves to, and note in
     ``links`` (group path/dim -> scale path) each scale found in an ancestor, to be
     hard-linked into ``ds``'s group when the run finishes: one HDF5 object under two names,
@@ -86,13 +87,14 @@ def _attach_scales(ds: h5py.Dataset, dims: tuple, links: dict) -> None:
     while the same links made in a file opened normally are fine."""
     if len(dims) != ds.ndim:
         raise ValueError(f"{ds.name}: {len(dims)} dims {dims} for {ds.ndim} axes")
-    group = ds.parent
+    group = ds.name.rsplit("/", 1)[0] or "/"
     for axis, dim in enumerate(dims):
-        scale = _scale(group, dim)
-        if scale.parent.name != group.name:
-            links[f"{group.name.rstrip('/')}/{dim}"] = scale.name
-        ds.dims[axis].attach_scale(scale)
-        ds.dims[axis].label = dim
+        scale = _scale(scales, group, dim)
+        where = scale.name.rsplit("/", 1)[0] or "/"
+        if where != group:
+            links[f"{group.rstrip('/')}/{dim}"] = scale.name
+        h5py.h5ds.attach_scale(ds.id, scale.id, axis)  # as ds.dims[axis].attach_scale
+        h5py.h5ds.set_label(ds.id, axis, dim.encode())
 
 
 def make_scale_links(f: h5py.File, links: dict) -> None:
@@ -126,6 +128,7 @@ class ResultsWriter:
         self.copy_from = copy_from
         self._file: Optional[h5py.File] = None
         self._links: dict = {}  # group/dim -> scale path, hard-linked at the finish
+        self._scales: dict = {}  # path -> the dimension scales made so far
         self._chunks = 0
         self.n = 0
         self.section_counts = {s.name: 0 for s in model.sections}
@@ -203,12 +206,12 @@ class ResultsWriter:
 
         # the dimension scales first: every dataset's dims name one of them
         time = self._dataset(f, "time", L.TIME)
-        time.make_scale("time")
         self._time = time
         component = f.create_dataset("component", data=np.array(
             L.COMPONENTS, dtype=h5py.string_dtype()))
         component.attrs["long_name"] = L.COMPONENT.long_name
         component.make_scale("component")
+        self._scales["/component"] = component
         self._body = [{k: self._dataset(f, f"bodies/{b.name}/{k}", q, name=b.name)
                        for k, q in L.BODY.items()} for b in m.bodies]
         self._joint = [{k: self._dataset(f, f"joints/{j.name}/{k}", q, name=j.name)
@@ -225,7 +228,7 @@ class ResultsWriter:
             rows = self._section_rows
             sec = {"time": self._dataset(f, f"sections/{s.name}/time", L.SECTION_TIME,
                                          rows=rows)}
-            sec["time"].make_scale("time")  # the section's own: its datasets resolve to it
+            # sections/<name>/time is the section's own scale: its datasets resolve to it
             for jn in s.record:
                 for k, q in L.SECTION_JOINT.items():
                     sec[(jn, k)] = self._dataset(f, f"sections/{s.name}/{jn}/{k}", q,
@@ -275,8 +278,11 @@ class ResultsWriter:
                               chunks=(rows or self._rows,) + tail)
         ds.attrs["units"] = q.units
         ds.attrs["long_name"] = q.long_name.format(name=name)
-        if path.rsplit("/", 1)[-1] not in q.dims:
-            _attach_scales(ds, q.dims, self._links)
+        if path.rsplit("/", 1)[-1] in q.dims:  # a scale: the others are attached to it
+            ds.make_scale(path.rsplit("/", 1)[-1])
+            self._scales["/" + path.lstrip("/")] = ds
+        else:
+            _attach_scales(ds, q.dims, self._scales, self._links)
         return ds
 
     # -- data ----------------------------------------------------------------------------

@@ -7,9 +7,10 @@ the results layer.
 """
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable, ContextManager, Optional
 
 import numpy as np
 
@@ -107,6 +108,7 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
              marcher: Optional[Marcher] = None,
              progress: Optional[Callable[[float], None]] = None,
              should_stop: Optional[Callable[[], bool]] = None, resume: Optional[dict] = None,
+             preparing: Optional[Callable[[], ContextManager]] = None,
              **options) -> RunSummary:
     """Run ``model`` from t_start to t_end (or until failure or ``should_stop()``).
 
@@ -116,6 +118,9 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
     progress : called with the simulated time reached after every chunk
     should_stop : polled after every chunk; when it returns True the run stops there with
         status ``interrupted``
+    preparing : a context manager factory entered around ``marcher.prepare()`` (loading or,
+        the first time, compiling the kernels): how a command tells its user what a long
+        first start is doing
     resume : a checkpoint (as passed to the sink) to continue from instead of t_start; the
         sink already holds the samples up to it
     method : a registered scheme's name (default: :data:`mbsim.schemes.registry.DEFAULT`);
@@ -125,7 +130,8 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
     graph = build(model)
     t_prep = time.perf_counter()
     marcher = marcher if marcher is not None else make_marcher(model, method, **options)
-    marcher.prepare()
+    with (preparing() if preparing is not None else contextlib.nullcontext()):
+        marcher.prepare()
     t_wall = time.perf_counter()
     prepare_time = t_wall - t_prep
     first = marcher.initial_sample()
