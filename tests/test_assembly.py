@@ -10,6 +10,7 @@ from mbsim.assembly import compact, elimination
 from mbsim.assembly.graph import build
 from mbsim.assembly.table import render, terms
 from mbsim.kernels import hwp as K
+from mbsim.model.tree import hanging_positions
 
 
 def _kernel_residual(g, z, zn, dt):
@@ -121,7 +122,7 @@ def test_appendix_a_comes_out_of_the_assembly():
         pos1, mom1 = z1[:4].reshape(2, 2), z1[4:8].reshape(2, 2)
         paper = _appendix_a(pos0[:, 0], -pos0[:, 1], mom0[:, 0], -mom0[:, 1],
                             pos1[:, 0], -pos1[:, 1], mom1[:, 0], -mom1[:, 1],
-                            z1[8:10], z1[10:12], g.mass, grav, dt)
+                            z1[8:10], z1[10:12], compact.scene(g).mass, grav, dt)
         R = _kernel_residual(g, z1, z0, dt)[ours]
         f0, *_ = compact.constraints(g, z0[:4], z0[4:8])
         R[8:10] -= f0
@@ -143,9 +144,24 @@ def test_table_lists_every_term_by_element():
 
 def test_energy_reference_is_the_hanging_configuration():
     g = build(seed_double_pendulum())
-    kin, pot, tot = compact.energy(g, g.rlow[None], np.zeros((1, 2, 2)))
-    assert kin[0] == 0 and abs(pot[0]) < 1e-12
-    np.testing.assert_allclose(g.rlow, [[0, -5], [0, -7]])
+    low = hanging_positions(g.model)
+    np.testing.assert_allclose(low, [[0, -5], [0, -7]])
+    for energy in (compact.energy, g.energy):  # the compact form and the element types'
+        kin, pot, tot = energy(g, low[None], np.zeros((1, 2, 2))) if energy is compact.energy \
+            else energy(low[None], np.zeros((1, 2, 2)))
+        assert kin[0] == 0 and abs(pot[0]) < 1e-12
+
+
+def test_element_energy_is_the_compact_forms_bit_for_bit():
+    """The element types' kinetic and potential terms (what runs write) and the compact
+    form's (written from the matrix statement) agree exactly on random states."""
+    rng = np.random.default_rng(3)
+    for model in (seed_double_pendulum(), _chain(7)):
+        g = build(model)
+        pos = rng.normal(size=(40, g.nb, 2))
+        vel = rng.normal(size=(40, g.nb, 2))
+        for a, b in zip(compact.energy(g, pos, vel), g.energy(pos, vel)):
+            np.testing.assert_array_equal(a, b)
 
 
 def _chain(n):

@@ -61,11 +61,6 @@ class Plan:
         return int(np.sum(nl * nu))
 
 
-def _slots(g: Graph, part: slice) -> list[int]:
-    """The slot indices of a :class:`Graph` slice (``g.xi(b)``, ``g.rho(b)``)."""
-    return list(range(g.nz)[part])
-
-
 def pattern(g: Graph) -> np.ndarray:
     """Where the step Jacobian can be nonzero (nz, nz) bool: the union of element blocks,
     each element type's ``pattern`` (:mod:`mbsim.elements`) over its instances."""
@@ -80,17 +75,20 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
     """Pivot rows and columns: bodies leaves first, each followed by its hinge (see module)."""
     rows: list[int] = []
     cols: list[int] = []
-    for j in reversed(range(g.nj)):  # the loader lists joints parents first
-        c = int(g.jchild[j])
-        for ix, ip in zip(_slots(g, g.xi(c)), _slots(g, g.rho(c))):
-            rows += [ip, ix]
-            cols += [ix, ip]
-        rows += [g.lam(j), g.mu(j)]
-        cols += [g.lam(j), g.mu(j)]
+    layout = g.layout
+
+    def body(name):
+        for ix, ip in zip(*layout.coordinates(name)):
+            rows.extend((ip, ix))
+            cols.extend((ix, ip))
+
+    for jt in reversed(g.model.joints):  # the loader lists joints parents first
+        body(jt.child)
+        for il, im in zip(*layout.constraint_slots(jt.name)):
+            rows.extend((il, im))
+            cols.extend((il, im))
     for b in free_bodies(g.model):  # bodies held by forces only come last
-        for ix, ip in zip(_slots(g, g.xi(b)), _slots(g, g.rho(b))):
-            rows += [ip, ix]
-            cols += [ix, ip]
+        body(g.model.bodies[b].name)
     return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
 
 

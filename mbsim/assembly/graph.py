@@ -18,32 +18,100 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.elements.registry import TYPES
+from mbsim.model.tree import free_bodies, path_lengths  # noqa: F401 (free_bodies: API)
 from mbsim.model.types import GROUND, Model
 
 
 class Layout:
-    """Slots of the unknown vector z: ξ (x, y) of every body, then ρ (p, q), then the
-    multipliers λ of every joint, then μ. The one place that knows the layout: element
-    types look their slots up here when they build their tables (``build(model, layout)``).
+    """Slots of the unknown vector z, allocated from what every element type declares
+    (:class:`mbsim.elements.base.Slots`), in registry order: the ξ of every body instance,
+    then their ρ, then the λ of every constraint, then their μ; and, apart from z, the
+    tracked coordinates (joint angles). The one place that knows the layout: element types
+    look their slots up here when they build their tables (``build(model, layout)``).
+
+    For format 1 (point masses, then hinges) this is ``z[2b + k]`` ξ, ``z[2nb + 2b + k]`` ρ,
+    ``z[4nb + j]`` λ and ``z[4nb + nj + j]`` μ, as documented in :mod:`mbsim.kernels.hwp`.
     """
 
     def __init__(self, model: Model):
-        self.nb = len(model.bodies)
-        self.nj = len(model.joints)
-        self._index = {b.name: i for i, b in enumerate(model.bodies)}
-        self.nz = 4 * self.nb + 2 * self.nj
+        declared = [(t, t.slots(model)) for t in TYPES if t.slots is not None]
+        self.n_xi = sum(len(d.names) * len(d.coordinates) for _t, d in declared)
+        self.n_constraints = sum(len(d.names) * d.constraints for _t, d in declared)
+        self.nz = 2 * self.n_xi + 2 * self.n_constraints
+        self.n_tracked = 0
+        self._xi: dict = {}  # instance name -> its ξ slots (its ρ slots are n_xi further)
+        self._lam: dict = {}  # instance name -> its λ slots (its μ: n_constraints further)
+        self._tracked: dict = {}  # instance name -> its tracked-coordinate slots
+        unknowns: list = [[], [], [], []]  # ξ, ρ, λ, μ names in slot order
+        rows: list = [[], [], [], []]
+        xi = lam = 0
+        for _t, d in declared:
+            for name in d.names:
+                n = len(d.coordinates)
+                self._xi[name] = tuple(range(xi, xi + n))
+                xi += n
+                unknowns[0] += [f"{c}[{name}]" for c in d.coordinates]
+                unknowns[1] += [f"{c}[{name}]" for c in d.momenta]
+                rows[0] += [f"δ{c}[{name}]" for c in d.coordinates]
+                rows[1] += [f"δ{c}[{name}]" for c in d.momenta]
+                self._lam[name] = tuple(range(lam, lam + d.constraints))
+                lam += d.constraints
+                tag = [""] if d.constraints == 1 else [str(i + 1) for i in range(d.constraints)]
+                unknowns[2] += [f"λ{i}[{name}]" for i in tag[:d.constraints]]
+                unknowns[3] += [f"μ{i}[{name}]" for i in tag[:d.constraints]]
+                rows[2] += [f"f{i}[{name}]" for i in tag[:d.constraints]]
+                rows[3] += [f"g{i}[{name}]" for i in tag[:d.constraints]]
+                self._tracked[name] = tuple(range(self.n_tracked, self.n_tracked + d.tracked))
+                self.n_tracked += d.tracked
+        self.unknowns = tuple(unknowns[0] + unknowns[1] + unknowns[2] + unknowns[3])
+        self.rows = tuple(rows[0] + rows[1] + rows[2] + rows[3])
+        self._bodies = [b.name for b in model.bodies]
+        self._joints = [j.name for j in model.joints]
+        self._index = {name: i for i, name in enumerate(self._bodies)}
+        self.instances = {t.name: d.names for t, d in declared}  # type name -> instance names
 
+    # by instance name
+    def coordinates(self, name: str) -> tuple[tuple, tuple]:
+        """The ξ slots and the ρ slots of instance ``name`` (a body)."""
+        xi = self._xi[name]
+        return xi, tuple(i + self.n_xi for i in xi)
+
+    def constraint_slots(self, name: str) -> tuple[tuple, tuple]:
+        """The λ slots and the μ slots of instance ``name`` (a joint)."""
+        base = 2 * self.n_xi
+        lam = tuple(base + i for i in self._lam[name])
+        return lam, tuple(i + self.n_constraints for i in lam)
+
+    def tracked(self, name: str) -> tuple:
+        """The tracked-coordinate slots (joint angles) of instance ``name``."""
+        return self._tracked[name]
+
+    # by position in the model's lists (format 1's bodies and joints)
     def body(self, name: str) -> int:
         return self._index[name]
 
-    def xi(self, b: int) -> tuple[int, int]:
-        return 2 * b, 2 * b + 1
+    def xi(self, b: int) -> tuple:
+        return self.coordinates(self._bodies[b])[0]
 
-    def rho(self, b: int) -> tuple[int, int]:
-        return 2 * self.nb + 2 * b, 2 * self.nb + 2 * b + 1
+    def rho(self, b: int) -> tuple:
+        return self.coordinates(self._bodies[b])[1]
 
     def multipliers(self, j: int) -> tuple[int, int]:
-        return 4 * self.nb + j, 4 * self.nb + self.nj + j
+        """λ and μ of joint ``j`` (a joint with one constraint)."""
+        lam, mu = self.constraint_slots(self._joints[j])
+        return lam[0], mu[0]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What the element types' ``scales`` read, by ξ slot (n_ξ,): ``length``, the summed
+    rod length from ground (m); ``carried``, the mass hanging from the body, itself
+    included (kg); and the scene's ``speed`` (m/s) and |g| (m/s²)."""
+
+    length: np.ndarray
+    carried: np.ndarray
+    speed: float
+    gravity: float
 
 
 def elements(model: Model, layout: Layout) -> tuple:
@@ -58,155 +126,150 @@ class Graph:
 
     Attributes
     ----------
-    mass : (nb,) float64, kg
-    gravity : (2,) float64, m/s²
-    jparent : (nj,) int64, parent body index, −1 for ground
-    jchild : (nj,) int64, child body index
-    janchor : (nj, 2) float64, pivot of a ground parent (zeros otherwise), m
-    jlength : (nj,) float64, m
+    layout : the slots of z (:class:`Layout`)
     zscale, rscale : (nz,) float64, natural size of each unknown and residual row
     unknowns, rows : tuple of str, names of the slots ("x[upper]", ...) and rows ("δx[upper]")
     z0 : (nz,) float64, the unknowns at t_start (multipliers zero)
-    rlow : (nb, 2) float64, each body's position when every rod hangs along gravity: the
-        zero of the potential energy, so that energy is never negative (m)
     elements : tuple, every element type's struct of arrays in registry order (the kernels'
         ``E``; see :mod:`mbsim.elements.base`)
     """
 
     model: Model
-    mass: np.ndarray
-    gravity: np.ndarray
-    jparent: np.ndarray
-    jchild: np.ndarray
-    janchor: np.ndarray
-    jlength: np.ndarray
+    layout: Layout
     zscale: np.ndarray
     rscale: np.ndarray
     unknowns: tuple
     rows: tuple
     z0: np.ndarray
-    rlow: np.ndarray
     elements: tuple = ()
 
     @property
     def nb(self) -> int:
-        return int(self.mass.shape[0])
+        return len(self.model.bodies)
 
     @property
     def nj(self) -> int:
-        return int(self.jparent.shape[0])
+        return len(self.model.joints)
 
     @property
     def nz(self) -> int:
-        return 4 * self.nb + 2 * self.nj
+        return self.layout.nz
 
-    # slot helpers
+    @property
+    def n_tracked(self) -> int:
+        return self.layout.n_tracked
+
+    # slot helpers (format 1's bodies and joints by position)
     def xi(self, b: int) -> slice:
-        return slice(2 * b, 2 * b + 2)
+        s = self.layout.xi(b)
+        return slice(s[0], s[-1] + 1)
 
     def rho(self, b: int) -> slice:
-        return slice(2 * self.nb + 2 * b, 2 * self.nb + 2 * b + 2)
+        s = self.layout.rho(b)
+        return slice(s[0], s[-1] + 1)
 
     def lam(self, j: int) -> int:
-        return 4 * self.nb + j
+        return self.layout.multipliers(j)[0]
 
     def mu(self, j: int) -> int:
-        return 4 * self.nb + self.nj + j
+        return self.layout.multipliers(j)[1]
 
-    def split(self, z: np.ndarray):
-        """(…, nz) → positions (…, nb, 2), momenta (…, nb, 2), λ (…, nj), μ (…, nj)."""
-        nb, nj = self.nb, self.nj
+    def _typed(self):
+        return zip(TYPES, self.elements)
+
+    def state(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Positions and velocities of every body (…, nb, 2) from unknowns z (…, nz)."""
         lead = z.shape[:-1]
-        pos = z[..., : 2 * nb].reshape(lead + (nb, 2))
-        mom = z[..., 2 * nb: 4 * nb].reshape(lead + (nb, 2))
-        return pos, mom, z[..., 4 * nb: 4 * nb + nj], z[..., 4 * nb + nj:]
+        pos = np.empty(lead + (self.nb, 2))
+        vel = np.empty_like(pos)
+        for t, s in self._typed():
+            if t.state is not None and len(s[0]):
+                r, v = t.state(s, z)
+                rows = [self.layout.body(n) for n in self.layout.instances[t.name]]
+                pos[..., rows, :] = r
+                vel[..., rows, :] = v
+        return pos, vel
 
+    def multipliers(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """λ and μ of every joint (…, nj) from unknowns z (…, nz)."""
+        lam = [self.layout.multipliers(j)[0] for j in range(self.nj)]
+        mu = [self.layout.multipliers(j)[1] for j in range(self.nj)]
+        return z[..., lam], z[..., mu]
 
-def free_bodies(model: Model) -> list[int]:
-    """Indices of the bodies no joint holds (held by forces only)."""
-    held = {jt.child for jt in model.joints}
-    return [i for i, b in enumerate(model.bodies) if b.name not in held]
+    def violation(self, z: np.ndarray) -> float:
+        """The largest constraint violation (m) of any joint at unknowns z (nz,)."""
+        worst = 0.0
+        for t, s in self._typed():
+            if t.violation is not None and len(s[0]):
+                worst = max(worst, float(t.violation(s, z).max(initial=0.0)))
+        return worst
 
+    def energy(self, position: np.ndarray, velocity: np.ndarray):
+        """Kinetic, potential and total energy (J) of states ``position``, ``velocity``
+        (…, nb, 2): the sums of every element type's ``kinetic`` and ``potential``.
 
-def _path_lengths(model: Model, free: float = 0.0) -> np.ndarray:
-    """For each body, the summed rod length from its ground pivot (m); a free body and
-    the chain below it count from ``free``."""
-    index = {b.name: i for i, b in enumerate(model.bodies)}
-    out = np.zeros(len(model.bodies))
-    out[free_bodies(model)] = free
-    for jt in model.joints:  # parents first
-        base = 0.0 if jt.parent == GROUND else out[index[jt.parent]]
-        out[index[jt.child]] = base + jt.length
-    return out
+        Gravity's potential is zero with every rod hanging along gravity, so it is never
+        negative and E(0) is non-zero for any moving start. Returns three arrays (…).
+        """
+        lead = np.shape(position)[:-2]
+        n = 2 * self.nb  # by ξ slot (Layout: bodies in order)
+        x = np.asarray(position).reshape(lead + (n,))
+        v = np.asarray(velocity).reshape(lead + (n,))
+        kinetic = potential = None
+        for t, s in self._typed():
+            if not len(s[0]):
+                continue
+            if t.kinetic is not None:
+                k = t.kinetic(s, x, v)
+                kinetic = k if kinetic is None else kinetic + k
+            if t.potential is not None:
+                u = t.potential(s, x)
+                potential = u if potential is None else potential + u
+        zero = np.zeros(lead)
+        kinetic = zero if kinetic is None else kinetic
+        potential = zero if potential is None else potential
+        return kinetic, potential, kinetic + potential
 
 
 def build(model: Model) -> Graph:
-    """Assemble the residual graph of ``model`` (planar point masses and hinges)."""
-    index = {b.name: i for i, b in enumerate(model.bodies)}
-    nb, nj = len(model.bodies), len(model.joints)
-    mass = np.array([b.mass for b in model.bodies], dtype=np.float64)
-    gravity = np.array(model.gravity, dtype=np.float64)
-    jparent = np.array([-1 if jt.parent == GROUND else index[jt.parent] for jt in model.joints],
-                       dtype=np.int64)
-    jchild = np.array([index[jt.child] for jt in model.joints], dtype=np.int64)
-    janchor = np.array([jt.at if jt.at is not None else (0.0, 0.0) for jt in model.joints],
-                       dtype=np.float64).reshape(nj, 2)
-    jlength = np.array([jt.length for jt in model.joints], dtype=np.float64)
-
-    # Natural scales: lengths from the chain, a speed from gravity and the initial motion,
-    # forces from the mass carried by each rod. They make the Newton tolerance relative and
-    # equilibrate the Jacobian for extreme mass and length ratios.
+    """Assemble the residual graph of ``model``: the layout, every element type's struct of
+    arrays, the natural scales and the initial unknowns."""
     layout = Layout(model)
     E = elements(model, layout)
+    zscale = np.empty(layout.nz)
+    rscale = np.empty_like(zscale)
+    scene = _scene(model, layout, E)
+    z0 = np.zeros(layout.nz)
+    for t, s in zip(TYPES, E):
+        if t.scales is not None:
+            t.scales(s, scene, zscale, rscale)
+        if t.initial is not None:
+            t.initial(model, layout, s, z0)
+    return Graph(model, layout, zscale, rscale, layout.unknowns, layout.rows, z0, E)
+
+
+def _scene(model: Model, layout: Layout, E: tuple) -> Scene:
+    """Natural scales: lengths from the chain, a speed from gravity and the initial motion,
+    masses carried by each rod. They make the Newton tolerance relative and equilibrate the
+    Jacobian for extreme mass and length ratios."""
+    index = {b.name: i for i, b in enumerate(model.bodies)}
+    nb = len(model.bodies)
+    mass = np.array([b.mass for b in model.bodies], dtype=np.float64)
+    gravity = np.array(model.gravity, dtype=np.float64)
     # a free body's length scale: the longest a force element declares (a spring's length)
     lforce = max([float(t.length(s)) for t, s in zip(TYPES, E) if t.length is not None],
                  default=0.0)
-    free = free_bodies(model)
-    lpath = _path_lengths(model, lforce if lforce > 0.0 else 1.0)
-    lref = float(lpath.max())
+    lpath = path_lengths(model, lforce if lforce > 0.0 else 1.0)
+    lref = float(lpath.max(initial=0.0))
     vel0 = np.asarray(model.initial.velocity, dtype=np.float64).reshape(nb, 2)
     vref = math.sqrt(float(np.hypot(*gravity)) * lref) + float(np.abs(vel0).max(initial=0.0))
     if vref == 0.0:  # no gravity and at rest: nothing moves; any positive scale will do
         vref = lref / max(model.simulation.t_end - model.simulation.t_start, 1e-300)
-    gnorm = float(np.hypot(*gravity))
     carried = mass.copy()  # mass hanging from each body, itself included
     for jt in reversed(model.joints):
         if jt.parent != GROUND:
             carried[index[jt.parent]] += carried[index[jt.child]]
-    zscale = np.empty(4 * nb + 2 * nj)
-    rscale = np.empty_like(zscale)
+    by_xi = np.zeros(layout.n_xi, dtype=np.int64)
     for b in range(nb):
-        zscale[2 * b: 2 * b + 2] = lpath[b]
-        zscale[2 * nb + 2 * b: 2 * nb + 2 * b + 2] = mass[b] * vref
-        rscale[2 * b: 2 * b + 2] = mass[b] * vref  # δξ rows: momentum balance
-        rscale[2 * nb + 2 * b: 2 * nb + 2 * b + 2] = lpath[b]  # δρ rows: kinematics
-    for j in range(nj):
-        c = jchild[j]
-        L = jlength[j]
-        force = carried[c] * (gnorm + vref * vref / L)
-        zscale[4 * nb + j] = force / (2.0 * L)
-        zscale[4 * nb + nj + j] = mass[c] * vref / L
-        rscale[4 * nb + j] = 2.0 * L * L
-        rscale[4 * nb + nj + j] = L * vref
-
-    names = [b.name for b in model.bodies]
-    jnames = [jt.name for jt in model.joints]
-    unknowns = tuple([f"{c}[{n}]" for n in names for c in ("x", "y")]
-                     + [f"{c}[{n}]" for n in names for c in ("p", "q")]
-                     + [f"λ[{n}]" for n in jnames] + [f"μ[{n}]" for n in jnames])
-    rows = tuple([f"δ{c}[{n}]" for n in names for c in ("x", "y")]
-                 + [f"δ{c}[{n}]" for n in names for c in ("p", "q")]
-                 + [f"f[{n}]" for n in jnames] + [f"g[{n}]" for n in jnames])
-
-    pos0 = np.asarray(model.initial.position, dtype=np.float64).reshape(nb, 2)
-    z0 = np.zeros(4 * nb + 2 * nj)
-    z0[: 2 * nb] = pos0.ravel()
-    z0[2 * nb: 4 * nb] = (vel0 * mass[:, None]).ravel()
-    ghat = gravity / gnorm if gnorm > 0.0 else np.zeros(2)
-    rlow = np.zeros((nb, 2))
-    rlow[free] = pos0[free]  # a free body has no lowest place: its potential is 0 at its start
-    for j, jt in enumerate(model.joints):  # parents first
-        base = janchor[j] if jt.parent == GROUND else rlow[index[jt.parent]]
-        rlow[index[jt.child]] = base + jt.length * ghat
-    return Graph(model, mass, gravity, jparent, jchild, janchor, jlength, zscale, rscale,
-                 unknowns, rows, z0, rlow, E)
+        by_xi[list(layout.xi(b))] = b
+    return Scene(lpath[by_xi], carried[by_xi], vref, float(np.hypot(*gravity)))

@@ -27,15 +27,27 @@ def terms(graph: Graph) -> "OrderedDict[str, list[tuple[str, str, str]]]":
         column = COLUMN[t.kind]
         for e in range(len(s[0])):
             element = t.label(graph, e) if t.label is not None else t.name
-            for row, text in t.rows(graph, e):
+            for row, text in t.rows(graph, s, e):
                 table[row].append((column, element, text))
     return table
+
+
+def _counts(graph: Graph) -> str:
+    """"2 point masses × 4 + 2 hinges × 2": each slot-owning type's instances and slots."""
+    layout, parts = graph.layout, []
+    for t in TYPES:
+        names = layout.instances.get(t.name, ())
+        if names:
+            xi, _rho = layout.coordinates(names[0])
+            lam, _mu = layout.constraint_slots(names[0])
+            parts.append(f"{len(names)} {t.noun or t.name} × {2 * len(xi) + 2 * len(lam)}")
+    return " + ".join(parts)
 
 
 def render(graph: Graph) -> str:
     """A plain-text table: one block per equation, one line per contributing term."""
     lines = [f"{graph.model.name}: {graph.nz} equations in {graph.nz} unknowns "
-             f"({graph.nb} point masses × 4 + {graph.nj} hinges × 2)",
+             f"({_counts(graph)})",
              "unknowns: " + ", ".join(graph.unknowns),
              "notation: a⁺ at t_{n+1}, a at t_n, ā = (a + a⁺)/2; every row = 0", ""]
     width = max(len(r) for r in graph.rows)

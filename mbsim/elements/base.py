@@ -25,9 +25,8 @@ An element type is one :class:`ElementType` value, ``TYPE``, in its own module o
   violation (m).
 * ``dissipation(e, s, z, zn, dt)`` (optional): work removed by the instance over the step
   (J, ≥ 0), summed into ``/energy/dissipated`` inside the compiled loop.
-* ``potential(s, position, gravity)`` (optional): its potential energy, per sample (NumPy).
-* ``rows(graph, e)``: its terms as ``mbsim graph`` prints them, ``(row name, text)`` pairs,
-  under the name ``label(graph, e)`` (default: the type's name).
+* ``rows(graph, s, e)``: its terms as ``mbsim graph`` prints them, ``(row name, text)``
+  pairs, under the name ``label(graph, e)`` (default: the type's name).
 * ``schema``: its fragment of the mechanism schema: for a type of format 1 placed where
   ``mbsim/model/schema_base.json`` says ``{"x-element": NAME}``; for a type with a
   ``collection`` (e.g. ``"forces"``) the schema of one entry (``type: TYPE_NAME`` plus its
@@ -46,12 +45,40 @@ An element type is one :class:`ElementType` value, ``TYPE``, in its own module o
   them), any leading axes; returns ``(f, power)``: the force on every ξ slot (…, n_ξ) (N)
   and the power it dissipates (…,) (W, ≥ 0), integrated into ``/energy/dissipated``.
 
+What it owns of the unknown vector z and how the scene starts and is scaled:
+
+* ``slots(model)`` -> :class:`Slots`: its instances' names and, per instance, the names of
+  its coordinates ξ and momenta ρ (a body), the number of constraints (each a displacement
+  constraint f with multiplier λ and a momentum constraint g with μ) and of tracked
+  coordinates (a joint angle: continuous, unwrapped, written as a rate too and usable by a
+  section). :class:`mbsim.assembly.graph.Layout` allocates every type's slots from these, in
+  registry order, and no code outside it computes an offset.
+* ``initial(model, layout, s, z0)`` (optional): its part of the unknowns at t_start.
+* ``scales(s, scene, zscale, rscale)`` (optional): the natural size of its unknowns and of its
+  residual rows (they make the Newton tolerance relative), from ``scene``
+  (:class:`mbsim.assembly.graph.Scene`: lengths, masses carried, a speed, by ξ slot).
+* ``kinetic(s, x, v)`` (bodies) and ``potential(s, x)`` (optional): its energy per sample,
+  from positions and velocities by ξ slot (…, n_ξ) (NumPy).
+* ``state(s, z)`` (bodies): the position and velocity (…, n, 2) of its instances.
+* ``violation(s, z)`` (joints): how far each instance is from its constraint, (…, n), m.
+
 ``kind`` is ``"body"``, ``"joint"`` or ``"force"`` (the paper's Table 1 columns).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable, Optional
+
+
+@dataclass(frozen=True)
+class Slots:
+    """What the instances of one type own of z (see the module docstring)."""
+
+    names: tuple  # instance names, in the order of the type's struct of arrays
+    coordinates: tuple = ()  # per instance: the names of its ξ components ("x", "y")
+    momenta: tuple = ()  # per instance: the names of its ρ components ("p", "q")
+    constraints: int = 0  # per instance: f/g pairs (each with its λ and μ)
+    tracked: int = 0  # per instance: tracked coordinates (joint angles)
 
 
 @dataclass(frozen=True)
@@ -80,6 +107,13 @@ class ElementType:
     # (a type most models do not use: its zero-length loops cost nothing, its code little).
     inline: bool = True
     doc: str = ""
+    slots: Optional[Callable] = None  # (model) -> Slots; None: owns no slot (a force)
+    initial: Optional[Callable] = None  # (model, layout, s, z0) -> None
+    scales: Optional[Callable] = None  # (s, scene, zscale, rscale) -> None
+    kinetic: Optional[Callable] = None  # (s, x, v) -> (...,) J
+    state: Optional[Callable] = None  # (s, z) -> position, velocity (..., n, 2)
+    violation: Optional[Callable] = None  # (s, z) -> (..., n) m
+    noun: str = ""  # its instances in ``mbsim graph``'s header ("point masses")
 
 
 def empty_int(n: int, *tail: int):

@@ -4,26 +4,30 @@
 Its potential, V = −Σ m g·(r − r_low), is zero with every rod hanging along gravity.
 
 Struct of arrays ``(I, F)``, one instance per body: ``I`` (n, 2) the body's ξ slots;
-``F`` (n, 3) its mass (kg, column M) and g (m/s², columns G, G+1).
+``F`` (n, 5) its mass (kg, column M), g (m/s², columns G, G+1) and its position with every
+rod hanging along gravity (m, columns LOW, LOW+1: the zero of the potential).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from mbsim.elements.base import ElementType
+from mbsim.model.tree import hanging_positions
 
 
-M, G = 0, 1  # columns of F
+M, G, LOW = 0, 1, 3  # columns of F
 
 
 def build(model, layout):
     n = len(model.bodies)
     I = np.zeros((n, 2), dtype=np.int64)
-    F = np.zeros((n, 3))
+    F = np.zeros((n, 5))
+    low = hanging_positions(model)
     for i, b in enumerate(model.bodies):
         I[i] = layout.xi(i)
         F[i, M] = b.mass
         F[i, G:G + 2] = model.gravity
+        F[i, LOW:LOW + 2] = low[i]
     return I, F
 
 
@@ -37,10 +41,18 @@ def pattern(s):
     return iter(())
 
 
-def rows(graph, e):
+def potential(s, x):
+    """V = −Σ m g·(r − r_low), per sample; ``x`` (…, n_ξ) positions by ξ slot."""
+    I, F = s
+    r = np.ascontiguousarray(x[..., I])  # contiguous: matmul's order follows the layout
+    m = np.ascontiguousarray(F[:, M])
+    return -np.sum((r - F[:, LOW:LOW + 2]) * F[:, G:G + 2], axis=-1) @ m
+
+
+def rows(graph, s, e):
     name = graph.model.bodies[e].name
     for k, c in enumerate(("x", "y")):
-        mg = graph.mass[e] * graph.gravity[k]
+        mg = s[1][e, M] * s[1][e, G + k]
         if mg != 0.0:
             yield f"δ{c}[{name}]", f"{'−' if mg > 0 else '+'} Δt·{abs(mg):.6g}"
 
@@ -57,5 +69,5 @@ SCHEMA = {'type': 'array',
 
 
 TYPE = ElementType(schema=SCHEMA, name="gravity", kind="force", build=build, residual=residual,
-                   jacobian=None, pattern=pattern, rows=rows,
+                   jacobian=None, pattern=pattern, rows=rows, potential=potential,
                    doc="uniform gravity on every body")

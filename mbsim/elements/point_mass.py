@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mbsim.elements.base import ElementType
+from mbsim.elements.base import ElementType, Slots
 
 
 X, P = 0, 2  # columns of I
@@ -60,13 +60,56 @@ def pattern(s):
             yield ip, ip
 
 
+def slots(model):
+    return Slots(tuple(b.name for b in model.bodies), ("x", "y"), ("p", "q"))
+
+
+def initial(model, layout, s, z0):
+    """ξ from the initial positions, ρ = m v from the initial velocities."""
+    I, F = s
+    nb = len(model.bodies)
+    pos0 = np.asarray(model.initial.position, dtype=np.float64).reshape(nb, 2)
+    vel0 = np.asarray(model.initial.velocity, dtype=np.float64).reshape(nb, 2)
+    z0[I[:, X:X + 2]] = pos0
+    z0[I[:, P:P + 2]] = vel0 * F[:, M:M + 1]
+
+
+def scales(s, scene, zscale, rscale):
+    """ξ: the length from ground; ρ: m times the scene's speed (so the δξ rows, a momentum
+    balance, scale as ρ; the δρ rows, kinematics, as ξ)."""
+    I, F = s
+    for e in range(I.shape[0]):
+        m = F[e, M]
+        for k in range(2):
+            ix, ip = I[e, X + k], I[e, P + k]
+            zscale[ix] = scene.length[ix]
+            zscale[ip] = m * scene.speed
+            rscale[ix] = m * scene.speed
+            rscale[ip] = scene.length[ix]
+
+
+def state(s, z):
+    """Position ξ and velocity ρ/m (…, n, 2) from unknowns z (…, nz)."""
+    I, F = s
+    return (np.ascontiguousarray(z[..., I[:, X:X + 2]]),
+            np.ascontiguousarray(z[..., I[:, P:P + 2]]) / F[:, M][:, None])
+
+
+def kinetic(s, x, v):
+    """½ m |v|², summed over the point masses, per sample."""
+    I, F = s
+    # contiguous, as NumPy's matmul sums in an order that depends on the memory layout
+    v = np.ascontiguousarray(v[..., I[:, X:X + 2]])
+    return 0.5 * np.sum(v ** 2, axis=-1) @ np.ascontiguousarray(F[:, M])
+
+
 def _num(v: float) -> str:
     return f"{v:.6g}"
 
 
-def rows(graph, e):
+def rows(graph, s, e):
     name = graph.model.bodies[e].name
-    m = _num(graph.mass[e])
+    m = _num(s[1][e, M])
     for c, mom in (("x", "p"), ("y", "q")):
         yield f"δ{c}[{name}]", f"{mom}⁺[{name}] − {mom}[{name}]"
         yield f"δ{mom}[{name}]", f"{c}⁺[{name}] − {c}[{name}] − Δt {mom}̄[{name}]/{m}"
@@ -87,6 +130,7 @@ SCHEMA = {'type': 'object',
 
 
 TYPE = ElementType(schema=SCHEMA, name="point_mass", kind="body", build=build, residual=residual,
-                   jacobian=jacobian, pattern=pattern, rows=rows,
-                   label=lambda graph, e: graph.model.bodies[e].name,
+                   jacobian=jacobian, pattern=pattern, rows=rows, slots=slots,
+                   initial=initial, scales=scales, state=state, kinetic=kinetic,
+                   noun="point masses", label=lambda graph, e: graph.model.bodies[e].name,
                    doc="planar point mass: x, y, p, q")

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from mbsim.elements.base import ElementType
+from mbsim.elements.base import ElementType, Slots
 
 from mbsim.model.types import GROUND  # noqa: E402
 
@@ -48,7 +48,7 @@ def build(model, layout):
             I[j, PX:PX + 2], I[j, PP:PP + 2] = layout.xi(p), layout.rho(p)
             F[j, MP] = model.bodies[p].mass
         I[j, IL], I[j, IM] = layout.multipliers(j)
-        I[j, IA] = j
+        I[j, IA] = layout.tracked(jt.name)[0]
         F[j, L] = jt.length
     return I, F
 
@@ -210,17 +210,42 @@ def _num(v: float) -> str:
     return f"{v:.6g}"
 
 
-def rows(graph, e):
+def slots(model):
+    """One constraint pair (f, g) and one tracked coordinate (the angle) per hinge."""
+    return Slots(tuple(jt.name for jt in model.joints), constraints=1, tracked=1)
+
+
+def scales(s, scene, zscale, rscale):
+    """λ: the rod's tension at the scene's speed over 2L (f_ξ = 2d); μ: the child's momentum
+    over L; the f rows scale as 2L², the g rows as L times the speed."""
+    I, F = s
+    for e in range(I.shape[0]):
+        length = F[e, L]
+        c = I[e, CX]
+        force = scene.carried[c] * (scene.gravity + scene.speed * scene.speed / length)
+        zscale[I[e, IL]] = force / (2.0 * length)
+        zscale[I[e, IM]] = F[e, MC] * scene.speed / length
+        rscale[I[e, IL]] = 2.0 * length * length
+        rscale[I[e, IM]] = length * scene.speed
+
+
+def violation(s, z):
+    """| |d| − L | per hinge (m), from unknowns z (nz,)."""
+    return np.abs(np.hypot(*(rods(s, z).T)) - s[1][:, L])
+
+
+def rows(graph, s, e):
     jt = graph.model.joints[e]
+    I, F = s
     lam, mu = f"λ[{jt.name}]", f"μ[{jt.name}]"
-    c, mc = jt.child, _num(graph.mass[graph.jchild[e]])
-    ground = graph.jparent[e] < 0
+    c, mc = jt.child, _num(F[e, MC])
+    ground = I[e, PX] < 0
     p = jt.parent
-    mp = None if ground else _num(graph.mass[graph.jparent[e]])
+    mp = None if ground else _num(F[e, MP])
 
     def d(coord: str, when: str) -> str:
         if ground:
-            a = graph.janchor[e][0 if coord == "x" else 1]
+            a = F[e, A + (0 if coord == "x" else 1)]
             off = "" if a == 0 else (f" − {_num(a)}" if a > 0 else f" + {_num(-a)}")
             return f"{coord}{when}[{c}]{off}" if not off else f"({coord}{when}[{c}]{off})"
         return f"({coord}{when}[{c}] − {coord}{when}[{p}])"
@@ -238,7 +263,7 @@ def rows(graph, e):
             yield f"δ{coord}[{p}]", f"+ {force}"
             yield f"δ{mom}[{p}]", f"− Δt {mu} {d(coord, '̄')}/{mp}"
     yield f"f[{jt.name}]", (f"{d('x', '⁺')}² + {d('y', '⁺')}² − L²   "
-                            f"(L = {_num(graph.jlength[e])})")
+                            f"(L = {_num(F[e, L])})")
     yield f"g[{jt.name}]", f"{d('x', '⁺')} {u('p', '⁺')} + {d('y', '⁺')} {u('q', '⁺')}"
 
 # Its schema fragment (placed where schema_base.json says ``x-element: rod_hinge``).
@@ -276,6 +301,7 @@ SCHEMA = {'type': 'object',
 
 
 TYPE = ElementType(schema=SCHEMA, name="rod_hinge", kind="joint", build=build, residual=residual,
-                   jacobian=jacobian, pattern=pattern, rows=rows,
+                   jacobian=jacobian, pattern=pattern, rows=rows, slots=slots,
+                   scales=scales, violation=violation, noun="hinges",
                    label=lambda graph, e: graph.model.joints[e].name, kinematics=kinematics,
                    doc="hinge of format 1: a massless rod of fixed length")

@@ -195,7 +195,8 @@ def dissipation(e, s, z, zn, dt):
 
 
 def potential(s, xi):
-    """½ k (|d| − L₀)² summed over the springs, per sample; ``xi`` (…, n_ξ) by ξ slot."""
+    """½ k (|d| − L₀)² summed over the springs, per sample; ``xi`` (…, n_ξ) positions by ξ
+    slot."""
     I, F = s
     xb, xa = I[:, XB:XB + 2], I[:, XA:XA + 2]
     rb = xi[..., xb]
@@ -241,7 +242,7 @@ def pattern(s):
                 yield r, col
 
 
-def rows(graph, e):
+def rows(graph, s, e):
     f = _entries(graph.model)[e]
     p = f.params
     a, b = p["between"]

@@ -14,7 +14,6 @@ from typing import Callable, ContextManager, Optional
 
 import numpy as np
 
-from mbsim.assembly.compact import energy as _mechanical
 from mbsim.assembly.graph import build
 from mbsim.model.types import Model
 from mbsim.solver.base import FAILED, FINISHED, Crossings, Marcher, Status
@@ -82,7 +81,7 @@ def make_marcher(model: Model, method: Optional[str] = None, **options) -> March
 
 def _energy(graph, chunk):
     """(kinetic, potential, total, dissipated, input) of the chunk's samples (J)."""
-    return _mechanical(graph, chunk.position, chunk.velocity) + (chunk.dissipated, chunk.input)
+    return graph.energy(chunk.position, chunk.velocity) + (chunk.dissipated, chunk.input)
 
 
 def _balance(en):

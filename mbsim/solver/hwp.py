@@ -9,7 +9,6 @@ import numpy as np
 
 from mbsim.assembly.elimination import plan
 from mbsim.assembly.graph import Graph, build
-from mbsim.elements import registry, rod_hinge
 from mbsim.kernels import hwp as K
 from mbsim.model.types import Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
@@ -92,11 +91,11 @@ class HWPMarcher(Marcher):
     def initial_sample(self) -> Chunk:
         g = self.graph
         z = g.z0[None, :]
-        pos, mom, _lam, _mu = g.split(z)
-        viol = np.abs(np.hypot(*(self._rods(g.z0).T)) - g.jlength).max(initial=0.0)
+        pos, vel = g.state(z)
+        viol = g.violation(g.z0)
         nan = np.full((1, g.nj), np.nan)  # multipliers live on steps; none has been taken
-        return Chunk(np.array([self.model.simulation.t_start]), pos.copy(),
-                     mom / g.mass[None, :, None], self.theta[None, :].copy(),
+        return Chunk(np.array([self.model.simulation.t_start]), pos, vel,
+                     self.theta[None, :].copy(),
                      self.omega[None, :].copy(), nan, nan.copy(), np.zeros(1, np.int64),
                      np.array([viol]), self._budget[:1].copy(), self._budget[1:].copy())
 
@@ -140,8 +139,9 @@ class HWPMarcher(Marcher):
             if code != K.OK or ns == n_samples or self.step >= n_total:
                 break
         self._publish_counters()
-        pos, mom, lam, mu = g.split(out_z[:ns])
-        chunk = Chunk(out_t[:ns], pos, mom / g.mass[None, :, None], out_th[:ns], out_w[:ns],
+        pos, vel = g.state(out_z[:ns])
+        lam, mu = g.multipliers(out_z[:ns])
+        chunk = Chunk(out_t[:ns], pos, vel, out_th[:ns], out_w[:ns],
                       lam, mu, out_it[:ns], out_viol[:ns], out_e[:ns, 0].copy(),
                       out_e[:ns, 1].copy())
         if crossings:
@@ -151,10 +151,6 @@ class HWPMarcher(Marcher):
         return chunk, cr, self._status(code)
 
     # -- helpers ---------------------------------------------------------------------------
-    def _rods(self, z: np.ndarray) -> np.ndarray:
-        """Rod vectors d_j = child − pivot (nj, 2) from the unknowns z (nz,)."""
-        return rod_hinge.rods(self.graph.elements[registry.index("rod_hinge")], z)
-
     def _publish_counters(self) -> None:
         c = self._counters
         self.counters.update(steps=int(c[K.C_STEPS]), iterations=int(c[K.C_ITER]),
