@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mbsim.elements.base import gather
 from mbsim.elements.registry import TYPES
 from mbsim.model.tree import free_bodies, path_lengths  # noqa: F401 (free_bodies: API)
 from mbsim.model.types import GROUND, Model
@@ -68,19 +69,22 @@ class Layout:
         self._bodies = [b.name for b in model.bodies]
         self._joints = [j.name for j in model.joints]
         self._index = {name: i for i, name in enumerate(self._bodies)}
+        self._coordinates = {name: (xi, tuple(i + self.n_xi for i in xi))
+                             for name, xi in self._xi.items()}
+        base = 2 * self.n_xi
+        self._constraints = {name: (tuple(base + i for i in lam),
+                                    tuple(base + i + self.n_constraints for i in lam))
+                             for name, lam in self._lam.items()}
         self.instances = {t.name: d.names for t, d in declared}  # type name -> instance names
 
     # by instance name
     def coordinates(self, name: str) -> tuple[tuple, tuple]:
         """The ξ slots and the ρ slots of instance ``name`` (a body)."""
-        xi = self._xi[name]
-        return xi, tuple(i + self.n_xi for i in xi)
+        return self._coordinates[name]
 
     def constraint_slots(self, name: str) -> tuple[tuple, tuple]:
         """The λ slots and the μ slots of instance ``name`` (a joint)."""
-        base = 2 * self.n_xi
-        lam = tuple(base + i for i in self._lam[name])
-        return lam, tuple(i + self.n_constraints for i in lam)
+        return self._constraints[name]
 
     def tracked(self, name: str) -> tuple:
         """The tracked-coordinate slots (joint angles) of instance ``name``."""
@@ -179,22 +183,23 @@ class Graph:
 
     def state(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions and velocities of every body (…, nb, 2) from unknowns z (…, nz)."""
-        lead = z.shape[:-1]
-        pos = np.empty(lead + (self.nb, 2))
+        parts = [(t.state(s, z), self.layout.instances[t.name]) for t, s in self._typed()
+                 if t.state is not None and len(s[0])]
+        if len(parts) == 1 and list(parts[0][1]) == [b.name for b in self.model.bodies]:
+            return parts[0][0]  # one body type, in the model's order (format 1)
+        pos = np.empty(z.shape[:-1] + (self.nb, 2))
         vel = np.empty_like(pos)
-        for t, s in self._typed():
-            if t.state is not None and len(s[0]):
-                r, v = t.state(s, z)
-                rows = [self.layout.body(n) for n in self.layout.instances[t.name]]
-                pos[..., rows, :] = r
-                vel[..., rows, :] = v
+        for (r, v), names in parts:
+            rows = [self.layout.body(n) for n in names]
+            pos[..., rows, :] = r
+            vel[..., rows, :] = v
         return pos, vel
 
     def multipliers(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """λ and μ of every joint (…, nj) from unknowns z (…, nz)."""
-        lam = [self.layout.multipliers(j)[0] for j in range(self.nj)]
-        mu = [self.layout.multipliers(j)[1] for j in range(self.nj)]
-        return z[..., lam], z[..., mu]
+        slots = np.array([self.layout.multipliers(j) for j in range(self.nj)],
+                         dtype=np.int64).reshape(self.nj, 2)
+        return gather(z, slots[:, 0]), gather(z, slots[:, 1])
 
     def violation(self, z: np.ndarray) -> float:
         """The largest constraint violation (m) of any joint at unknowns z (nz,)."""

@@ -116,6 +116,23 @@ class ElementType:
     noun: str = ""  # its instances in ``mbsim graph``'s header ("point masses")
 
 
+def gather(a, slots):
+    """``a[..., slots]`` for a slot table ``slots`` (n, k) of an element type: a view when the
+    slots are one ascending run (every format-1 body's are), else a C-contiguous copy.
+
+    Either way NumPy's later reductions see the memory layout they would see on a reshaped
+    block of z: its matmul sums in an order that depends on the layout, so this keeps the
+    energies bit for bit what the arrays' own reshapes give.
+    """
+    import numpy as np
+
+    flat = slots.ravel()
+    n = flat.shape[0]
+    if n and flat[0] >= 0 and np.array_equal(flat, np.arange(flat[0], flat[0] + n)):
+        return a[..., flat[0]:flat[0] + n].reshape(a.shape[:-1] + slots.shape)
+    return np.ascontiguousarray(a[..., slots])
+
+
 def empty_int(n: int, *tail: int):
     import numpy as np
 

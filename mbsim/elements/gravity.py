@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mbsim.elements.base import ElementType
+from mbsim.elements.base import ElementType, gather
 from mbsim.model.tree import hanging_positions
 
 
@@ -44,9 +44,10 @@ def pattern(s):
 def potential(s, x):
     """V = −Σ m g·(r − r_low), per sample; ``x`` (…, n_ξ) positions by ξ slot."""
     I, F = s
-    r = np.ascontiguousarray(x[..., I])  # contiguous: matmul's order follows the layout
-    m = np.ascontiguousarray(F[:, M])
-    return -np.sum((r - F[:, LOW:LOW + 2]) * F[:, G:G + 2], axis=-1) @ m
+    # contiguous parameters: NumPy's fast paths (and matmul's order, see gather) need them
+    m, low, g = (np.ascontiguousarray(F[:, c]) for c in (M, slice(LOW, LOW + 2),
+                                                          slice(G, G + 2)))
+    return -np.sum((gather(x, I) - low) * g, axis=-1) @ m
 
 
 def rows(graph, s, e):

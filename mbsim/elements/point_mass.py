@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mbsim.elements.base import ElementType, Slots
+from mbsim.elements.base import ElementType, Slots, gather
 
 
 X, P = 0, 2  # columns of I
@@ -91,16 +91,13 @@ def scales(s, scene, zscale, rscale):
 def state(s, z):
     """Position ξ and velocity ρ/m (…, n, 2) from unknowns z (…, nz)."""
     I, F = s
-    return (np.ascontiguousarray(z[..., I[:, X:X + 2]]),
-            np.ascontiguousarray(z[..., I[:, P:P + 2]]) / F[:, M][:, None])
+    return gather(z, I[:, X:X + 2]), gather(z, I[:, P:P + 2]) / F[:, M][:, None]
 
 
 def kinetic(s, x, v):
     """½ m |v|², summed over the point masses, per sample."""
     I, F = s
-    # contiguous, as NumPy's matmul sums in an order that depends on the memory layout
-    v = np.ascontiguousarray(v[..., I[:, X:X + 2]])
-    return 0.5 * np.sum(v ** 2, axis=-1) @ np.ascontiguousarray(F[:, M])
+    return 0.5 * np.sum(gather(v, I[:, X:X + 2]) ** 2, axis=-1) @ np.ascontiguousarray(F[:, M])
 
 
 def _num(v: float) -> str:

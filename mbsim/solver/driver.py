@@ -126,9 +126,10 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
         ignored when ``marcher`` is given
     options : the scheme's options (:attr:`mbsim.schemes.base.Scheme.options`)
     """
-    graph = build(model)
     t_prep = time.perf_counter()
     marcher = marcher if marcher is not None else make_marcher(model, method, **options)
+    graph = getattr(marcher, "graph", None)  # the HWP marcher's own; the energy needs one
+    graph = graph if graph is not None and graph.model is model else build(model)
     with (preparing() if preparing is not None else contextlib.nullcontext()):
         marcher.prepare()
     t_wall = time.perf_counter()
