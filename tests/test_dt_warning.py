@@ -165,6 +165,148 @@ def test_large_gravity_warns(tmp_path):
     assert "dt ≤ 0.0002 s" in line
 
 
+# -- force elements: a spring's oscillation and its damper's decay -----------------------
+ELASTIC = os.path.join(MODELS, "elastic_pendulum.yaml")
+
+SPRING = """\
+mbsim: 1
+name: spring
+gravity: [0, {g}]
+bodies:
+  a: {{mass: {ma}}}{b}
+forces:
+  s1:
+    type: spring-damper
+    between: [{ends}]
+    stiffness: {k}
+    rest_length: 1
+    damping: {c}
+initial:
+  a: {{position: [{xa}, 0]}}{b_at}
+simulation: {{t_end: {t_end}, dt: {dt}}}
+"""
+
+
+def spring_file(tmp_path, *, g=0.0, ma=1.0, mb=1.0, ends="a, b", k=100.0, c=0.0, xa=1.0,
+                t_end=10.0, dt=0.01) -> str:
+    """Two free bodies on one spring along x (or ``ends="ground, a"``: a from the origin)."""
+    path = tmp_path / "spring.yaml"
+    two = "b" in ends
+    path.write_text(SPRING.format(g=g, ma=ma, b=f"\n  b: {{mass: {mb}}}" if two else "",
+                                  ends=ends, k=k, c=c, xa=xa, t_end=t_end, dt=dt,
+                                  b_at="\n  b: {position: [2.2, 0]}" if two else ""))
+    return str(path)
+
+
+def test_timescale_names_no_element_type():
+    """The rule: only an element's module mentions its type; timescale asks every type."""
+    from mbsim.elements.registry import TYPES
+
+    with open(T.__file__, encoding="utf-8") as f:
+        text = f.read().lower()
+    for t in TYPES:
+        if t.collection is not None:  # the tree's own (bodies, hinges, gravity) are native
+            assert t.name not in text and t.type_name not in text
+    assert "spring" not in text and "damper" not in text
+
+
+@pytest.mark.parametrize("ma, mb, k", [(1.0, 1.0, 100.0), (0.2, 5.0, 3.0), (2.0, 1e9, 40.0)])
+def test_spring_frequency_is_sqrt_k_over_the_reduced_mass(tmp_path, ma, mb, k):
+    model = load_model(spring_file(tmp_path, ma=ma, mb=mb, k=k, c=0.3))
+    (osc, path), (decay, dpath) = T.element_scales(model)
+    assert osc.kind == "oscillation" and path == ("forces", "s1", "stiffness")
+    assert osc.rate == pytest.approx(math.sqrt(k * (1 / ma + 1 / mb)), rel=1e-14)
+    assert decay.kind == "decay" and dpath == ("forces", "s1", "damping")
+    assert decay.rate == pytest.approx(0.3 * (1 / ma + 1 / mb), rel=1e-14)
+    ground = load_model(spring_file(tmp_path, ma=ma, ends="ground, a", k=k))
+    (osc, _path), = T.element_scales(ground)  # no damping, no decay scale
+    assert osc.rate == pytest.approx(math.sqrt(k / ma), rel=1e-14)
+    assert "'a' against ground" in osc.what and "spring 's1'" in osc.what
+
+
+def _stiff_elastic(tmp_path, factor=1e6) -> str:
+    text = open(ELASTIC, encoding="utf-8").read()
+    assert "stiffness: 40 " in text
+    path = tmp_path / "stiff.yaml"
+    path.write_text(text.replace("stiffness: 40 ", f"stiffness: {40 * factor:g} "))
+    return str(path)
+
+
+def test_stiff_spring_at_a_long_dt_warns_and_names_the_spring(tmp_path):
+    """elastic_pendulum.yaml with its spring 1e6 × stiffer: ω = √(4e7/1) = 6325 rad/s, a
+    period of 0.99 ms against dt = 5 ms; the hanging tree has no joints to warn about."""
+    path = _stiff_elastic(tmp_path)
+    line = next(i + 1 for i, t in enumerate(open(path).read().splitlines())
+                if t.lstrip().startswith("stiffness:"))
+    result = invoke("validate", path)
+    assert result.exit_code == 0
+    (row,) = warnings_of(result)
+    assert row.startswith(f"{path}:{line}:16: forces.spring.stiffness: warning: dt = 0.005 s "
+                          f"gives 0.2 steps per period of the axial oscillation of spring "
+                          f"'spring' ('bob' against ground): period 0.000993 s, ω = 6.32e+03")
+    assert row.endswith("(use dt ≤ 2e-05 s)")
+    result = invoke("run", path, "--dt", 0.001, "--t-end", 0.01, "-o", tmp_path / "s.h5", "-q")
+    assert result.exit_code == 0
+    rows = warnings_of(result)
+    assert rows[0].startswith(f"{path}:{line}:16: forces.spring.stiffness: warning: dt = "
+                              f"0.001 s (from --dt) gives 0.99 steps per period")
+    quiet = _stiff_elastic(tmp_path, factor=1.0)  # the shipped stiffness: 200 steps/period
+    assert warnings_of(invoke("validate", quiet)) == []
+
+
+def test_heavily_damped_spring_at_a_long_dt_warns(tmp_path):
+    """c = 50 N s/m on two 1 kg bodies: τ = μ/c = 0.5/50 = 0.01 s, dt = 0.05 s is 5 τ (the
+    midpoint factor (1 − 2.5)/(1 + 2.5) = −0.43: the relative speed flips sign each step)."""
+    path = spring_file(tmp_path, k=1.0, c=50.0, dt=0.05)
+    (row,) = warnings_of(invoke("validate", path))
+    assert row.startswith(f"{path}:13:14: forces.s1.damping: warning: dt = 0.05 s is 5 decay "
+                          "times of the damping of spring 's1' ('a' and 'b'): τ = 0.01 s")
+    assert row.endswith("(use dt ≤ 0.002 s)")
+    assert warnings_of(invoke("validate", spring_file(tmp_path, k=1.0, c=50.0, dt=0.002))) == []
+
+
+def test_a_spring_on_a_hinged_bob_warns_when_faster_than_the_tree(tmp_path):
+    """The largest of the tree's modes and the elements' oscillations is the one checked."""
+    text = open(os.path.join(MODELS, "damped_spring_pendulum.yaml"), encoding="utf-8").read()
+    path = tmp_path / "dsp.yaml"
+    path.write_text(text.replace("stiffness: 10 ", "stiffness: 1e6 "))
+    (row,) = warnings_of(invoke("validate", path))
+    assert "forces.damper.stiffness: warning: dt = 0.005 s gives 1.3 steps per period" in row
+    model = load_model(str(path))
+    slow = T.dt_warnings(model.with_simulation(dt=2.0))  # dt long for the swing too
+    assert len(slow) == 2 and slow[0].path == "forces.damper.stiffness"  # one oscillation row
+    assert slow[1].path == "forces.damper.damping"
+
+
+def test_measured_period_of_a_mass_on_a_spring_is_2pi_sqrt_m_over_k(tmp_path):
+    """An independent check of the formula and of the element: 0.25 kg on 100 N/m from a
+    fixed point, no gravity, released 0.1 m stretched: the zero crossings of the stretch in
+    the results file are 2π/√(k/m)/2 = 0.15708 s apart, to 1e-4 relative (the scheme's own
+    error, (ω Δt)²/12 = 1.3e-6 at Δt = 2e-4 s, is far below it; measured: 0.314159684 s
+    against 0.314159265 s, 1.33e-6 longer, the midpoint rule's lag to 4e-12)."""
+    path = spring_file(tmp_path, ma=0.25, ends="ground, a", k=100.0, xa=1.1, t_end=3.2,
+                       dt=2e-4)
+    model = load_model(path)
+    (osc, _path), = T.element_scales(model)
+    assert T.dt_warnings(model) == []
+    out = tmp_path / "s.h5"
+    assert invoke("run", path, "--every", 1, "-o", out, "-q").exit_code == 0
+    with h5py.File(out, "r") as f:
+        t = f["time"][:]
+        x = f["bodies/a/position"][:, 0] - 1.0  # the stretch (the motion stays on the x axis)
+        y = f["bodies/a/position"][:, 1]
+    assert np.max(np.abs(y)) == 0.0
+    k = np.nonzero(np.sign(x[1:]) != np.sign(x[:-1]))[0]
+    crossings = t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])  # linear interpolation
+    assert len(crossings) == 20
+    half, _start = np.polyfit(np.arange(len(crossings)), crossings, 1)
+    expected = 2 * math.pi / math.sqrt(100.0 / 0.25)
+    assert 2 * half == pytest.approx(expected, rel=1e-4)
+    w = osc.rate * 2e-4  # and it is the midpoint rule's: ω Δt / (2·atan(ω Δt/2)) periods
+    assert 2 * half == pytest.approx(expected * w / (2 * math.atan(w / 2)), rel=1e-9)
+    assert 2 * math.pi / osc.rate == pytest.approx(expected, rel=1e-14)
+
+
 # -- and what should stay quiet ------------------------------------------------------------
 def test_no_warning_on_the_model_files():
     result = invoke("validate", *MODEL_FILES)

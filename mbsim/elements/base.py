@@ -44,6 +44,9 @@ An element type is one :class:`ElementType` value, ``TYPE``, in its own module o
   ``v`` (…, n_ξ): positions and velocities of every body by ξ slot (as ``potential`` reads
   them), any leading axes; returns ``(f, power)``: the force on every ξ slot (…, n_ξ) (N)
   and the power it dissipates (…,) (W, ≥ 0), integrated into ``/energy/dissipated``.
+* ``timescales(entry, masses)`` (optional, collection entries): the time scales the entry
+  sets, a list of :class:`Scale` (``masses``: body name → kg), which
+  :func:`mbsim.model.timescale.dt_warnings` compares with ``dt`` (``docs/derivation.md`` §8).
 
 What it owns of the unknown vector z and how the scene starts and is scaled:
 
@@ -82,6 +85,22 @@ class Slots:
 
 
 @dataclass(frozen=True)
+class Scale:
+    """A time scale one element entry sets: how fast it can make the bodies move.
+
+    ``kind`` ``"oscillation"``: ``rate`` is an angular frequency ω (rad/s), period 2π/ω;
+    ``"decay"``: ``rate`` is 1/τ (1/s), τ the time in which it damps a speed by a factor e.
+    ``what`` names the motion for a warning (e.g. "the axial oscillation of 'bob' on spring
+    'spring'"); ``key`` is the entry's parameter it comes from, where the warning points.
+    """
+
+    kind: str  # "oscillation" | "decay"
+    rate: float  # ω (rad/s) or 1/τ (1/s)
+    what: str
+    key: str
+
+
+@dataclass(frozen=True)
 class ElementType:
     name: str  # the registry key, a valid Python identifier (names the generated loop)
     kind: str  # "body" | "joint" | "force"
@@ -102,6 +121,7 @@ class ElementType:
     check: Optional[Callable] = None  # (checker, name, entry) -> add problems; see semantics
     bodies: Optional[Callable] = None  # (entry) -> names of the bodies an entry acts on
     length: Optional[Callable] = None  # (s) -> a characteristic length (m), for scales
+    timescales: Optional[Callable] = None  # (entry, masses) -> [Scale], for the dt check
     # Compile the terms inline into the kernels (fastest, but every inlined copy costs compile
     # time on a first run) or as functions of their own, compiled once and called per instance
     # (a type most models do not use: its zero-length loops cost nothing, its code little).

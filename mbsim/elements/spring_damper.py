@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from mbsim.elements.base import ElementType
+from mbsim.elements.base import ElementType, Scale
 from mbsim.model.types import GROUND
 
 NAME = "spring_damper"
@@ -283,6 +283,26 @@ def bodies(entry):
     return [b for b in entry["between"] if b != GROUND]
 
 
+def timescales(entry, masses):
+    """The entry's axial oscillation ω = √(k/μ) and its damper's decay rate 1/τ = c/μ, with
+    1/μ = 1/m_a + 1/m_b (1/m = 0 for ground): exact for two bodies (or one and ground) alone
+    on the spring; for a scene, the per-element estimate of ``docs/derivation.md`` §8."""
+    p = entry.params
+    ends = [end for end in p["between"] if end != GROUND]
+    pair = " and ".join(f"'{end}'" for end in ends) + (" against ground" if len(ends) < 2
+                                                        else "")
+    inverse = sum(1.0 / masses[end] for end in ends)  # 1/μ
+    out = []
+    if p["stiffness"] > 0:
+        out.append(Scale("oscillation", math.sqrt(p["stiffness"] * inverse),
+                         f"the axial oscillation of spring '{entry.name}' ({pair})",
+                         "stiffness"))
+    if p["damping"] > 0:
+        out.append(Scale("decay", p["damping"] * inverse,
+                         f"the damping of spring '{entry.name}' ({pair})", "damping"))
+    return out
+
+
 def length(s):
     return float(np.max(s[1][:, L0], initial=0.0))
 
@@ -316,7 +336,8 @@ SCHEMA = {
 TYPE = ElementType(schema=SCHEMA, collection="forces", type_name="spring-damper", name=NAME,
                    kind="force", build=build, residual=residual, jacobian=jacobian,
                    pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
-                   check=check, bodies=bodies, length=length, inline=False,
+                   check=check, bodies=bodies, length=length, timescales=timescales,
+                   inline=False,
                    label=lambda graph, e: _entries(graph.model)[e].name,
                    reference="force", reference_force=reference_force,
                    doc="linear spring-damper (discrete gradient, exact energy budget)")

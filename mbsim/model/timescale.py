@@ -8,7 +8,10 @@ not. This module estimates, from the model alone, how fast the tree can move:
   problem ``K v = ω² M v`` of the minimum-coordinate form linearised there (the derivation
   is in ``docs/derivation.md``, section 8);
 * the initial joint rates ``|θ̇₀|``;
-* a bound on the rate each joint can ever reach with the initial energy.
+* a bound on the rate each joint can ever reach with the initial energy;
+* the time scales of the force elements: every element type may say what its entries set
+  (``ElementType.timescales``, e.g. an axial oscillation or a decay time); this module
+  names no type.
 
 and :func:`dt_warnings` turns them into ``warning:`` rows (:class:`mbsim.errors.Problem`).
 NumPy only: the model layer does not import numba.
@@ -21,6 +24,7 @@ from typing import Optional
 
 import numpy as np
 
+from mbsim.elements.base import Scale
 from mbsim.errors import Problem
 from mbsim.model.types import GROUND, Model
 
@@ -37,6 +41,13 @@ STEPS_PER_PERIOD = 20
 # on motion faster than the small-oscillation estimate (whirling, large gravity, chaos),
 # not again on what that test accepted.
 MAX_TURN_PER_STEP = 0.5
+# Most decay times τ a step may span (Δt/τ), for damping (an element's "decay" scale). The
+# midpoint rule on u̇ = −u/τ multiplies u by (1 − z/2)/(1 + z/2) = exp(−2·atanh(z/2)) per
+# step, z = Δt/τ: the decay rate is off by 2·atanh(z/2)/z − 1 ≈ z²/12, the same error as the
+# oscillation's at z = ω Δt, so the same limit: z ≤ 2π/20 = 0.31, 0.8%. At z = 2 the factor
+# is 0, beyond it negative (the speed flips sign every step), tending to −1: A-stable, so it
+# never blows up, but a step of many τ hardly damps at all while the energy budget stays exact.
+MAX_STEP_PER_DECAY = 2.0 * math.pi / STEPS_PER_PERIOD
 
 
 @dataclass(frozen=True)
@@ -102,6 +113,20 @@ def modes(model: Model) -> list[Mode]:
                  i + 1) for i in range(len(w2))]
 
 
+def element_scales(model: Model) -> list[tuple[Scale, tuple]]:
+    """The time scales every force entry sets (its type's ``timescales``), each with the key
+    path it comes from (``("forces", name, key)``), in file order."""
+    from mbsim.elements.registry import BY_NAME
+
+    masses = {b.name: b.mass for b in model.bodies}
+    out = []
+    for entry in model.forces:
+        hook = BY_NAME[entry.element].timescales
+        for scale in hook(entry, masses) if hook else ():
+            out.append((scale, ("forces", entry.name, scale.key)))
+    return out
+
+
 def rate_bounds(model: Model) -> np.ndarray:
     """Per joint, the largest rate |θ̇_j| (rad/s) the initial energy allows, ever.
 
@@ -136,31 +161,61 @@ def nice_dt(limit: float) -> float:
 
 
 def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]:
-    """``warning:`` rows when ``model.simulation.dt`` is too long for the tree's motion.
+    """``warning:`` rows when ``model.simulation.dt`` is too long for the model's motion.
 
-    At most one per kind: the fastest small oscillation (fewer than STEPS_PER_PERIOD steps
-    per period), the fastest initial rate (more than MAX_TURN_PER_STEP rad per step), and,
-    only when neither fired, the energy's rate bound (the same limit). Rows point at ``simulation.dt`` (or the joint's initial
-    rate) in the model's file; ``dt_from`` (e.g. ``"--dt"``) says where dt came from instead.
+    At most one per kind: the fastest oscillation, the tree's small oscillations and the
+    elements' (fewer than STEPS_PER_PERIOD steps per period), the shortest decay time of an
+    element (more than MAX_STEP_PER_DECAY of it per step), the fastest initial joint rate
+    (more than MAX_TURN_PER_STEP rad per step), and, only when none of these fired, the
+    energy's rate bound (the same limit). Rows point at ``simulation.dt``, the element's key
+    (``forces.<name>.<key>``) or the joint's initial rate in the model's file;
+    ``dt_from`` (e.g. ``"--dt"``) says where dt came from instead of ``simulation.dt``.
     """
-    if not model.joints:  # the estimates are the joints' (a tree's small oscillations)
-        return []
     dt = model.simulation.dt
     where = _where(model, dt_from)
     said = f"dt = {dt:g} s" + (f" (from {dt_from})" if dt_from else "")
     rows = []
-    fast = modes(model)
-    if fast and fast[-1].omega * dt > 2.0 * math.pi / STEPS_PER_PERIOD:
+    per_period = 2.0 * math.pi / STEPS_PER_PERIOD
+    scales = element_scales(model)
+
+    def fastest(kind: str):  # the element scale of that kind with the largest rate, or None
+        return max((s for s in scales if s[0].kind == kind), key=lambda s: s[0].rate,
+                   default=None)
+
+    fast = modes(model) if model.joints else []
+    swift = fastest("oscillation")
+    wrong = (f"below {STEPS_PER_PERIOD} steps per period the motion is wrong although "
+             + ("energy and rod lengths stay" if model.joints else "the energy stays")
+             + " exact")
+    if swift and (not fast or swift[0].rate >= fast[-1].omega):
+        scale, path = swift
+        if scale.rate * dt > per_period:
+            period = 2.0 * math.pi / scale.rate
+            rows.append(where(path, f"warning: {said} gives {period / dt:.2g} steps per period "
+                              f"of {scale.what}: period {period:.3g} s, ω = {scale.rate:.3g} "
+                              f"rad/s; {wrong}",
+                              f"use dt ≤ {nice_dt(period / STEPS_PER_PERIOD):g} s"))
+    elif fast and fast[-1].omega * dt > per_period:
         mode = fast[-1]
         which = ("the small oscillation" if len(fast) == 1 else
                  f"the fastest small oscillation (mode {mode.number} of {len(fast)})")
         rows.append(where(("simulation", "dt"),
                           f"warning: {said} gives {mode.period / dt:.2g} steps per period of "
                           f"{which}, mostly joint '{mode.joint}': period {mode.period:.3g} s, "
-                          f"ω = {mode.omega:.3g} rad/s; below {STEPS_PER_PERIOD} steps per "
-                          f"period the motion is wrong although energy and rod lengths stay "
-                          f"exact",
+                          f"ω = {mode.omega:.3g} rad/s; {wrong}",
                           f"use dt ≤ {nice_dt(mode.period / STEPS_PER_PERIOD):g} s"))
+    brief = fastest("decay")
+    if brief and brief[0].rate * dt > MAX_STEP_PER_DECAY:
+        scale, path = brief
+        tau = 1.0 / scale.rate
+        rows.append(where(path, f"warning: {said} is {dt / tau:.2g} decay times of "
+                          f"{scale.what}: τ = {tau:.3g} s; above {MAX_STEP_PER_DECAY:.2g} "
+                          f"decay times per step the damped motion is wrong (past 2 the "
+                          f"relative speed flips sign every step instead of decaying) although "
+                          f"the energy budget stays exact",
+                          f"use dt ≤ {nice_dt(MAX_STEP_PER_DECAY * tau):g} s"))
+    if not model.joints:  # the rest are the joints' rates
+        return rows
     names = [jt.name for jt in model.joints]
     rates = np.abs(np.asarray(model.initial.rate, dtype=float))
     j = int(np.argmax(rates))
@@ -189,10 +244,10 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
 
 def _where(model: Model, dt_from: Optional[str]):
     """``(path, message, hint) → Problem`` at that place of the model's file, if known."""
+    from mbsim.model.yamlsource import dotted, parse
+
     source = None
     if model.source_text and model.source_path:
-        from mbsim.model.yamlsource import parse
-
         try:
             source = parse(model.source_path, model.source_text)
         except Exception:  # noqa: BLE001 - a location is a courtesy; the warning stands
@@ -203,6 +258,7 @@ def _where(model: Model, dt_from: Optional[str]):
             return Problem(message, hint, file=model.source_path)
         if source is not None:
             return source.problem(path, message, hint)
-        return Problem(message, hint, file=model.source_path)
+        return Problem(message, hint, file=model.source_path,
+                       path="" if path[:1] == ("simulation",) else dotted(path))
 
     return problem
