@@ -214,6 +214,7 @@ def test_timescale_names_no_element_type():
 def test_spring_frequency_is_sqrt_k_over_the_reduced_mass(tmp_path, ma, mb, k):
     model = load_model(spring_file(tmp_path, ma=ma, mb=mb, k=k, c=0.3))
     (osc, path), (decay, dpath) = T.element_scales(model)
+    assert osc.bodies == ("a", "b")
     assert osc.kind == "oscillation" and path == ("forces", "s1", "stiffness")
     assert osc.rate == pytest.approx(math.sqrt(k * (1 / ma + 1 / mb)), rel=1e-14)
     assert decay.kind == "decay" and dpath == ("forces", "s1", "damping")
@@ -278,33 +279,87 @@ def test_a_spring_on_a_hinged_bob_warns_when_faster_than_the_tree(tmp_path):
     assert slow[1].path == "forces.damper.damping"
 
 
+def measured_period(path, out, centre=1.0) -> float:
+    """The period of x − centre of body a in a run of ``path`` (centre: its equilibrium):
+    twice the mean spacing of the zero crossings (linearly interpolated, least squares)."""
+    assert invoke("run", path, "--every", 1, "-o", out, "-q").exit_code == 0
+    with h5py.File(out, "r") as f:
+        t = f["time"][:]
+        x = f["bodies/a/position"][:, 0] - centre
+        assert np.max(np.abs(f["bodies/a/position"][:, 1])) == 0.0  # it stays on the x axis
+    k = np.nonzero(np.sign(x[1:]) != np.sign(x[:-1]))[0]
+    crossings = t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])
+    assert len(crossings) >= 10
+    return 2 * np.polyfit(np.arange(len(crossings)), crossings, 1)[0]
+
+
 def test_measured_period_of_a_mass_on_a_spring_is_2pi_sqrt_m_over_k(tmp_path):
     """An independent check of the formula and of the element: 0.25 kg on 100 N/m from a
     fixed point, no gravity, released 0.1 m stretched: the zero crossings of the stretch in
-    the results file are 2π/√(k/m)/2 = 0.15708 s apart, to 1e-4 relative (the scheme's own
+    the results file give a period of 2π/√(k/m) = 0.314159 s to 1e-4 relative (the scheme's own
     error, (ω Δt)²/12 = 1.3e-6 at Δt = 2e-4 s, is far below it; measured: 0.314159684 s
     against 0.314159265 s, 1.33e-6 longer, the midpoint rule's lag to 4e-12)."""
     path = spring_file(tmp_path, ma=0.25, ends="ground, a", k=100.0, xa=1.1, t_end=3.2,
                        dt=2e-4)
     model = load_model(path)
-    (osc, _path), = T.element_scales(model)
     assert T.dt_warnings(model) == []
-    out = tmp_path / "s.h5"
-    assert invoke("run", path, "--every", 1, "-o", out, "-q").exit_code == 0
-    with h5py.File(out, "r") as f:
-        t = f["time"][:]
-        x = f["bodies/a/position"][:, 0] - 1.0  # the stretch (the motion stays on the x axis)
-        y = f["bodies/a/position"][:, 1]
-    assert np.max(np.abs(y)) == 0.0
-    k = np.nonzero(np.sign(x[1:]) != np.sign(x[:-1]))[0]
-    crossings = t[k] - x[k] * (t[k + 1] - t[k]) / (x[k + 1] - x[k])  # linear interpolation
-    assert len(crossings) == 20
-    half, _start = np.polyfit(np.arange(len(crossings)), crossings, 1)
+    period = measured_period(path, tmp_path / "s.h5")
     expected = 2 * math.pi / math.sqrt(100.0 / 0.25)
-    assert 2 * half == pytest.approx(expected, rel=1e-4)
-    w = osc.rate * 2e-4  # and it is the midpoint rule's: ω Δt / (2·atan(ω Δt/2)) periods
-    assert 2 * half == pytest.approx(expected * w / (2 * math.atan(w / 2)), rel=1e-9)
-    assert 2 * math.pi / osc.rate == pytest.approx(expected, rel=1e-14)
+    assert period == pytest.approx(expected, rel=1e-4)
+    w = 20.0 * 2e-4  # and it is the midpoint rule's: ω Δt / (2·atan(ω Δt/2)) periods
+    assert period == pytest.approx(expected * w / (2 * math.atan(w / 2)), rel=1e-9)
+    assert 2 * math.pi / T.element_estimate(model, "oscillation").rate == \
+        pytest.approx(expected, rel=1e-14)
+
+
+def test_springs_on_one_body_add_up_and_the_run_agrees(tmp_path):
+    """a between two walls, 100 and 300 N/m, 1 kg: ω² = (k₁ + k₂)/m = 400, the per-body sum
+    (each alone would say 10 or 17.3 rad/s); the run's period about the equilibrium
+    x = 1.15 m is 2π/20 to 1e-4."""
+    text = open(spring_file(tmp_path, ends="ground, a", xa=1.1, k=100.0, t_end=3.2,
+                            dt=2e-4)).read()
+    text = text.replace("initial:", "  s2: {type: spring-damper, between: [a, ground], "
+                        "at: [2.2, 0], stiffness: 300, rest_length: 1}\ninitial:")
+    path = tmp_path / "walls.yaml"
+    path.write_text(text)
+    model = load_model(str(path))
+    est = T.element_estimate(model, "oscillation")
+    assert est.rate == pytest.approx(20.0, rel=1e-14) and est.count == 2 and est.body == "a"
+    assert est.path == ("forces", "s2", "stiffness")  # the stiffer one
+    assert measured_period(str(path), tmp_path / "w.h5", centre=1.15) == \
+        pytest.approx(2 * math.pi / 20.0, rel=1e-4)
+    (row,) = T.dt_warnings(model.with_simulation(dt=0.05))
+    assert row.path == "forces.s2.stiffness" and "the 2 elements' oscillations on body 'a' " \
+        "together (an upper bound), the fastest the axial oscillation of spring 's2'" in \
+        row.message and "ω = 20 rad/s" in row.message
+
+
+def test_the_per_body_sum_bounds_a_linear_scene(tmp_path):
+    """Zero-rest-length springs are exactly linear, K = (graph Laplacian) ⊗ I: the largest
+    ω of M⁻¹K is at most the estimate, and not far below it (here within √2)."""
+    masses = {"a": 1.0, "b": 0.3, "c": 2.5, "d": 0.7}
+    springs = [("ground", "a", 50.0), ("a", "b", 20.0), ("b", "c", 80.0), ("c", "d", 5.0),
+               ("a", "c", 30.0), ("ground", "d", 10.0)]
+    lines = ["mbsim: 1", "name: scene", "bodies:"]
+    lines += [f"  {b}: {{mass: {m}}}" for b, m in masses.items()]
+    lines += ["forces:"] + [f"  s{i}: {{type: spring-damper, between: [{a}, {b}], "
+                            f"stiffness: {k}}}" for i, (a, b, k) in enumerate(springs)]
+    lines += ["initial:"] + [f"  {b}: {{position: [{i}, 0.5]}}" for i, b in enumerate(masses)]
+    lines += ["simulation: {t_end: 1, dt: 0.001}"]
+    path = tmp_path / "scene.yaml"
+    path.write_text("\n".join(lines) + "\n")
+    est = T.element_estimate(load_model(str(path)), "oscillation")
+    index = {b: i for i, b in enumerate(masses)}
+    K = np.zeros((4, 4))
+    for a, b, k in springs:
+        for x, y in ((a, b), (b, a)):
+            if x != "ground":
+                K[index[x], index[x]] += k
+                if y != "ground":
+                    K[index[x], index[y]] -= k
+    omega = math.sqrt(max(np.linalg.eigvals(np.linalg.solve(np.diag(list(masses.values())),
+                                                            K)).real))
+    assert omega <= est.rate * (1 + 1e-12) and est.rate <= math.sqrt(2) * omega
 
 
 # -- and what should stay quiet ------------------------------------------------------------

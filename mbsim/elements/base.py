@@ -46,7 +46,7 @@ An element type is one :class:`ElementType` value, ``TYPE``, in its own module o
   and the power it dissipates (…,) (W, ≥ 0), integrated into ``/energy/dissipated``.
 * ``timescales(entry, masses)`` (optional, collection entries): the time scales the entry
   sets, a list of :class:`Scale` (``masses``: body name → kg), which
-  :func:`mbsim.model.timescale.dt_warnings` compares with ``dt`` (``docs/derivation.md`` §8).
+  :func:`mbsim.model.timescale.dt_warnings` compares with ``dt`` (``docs/derivation.md`` §8a).
 
 What it owns of the unknown vector z and how the scene starts and is scaled:
 
@@ -90,14 +90,17 @@ class Scale:
 
     ``kind`` ``"oscillation"``: ``rate`` is an angular frequency ω (rad/s), period 2π/ω;
     ``"decay"``: ``rate`` is 1/τ (1/s), τ the time in which it damps a speed by a factor e.
-    ``what`` names the motion for a warning (e.g. "the axial oscillation of 'bob' on spring
-    'spring'"); ``key`` is the entry's parameter it comes from, where the warning points.
+    ``what`` names the motion for a warning (e.g. "the axial oscillation of spring 'spring'
+    ('bob' against ground)"); ``key`` is the entry's parameter it comes from, where the
+    warning points; ``bodies`` the bodies it moves, whose scales add up (``docs/derivation.md``
+    §8a: ω² ≤ the largest, over bodies, of the sum of ω_e² of the scales on the body).
     """
 
     kind: str  # "oscillation" | "decay"
     rate: float  # ω (rad/s) or 1/τ (1/s)
     what: str
     key: str
+    bodies: tuple = ()
 
 
 @dataclass(frozen=True)

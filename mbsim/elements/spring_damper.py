@@ -286,9 +286,9 @@ def bodies(entry):
 def timescales(entry, masses):
     """The entry's axial oscillation ω = √(k/μ) and its damper's decay rate 1/τ = c/μ, with
     1/μ = 1/m_a + 1/m_b (1/m = 0 for ground): exact for two bodies (or one and ground) alone
-    on the spring; for a scene, the per-element estimate of ``docs/derivation.md`` §8."""
+    on the spring; in a scene, they add up per body (``docs/derivation.md`` §8a)."""
     p = entry.params
-    ends = [end for end in p["between"] if end != GROUND]
+    ends = tuple(end for end in p["between"] if end != GROUND)
     pair = " and ".join(f"'{end}'" for end in ends) + (" against ground" if len(ends) < 2
                                                         else "")
     inverse = sum(1.0 / masses[end] for end in ends)  # 1/μ
@@ -296,10 +296,10 @@ def timescales(entry, masses):
     if p["stiffness"] > 0:
         out.append(Scale("oscillation", math.sqrt(p["stiffness"] * inverse),
                          f"the axial oscillation of spring '{entry.name}' ({pair})",
-                         "stiffness"))
+                         "stiffness", ends))
     if p["damping"] > 0:
         out.append(Scale("decay", p["damping"] * inverse,
-                         f"the damping of spring '{entry.name}' ({pair})", "damping"))
+                         f"the damping of spring '{entry.name}' ({pair})", "damping", ends))
     return out
 
 

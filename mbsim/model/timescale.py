@@ -6,7 +6,7 @@ not. This module estimates, from the model alone, how fast the tree can move:
 
 * the small-oscillation frequencies about the hanging equilibrium: the generalised eigen-
   problem ``K v = ω² M v`` of the minimum-coordinate form linearised there (the derivation
-  is in ``docs/derivation.md``, section 8);
+  is in ``docs/derivation.md``, section 8; the elements' scales in 8a);
 * the initial joint rates ``|θ̇₀|``;
 * a bound on the rate each joint can ever reach with the initial energy;
 * the time scales of the force elements: every element type may say what its entries set
@@ -127,6 +127,48 @@ def element_scales(model: Model) -> list[tuple[Scale, tuple]]:
     return out
 
 
+@dataclass(frozen=True)
+class Estimate:
+    """The elements' fastest rate of one kind, at the body where their scales add up most."""
+
+    rate: float  # ω (rad/s): √(Σ ω_e²), or 1/τ (1/s): Σ 1/τ_e, over the scales on ``body``
+    scale: Scale  # the largest of them (the warning points at its key)
+    path: tuple  # that key's path, ("forces", name, key)
+    body: str  # "" for a scale that moves no body (it stands alone)
+    count: int  # how many scales add up there
+
+    @property
+    def what(self) -> str:
+        if self.count == 1:
+            return self.scale.what
+        return (f"the {self.count} elements' {self.scale.kind}s on body '{self.body}' together "
+                f"(an upper bound), the fastest {self.scale.what}")
+
+
+def element_estimate(model: Model, kind: str) -> Optional[Estimate]:
+    """The fastest ``kind`` ("oscillation", "decay") the force entries set, or None.
+
+    Per body, the scales acting on it add up, ω² (stiffnesses add) or 1/τ (dampings add):
+    with the masses M, vᵀ K v ≤ Σ_e k_e |Δv_e|² ≤ Σ_e ω_e² (m_a|v_a|² + m_b|v_b|²), so the
+    largest ω² is at most the largest of these sums (``docs/derivation.md`` §8a), and equal
+    to it for one body, or a pair, alone on one element.
+    """
+    power = 2 if kind == "oscillation" else 1
+    groups: dict = {}
+    for scale, path in element_scales(model):
+        if scale.kind == kind:
+            for body in scale.bodies or (path,):
+                groups.setdefault(body, []).append((scale, path))
+    best = None
+    for body, members in groups.items():
+        rate = sum(s.rate ** power for s, _path in members) ** (1.0 / power)
+        if best is None or rate > best.rate:
+            scale, path = max(members, key=lambda m: m[0].rate)
+            best = Estimate(rate, scale, path, body if isinstance(body, str) else "",
+                            len(members))
+    return best
+
+
 def rate_bounds(model: Model) -> np.ndarray:
     """Per joint, the largest rate |θ̇_j| (rad/s) the initial energy allows, ever.
 
@@ -176,24 +218,17 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
     said = f"dt = {dt:g} s" + (f" (from {dt_from})" if dt_from else "")
     rows = []
     per_period = 2.0 * math.pi / STEPS_PER_PERIOD
-    scales = element_scales(model)
-
-    def fastest(kind: str):  # the element scale of that kind with the largest rate, or None
-        return max((s for s in scales if s[0].kind == kind), key=lambda s: s[0].rate,
-                   default=None)
-
     fast = modes(model) if model.joints else []
-    swift = fastest("oscillation")
+    swift = element_estimate(model, "oscillation")
     wrong = (f"below {STEPS_PER_PERIOD} steps per period the motion is wrong although "
              + ("energy and rod lengths stay" if model.joints else "the energy stays")
              + " exact")
-    if swift and (not fast or swift[0].rate >= fast[-1].omega):
-        scale, path = swift
-        if scale.rate * dt > per_period:
-            period = 2.0 * math.pi / scale.rate
-            rows.append(where(path, f"warning: {said} gives {period / dt:.2g} steps per period "
-                              f"of {scale.what}: period {period:.3g} s, ω = {scale.rate:.3g} "
-                              f"rad/s; {wrong}",
+    if swift and (not fast or swift.rate >= fast[-1].omega):
+        if swift.rate * dt > per_period:
+            period = 2.0 * math.pi / swift.rate
+            rows.append(where(swift.path, f"warning: {said} gives {period / dt:.2g} steps per "
+                              f"period of {swift.what}: period {period:.3g} s, ω = "
+                              f"{swift.rate:.3g} rad/s; {wrong}",
                               f"use dt ≤ {nice_dt(period / STEPS_PER_PERIOD):g} s"))
     elif fast and fast[-1].omega * dt > per_period:
         mode = fast[-1]
@@ -204,12 +239,11 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
                           f"{which}, mostly joint '{mode.joint}': period {mode.period:.3g} s, "
                           f"ω = {mode.omega:.3g} rad/s; {wrong}",
                           f"use dt ≤ {nice_dt(mode.period / STEPS_PER_PERIOD):g} s"))
-    brief = fastest("decay")
-    if brief and brief[0].rate * dt > MAX_STEP_PER_DECAY:
-        scale, path = brief
-        tau = 1.0 / scale.rate
-        rows.append(where(path, f"warning: {said} is {dt / tau:.2g} decay times of "
-                          f"{scale.what}: τ = {tau:.3g} s; above {MAX_STEP_PER_DECAY:.2g} "
+    brief = element_estimate(model, "decay")
+    if brief and brief.rate * dt > MAX_STEP_PER_DECAY:
+        tau = 1.0 / brief.rate
+        rows.append(where(brief.path, f"warning: {said} is {dt / tau:.2g} decay times of "
+                          f"{brief.what}: τ = {tau:.3g} s; above {MAX_STEP_PER_DECAY:.2g} "
                           f"decay times per step the damped motion is wrong (past 2 the "
                           f"relative speed flips sign every step instead of decaying) although "
                           f"the energy budget stays exact",
