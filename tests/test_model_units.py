@@ -14,6 +14,7 @@ EXPECTED_UNITS = {
     "length": {"m", "cm", "mm", "km"}, "mass": {"kg", "g"}, "angle": {"rad", "deg", "°"},
     "angular_rate": {"rad/s", "deg/s", "°/s", "rpm", "rev/s"}, "time": {"s", "ms", "min", "h"},
     "velocity": {"m/s", "km/h"}, "acceleration": {"m/s^2"},
+    "stiffness": {"N/m", "N/mm", "N/cm", "kN/m"}, "damping": {"N*s/m", "N*s/mm", "kg/s"},
 }
 
 
@@ -49,6 +50,9 @@ def test_pattern_agrees_with_table(kind):
     ("2 kg", "mass", 2.0), ("500 g", "mass", 0.5), ("1 min", "time", 60.0),
     ("2 h", "time", 7200.0), ("10 ms", "time", 0.01), ("9.807 m/s^2", "acceleration", 9.807),
     ("36 km/h", "velocity", 10.0), (3, "length", 3.0), (0.5, "angle", 0.5),
+    ("100 N/m", "stiffness", 100.0), ("2 N/mm", "stiffness", 2000.0),
+    ("1.5 kN/m", "stiffness", 1500.0), ("0.5 N*s/m", "damping", 0.5),
+    ("3 kg/s", "damping", 3.0), ("0.2 N*s/mm", "damping", 200.0),
 ])
 def test_to_si(text, kind, si):
     assert sch.parse_quantity(text, kind) == pytest.approx(si, rel=1e-15)
@@ -110,3 +114,50 @@ def test_degree_sign_and_revolutions():
     assert parse_quantity("30°", "angle") == pytest.approx(math.radians(30))
     assert parse_quantity("90 °/s", "angular_rate") == pytest.approx(math.radians(90))
     assert parse_quantity("1 rev/s", "angular_rate") == pytest.approx(2 * math.pi)
+
+
+SPRING = """\
+mbsim: 1
+name: units
+bodies:
+  bob: {mass: 1}
+forces:
+  s:
+    type: spring-damper
+    between: [ground, bob]
+    stiffness: STIFFNESS
+    rest_length: 20 cm
+    damping: DAMPING
+initial:
+  bob: {position: [0.3, 0]}
+"""
+
+
+def test_spring_parameters_take_units():
+    from mbsim.model.loader import load_model
+
+    text = SPRING.replace("STIFFNESS", "1.5 N/mm").replace("DAMPING", "0.5 N*s/m")
+    (spring,) = load_model("units.yaml", text=text).forces
+    assert spring.params["stiffness"] == pytest.approx(1500.0, rel=1e-15)
+    assert spring.params["rest_length"] == pytest.approx(0.2, rel=1e-15)
+    assert spring.params["damping"] == 0.5
+    plain = SPRING.replace("STIFFNESS", "1500").replace("DAMPING", "0.5")
+    assert load_model("units.yaml", text=plain).forces[0].params == spring.params
+
+
+@pytest.mark.parametrize("stiffness, damping, where, words", [
+    ("100 N*s/m", "0", "9:16: forces.s.stiffness",
+     "'N*s/m' is a unit of damping coefficient, not of stiffness"),
+    ("100 N/m", "0.5 Ns/m", "11:14: forces.s.damping", "unknown unit 'Ns/m'"),
+    ("-3 N/m", "0", "9:16: forces.s.stiffness", "-3 N/m must be >= 0 N/m"),
+], ids=["damping-unit-for-stiffness", "unknown-unit", "negative"])
+def test_a_wrong_spring_unit_is_an_error_at_its_place(stiffness, damping, where, words):
+    from mbsim.errors import MbsimError
+    from mbsim.model.loader import load_model
+
+    text = SPRING.replace("STIFFNESS", stiffness).replace("DAMPING", damping)
+    with pytest.raises(MbsimError) as info:
+        load_model("units.yaml", text=text)
+    (problem,) = info.value.problems
+    assert problem.format().startswith(f"units.yaml:{where}: ")
+    assert words in problem.format()

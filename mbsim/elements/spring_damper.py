@@ -20,7 +20,7 @@ with d₊, d the ends of the step, Δd = d₊ − d. Rows: δξ_b += Δt σ d̄,
 
 Struct of arrays ``(I, F)`` (n springs): ``I`` (n, 4) the slots of body b's ξ (XB, XB+1)
 and body a's (XA, XA+1; −1: the fixed point); ``F`` (n, 5) the fixed point (A, A+1, m),
-k (K, N/m), L₀ (L0, m) and c (C, N s/m).
+k (K, N/m), L₀ (L0, m) and c (C, N s/m = kg/s).
 
 The minimum-coordinate reference solver gets it as a generalised force (:func:`reference_force`:
 the continuous force k(|d| − L₀) + c ḋ·e along e on the bodies, which the solver maps by Jᵀ;
@@ -324,12 +324,12 @@ SCHEMA = {
         "at": {"type": "array", "description": "The fixed point [x, y] of a spring with a "
                "ground end.", "x-unit": "m", "items": {"$ref": "#/$defs/length"},
                "minItems": 2, "maxItems": 2, "default": [0, 0]},
-        "stiffness": {"type": "number", "minimum": 0, "x-unit": "N/m",
-                      "description": "The stiffness k (>= 0, finite), in N/m."},
+        "stiffness": {"$ref": "#/$defs/stiffness", "minimum": 0,
+                      "description": "The stiffness k (>= 0, finite)."},
         "rest_length": {"$ref": "#/$defs/length", "minimum": 0, "default": 0,
                         "description": "The rest length L0 (>= 0)."},
-        "damping": {"type": "number", "minimum": 0, "default": 0, "x-unit": "N s/m",
-                    "description": "The damping coefficient c (>= 0, finite), in N s/m."},
+        "damping": {"$ref": "#/$defs/damping", "minimum": 0, "default": 0,
+                    "description": "The damping coefficient c (>= 0, finite)."},
     },
 }
 
