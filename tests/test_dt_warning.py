@@ -168,34 +168,35 @@ def test_large_gravity_warns(tmp_path):
 # -- force elements: a spring's oscillation and its damper's decay -----------------------
 ELASTIC = os.path.join(MODELS, "elastic_pendulum.yaml")
 
-SPRING = """\
-mbsim: 1
-name: spring
-gravity: [0, {g}]
-bodies:
-  a: {{mass: {ma}}}{b}
-forces:
-  s1:
-    type: spring-damper
-    between: [{ends}]
-    stiffness: {k}
-    rest_length: 1
-    damping: {c}
-initial:
-  a: {{position: [{xa}, 0]}}{b_at}
-simulation: {{t_end: {t_end}, dt: {dt}}}
-"""
+
+def scene_file(path, bodies, springs, *, g=0.0, t_end=10.0, dt=0.01) -> str:
+    """A model file of free bodies on springs, one line each: ``bodies`` {name: (mass, [x,
+    y])}, ``springs`` {name: (ends, parameters)}, e.g. ``("ground, a", "stiffness: 5")``."""
+    lines = ["mbsim: 1", "name: springs", f"gravity: [0, {g}]", "bodies:"]
+    lines += [f"  {b}: {{mass: {m}}}" for b, (m, _x) in bodies.items()]
+    lines += ["forces:"] + [f"  {s}: {{type: spring-damper, between: [{ends}], {params}}}"
+                            for s, (ends, params) in springs.items()]
+    lines += ["initial:"] + [f"  {b}: {{position: [{x[0]}, {x[1]}]}}"
+                             for b, (_m, x) in bodies.items()]
+    path.write_text("\n".join(lines + [f"simulation: {{t_end: {t_end}, dt: {dt}}}", ""]))
+    return str(path)
 
 
 def spring_file(tmp_path, *, g=0.0, ma=1.0, mb=1.0, ends="a, b", k=100.0, c=0.0, xa=1.0,
-                t_end=10.0, dt=0.01) -> str:
-    """Two free bodies on one spring along x (or ``ends="ground, a"``: a from the origin)."""
-    path = tmp_path / "spring.yaml"
-    two = "b" in ends
-    path.write_text(SPRING.format(g=g, ma=ma, b=f"\n  b: {{mass: {mb}}}" if two else "",
-                                  ends=ends, k=k, c=c, xa=xa, t_end=t_end, dt=dt,
-                                  b_at="\n  b: {position: [2.2, 0]}" if two else ""))
-    return str(path)
+                t_end=10.0, dt=0.01, more=None) -> str:
+    """Two free bodies on spring s1 along x (or ``ends="ground, a"``: a from the origin), of
+    rest length 1 m, and the springs ``more``."""
+    bodies = {"a": (ma, [xa, 0])} | ({"b": (mb, [2.2, 0])} if "b" in ends else {})
+    springs = {"s1": (ends, f"stiffness: {k}, rest_length: 1, damping: {c}")} | (more or {})
+    return scene_file(tmp_path / "spring.yaml", bodies, springs, g=g, t_end=t_end, dt=dt)
+
+
+def place(path, text: str) -> str:
+    """``LINE:COL`` of what follows the first ``text`` in the file ``path``."""
+    for number, line in enumerate(open(path, encoding="utf-8").read().splitlines(), 1):
+        if text in line:
+            return f"{number}:{line.index(text) + len(text) + 1}"
+    raise AssertionError(text)
 
 
 def test_timescale_names_no_element_type():
@@ -237,19 +238,18 @@ def test_stiff_spring_at_a_long_dt_warns_and_names_the_spring(tmp_path):
     """elastic_pendulum.yaml with its spring 1e6 × stiffer: ω = √(4e7/1) = 6325 rad/s, a
     period of 0.99 ms against dt = 5 ms; the hanging tree has no joints to warn about."""
     path = _stiff_elastic(tmp_path)
-    line = next(i + 1 for i, t in enumerate(open(path).read().splitlines())
-                if t.lstrip().startswith("stiffness:"))
+    where = place(path, "stiffness: ")
     result = invoke("validate", path)
     assert result.exit_code == 0
     (row,) = warnings_of(result)
-    assert row.startswith(f"{path}:{line}:16: forces.spring.stiffness: warning: dt = 0.005 s "
+    assert row.startswith(f"{path}:{where}: forces.spring.stiffness: warning: dt = 0.005 s "
                           f"gives 0.2 steps per period of the axial oscillation of spring "
                           f"'spring' ('bob' against ground): period 0.000993 s, ω = 6.32e+03")
     assert row.endswith("(use dt ≤ 2e-05 s)")
     result = invoke("run", path, "--dt", 0.001, "--t-end", 0.01, "-o", tmp_path / "s.h5", "-q")
     assert result.exit_code == 0
     rows = warnings_of(result)
-    assert rows[0].startswith(f"{path}:{line}:16: forces.spring.stiffness: warning: dt = "
+    assert rows[0].startswith(f"{path}:{where}: forces.spring.stiffness: warning: dt = "
                               f"0.001 s (from --dt) gives 0.99 steps per period")
     quiet = _stiff_elastic(tmp_path, factor=1.0)  # the shipped stiffness: 200 steps/period
     assert warnings_of(invoke("validate", quiet)) == []
@@ -260,8 +260,9 @@ def test_heavily_damped_spring_at_a_long_dt_warns(tmp_path):
     midpoint factor (1 − 2.5)/(1 + 2.5) = −0.43: the relative speed flips sign each step)."""
     path = spring_file(tmp_path, k=1.0, c=50.0, dt=0.05)
     (row,) = warnings_of(invoke("validate", path))
-    assert row.startswith(f"{path}:13:14: forces.s1.damping: warning: dt = 0.05 s is 5 decay "
-                          "times of the damping of spring 's1' ('a' and 'b'): τ = 0.01 s")
+    assert row.startswith(f"{path}:{place(path, 'damping: ')}: forces.s1.damping: warning: "
+                          "dt = 0.05 s is 5 decay times of the damping of spring 's1' ('a' "
+                          "and 'b'): τ = 0.01 s")
     assert row.endswith("(use dt ≤ 0.002 s)")
     assert warnings_of(invoke("validate", spring_file(tmp_path, k=1.0, c=50.0, dt=0.002))) == []
 
@@ -296,8 +297,8 @@ def measured_period(path, out, centre=1.0) -> float:
 def test_measured_period_of_a_mass_on_a_spring_is_2pi_sqrt_m_over_k(tmp_path):
     """An independent check of the formula and of the element: 0.25 kg on 100 N/m from a
     fixed point, no gravity, released 0.1 m stretched: the zero crossings of the stretch in
-    the results file give a period of 2π/√(k/m) = 0.314159 s to 1e-4 relative (the scheme's own
-    error, (ω Δt)²/12 = 1.3e-6 at Δt = 2e-4 s, is far below it; measured: 0.314159684 s
+    the results file give a period of 2π/√(k/m) = 0.314159 s to 1e-4 relative (the scheme's
+    own error, (ω Δt)²/12 = 1.3e-6 at Δt = 2e-4 s, is far below it; measured: 0.314159684 s
     against 0.314159265 s, 1.33e-6 longer, the midpoint rule's lag to 4e-12)."""
     path = spring_file(tmp_path, ma=0.25, ends="ground, a", k=100.0, xa=1.1, t_end=3.2,
                        dt=2e-4)
@@ -316,17 +317,14 @@ def test_springs_on_one_body_add_up_and_the_run_agrees(tmp_path):
     """a between two walls, 100 and 300 N/m, 1 kg: ω² = (k₁ + k₂)/m = 400, the per-body sum
     (each alone would say 10 or 17.3 rad/s); the run's period about the equilibrium
     x = 1.15 m is 2π/20 to 1e-4."""
-    text = open(spring_file(tmp_path, ends="ground, a", xa=1.1, k=100.0, t_end=3.2,
-                            dt=2e-4)).read()
-    text = text.replace("initial:", "  s2: {type: spring-damper, between: [a, ground], "
-                        "at: [2.2, 0], stiffness: 300, rest_length: 1}\ninitial:")
-    path = tmp_path / "walls.yaml"
-    path.write_text(text)
-    model = load_model(str(path))
+    path = spring_file(tmp_path, ends="ground, a", xa=1.1, k=100.0, t_end=3.2, dt=2e-4,
+                       more={"s2": ("a, ground", "at: [2.2, 0], stiffness: 300, "
+                                                 "rest_length: 1")})
+    model = load_model(path)
     est = T.element_estimate(model, "oscillation")
     assert est.rate == pytest.approx(20.0, rel=1e-14) and est.count == 2 and est.body == "a"
     assert est.path == ("forces", "s2", "stiffness")  # the stiffer one
-    assert measured_period(str(path), tmp_path / "w.h5", centre=1.15) == \
+    assert measured_period(path, tmp_path / "w.h5", centre=1.15) == \
         pytest.approx(2 * math.pi / 20.0, rel=1e-4)
     (row,) = T.dt_warnings(model.with_simulation(dt=0.05))
     assert row.path == "forces.s2.stiffness" and "the 2 elements' oscillations on body 'a' " \
@@ -340,15 +338,11 @@ def test_the_per_body_sum_bounds_a_linear_scene(tmp_path):
     masses = {"a": 1.0, "b": 0.3, "c": 2.5, "d": 0.7}
     springs = [("ground", "a", 50.0), ("a", "b", 20.0), ("b", "c", 80.0), ("c", "d", 5.0),
                ("a", "c", 30.0), ("ground", "d", 10.0)]
-    lines = ["mbsim: 1", "name: scene", "bodies:"]
-    lines += [f"  {b}: {{mass: {m}}}" for b, m in masses.items()]
-    lines += ["forces:"] + [f"  s{i}: {{type: spring-damper, between: [{a}, {b}], "
-                            f"stiffness: {k}}}" for i, (a, b, k) in enumerate(springs)]
-    lines += ["initial:"] + [f"  {b}: {{position: [{i}, 0.5]}}" for i, b in enumerate(masses)]
-    lines += ["simulation: {t_end: 1, dt: 0.001}"]
-    path = tmp_path / "scene.yaml"
-    path.write_text("\n".join(lines) + "\n")
-    est = T.element_estimate(load_model(str(path)), "oscillation")
+    path = scene_file(tmp_path / "scene.yaml",
+                      {b: (m, [i, 0.5]) for i, (b, m) in enumerate(masses.items())},
+                      {f"s{i}": (f"{a}, {b}", f"stiffness: {k}")
+                       for i, (a, b, k) in enumerate(springs)}, t_end=1.0, dt=0.001)
+    est = T.element_estimate(load_model(path), "oscillation")
     index = {b: i for i, b in enumerate(masses)}
     K = np.zeros((4, 4))
     for a, b, k in springs:
