@@ -176,7 +176,9 @@ def rate_bounds(model: Model) -> np.ndarray:
     along g): ``T_max = T(0) + V(0) − V_min``. The child c and parent p (a body, or ground)
     of joint j move with ``v_c − v_p = L_j θ̇_j e_j``, and ``½ m_c |v_c|² + ½ m_p |v_p|²`` is
     least, for that difference, at ``½ μ_j L_j² θ̇_j²`` (μ_j the reduced mass, m_c for a
-    ground parent); it is part of T, so ``|θ̇_j| ≤ √(2 T_max / (μ_j L_j²))``.
+    ground parent); it is part of T, so ``|θ̇_j| ≤ √(2 T_max / (μ_j L_j²))``. V is gravity's
+    on the tree only: with force elements (their potential energy, a free body's fall)
+    this is an estimate, not a bound (``docs/derivation.md`` §8a).
     """
     child_mass, parent_mass, subtree, _path = _tree(model)
     mass = {b.name: b.mass for b in model.bodies}
