@@ -20,7 +20,7 @@ with d₊, d the ends of the step, Δd = d₊ − d. Rows: δξ_b += Δt σ d̄,
 
 Struct of arrays ``(I, F)`` (n springs): ``I`` (n, 4) the slots of body b's ξ (XB, XB+1)
 and body a's (XA, XA+1; −1: the fixed point); ``F`` (n, 5) the fixed point (A, A+1, m),
-k (K, N/m), L₀ (L0, m) and c (C, N s/m).
+k (K, N/m), L₀ (L0, m) and c (C, N s/m = kg/s).
 
 The minimum-coordinate reference solver gets it as a generalised force (:func:`reference_force`:
 the continuous force k(|d| − L₀) + c ḋ·e along e on the bodies, which the solver maps by Jᵀ;
@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from mbsim.elements.base import ElementType
+from mbsim.elements.base import ElementType, Scale
 from mbsim.model.types import GROUND
 
 NAME = "spring_damper"
@@ -283,6 +283,26 @@ def bodies(entry):
     return [b for b in entry["between"] if b != GROUND]
 
 
+def timescales(entry, masses):
+    """The entry's axial oscillation ω = √(k/μ) and its damper's decay rate 1/τ = c/μ, with
+    1/μ = 1/m_a + 1/m_b (1/m = 0 for ground): exact for two bodies (or one and ground) alone
+    on the spring; in a scene, they add up per body (``docs/derivation.md`` §8a)."""
+    p = entry.params
+    ends = tuple(end for end in p["between"] if end != GROUND)
+    pair = " and ".join(f"'{end}'" for end in ends) + (" against ground" if len(ends) < 2
+                                                        else "")
+    inverse = sum(1.0 / masses[end] for end in ends)  # 1/μ
+    out = []
+    if p["stiffness"] > 0:
+        out.append(Scale("oscillation", math.sqrt(p["stiffness"] * inverse),
+                         f"the axial oscillation of spring '{entry.name}' ({pair})",
+                         "stiffness", ends))
+    if p["damping"] > 0:
+        out.append(Scale("decay", p["damping"] * inverse,
+                         f"the damping of spring '{entry.name}' ({pair})", "damping", ends))
+    return out
+
+
 def length(s):
     return float(np.max(s[1][:, L0], initial=0.0))
 
@@ -304,19 +324,20 @@ SCHEMA = {
         "at": {"type": "array", "description": "The fixed point [x, y] of a spring with a "
                "ground end.", "x-unit": "m", "items": {"$ref": "#/$defs/length"},
                "minItems": 2, "maxItems": 2, "default": [0, 0]},
-        "stiffness": {"type": "number", "minimum": 0, "x-unit": "N/m",
-                      "description": "The stiffness k (>= 0, finite), in N/m."},
+        "stiffness": {"$ref": "#/$defs/stiffness", "minimum": 0,
+                      "description": "The stiffness k (>= 0, finite)."},
         "rest_length": {"$ref": "#/$defs/length", "minimum": 0, "default": 0,
                         "description": "The rest length L0 (>= 0)."},
-        "damping": {"type": "number", "minimum": 0, "default": 0, "x-unit": "N s/m",
-                    "description": "The damping coefficient c (>= 0, finite), in N s/m."},
+        "damping": {"$ref": "#/$defs/damping", "minimum": 0, "default": 0,
+                    "description": "The damping coefficient c (>= 0, finite)."},
     },
 }
 
 TYPE = ElementType(schema=SCHEMA, collection="forces", type_name="spring-damper", name=NAME,
                    kind="force", build=build, residual=residual, jacobian=jacobian,
                    pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
-                   check=check, bodies=bodies, length=length, inline=False,
+                   check=check, bodies=bodies, length=length, timescales=timescales,
+                   inline=False,
                    label=lambda graph, e: _entries(graph.model)[e].name,
                    reference="force", reference_force=reference_force,
                    doc="linear spring-damper (discrete gradient, exact energy budget)")

@@ -6,9 +6,12 @@ not. This module estimates, from the model alone, how fast the tree can move:
 
 * the small-oscillation frequencies about the hanging equilibrium: the generalised eigen-
   problem ``K v = ω² M v`` of the minimum-coordinate form linearised there (the derivation
-  is in ``docs/derivation.md``, section 8);
+  is in ``docs/derivation.md``, section 8; the elements' scales in 8a);
 * the initial joint rates ``|θ̇₀|``;
-* a bound on the rate each joint can ever reach with the initial energy.
+* a bound on the rate each joint can ever reach with the initial energy;
+* the time scales of the force elements: every element type may say what its entries set
+  (``ElementType.timescales``, e.g. an axial oscillation or a decay time); this module
+  names no type.
 
 and :func:`dt_warnings` turns them into ``warning:`` rows (:class:`mbsim.errors.Problem`).
 NumPy only: the model layer does not import numba.
@@ -21,6 +24,7 @@ from typing import Optional
 
 import numpy as np
 
+from mbsim.elements.base import Scale
 from mbsim.errors import Problem
 from mbsim.model.types import GROUND, Model
 
@@ -37,6 +41,13 @@ STEPS_PER_PERIOD = 20
 # on motion faster than the small-oscillation estimate (whirling, large gravity, chaos),
 # not again on what that test accepted.
 MAX_TURN_PER_STEP = 0.5
+# Most decay times τ a step may span (Δt/τ), for damping (an element's "decay" scale). The
+# midpoint rule on u̇ = −u/τ multiplies u by (1 − z/2)/(1 + z/2) = exp(−2·atanh(z/2)) per
+# step, z = Δt/τ: the decay rate is off by 2·atanh(z/2)/z − 1 ≈ z²/12, the same error as the
+# oscillation's at z = ω Δt, so the same limit: z ≤ 2π/20 = 0.31, 0.8%. At z = 2 the factor
+# is 0, beyond it negative (the speed flips sign every step), tending to −1: A-stable, so it
+# never blows up, but a step of many τ hardly damps at all while the energy budget stays exact.
+MAX_STEP_PER_DECAY = 2.0 * math.pi / STEPS_PER_PERIOD
 
 
 @dataclass(frozen=True)
@@ -102,6 +113,62 @@ def modes(model: Model) -> list[Mode]:
                  i + 1) for i in range(len(w2))]
 
 
+def element_scales(model: Model) -> list[tuple[Scale, tuple]]:
+    """The time scales every force entry sets (its type's ``timescales``), each with the key
+    path it comes from (``("forces", name, key)``), in file order."""
+    from mbsim.elements.registry import BY_NAME
+
+    masses = {b.name: b.mass for b in model.bodies}
+    out = []
+    for entry in model.forces:
+        hook = BY_NAME[entry.element].timescales
+        for scale in hook(entry, masses) if hook else ():
+            out.append((scale, ("forces", entry.name, scale.key)))
+    return out
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The elements' fastest rate of one kind, at the body where their scales add up most."""
+
+    rate: float  # ω (rad/s): √(Σ ω_e²), or 1/τ (1/s): Σ 1/τ_e, over the scales on ``body``
+    scale: Scale  # the largest of them (the warning points at its key)
+    path: tuple  # that key's path, ("forces", name, key)
+    body: str  # "" for a scale that moves no body (it stands alone)
+    count: int  # how many scales add up there
+
+    @property
+    def what(self) -> str:
+        if self.count == 1:
+            return self.scale.what
+        return (f"the {self.count} elements' {self.scale.kind}s on body '{self.body}' together "
+                f"(an upper bound), the fastest {self.scale.what}")
+
+
+def element_estimate(model: Model, kind: str) -> Optional[Estimate]:
+    """The fastest ``kind`` ("oscillation", "decay") the force entries set, or None.
+
+    Per body, the scales acting on it add up, ω² (stiffnesses add) or 1/τ (dampings add):
+    with the masses M, vᵀ K v ≤ Σ_e k_e |Δv_e|² ≤ Σ_e ω_e² (m_a|v_a|² + m_b|v_b|²), so the
+    largest ω² is at most the largest of these sums (``docs/derivation.md`` §8a), and equal
+    to it for one body, or a pair, alone on one element.
+    """
+    power = 2 if kind == "oscillation" else 1
+    groups: dict = {}
+    for scale, path in element_scales(model):
+        if scale.kind == kind:
+            for body in scale.bodies or (path,):
+                groups.setdefault(body, []).append((scale, path))
+    best = None
+    for body, members in groups.items():
+        rate = sum(s.rate ** power for s, _path in members) ** (1.0 / power)
+        if best is None or rate > best.rate:
+            scale, path = max(members, key=lambda m: m[0].rate)
+            best = Estimate(rate, scale, path, body if isinstance(body, str) else "",
+                            len(members))
+    return best
+
+
 def rate_bounds(model: Model) -> np.ndarray:
     """Per joint, the largest rate |θ̇_j| (rad/s) the initial energy allows, ever.
 
@@ -109,7 +176,9 @@ def rate_bounds(model: Model) -> np.ndarray:
     along g): ``T_max = T(0) + V(0) − V_min``. The child c and parent p (a body, or ground)
     of joint j move with ``v_c − v_p = L_j θ̇_j e_j``, and ``½ m_c |v_c|² + ½ m_p |v_p|²`` is
     least, for that difference, at ``½ μ_j L_j² θ̇_j²`` (μ_j the reduced mass, m_c for a
-    ground parent); it is part of T, so ``|θ̇_j| ≤ √(2 T_max / (μ_j L_j²))``.
+    ground parent); it is part of T, so ``|θ̇_j| ≤ √(2 T_max / (μ_j L_j²))``. V is gravity's
+    on the tree only: with force elements (their potential energy, a free body's fall)
+    this is an estimate, not a bound (``docs/derivation.md`` §8a).
     """
     child_mass, parent_mass, subtree, _path = _tree(model)
     mass = {b.name: b.mass for b in model.bodies}
@@ -136,31 +205,53 @@ def nice_dt(limit: float) -> float:
 
 
 def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]:
-    """``warning:`` rows when ``model.simulation.dt`` is too long for the tree's motion.
+    """``warning:`` rows when ``model.simulation.dt`` is too long for the model's motion.
 
-    At most one per kind: the fastest small oscillation (fewer than STEPS_PER_PERIOD steps
-    per period), the fastest initial rate (more than MAX_TURN_PER_STEP rad per step), and,
-    only when neither fired, the energy's rate bound (the same limit). Rows point at ``simulation.dt`` (or the joint's initial
-    rate) in the model's file; ``dt_from`` (e.g. ``"--dt"``) says where dt came from instead.
+    At most one per kind: the fastest oscillation, the tree's small oscillations and the
+    elements' (fewer than STEPS_PER_PERIOD steps per period), the shortest decay time of an
+    element (more than MAX_STEP_PER_DECAY of it per step), the fastest initial joint rate
+    (more than MAX_TURN_PER_STEP rad per step), and, only when none of these fired, the
+    energy's rate bound (the same limit). Rows point at ``simulation.dt``, the element's key
+    (``forces.<name>.<key>``) or the joint's initial rate in the model's file;
+    ``dt_from`` (e.g. ``"--dt"``) says where dt came from instead of ``simulation.dt``.
     """
-    if not model.joints:  # the estimates are the joints' (a tree's small oscillations)
-        return []
     dt = model.simulation.dt
     where = _where(model, dt_from)
     said = f"dt = {dt:g} s" + (f" (from {dt_from})" if dt_from else "")
     rows = []
-    fast = modes(model)
-    if fast and fast[-1].omega * dt > 2.0 * math.pi / STEPS_PER_PERIOD:
+    per_period = 2.0 * math.pi / STEPS_PER_PERIOD
+    fast = modes(model) if model.joints else []
+    swift = element_estimate(model, "oscillation")
+    wrong = (f"below {STEPS_PER_PERIOD} steps per period the motion is wrong although "
+             + ("energy and rod lengths stay" if model.joints else "the energy stays")
+             + " exact")
+    if swift and (not fast or swift.rate >= fast[-1].omega):
+        if swift.rate * dt > per_period:
+            period = 2.0 * math.pi / swift.rate
+            rows.append(where(swift.path, f"warning: {said} gives {period / dt:.2g} steps per "
+                              f"period of {swift.what}: period {period:.3g} s, ω = "
+                              f"{swift.rate:.3g} rad/s; {wrong}",
+                              f"use dt ≤ {nice_dt(period / STEPS_PER_PERIOD):g} s"))
+    elif fast and fast[-1].omega * dt > per_period:
         mode = fast[-1]
         which = ("the small oscillation" if len(fast) == 1 else
                  f"the fastest small oscillation (mode {mode.number} of {len(fast)})")
         rows.append(where(("simulation", "dt"),
                           f"warning: {said} gives {mode.period / dt:.2g} steps per period of "
                           f"{which}, mostly joint '{mode.joint}': period {mode.period:.3g} s, "
-                          f"ω = {mode.omega:.3g} rad/s; below {STEPS_PER_PERIOD} steps per "
-                          f"period the motion is wrong although energy and rod lengths stay "
-                          f"exact",
+                          f"ω = {mode.omega:.3g} rad/s; {wrong}",
                           f"use dt ≤ {nice_dt(mode.period / STEPS_PER_PERIOD):g} s"))
+    brief = element_estimate(model, "decay")
+    if brief and brief.rate * dt > MAX_STEP_PER_DECAY:
+        tau = 1.0 / brief.rate
+        rows.append(where(brief.path, f"warning: {said} is {dt / tau:.2g} decay times of "
+                          f"{brief.what}: τ = {tau:.3g} s; above {MAX_STEP_PER_DECAY:.2g} "
+                          f"decay times per step the damped motion is wrong (past 2 the "
+                          f"relative speed flips sign every step instead of decaying) although "
+                          f"the energy budget stays exact",
+                          f"use dt ≤ {nice_dt(MAX_STEP_PER_DECAY * tau):g} s"))
+    if not model.joints:  # the rest are the joints' rates
+        return rows
     names = [jt.name for jt in model.joints]
     rates = np.abs(np.asarray(model.initial.rate, dtype=float))
     j = int(np.argmax(rates))
@@ -189,10 +280,10 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
 
 def _where(model: Model, dt_from: Optional[str]):
     """``(path, message, hint) → Problem`` at that place of the model's file, if known."""
+    from mbsim.model.yamlsource import dotted, parse
+
     source = None
     if model.source_text and model.source_path:
-        from mbsim.model.yamlsource import parse
-
         try:
             source = parse(model.source_path, model.source_text)
         except Exception:  # noqa: BLE001 - a location is a courtesy; the warning stands
@@ -203,6 +294,7 @@ def _where(model: Model, dt_from: Optional[str]):
             return Problem(message, hint, file=model.source_path)
         if source is not None:
             return source.problem(path, message, hint)
-        return Problem(message, hint, file=model.source_path)
+        return Problem(message, hint, file=model.source_path,
+                       path="" if path[:1] == ("simulation",) else dotted(path))
 
     return problem
