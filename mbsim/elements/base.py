@@ -64,6 +64,11 @@ What it owns of the unknown vector z and how the scene starts and is scaled:
   from positions and velocities by ξ slot (…, n_ξ) (NumPy).
 * ``state(s, z)`` (bodies): the position and velocity (…, n, 2) of its instances.
 * ``violation(s, z)`` (joints): how far each instance is from its constraint, (…, n), m.
+* ``outputs``: its datasets in a results file, in its instance's group (``bodies/<name>``
+  for a body, ``joints/<name>`` for a joint): key, units, long_name, dims (dimension scales,
+  :mod:`mbsim.results.layout`) and the field of the marchers' ``Chunk`` it is written from
+  (every scheme reports positions and velocities of bodies and angles, rates and
+  multipliers of joints).
 
 ``kind`` is ``"body"``, ``"joint"`` or ``"force"`` (the paper's Table 1 columns).
 """
@@ -137,6 +142,9 @@ class ElementType:
     state: Optional[Callable] = None  # (s, z) -> position, velocity (..., n, 2)
     violation: Optional[Callable] = None  # (s, z) -> (..., n) m
     noun: str = ""  # its instances in ``mbsim graph``'s header ("point masses")
+    # its datasets in a results file, one group per instance (bodies/<name>, joints/<name>):
+    # (key, units, long_name with {name}, dims, the Chunk field it is taken from)
+    outputs: tuple = ()
 
 
 def gather(a, slots):

@@ -126,7 +126,14 @@ SCHEMA = {'type': 'object',
                                   'description': 'The mass (> 0, finite).'}}}
 
 
-TYPE = ElementType(schema=SCHEMA, name="point_mass", kind="body", build=build, residual=residual,
+OUTPUTS = (
+    ("position", "m", "position of {name} in the scene frame (x right, y up)",
+     ("time", "component"), "position"),
+    ("velocity", "m/s", "velocity of {name} in the scene frame", ("time", "component"),
+     "velocity"),
+)
+
+TYPE = ElementType(outputs=OUTPUTS, schema=SCHEMA, name="point_mass", kind="body", build=build, residual=residual,
                    jacobian=jacobian, pattern=pattern, rows=rows, slots=slots,
                    initial=initial, scales=scales, state=state, kinetic=kinetic,
                    noun="point masses", label=lambda graph, e: graph.model.bodies[e].name,

@@ -300,7 +300,16 @@ SCHEMA = {'type': 'object',
           'then': {'properties': {'at': {'default': [0, 0]}}}}
 
 
-TYPE = ElementType(schema=SCHEMA, name="rod_hinge", kind="joint", build=build, residual=residual,
+OUTPUTS = (
+    ("angle", "rad", "angle of {name} from straight down, counter-clockwise (continuous)",
+     ("time",), "angle"),
+    ("rate", "rad/s", "angular rate of {name}", ("time",), "rate"),
+    ("lambda", "N/m", "multiplier λ of the displacement constraint of {name} (rod force on "
+                      "the child = 2λ(child − pivot))", ("time",), "lam"),
+    ("mu", "kg", "multiplier μ of the momentum constraint of {name}", ("time",), "mu"),
+)
+
+TYPE = ElementType(outputs=OUTPUTS, schema=SCHEMA, name="rod_hinge", kind="joint", build=build, residual=residual,
                    jacobian=jacobian, pattern=pattern, rows=rows, slots=slots,
                    scales=scales, violation=violation, noun="hinges",
                    label=lambda graph, e: graph.model.joints[e].name, kinematics=kinematics,

@@ -46,6 +46,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from mbsim.elements.registry import TYPES
+
 FORMAT = "mbsim-results"
 FORMAT_VERSION = 1
 
@@ -83,20 +85,23 @@ SCALES = {"time": TIME, "component": COMPONENT}  # at the root, created before t
 SIZES = {"component": len(COMPONENTS)}  # fixed-length dims (the others grow with the run)
 
 SAMPLE = ("time",)
-BODY = {
-    "position": Quantity("m", "position of {name} in the scene frame (x right, y up)",
-                         ("time", "component")),
-    "velocity": Quantity("m/s", "velocity of {name} in the scene frame",
-                         ("time", "component")),
-}
-JOINT = {
-    "angle": Quantity("rad", "angle of {name} from straight down, counter-clockwise "
-                             "(continuous)", SAMPLE),
-    "rate": Quantity("rad/s", "angular rate of {name}", SAMPLE),
-    "lambda": Quantity("N/m", "multiplier λ of the displacement constraint of {name} "
-                              "(rod force on the child = 2λ(child − pivot))", SAMPLE),
-    "mu": Quantity("kg", "multiplier μ of the momentum constraint of {name}", SAMPLE),
-}
+
+
+def _declared(kind: str) -> tuple[dict, dict]:
+    """The datasets the element types of ``kind`` declare (``ElementType.outputs``): key ->
+    Quantity, and key -> the Chunk field each is written from."""
+    quantities, fields = {}, {}
+    for t in TYPES:
+        if t.kind == kind:
+            for key, units, long_name, dims, source in t.outputs:
+                quantities.setdefault(key, Quantity(units, long_name, tuple(dims)))
+                fields.setdefault(key, source)
+    return quantities, fields
+
+
+# a body's and a joint's datasets, as their element types declare them
+BODY, BODY_FIELDS = _declared("body")
+JOINT, JOINT_FIELDS = _declared("joint")
 ENERGY = {
     "kinetic": Quantity("J", "kinetic energy", SAMPLE),
     "potential": Quantity("J", "potential energy, zero with every rod hanging along gravity",

@@ -311,14 +311,11 @@ class ResultsWriter:
                 return
         if len(chunk):
             self._extend(self._time, chunk.time)
-            for b, group in enumerate(self._body):
-                self._extend(group["position"], chunk.position[:, b])
-                self._extend(group["velocity"], chunk.velocity[:, b])
-            for j, group in enumerate(self._joint):
-                self._extend(group["angle"], chunk.angle[:, j])
-                self._extend(group["rate"], chunk.rate[:, j])
-                self._extend(group["lambda"], chunk.lam[:, j])
-                self._extend(group["mu"], chunk.mu[:, j])
+            for groups, fields in ((self._body, L.BODY_FIELDS), (self._joint, L.JOINT_FIELDS)):
+                for key, field in fields.items():
+                    values = getattr(chunk, field)
+                    for i, group in enumerate(groups):
+                        self._extend(group[key], values[:, i])
             for key, values in zip(L.ENERGY, energy):
                 self._extend(self._energy[key], values)
             self._extend(self._solver["iterations"], chunk.iterations)
