@@ -35,9 +35,11 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 from mbsim.kernels._assembled import (add_jacobian, jacobian, kinematics, n_dissipative,
                                       residual)
+from mbsim.kernels import crossing
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
@@ -408,27 +410,18 @@ def recover(code, zn, h, z, zp, E, zscale,
 
 
 # -- sections: crossings located inside the step -----------------------------------------
-_hermite = njit(cache=True, inline="always", error_model="numpy")(hermite)
-
-
-@njit(**NO_REFCOUNT)
-def _locate(y0, y1, w0, w1, h, level):
-    """Root in [0, h] of Hermite(s) − level, bracketed by the step ends (bisection + secant)."""
-    lo = 0.0
-    hi = h
-    flo = y0 - level
-    for _ in range(100):
-        mid = 0.5 * (lo + hi)
-        fm, _d = _hermite(y0, y1, w0, w1, h, mid)
-        fm -= level
-        if (fm > 0.0) == (flo > 0.0):
-            lo = mid
-            flo = fm
-        else:
-            hi = mid
-        if hi - lo <= 1e-15 * h:
-            break
-    return 0.5 * (lo + hi)
+# The rule (which levels a step crosses) and the locator are mbsim.kernels.crossing's, the
+# interpolant mbsim.kernels.hermite's: written once, compiled here, called plain by
+# mbsim.post.sections and mbsim.solver.reference.
+_inline = njit(cache=True, inline="always", error_model="numpy")
+_hermite = _inline(hermite)
+# crossing.hermite_at calls the plain hermite: compiled code may call it too (inlined)
+register_jitable(inline="always", error_model="numpy")(hermite)
+_hermite_at = _inline(crossing.hermite_at)
+_level_index = _inline(crossing.level_index)
+_levels_crossed = _inline(crossing.levels_crossed)
+_section_level = _inline(crossing.section_level)
+_locate = _inline(crossing.locate)
 
 
 @njit(**NO_REFCOUNT)
@@ -437,29 +430,23 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
     """Append the section crossings inside the step [t0, t0+h] to the crossing buffers.
 
     Section s is crossed when joint ``sec_joint[s]``'s angle passes ``sec_angle[s] + 2πk``;
-    ``sec_dir`` is −1 (decreasing), +1 (increasing) or 0 (both). The crossing is located on
-    the cubic Hermite interpolant of the angle built from the step's end angles and rates
-    (4th order, beyond the scheme's 2nd), and every joint's angle and rate are recorded
-    there. Returns the new count, or −1 when the buffer is full.
+    ``sec_dir`` is its :data:`mbsim.kernels.crossing.DIRECTION` code (−1 decreasing, +1
+    increasing, 0 both), and :func:`mbsim.kernels.crossing.levels_crossed` says which levels
+    count. Each crossing is located (:func:`mbsim.kernels.crossing.locate`) on the cubic
+    Hermite interpolant of the angle built from the step's end angles and rates (4th order,
+    beyond the scheme's 2nd), and every joint's angle and rate are recorded there.
+    Returns the new count, or −1 when the buffer is full.
     """
-    two_pi = 2.0 * math.pi
     for s in range(sec_joint.shape[0]):
         j = sec_joint[s]
         a = sec_angle[s]
-        k0 = math.floor((th0[j] - a) / two_pi)
-        k1 = math.floor((th1[j] - a) / two_pi)
-        if k0 == k1:
-            continue
-        increasing = k1 > k0
-        if (increasing and sec_dir[s] < 0) or ((not increasing) and sec_dir[s] > 0):
-            continue
-        lo = min(k0, k1) + 1
-        hi = max(k0, k1)
-        for kk in range(lo, hi + 1):
+        first, count = _levels_crossed(_level_index(th0[j], a), _level_index(th1[j], a),
+                                       sec_dir[s])
+        for m in range(int(count)):
             if nc >= c_t.shape[0]:
                 return -1
-            level = a + two_pi * kk
-            sstar = _locate(th0[j], th1[j], w0[j], w1[j], h, level)
+            sstar = _locate(_hermite_at, (th0[j], th1[j], w0[j], w1[j], h), 0.0, h,
+                            _section_level(a, first + m), crossing.HERMITE_RTOL * h)
             c_sec[nc] = s
             c_t[nc] = t0 + sstar
             for q in range(th0.shape[0]):

@@ -10,11 +10,10 @@ import numpy as np
 from mbsim.assembly.elimination import plan
 from mbsim.assembly.graph import Graph, build
 from mbsim.kernels import hwp as K
+from mbsim.kernels.crossing import DIRECTION
 from mbsim.model.types import Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
                                Status, step_count)
-
-DIRECTION = {"decreasing": -1, "increasing": 1, "both": 0}
 
 # Crossings are buffered per call of the compiled loop; when the buffer fills, the loop
 # returns early and is called again, so this only bounds memory, never the count.
