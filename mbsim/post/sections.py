@@ -3,9 +3,11 @@
 A section is the set of instants at which a joint's angle θ crosses a level ``a + 2πk``
 in a given direction. During a run the marcher locates them inside each step; here the same
 is done from the stored samples: the crossing of level L between samples i and i+1 is the
-root of the cubic Hermite interpolant built from the stored angles *and* rates at both ends
-(the same interpolant the HWP marcher uses, so on a file stored every step the two agree to
-round-off), and every recorded joint's angle and rate are interpolated there.
+root of the cubic Hermite interpolant built from the stored angles *and* rates at both ends,
+and every recorded joint's angle and rate are interpolated there. Which levels an interval
+crosses, the interpolant and the root finder are the HWP marcher's own
+(:mod:`mbsim.kernels.crossing`, :mod:`mbsim.kernels.hermite`), so on a file stored every
+step the two agree to round-off.
 """
 from __future__ import annotations
 
@@ -14,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mbsim.kernels.crossing import (DIRECTION, HERMITE_RTOL, hermite_at, level_index,
+                                    levels_crossed, locate, section_level)
 from mbsim.kernels.hermite import hermite  # noqa: F401  (part of this module's API)
 
-
-DIRECTIONS = ("decreasing", "increasing", "both")
-BISECTIONS = 60  # halvings of the bracket: (1/2)^60 of a sample interval is below round-off
+DIRECTIONS = tuple(DIRECTION)
 
 
 def wrap_angle(theta: np.ndarray) -> np.ndarray:
@@ -70,24 +72,14 @@ def parse_spec(text: str) -> SectionSpec:
     return SectionSpec(joint, angle, direction)
 
 
-def _locate(y0, y1, w0, w1, h, level):
-    """Roots in [0, h] of Hermite(s) − level, bracketed by the interval ends (vectorised)."""
-    lo = np.zeros_like(h)
-    hi = h.copy()
-    flo = y0 - level
-    for _ in range(BISECTIONS):
-        mid = 0.5 * (lo + hi)
-        fm = hermite(y0, y1, w0, w1, h, mid)[0] - level
-        same = (fm > 0.0) == (flo > 0.0)
-        lo = np.where(same, mid, lo)
-        flo = np.where(same, fm, flo)
-        hi = np.where(same, hi, mid)
-    return 0.5 * (lo + hi)
-
-
 def find_crossings(time: np.ndarray, angle: np.ndarray, rate: np.ndarray,
                    spec: SectionSpec) -> tuple[np.ndarray, np.ndarray]:
     """Locate the crossings of a section in sampled data.
+
+    The levels each sample interval crosses are :func:`mbsim.kernels.crossing.levels_crossed`'s
+    (on every interval at once), and each crossing is placed by
+    :func:`mbsim.kernels.crossing.locate` on the interval's cubic Hermite: the rule and the
+    root finder of the marcher.
 
     Parameters
     ----------
@@ -105,28 +97,20 @@ def find_crossings(time: np.ndarray, angle: np.ndarray, rate: np.ndarray,
     s : (K,) ndarray
         Time of each crossing after ``time[interval]`` (s).
     """
-    two_pi = 2.0 * np.pi
-    k = np.floor((angle - spec.angle) / two_pi)
-    k0, k1 = k[:-1], k[1:]
-    idx, levels = [], []
-    # an interval may cross several levels (a fast spin); handle one level offset at a time
-    for offset in range(1, int(np.max(np.abs(k1 - k0), initial=0)) + 1):
-        up = (k1 - k0 >= offset)
-        down = (k0 - k1 >= offset)
-        if spec.direction != "decreasing":
-            i = np.nonzero(up)[0]
-            idx.append(i)
-            levels.append(spec.angle + two_pi * (k0[i] + offset))
-        if spec.direction != "increasing":
-            i = np.nonzero(down)[0]
-            idx.append(i)
-            levels.append(spec.angle + two_pi * (k0[i] - offset + 1))
-    if not idx:
+    k = level_index(angle, spec.angle)
+    first, count = levels_crossed(k[:-1], k[1:], DIRECTION[spec.direction])
+    count = count.astype(np.int64)
+    # an interval may cross several levels (a fast spin): one entry per level crossed
+    i = np.repeat(np.arange(len(count)), count)
+    if not len(i):
         return np.zeros(0, dtype=np.int64), np.zeros(0)
-    i = np.concatenate(idx)
-    level = np.concatenate(levels)
+    nth = np.arange(len(i)) - np.repeat(np.cumsum(count) - count, count)
+    level = section_level(spec.angle, first[i] + nth)
     h = time[i + 1] - time[i]
-    s = _locate(angle[i], angle[i + 1], rate[i], rate[i + 1], h, level)
+    s = np.array([locate(hermite_at, (y0, y1, w0, w1, hh), 0.0, hh, lv, HERMITE_RTOL * hh)
+                  for y0, y1, w0, w1, hh, lv in zip(angle[i].tolist(), angle[i + 1].tolist(),
+                                                    rate[i].tolist(), rate[i + 1].tolist(),
+                                                    h.tolist(), level.tolist())])
     order = np.argsort(time[i] + s, kind="stable")
     return i[order], s[order]
 
