@@ -31,9 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.integrate
-from scipy.optimize import brentq
 
 from mbsim.errors import MbsimError, Problem
+from mbsim.kernels.crossing import (DIRECTION, level_index, levels_crossed, locate,
+                                    section_level)
 from mbsim.kernels.tree_ode import tree_rhs, tree_samples
 from mbsim.model.types import GROUND, Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
@@ -44,7 +45,7 @@ __all__ = ["ReferenceMarcher", "TreeArrays", "tree_arrays"]
 INTEGRATORS = ("RK45", "DOP853", "Radau", "LSODA")
 ATOL_PER_RTOL = 1e-2  # default atol = 1e-2 * rtol: angles and rates are O(1) rad, rad/s
 SECTION_SUBPOINTS = 3  # interior points per step where section crossings are also looked for
-ROOT_RTOL = 1e-13  # relative time tolerance of a located crossing (brentq)
+ROOT_RTOL = 1e-13  # relative time tolerance of a located crossing (its bisection's bracket)
 ROOT_XTOL = 1e-15  # absolute time tolerance (s), for crossings near t = 0
 # The work bound: a run may take at most the larger of MAX_WORK integrator steps and
 # WORK_PER_STEP per step of dt. From WORK_WARMUP integrator steps on, the steps the whole
@@ -193,8 +194,8 @@ class ReferenceMarcher(Marcher):
         n_steps, _ = step_count(self.t_start, self.t_end, self.dt)
         self.last_index = -(-n_steps // self.every)  # index of the sample at t_end
         self.max_work = max(MAX_WORK, WORK_PER_STEP * n_steps)  # integrator steps
-        self._sections = [(model.joint_index(s.joint),
-                           float(s.angle), s.direction) for s in model.sections]
+        self._sections = [(model.joint_index(s.joint), float(s.angle), DIRECTION[s.direction])
+                          for s in model.sections]
         ini = model.initial
         self.y0 = np.concatenate([np.asarray(ini.angle, dtype=float),
                                   np.asarray(ini.rate, dtype=float)]) if self.forced is None \
@@ -328,19 +329,19 @@ class ReferenceMarcher(Marcher):
     def _find_crossings(self, dense, grid_t: np.ndarray, grid_y: np.ndarray) -> None:
         """Locate every section level crossed between consecutive grid points of a step.
 
-        A crossing of ``angle + 2πk`` shows as a change of ``floor((θ − angle) / 2π)``; it is
-        then located on the dense output with ``brentq``.
+        The levels are :func:`mbsim.kernels.crossing.levels_crossed`'s (the marcher's rule);
+        each is located by :func:`mbsim.kernels.crossing.locate` (the marcher's bisection) on
+        the dense output, to ``ROOT_XTOL + ROOT_RTOL * |t|``.
         """
         for s, (j, angle, direction) in enumerate(self._sections):
-            k = np.floor((grid_y[:, j] - angle) / (2.0 * np.pi))
-            for i in np.flatnonzero(np.diff(k)):
-                k0, k1 = int(k[i]), int(k[i + 1])
-                if (k1 > k0 and direction == "decreasing") or (
-                        k1 < k0 and direction == "increasing"):
-                    continue
-                for level_k in range(min(k0, k1) + 1, max(k0, k1) + 1):
-                    level = angle + 2.0 * np.pi * level_k
-                    tc = _locate(lambda t: dense(t)[j] - level, grid_t[i], grid_t[i + 1])
+            k = level_index(grid_y[:, j], angle)
+            first, count = levels_crossed(k[:-1], k[1:], direction)
+            for i in np.flatnonzero(count):
+                a, b = grid_t[i], grid_t[i + 1]
+                tol = ROOT_XTOL + ROOT_RTOL * max(abs(a), abs(b))
+                for nth in range(int(count[i])):
+                    tc = locate(lambda t, q: dense(t)[q], j, a, b,
+                                section_level(angle, first[i] + nth), tol)
                     self._pending.append((s, tc, dense(tc)))
 
     def _take_crossings(self, until: float) -> Crossings:
@@ -442,12 +443,3 @@ def refuse_unsupported(model: Model) -> None:
             raise MbsimError(Problem(f"--method reference cannot run this model ("
                                      f"{entry.name}): {t.reference}", "run it with --method hwp"))
 
-
-def _locate(f, a: float, b: float) -> float:
-    """Root of ``f`` on ``[a, b]``; the better end if rounding hides the sign change."""
-    fa, fb = f(a), f(b)
-    if fa == 0.0:
-        return a
-    if fa * fb > 0.0:
-        return a if abs(fa) < abs(fb) else b
-    return brentq(f, a, b, xtol=ROOT_XTOL, rtol=ROOT_RTOL)
