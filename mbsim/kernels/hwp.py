@@ -415,13 +415,26 @@ def recover(code, zn, h, z, zp, E, zscale,
 # mbsim.post.sections and mbsim.solver.reference.
 _inline = njit(cache=True, inline="always", error_model="numpy")
 _hermite = _inline(hermite)
-# crossing.hermite_at calls the plain hermite: compiled code may call it too (inlined)
-register_jitable(inline="always", error_model="numpy")(hermite)
+# crossing.hermite_at calls the plain hermite: compiled code may call it too (as a function:
+# registered inlined, it cost 0.2 s of a cold first run; it runs only at a crossing)
+register_jitable(error_model="numpy")(hermite)
 _hermite_at = _inline(crossing.hermite_at)
 _level_index = _inline(crossing.level_index)
 _levels_crossed = _inline(crossing.levels_crossed)
 _section_level = _inline(crossing.section_level)
 _locate = _inline(crossing.locate)
+
+
+@njit(**NO_REFCOUNT)
+def _locate_hermite(y0, y1, w0, w1, h, level):
+    """The crossing of ``level`` in [0, h] by the step's Hermite, by
+    :func:`mbsim.kernels.crossing.locate` to a bracket of ``HERMITE_RTOL * h``.
+
+    Out of line, so compiled once however many callers (find_crossings has two signatures);
+    ``locate`` itself is inlined here because a function that takes the interpolant as an
+    argument without being inlined cannot be cached.
+    """
+    return _locate(_hermite_at, (y0, y1, w0, w1, h), 0.0, h, level, crossing.HERMITE_RTOL * h)
 
 
 @njit(**NO_REFCOUNT)
@@ -445,8 +458,8 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
         for m in range(int(count)):
             if nc >= c_t.shape[0]:
                 return -1
-            sstar = _locate(_hermite_at, (th0[j], th1[j], w0[j], w1[j], h), 0.0, h,
-                            _section_level(a, first + m), crossing.HERMITE_RTOL * h)
+            level = _section_level(a, first + m)
+            sstar = _locate_hermite(th0[j], th1[j], w0[j], w1[j], h, level)
             c_sec[nc] = s
             c_t[nc] = t0 + sstar
             for q in range(th0.shape[0]):
