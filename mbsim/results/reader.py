@@ -24,6 +24,7 @@ import h5py
 import numpy as np
 
 from mbsim.errors import MbsimError, Problem
+from mbsim.kernels.crossing import DIRECTION
 from mbsim.results import layout as L
 
 
@@ -290,7 +291,7 @@ class Results:
             angle = float(g.attrs.get("angle", 0.0))
         except (TypeError, ValueError):
             raise self._problem(f"/{where} @angle is not a number", DAMAGED) from None
-        if direction not in ("decreasing", "increasing", "both") or not np.isfinite(angle):
+        if direction not in DIRECTION or not np.isfinite(angle):
             raise self._problem(f"/{where} has @direction {direction!r} and @angle {angle}",
                                 DAMAGED)
         for j in (joint,) + record:
