@@ -2,7 +2,8 @@
 
 Plain Python on purpose (no numba import here): :mod:`mbsim.kernels.hwp` compiles it for
 locating sections during a run, and :mod:`mbsim.post` calls it on NumPy arrays for sections
-after the fact, so the two locate crossings with the same interpolant.
+after the fact, so the two locate crossings with the same interpolant (and the same rule and
+root finder, :mod:`mbsim.kernels.crossing`).
 """
 from __future__ import annotations
 
