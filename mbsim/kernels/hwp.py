@@ -37,9 +37,9 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+from mbsim.kernels import crossing
 from mbsim.kernels._assembled import (add_jacobian, jacobian, kinematics, n_dissipative,
                                       residual)
-from mbsim.kernels import crossing
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
