@@ -47,6 +47,46 @@ class Joint:
 
 
 @dataclass(frozen=True)
+class RigidBody:
+    """A planar rigid body (format 2), in natural coordinates: its centre of mass r and a unit
+    director d, the body's local x axis (the body's angle is atan2(d_y, d_x), counter-
+    clockwise from the scene's x axis). A point with body-frame coordinates (a, b) is at
+    r + a d + b R d, R the rotation by +90°.
+
+    ``points`` are the named points in the body frame (m), centre of mass at the origin. A
+    ``bar`` (``type``) is a uniform slender bar of length L: inertia m L²/12 and its ends
+    ``a`` at (−L/2, 0) and ``b`` at (+L/2, 0).
+    """
+
+    name: str
+    mass: float  # kg
+    inertia: float  # kg m², about the centre of mass
+    points: tuple[tuple[str, tuple[float, float]], ...] = ()
+    type: str = "rigid"  # "rigid" | "bar", as written
+
+    def point(self, name: str) -> tuple[float, float]:
+        return dict(self.points)[name]
+
+
+@dataclass(frozen=True)
+class Revolute:
+    """A hinge of format 2 (revolute joint): a point of ``child`` is held at a point of
+    ``parent`` (a body, or ground: a fixed scene point); the relative rotation is free.
+
+    ``parent_point`` is in the parent's body frame (m), or the scene point for ground;
+    ``child_point`` in the child's body frame. Its coordinate is the relative angle
+    φ_child − φ_parent (φ of ground = 0), continuous, and its rate.
+    """
+
+    name: str
+    parent: str  # a body name or GROUND
+    child: str  # a body name
+    parent_point: tuple[float, float]  # m
+    child_point: tuple[float, float]  # m
+    type: str = "revolute"
+
+
+@dataclass(frozen=True)
 class Section:
     """A Poincaré section: ``joint``'s angle crosses ``angle`` (mod 2π) in ``direction``."""
 
@@ -81,8 +121,12 @@ class InitialState:
 
     angle: tuple[float, ...]  # rad
     rate: tuple[float, ...]  # rad/s
-    position: tuple[tuple[float, float], ...]  # m
+    position: tuple[tuple[float, float], ...]  # m (a rigid body's: its centre of mass)
     velocity: tuple[tuple[float, float], ...]  # m/s
+    # per body (Model.bodies order), format 2: orientation φ (rad, counter-clockwise from
+    # the scene's x axis) and angular rate (rad/s); empty in format 1 (point masses only)
+    orientation: tuple[float, ...] = ()
+    spin: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
