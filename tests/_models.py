@@ -104,8 +104,11 @@ def run_marcher(marcher, n: int):
         crossings.append(found)
         if status.done:
             break
-    cat = Chunk(*(np.concatenate([getattr(c, f) for c in chunks])
-                  for f in Chunk.__dataclass_fields__))
+    def joined(f):
+        parts = [getattr(c, f) for c in chunks]
+        return None if any(p is None for p in parts) else np.concatenate(parts)
+
+    cat = Chunk(*(joined(f) for f in Chunk.__dataclass_fields__))
     return cat, crossings, status
 
 

@@ -77,6 +77,10 @@ class Layout:
                              for name, lam in self._lam.items()}
         self.instances = {t.name: d.names for t, d in declared}  # type name -> instance names
 
+    def types(self) -> dict:
+        """Instance name -> the name of its element type (the types that own slots)."""
+        return {n: t for t, names in self.instances.items() for n in names}
+
     # by instance name
     def coordinates(self, name: str) -> tuple[tuple, tuple]:
         """The ξ slots and the ρ slots of instance ``name`` (a body)."""
@@ -163,6 +167,31 @@ class Graph:
     def n_tracked(self) -> int:
         return self.layout.n_tracked
 
+    def tracked0(self) -> tuple[np.ndarray, np.ndarray]:
+        """The tracked coordinates and their rates at t_start (n_tracked,): each joint's
+        angle and rate, each body's orientation and spin (format 2), by their slots."""
+        m, layout = self.model, self.layout
+        theta = np.zeros(layout.n_tracked)
+        omega = np.zeros(layout.n_tracked)
+        for j, jt in enumerate(m.joints):
+            for slot in layout.tracked(jt.name)[:1]:
+                theta[slot], omega[slot] = m.initial.angle[j], m.initial.rate[j]
+        for b, body in enumerate(m.bodies):
+            for slot in layout.tracked(body.name)[:1]:
+                theta[slot] = m.initial.orientation[b]
+                omega[slot] = m.initial.spin[b]
+        return theta, omega
+
+    def tracked_slot(self, name: str) -> int:
+        """The (first) tracked slot of a joint or body, −1 if it has none."""
+        slots = self.layout.tracked(name)
+        return slots[0] if slots else -1
+
+    def joint_tracked(self) -> np.ndarray:
+        """The tracked slot of every joint (nj,), model order."""
+        return np.array([self.tracked_slot(jt.name) for jt in self.model.joints],
+                        dtype=np.int64)
+
     # slot helpers (format 1's bodies and joints by position)
     def xi(self, b: int) -> slice:
         s = self.layout.xi(b)
@@ -209,23 +238,34 @@ class Graph:
                 worst = max(worst, float(t.violation(s, z).max(initial=0.0)))
         return worst
 
-    def energy(self, position: np.ndarray, velocity: np.ndarray):
+    def energy(self, position: np.ndarray, velocity: np.ndarray, z=None):
         """Kinetic, potential and total energy (J) of states ``position``, ``velocity``
-        (…, nb, 2): the sums of every element type's ``kinetic`` and ``potential``.
+        (…, nb, 2) — and, for bodies with more than a position (a rigid body's director),
+        the unknowns ``z`` (…, nz) they were taken from: the sums of every element type's
+        ``kinetic`` (from positions and velocities by ξ slot) or ``kinetic_z`` (from z) and
+        ``potential``.
 
         Gravity's potential is zero with every rod hanging along gravity, so it is never
         negative and E(0) is non-zero for any moving start. Returns three arrays (…).
         """
         lead = np.shape(position)[:-2]
-        n = 2 * self.nb  # by ξ slot (Layout: bodies in order)
-        x = np.asarray(position).reshape(lead + (n,))
-        v = np.asarray(velocity).reshape(lead + (n,))
+        if self.layout.n_xi == 2 * self.nb:  # point masses only: ξ is the positions
+            n = 2 * self.nb
+            x = np.asarray(position).reshape(lead + (n,))
+            v = np.asarray(velocity).reshape(lead + (n,))
+        else:  # the centre of mass of each body in the first two of its ξ slots
+            if z is None:
+                raise ValueError("the energy of bodies with orientation needs the unknowns z")
+            x = z[..., : self.layout.n_xi]
+            v = np.zeros(lead + (self.layout.n_xi,))
+            for b, body in enumerate(self.model.bodies):
+                v[..., list(self.layout.coordinates(body.name)[0][:2])] = velocity[..., b, :]
         kinetic = potential = None
         for t, s in self._typed():
             if not len(s[0]):
                 continue
-            if t.kinetic is not None:
-                k = t.kinetic(s, x, v)
+            if t.kinetic is not None or t.kinetic_z is not None:
+                k = t.kinetic(s, x, v) if t.kinetic is not None else t.kinetic_z(s, z)
                 kinetic = k if kinetic is None else kinetic + k
             if t.potential is not None:
                 u = t.potential(s, x)

@@ -61,7 +61,9 @@ What it owns of the unknown vector z and how the scene starts and is scaled:
   residual rows (they make the Newton tolerance relative), from ``scene``
   (:class:`mbsim.assembly.graph.Scene`: lengths, masses carried, a speed, by ξ slot).
 * ``kinetic(s, x, v)`` (bodies) and ``potential(s, x)`` (optional): its energy per sample,
-  from positions and velocities by ξ slot (…, n_ξ) (NumPy).
+  from positions and velocities by ξ slot (…, n_ξ) (NumPy; a body's centre of mass is the
+  first two of its ξ slots). A body whose energy needs more (a rigid body's director
+  rate) gives ``kinetic_z(s, z)`` from the unknowns z (…, nz) instead.
 * ``state(s, z)`` (bodies): the position and velocity (…, n, 2) of its instances.
 * ``violation(s, z)`` (joints): how far each instance is from its constraint, (…, n), m.
 * ``outputs``: its datasets in a results file, in its instance's group (``bodies/<name>``
@@ -139,6 +141,7 @@ class ElementType:
     initial: Optional[Callable] = None  # (model, layout, s, z0) -> None
     scales: Optional[Callable] = None  # (s, scene, zscale, rscale) -> None
     kinetic: Optional[Callable] = None  # (s, x, v) -> (...,) J
+    kinetic_z: Optional[Callable] = None  # (s, z) -> (...,) J: a body with more than r
     state: Optional[Callable] = None  # (s, z) -> position, velocity (..., n, 2)
     violation: Optional[Callable] = None  # (s, z) -> (..., n) m
     noun: str = ""  # its instances in ``mbsim graph``'s header ("point masses")

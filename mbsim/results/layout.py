@@ -44,7 +44,7 @@ mbsim's own and has no dimension scales (xarray gives it phony dims).
 """
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 from mbsim.elements.registry import TYPES
 
@@ -87,21 +87,36 @@ SIZES = {"component": len(COMPONENTS)}  # fixed-length dims (the others grow wit
 SAMPLE = ("time",)
 
 
-def _declared(kind: str) -> tuple[dict, dict]:
-    """The datasets the element types of ``kind`` declare (``ElementType.outputs``): key ->
-    Quantity, and key -> the Chunk field each is written from."""
-    quantities, fields = {}, {}
-    for t in TYPES:
-        if t.kind == kind:
-            for key, units, long_name, dims, source in t.outputs:
-                quantities.setdefault(key, Quantity(units, long_name, tuple(dims)))
-                fields.setdefault(key, source)
-    return quantities, fields
+def _declared(kind: str) -> dict:
+    """type name -> {key: (Quantity, the Chunk field it is written from)}: the datasets the
+    element types of ``kind`` declare (``ElementType.outputs``), in registry order."""
+    return {t.name: {key: (Quantity(units, long_name, tuple(dims)), source)
+                     for key, units, long_name, dims, source in t.outputs}
+            for t in TYPES if t.kind == kind}
 
 
-# a body's and a joint's datasets, as their element types declare them
-BODY, BODY_FIELDS = _declared("body")
-JOINT, JOINT_FIELDS = _declared("joint")
+# a body's and a joint's datasets, by element type, as the types declare them; a file that
+# does not say its instances' types (@body_types, @joint_types) has format 1's, the first
+# type of each kind
+OUTPUTS = {"body": _declared("body"), "joint": _declared("joint")}
+DEFAULT_TYPE = {kind: next(iter(by_type)) for kind, by_type in OUTPUTS.items()}
+
+
+def _quantities(kind: str) -> dict:
+    out: dict = {}
+    for by_key in OUTPUTS[kind].values():
+        for key, (q, _source) in by_key.items():
+            out.setdefault(key, q)
+    return out
+
+
+BODY = _quantities("body")  # every key any body type writes (a reader checks keys here)
+JOINT = _quantities("joint")
+
+
+def outputs(kind: str, type_name: str = "") -> dict:
+    """{key: (Quantity, Chunk field)} of an instance of element type ``type_name``."""
+    return OUTPUTS[kind][type_name or DEFAULT_TYPE[kind]]
 ENERGY = {
     "kinetic": Quantity("J", "kinetic energy", SAMPLE),
     "potential": Quantity("J", "potential energy, zero with every rod hanging along gravity",
@@ -134,12 +149,16 @@ def tail(q: Quantity) -> tuple[int, ...]:
     return tuple(SIZES[d] for d in q.dims[1:])
 
 
-def series_shapes(bodies, joints) -> dict:
+def series_shapes(bodies, joints, types: Optional[dict] = None) -> dict:
     """Every time series of a file with these body and joint names: path -> its shape
-    after the sample axis."""
+    after the sample axis. ``types``: instance name -> element type name (default: format
+    1's)."""
+    types = types or {}
     out = {"time": tail(TIME)}
-    out.update({f"bodies/{b}/{k}": tail(q) for b in bodies for k, q in BODY.items()})
-    out.update({f"joints/{j}/{k}": tail(q) for j in joints for k, q in JOINT.items()})
+    for kind, group, names in (("body", "bodies", bodies), ("joint", "joints", joints)):
+        for name in names:
+            for k, (q, _source) in outputs(kind, types.get(name, "")).items():
+                out[f"{group}/{name}/{k}"] = tail(q)
     out.update({f"energy/{k}": tail(q) for k, q in ENERGY.items()})
     out.update({f"solver/{k}": tail(q) for k, q in SOLVER.items()})
     return out

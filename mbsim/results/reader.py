@@ -130,6 +130,7 @@ class Results:
         self.method = _text(self.attrs.get("method", "unknown"))
         self.bodies = self._name_list("bodies")
         self.joints = self._name_list("joints")
+        self.types = self._instance_types()
         sections = file.get("sections")
         if sections is not None and not isinstance(sections, h5py.Group):
             raise self._problem("/sections is a dataset, not a group", DAMAGED)
@@ -158,7 +159,7 @@ class Results:
 
     def _series_shapes(self) -> dict:
         """Every time series of the layout: path -> shape after the sample axis."""
-        return L.series_shapes(self.bodies, self.joints)
+        return L.series_shapes(self.bodies, self.joints, self.types)
 
     def _consistent_length(self) -> int:
         if "time" not in self._f:
@@ -199,6 +200,22 @@ class Results:
                 f"@{key} lists {_listing(names)}, but /{key} holds "
                 f"{'nothing' if stored is None else _listing(sorted(stored))}", DAMAGED)
         return names
+
+    def _instance_types(self) -> dict:
+        """@body_types / @joint_types (files with more than format 1's types): the element
+        type of each body and joint, which says its group's datasets."""
+        types: dict = {}
+        for key, kind, names in (("body_types", "body", self.bodies),
+                                 ("joint_types", "joint", self.joints)):
+            if key not in self.attrs:
+                continue
+            given = _names(self.attrs[key])
+            known = L.OUTPUTS[kind]
+            if len(given) != len(names) or any(t not in known for t in given):
+                raise self._problem(f"@{key} is {_listing(given)}: not one known {kind} type "
+                                    f"per {kind} ({_listing(sorted(known))})", DAMAGED)
+            types.update(zip(names, given))
+        return types
 
     def _number(self, key: str, default, kind=float):
         value = self.attrs.get(key, default)

@@ -270,8 +270,10 @@ class Resumable:
 
     # -- data ------------------------------------------------------------------------------
     def _series_shapes(self) -> dict:
+        from mbsim.assembly.graph import Layout
+
         return L.series_shapes([b.name for b in self.model.bodies],
-                               [j.name for j in self.model.joints])
+                               [j.name for j in self.model.joints], Layout(self.model).types())
 
     def series(self) -> Iterator[tuple[str, np.ndarray]]:
         """(path, rows) blocks of every time series, up to the checkpoint's sample count."""

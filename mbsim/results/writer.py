@@ -31,6 +31,7 @@ import h5py
 import numpy as np
 
 from mbsim import __version__
+from mbsim.assembly.graph import Layout
 from mbsim.model.types import Model
 from mbsim.results import layout as L
 from mbsim.results.checkpoint import settings_digest, slot_digest
@@ -129,6 +130,7 @@ class ResultsWriter:
         self._file: Optional[h5py.File] = None
         self._links: dict = {}  # group/dim -> scale path, hard-linked at the finish
         self._scales: dict = {}  # path -> the dimension scales made so far
+        self._layout = Layout(model)
         self._chunks = 0
         self.n = 0
         self.section_counts = {s.name: 0 for s in model.sections}
@@ -212,10 +214,21 @@ class ResultsWriter:
         component.attrs["long_name"] = L.COMPONENT.long_name
         component.make_scale("component")
         self._scales["/component"] = component
-        self._body = [{k: self._dataset(f, f"bodies/{b.name}/{k}", q, name=b.name)
-                       for k, q in L.BODY.items()} for b in m.bodies]
-        self._joint = [{k: self._dataset(f, f"joints/{j.name}/{k}", q, name=j.name)
-                        for k, q in L.JOINT.items()} for j in m.joints]
+        types = self._layout.types()
+        if any(types.get(x.name, "") != L.DEFAULT_TYPE[kind] for kind, xs in
+               (("body", m.bodies), ("joint", m.joints)) for x in xs):
+            for key, kind, xs in (("body_types", "body", m.bodies),
+                                  ("joint_types", "joint", m.joints)):
+                f.attrs[key] = np.array([types.get(x.name, L.DEFAULT_TYPE[kind]) for x in xs],
+                                        dtype=h5py.string_dtype())
+        # per instance: its group's datasets and the Chunk field each is written from
+        self._groups = []
+        for kind, group, xs in (("body", "bodies", m.bodies), ("joint", "joints", m.joints)):
+            for i, x in enumerate(xs):
+                for k, (q, source) in L.outputs(kind, types.get(x.name, "")).items():
+                    self._groups.append((self._dataset(f, f"{group}/{x.name}/{k}", q,
+                                                       name=x.name), source,
+                                         self._column(kind, i, x.name, source)))
         self._energy = {k: self._dataset(f, f"energy/{k}", q) for k, q in L.ENERGY.items()}
         self._solver = {k: self._dataset(f, f"solver/{k}", q,
                                          dtype=np.int64 if k == "iterations" else np.float64)
@@ -268,6 +281,13 @@ class ResultsWriter:
         self.n = source.samples
         self.t_written = source.t_reached
 
+    def _column(self, kind: str, i: int, name: str, source: str) -> int:
+        """The column of Chunk field ``source`` that instance ``i`` (``name``) is written
+        from: its tracked slot for ``tracked``/``tracked_rate``, else its position."""
+        if source in ("tracked", "tracked_rate"):
+            return self._layout.tracked(name)[0]
+        return i
+
     def _dataset(self, f, path, q: L.Quantity, *, name: str = "", dtype=np.float64,
                  rows=None):
         """Create the dataset of quantity ``q`` at ``path``, its first axis growing, and
@@ -311,11 +331,8 @@ class ResultsWriter:
                 return
         if len(chunk):
             self._extend(self._time, chunk.time)
-            for groups, fields in ((self._body, L.BODY_FIELDS), (self._joint, L.JOINT_FIELDS)):
-                for key, field in fields.items():
-                    values = getattr(chunk, field)
-                    for i, group in enumerate(groups):
-                        self._extend(group[key], values[:, i])
+            for ds, source, column in self._groups:
+                self._extend(ds, getattr(chunk, source)[:, column])
             for key, values in zip(L.ENERGY, energy):
                 self._extend(self._energy[key], values)
             self._extend(self._solver["iterations"], chunk.iterations)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -172,6 +173,12 @@ class Chunk:
     # stride): work removed by dampers and work done by drives and loads since t_start.
     dissipated: np.ndarray  # (n,) J, ≥ 0
     input: np.ndarray  # (n,) J
+    # Where the scheme has them (HWP): the unknowns z (n, nz) and the tracked coordinates
+    # and rates (n, n_tracked) of mbsim.assembly.graph.Layout, from which element types
+    # declare outputs beyond the fields above (a rigid body's angle, its spin).
+    z: Optional[np.ndarray] = None
+    tracked: Optional[np.ndarray] = None
+    tracked_rate: Optional[np.ndarray] = None
 
     def __len__(self) -> int:
         return int(self.time.shape[0])

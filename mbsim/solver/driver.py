@@ -81,7 +81,7 @@ def make_marcher(model: Model, method: Optional[str] = None, **options) -> March
 
 def _energy(graph, chunk):
     """(kinetic, potential, total, dissipated, input) of the chunk's samples (J)."""
-    return graph.energy(chunk.position, chunk.velocity) + (chunk.dissipated, chunk.input)
+    return graph.energy(chunk.position, chunk.velocity, chunk.z) + (chunk.dissipated, chunk.input)
 
 
 def _balance(en):

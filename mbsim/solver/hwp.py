@@ -37,10 +37,13 @@ class HWPMarcher(Marcher):
         self.hist = np.zeros((4, g.nz))
         self.hist[0] = g.z0
         self.n_hist = 1
-        self.theta = np.array(model.initial.angle, dtype=np.float64)
-        self.omega = np.array(model.initial.rate, dtype=np.float64)
-        jidx = {jt.name: i for i, jt in enumerate(model.joints)}
-        self.sec_joint = np.array([jidx[s.joint] for s in model.sections], dtype=np.int64)
+        # the tracked coordinates (joint angles, bodies' orientations) and their rates
+        self.theta, self.omega = g.tracked0()
+        self.joint_tracked = g.joint_tracked()  # a joint's tracked slot
+        self._joint_cols = (None if np.array_equal(self.joint_tracked, np.arange(g.nj))
+                            else self.joint_tracked)  # None: the joints' slots are 0 … nj−1
+        self.sec_joint = np.array([g.tracked_slot(s.joint) for s in model.sections],
+                                  dtype=np.int64)
         self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
         self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
         self._counters = np.zeros(K.N_COUNTERS)
@@ -93,10 +96,13 @@ class HWPMarcher(Marcher):
         pos, vel = g.state(z)
         viol = g.violation(g.z0)
         nan = np.full((1, g.nj), np.nan)  # multipliers live on steps; none has been taken
+        th, w = self.theta[None, :].copy(), self.omega[None, :].copy()
+        cols = self._joint_cols
         return Chunk(np.array([self.model.simulation.t_start]), pos, vel,
-                     self.theta[None, :].copy(),
-                     self.omega[None, :].copy(), nan, nan.copy(), np.zeros(1, np.int64),
-                     np.array([viol]), self._budget[:1].copy(), self._budget[1:].copy())
+                     th if cols is None else th[:, cols], w if cols is None else w[:, cols],
+                     nan, nan.copy(), np.zeros(1, np.int64),
+                     np.array([viol]), self._budget[:1].copy(), self._budget[1:].copy(),
+                     z=z.copy(), tracked=th, tracked_rate=w)
 
     def advance(self, n_samples: int, _n_total: int | None = None
                 ) -> tuple[Chunk, Crossings, Status]:
@@ -104,18 +110,19 @@ class HWPMarcher(Marcher):
         n_total = self.n_total if _n_total is None else _n_total
         sim = self.model.simulation
         nj = g.nj
+        nt = g.n_tracked
         out_t = np.empty(n_samples)
         out_z = np.empty((n_samples, g.nz))
-        out_th = np.empty((n_samples, nj))
-        out_w = np.empty((n_samples, nj))
+        out_th = np.empty((n_samples, nt))
+        out_w = np.empty((n_samples, nt))
         out_it = np.empty(n_samples, dtype=np.int64)
         out_viol = np.empty(n_samples)
         out_e = np.empty((n_samples, 2))
         out_e[:] = self._budget  # the kernel writes it only when something dissipates
         c_sec = np.empty(CROSSING_BUFFER, dtype=np.int64)
         c_t = np.empty(CROSSING_BUFFER)
-        c_th = np.empty((CROSSING_BUFFER, nj))
-        c_w = np.empty((CROSSING_BUFFER, nj))
+        c_th = np.empty((CROSSING_BUFFER, nt))
+        c_w = np.empty((CROSSING_BUFFER, nt))
         crossings = []
         ns = 0
         code = K.OK
@@ -140,11 +147,16 @@ class HWPMarcher(Marcher):
         self._publish_counters()
         pos, vel = g.state(out_z[:ns])
         lam, mu = g.multipliers(out_z[:ns])
-        chunk = Chunk(out_t[:ns], pos, vel, out_th[:ns], out_w[:ns],
+        cols = self._joint_cols
+        th, w = out_th[:ns], out_w[:ns]
+        chunk = Chunk(out_t[:ns], pos, vel, th if cols is None else th[:, cols],
+                      w if cols is None else w[:, cols],
                       lam, mu, out_it[:ns], out_viol[:ns], out_e[:ns, 0].copy(),
-                      out_e[:ns, 1].copy())
+                      out_e[:ns, 1].copy(), z=out_z[:ns], tracked=th, tracked_rate=w)
         if crossings:
             cr = Crossings(*(np.concatenate(parts) for parts in zip(*crossings)))
+            if cols is not None:
+                cr = Crossings(cr.section, cr.time, cr.angle[:, cols], cr.rate[:, cols])
         else:
             cr = Crossings.empty(nj)
         return chunk, cr, self._status(code)
