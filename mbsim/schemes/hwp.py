@@ -80,8 +80,9 @@ class HWP(Scheme):
         found = []  # (message, the dt it suggests)
         turn = c.get("max_turn", 0.0)
         if turn > MAX_TURN_PER_STEP:
-            joint = model.joints[c.get("max_turn_joint", 0)].name
-            found.append((f"warning: joint '{joint}' turned {turn:.3g} rad in one step of dt = "
+            joint = c.get("max_turn_of") or model.joints[c.get("max_turn_joint", 0)].name
+            kind = "joint" if joint in {j.name for j in model.joints} else "body"
+            found.append((f"warning: {kind} '{joint}' turned {turn:.3g} rad in one step of dt = "
                           f"{dt:g} s (the most in the run); above {MAX_TURN_PER_STEP:g} rad per "
                           f"step the steps cannot follow the motion although energy and rod "
                           f"lengths stay exact", dt * MAX_TURN_PER_STEP / turn))

@@ -42,6 +42,10 @@ class HWPMarcher(Marcher):
         self.joint_tracked = g.joint_tracked()  # a joint's tracked slot
         self._joint_cols = (None if np.array_equal(self.joint_tracked, np.arange(g.nj))
                             else self.joint_tracked)  # None: the joints' slots are 0 … nj−1
+        self._tracked_names = [""] * g.n_tracked  # slot -> the joint or body it tracks
+        for name in [jt.name for jt in model.joints] + [b.name for b in model.bodies]:
+            for slot in g.layout.tracked(name):
+                self._tracked_names[slot] = name
         self.sec_joint = np.array([g.tracked_slot(s.joint) for s in model.sections],
                                   dtype=np.int64)
         self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
@@ -171,7 +175,9 @@ class HWPMarcher(Marcher):
                              substeps=int(c[K.C_SUBSTEPS]),
                              pivoted_steps=int(c[K.C_PIVOTED]),
                              jacobians=int(c[K.C_JAC]), max_turn=float(c[K.C_MAXTURN]),
-                             max_turn_joint=int(c[K.C_MAXTURN_JOINT]))
+                             max_turn_joint=int(c[K.C_MAXTURN_JOINT]),
+                             max_turn_of=(self._tracked_names[int(c[K.C_MAXTURN_JOINT])]
+                                          if self._tracked_names else ""))
 
     def _status(self, code: int) -> Status:
         if code == K.OK:
