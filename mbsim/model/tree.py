@@ -1,9 +1,11 @@
-"""The tree of a format-1 scene: which bodies hang from what, and where they hang.
+"""The tree of a scene: which bodies hang from what, how far, and where they hang.
 
 Model-level facts (NumPy only), used by the assembly for its natural scales and by gravity
 for the zero of its potential.
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -16,15 +18,27 @@ def free_bodies(model: Model) -> list[int]:
     return [i for i, b in enumerate(model.bodies) if b.name not in held]
 
 
+def reach(joint) -> tuple[float, float]:
+    """How far a joint carries its child (m): from the parent's centre of mass (or ground
+    point) to the joint, and from the joint to the child's centre of mass. Format 1's rod:
+    (0, length); a hinge at points: the distances of its two points from the centres."""
+    if hasattr(joint, "length"):
+        return 0.0, float(joint.length)
+    inner = 0.0 if joint.parent == GROUND else math.hypot(*joint.parent_point)
+    return inner, math.hypot(*joint.child_point)
+
+
 def path_lengths(model: Model, free: float = 0.0) -> np.ndarray:
-    """For each body, the summed rod length from its ground pivot (m); a free body and
-    the chain below it count from ``free``."""
+    """For each body, the summed length from its ground pivot to its centre of mass (m),
+    the longest the chain can reach; a free body and the chain below it count from
+    ``free``."""
     index = {b.name: i for i, b in enumerate(model.bodies)}
     out = np.zeros(len(model.bodies))
     out[free_bodies(model)] = free
     for jt in model.joints:  # parents first
+        inner, outer = reach(jt)
         base = 0.0 if jt.parent == GROUND else out[index[jt.parent]]
-        out[index[jt.child]] = base + jt.length
+        out[index[jt.child]] = base + inner + outer if inner else base + outer
     return out
 
 
@@ -42,7 +56,16 @@ def hanging_positions(model: Model) -> np.ndarray:
     low = np.zeros((nb, 2))
     low[free] = pos0[free]
     for jt in model.joints:  # parents first
-        at = np.array(jt.at if jt.at is not None else (0.0, 0.0), dtype=np.float64)
-        base = at if jt.parent == GROUND else low[index[jt.parent]]
-        low[index[jt.child]] = base + jt.length * ghat
+        if hasattr(jt, "length"):  # format 1's rod: exactly the lowest place
+            at = np.array(jt.at if jt.at is not None else (0.0, 0.0), dtype=np.float64)
+            base = at if jt.parent == GROUND else low[index[jt.parent]]
+            low[index[jt.child]] = base + jt.length * ghat
+            continue
+        # a hinge at points: its point can be no lower than |parent point| below the
+        # parent's lowest centre, the child's centre no lower than |child point| below it
+        # (a lower bound of the heights, so the potential is never negative)
+        inner, outer = reach(jt)
+        base = (np.array(jt.parent_point, dtype=np.float64) if jt.parent == GROUND
+                else low[index[jt.parent]] + inner * ghat)
+        low[index[jt.child]] = base + outer * ghat
     return low
