@@ -89,7 +89,7 @@ BROKEN = [
     ("every-zero", BASE + "output: {every: 0}\n", 10, "output.every", "must be >= 1"),
     ("every-float", BASE + "output: {every: 1.5}\n", 10, "output.every",
      "expected a whole number"),
-    ("version-2", edit("mbsim: 1", "mbsim: 2"), 1, "mbsim", "format version 1 only"),
+    ("version-3", edit("mbsim: 1", "mbsim: 3"), 1, "mbsim", "format versions 1 and 2"),
     ("spatial", BASE + "space: spatial\n", 10, "space", "'spatial' is not supported yet"),
     ("body-position-off", BASE + "initial:\n  upper: {position: [0, -4.9]}\n", 11,
      "initial.upper.position", "0.1 m off the rod of joint 'shoulder'"),

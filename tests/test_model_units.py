@@ -11,7 +11,8 @@ from mbsim.model import schema as sch
 
 KINDS = sch.quantity_kinds()
 EXPECTED_UNITS = {
-    "length": {"m", "cm", "mm", "km"}, "mass": {"kg", "g"}, "angle": {"rad", "deg", "°"},
+    "length": {"m", "cm", "mm", "km"}, "mass": {"kg", "g"},
+    "inertia": {"kg*m^2", "kg*cm^2", "kg*mm^2", "g*cm^2", "g*mm^2"}, "angle": {"rad", "deg", "°"},
     "angular_rate": {"rad/s", "deg/s", "°/s", "rpm", "rev/s"}, "time": {"s", "ms", "min", "h"},
     "velocity": {"m/s", "km/h"}, "acceleration": {"m/s^2"},
     "stiffness": {"N/m", "N/mm", "N/cm", "kN/m"}, "damping": {"N*s/m", "N*s/mm", "kg/s"},
@@ -88,8 +89,20 @@ def test_schema_is_valid_2020_12_and_strict():
             for v in node:
                 yield from objects(v)
 
+    # bodies, joints and initial entries are chosen by the format version: the root's
+    # then (format 2) and else (format 1) give their additionalProperties
+    by_version = {k: schema["properties"][k] for k in ("bodies", "joints", "initial")}
+    for branch in ("then", "else"):
+        for key in by_version:
+            assert "additionalProperties" in schema[branch]["properties"][key], (branch, key)
     for obj in objects(schema):
         assert obj.get("additionalProperties") is not True
+        if any(obj is v for v in by_version.values()):
+            continue
+        if "x-by-type" in obj:  # an entry chosen by its type: each fragment is strict
+            for ref in obj["x-by-type"]["refs"].values():
+                assert "additionalProperties" in sch.resolve({"$ref": ref}), ref
+            continue
         assert "additionalProperties" in obj, obj.get("description")
         for key, prop in obj.get("properties", {}).items():
             assert "description" in sch.resolve(prop), key

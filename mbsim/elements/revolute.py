@@ -29,7 +29,9 @@ SCHEMA = {
     "description": "A hinge (revolute joint): the point `child_point` of `child` is held at "
                    "the point `parent_point` of `parent` (a body), or at the fixed point `at` "
                    "(parent 'ground'); the relative rotation is free. Its angle is the "
-                   "child's rotation relative to the parent's (continuous).",
+                   "child's rotation relative to the parent's, phi_child - phi_parent "
+                   "(phi of ground = 0; continuous). Parent and child are rigid bodies or "
+                   "bars; each body is the child of at most one joint.",
     "properties": {
         "type": {"type": "string", "const": "hinge", "description": "The joint type: "
                  "'hinge'."},
@@ -42,4 +44,6 @@ SCHEMA = {
                "x-unit": "m", "items": {"$ref": "#/$defs/length"}, "minItems": 2,
                "maxItems": 2},
     },
+    "if": {"properties": {"parent": {"const": "ground"}}},
+    "then": {"properties": {"at": {"default": [0, 0]}}},
 }

@@ -29,7 +29,9 @@ SCHEMA_RIGID = {
     "additionalProperties": False,
     "required": ["type", "mass", "inertia"],
     "description": "A planar rigid body: mass, moment of inertia about its centre of mass and "
-                   "named points in its own frame (origin at the centre of mass).",
+                   "named points in its own frame (origin at the centre of mass). Its angle phi "
+                   "is its local x axis from the scene's x axis, counter-clockwise; its "
+                   "point (a, b) sits at r + R(phi) (a, b), r its centre of mass.",
     "properties": {
         "type": {"type": "string", "const": "rigid", "description": "The body type: 'rigid'."},
         "mass": {"$ref": "#/$defs/mass", "exclusiveMinimum": 0,
@@ -47,7 +49,9 @@ SCHEMA_BAR = {
     "additionalProperties": False,
     "required": ["type", "mass", "length"],
     "description": "A uniform slender bar: its mass and length give the inertia m L^2/12; its "
-                   "ends are the points 'a' (-L/2, 0) and 'b' (+L/2, 0) of its frame.",
+                   "ends are the points 'a' (-L/2, 0) and 'b' (+L/2, 0) of its frame, which "
+                   "has x along the bar from a to b (a bar hanging straight down from its "
+                   "end 'a' has phi = -90 deg).",
     "properties": {
         "type": {"type": "string", "const": "bar", "description": "The body type: 'bar'."},
         "mass": {"$ref": "#/$defs/mass", "exclusiveMinimum": 0,

@@ -20,8 +20,12 @@ HEADER = (
 TABLES = (
     ("Top level", "", "#"),
     ("`bodies.<name>`", "bodies.<name>", "#/$defs/body"),
-    ("`joints.<name>`", "joints.<name>", "#/$defs/joint"),
-    ("`initial.<joint or body>`", "initial.<name>", "#/$defs/initial_entry"),
+    ("`bodies.<name>` of type `rigid` (format 2)", "bodies.<name>", "#/$defs/rigid_body"),
+    ("`bodies.<name>` of type `bar` (format 2)", "bodies.<name>", "#/$defs/bar"),
+    ("`joints.<name>` (format 1)", "joints.<name>", "#/$defs/joint"),
+    ("`joints.<name>` (format 2)", "joints.<name>", "#/$defs/revolute"),
+    ("`initial.<joint or body>` (format 1)", "initial.<name>", "#/$defs/initial_entry"),
+    ("`initial.<joint or body>` (format 2)", "initial.<name>", "#/$defs/initial_entry_2"),
     ("`simulation`", "simulation", "#/$defs/simulation"),
     ("`output`", "output", "#/$defs/output"),
     ("`sections.<name>`", "sections.<name>", "#/$defs/section"),
@@ -52,7 +56,7 @@ def render() -> str:
     tables = list(TABLES)
     for t in TYPES:  # entries of element collections (forces), after the joints
         if t.collection is not None:
-            at = next(i for i, row in enumerate(tables) if row[1] == "joints.<name>") + 1
+            at = next(i for i, row in enumerate(tables) if row[1] == "joints.<name>") + 2
             tables.insert(at, (f"`{t.collection}.<name>` of type `{t.type_name}`",
                                f"{t.collection}.<name>", f"#/$defs/{t.name}"))
     for heading, prefix, pointer in tables:

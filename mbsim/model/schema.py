@@ -182,8 +182,23 @@ def walk(
             yield from walk(value, node["items"], path + (i,))
 
 
+_JSON_TYPES = {"array": list, "string": str, "object": dict}
+
+
 def _with_branch(node: dict, data: Any) -> dict:
-    """``node`` with the ``then`` or ``else`` branch its ``if`` selects for ``data`` merged."""
+    """``node`` with the ``then`` or ``else`` branch its ``if`` selects for ``data`` merged;
+    an entry chosen by a key (``x-by-type``, :mod:`mbsim.model.schemagen`) is first replaced
+    by the fragment its key names."""
+    by_type = node.get("x-by-type")
+    if by_type is not None and isinstance(data, dict):
+        ref = by_type["refs"].get(data.get(by_type["key"], by_type["default"]))
+        if ref is not None:
+            node = resolve({"$ref": ref})
+    if "anyOf" in node and "x-units" not in node:  # e.g. a point: a name or [a, b]
+        for alt in node["anyOf"]:
+            if _JSON_TYPES.get(alt.get("type")) and isinstance(data, _JSON_TYPES[alt["type"]]):
+                node = {**{k: v for k, v in node.items() if k != "anyOf"}, **alt}
+                break
     if "if" not in node:
         return node
     import jsonschema

@@ -4,10 +4,19 @@ fragments (:mod:`mbsim.elements.registry`).
 ``python -m mbsim.model.schemagen`` writes it (``--check``: exit 1 if not current; a test
 checks it, as ``docs/format.md`` is kept by :mod:`mbsim.model.docs`).
 
-In the base, ``{"x-element": NAME}`` is replaced by type NAME's fragment, and
+In the base, ``{"x-element": NAME}`` is replaced by type NAME's fragment (or, for
+``MODULE.ATTR``, by the dict ``ATTR`` of :mod:`mbsim.elements.MODULE`: the fragments of a
+module that declares more than one, or of one not registered yet), and
 ``{"x-element-collection": KEY}`` by the collection of every type whose ``collection`` is
 KEY — entries by name, each one of those types by its ``type:`` — or dropped when no type
 has that collection.
+
+``{"x-element-by-type": {"key": KEY, "default": T0, "types": {T: DEF, ...}, ...}}`` is an
+entry chosen by its ``KEY`` (e.g. a format-2 body by its ``type``): an object whose KEY is
+one of the T (T0 when not given; required without a default), validated by ``if``/``then``
+against ``#/$defs/DEF`` of its T, so that errors are the chosen fragment's own (jsonschema's
+``oneOf`` reports every alternative). It keeps ``x-by-type`` (``key``, ``default``,
+``refs``: T → ``$ref``), which :func:`mbsim.model.schema.walk` follows.
 """
 from __future__ import annotations
 
@@ -44,6 +53,36 @@ def _collection(key: str, defs: dict):
                         ("description", COLLECTIONS[key])])
 
 
+def _fragment(name: str, by_name: dict) -> dict:
+    if "." in name:
+        from importlib import import_module
+
+        module, attr = name.split(".")
+        return copy.deepcopy(getattr(import_module(f"mbsim.elements.{module}"), attr))
+    return copy.deepcopy(by_name[name].schema)
+
+
+def _by_type(spec: dict) -> dict:
+    key, default, types = spec["key"], spec.get("default"), spec["types"]
+    refs = OrderedDict((t, f"#/$defs/{d}") for t, d in types.items())
+    prop = OrderedDict([("type", "string"), ("enum", list(types))])
+    if default is not None:
+        prop["default"] = default
+    prop["description"] = spec["description"]
+    if "x-error" in spec:
+        prop["x-error"] = spec["x-error"]
+    out = OrderedDict([("type", "object")])
+    if default is None:
+        out["required"] = [key]
+    out["properties"] = OrderedDict([(key, prop)])
+    out["allOf"] = [OrderedDict([("if", OrderedDict(
+        [("properties", {key: {"const": t}})] + ([] if t == default else
+                                                 [("required", [key])]))),
+        ("then", {"$ref": ref})]) for t, ref in refs.items()]
+    out["x-by-type"] = OrderedDict([("key", key), ("default", default), ("refs", refs)])
+    return out
+
+
 def generate() -> dict:
     base = json.load(open(BASE, encoding="utf-8"), object_pairs_hook=OrderedDict)
     by_name = {t.name: t for t in TYPES}
@@ -52,9 +91,13 @@ def generate() -> dict:
     def walk(node):
         if isinstance(node, dict):
             if "x-element" in node:
-                return copy.deepcopy(by_name[node["x-element"]].schema)
+                return _fragment(node["x-element"], by_name)
             out = OrderedDict()
+            if "x-element-by-type" in node:
+                out.update(_by_type(node["x-element-by-type"]))
             for k, v in node.items():
+                if k == "x-element-by-type":
+                    continue
                 if isinstance(v, dict) and "x-element-collection" in v:
                     c = _collection(v["x-element-collection"], extra)
                     if c is not None:
