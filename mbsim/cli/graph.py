@@ -25,6 +25,7 @@ def command(model_file):
 
     try:
         model = load_model(model_file)
+        graph = build(model)
     except MbsimError as exc:
         raise click.ClickException(exc.format()) from None
-    click.echo(render(build(model)))
+    click.echo(render(graph))

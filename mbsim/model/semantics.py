@@ -32,6 +32,10 @@ def resolve_model(source: Source, data: dict[str, Any]) -> Model:
     MbsimError
         With every problem found.
     """
+    if data["mbsim"] == 2:  # rigid bodies and hinges at points: mbsim.model.semantics2
+        from mbsim.model.semantics2 import resolve_model_2
+
+        return resolve_model_2(source, data)
     checker = _Checker(source, data)
     order = checker.check()
     if checker.problems:
@@ -60,10 +64,7 @@ class _Checker:
     # -- structure --------------------------------------------------------------------
     def check(self) -> list[str]:
         """Run every check; return the joint names, parents first (stable in file order)."""
-        for name in self.joints:
-            if name in self.bodies:
-                self.add(("joints", name), f"'{name}' is already the name of a body",
-                         "names must be unique across bodies and joints", key=True)
+        self._check_names()
         for name, joint in self.joints.items():
             self._check_joint(name, joint)
         self._check_forces()
@@ -72,6 +73,12 @@ class _Checker:
         self._check_sections()
         self._check_time()
         return order
+
+    def _check_names(self) -> None:
+        for name in self.joints:
+            if name in self.bodies:
+                self.add(("joints", name), f"'{name}' is already the name of a body",
+                         "names must be unique across bodies and joints", key=True)
 
     def _check_forces(self) -> None:
         """Each force entry by its element type's own checks (:mod:`mbsim.elements`)."""
@@ -89,8 +96,16 @@ class _Checker:
                     self.free.add(body)
 
     def _check_joint(self, name: str, joint: dict) -> None:
-        parent, child = joint["parent"], joint["child"]
+        parent = joint["parent"]
         path = ("joints", name)
+        self._check_ends(path, parent, joint["child"])
+        if parent != GROUND and "at" in self.raw["joints"][name]:
+            self.add(path + ("at",), "'at' is only for a joint whose parent is ground",
+                     f"remove it: the pivot of this joint is its parent body '{parent}'",
+                     key=True)
+
+    def _check_ends(self, path: tuple, parent: str, child: str) -> None:
+        """The parent (ground or a body) and child (a body, not the parent) of a joint."""
         if parent != GROUND and parent not in self.bodies:
             self.add(path + ("parent",), f"unknown parent '{parent}'",
                      suggest(parent, [GROUND, *self.bodies])
@@ -104,10 +119,6 @@ class _Checker:
         elif child == parent:
             self.add(path + ("child",), f"the joint joins '{child}' to itself",
                      "a joint's child must differ from its parent")
-        if parent != GROUND and "at" in self.raw["joints"][name]:
-            self.add(path + ("at",), "'at' is only for a joint whose parent is ground",
-                     f"remove it: the pivot of this joint is its parent body '{parent}'",
-                     key=True)
 
     def _tree(self) -> list[str]:
         holders: dict[str, list[str]] = {b: [] for b in self.bodies}
@@ -186,16 +197,9 @@ class _Checker:
     def _check_initial(self) -> None:
         raw = self.raw.get("initial", {}) or {}
         child_of = {j["child"]: n for n, j in self.joints.items()}
-        for key, entry in raw.items():
-            path = ("initial", key)
-            given = set(entry) if isinstance(entry, dict) else set()
+        for key, path, given in self._initial_entries():
             if key in self.joints:
-                wrong = sorted(given & set(BODY_FORM))
-                if wrong:
-                    self.add(path + (wrong[0],), f"'{key}' is a joint: give its angle and "
-                             f"rate, not {' and '.join(wrong)}", "position and velocity are "
-                             f"for bodies: the child of '{key}' is "
-                             f"'{self.joints[key]['child']}'", key=True)
+                self._not_body_form(key, given)
                 child = self.joints[key]["child"]
                 if child in raw and "position" in raw[child] and given & set(JOINT_FORM):
                     self.add(path, f"both the angle of joint '{key}' and the position of "
@@ -216,6 +220,20 @@ class _Checker:
                          suggest(key, [*self.joints, *self.bodies])
                          or "name a joint (angle, rate) or a body (position, velocity)",
                          key=True)
+
+    def _initial_entries(self):
+        """``(key, path, keys given)`` of each entry of the file's ``initial``."""
+        for key, entry in (self.raw.get("initial", {}) or {}).items():
+            yield key, ("initial", key), set(entry) if isinstance(entry, dict) else set()
+
+    def _not_body_form(self, joint: str, given: set) -> None:
+        """A joint's initial entry gives position or velocity (a body's)."""
+        wrong = sorted(given & set(BODY_FORM))
+        if wrong:
+            self.add(("initial", joint, wrong[0]), f"'{joint}' is a joint: give its angle "
+                     f"and rate, not {' and '.join(wrong)}", "position and velocity are "
+                     f"for bodies: the child of '{joint}' is "
+                     f"'{self.joints[joint]['child']}'", key=True)
 
     def _check_sections(self) -> None:
         for name, section in self.data.get("sections", {}).items():

@@ -211,7 +211,10 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
     elements' (fewer than STEPS_PER_PERIOD steps per period), the shortest decay time of an
     element (more than MAX_STEP_PER_DECAY of it per step), the fastest initial joint rate
     (more than MAX_TURN_PER_STEP rad per step), and, only when none of these fired, the
-    energy's rate bound (the same limit). Rows point at ``simulation.dt``, the element's key
+    energy's rate bound (the same limit). A model of format 2 (rigid bodies, hinges at
+    points) gets the elements' and the initial joint rates' rows only: the tree's modes and
+    the energy bound are of format 1's point masses on rods, not estimated there yet.
+    Rows point at ``simulation.dt``, the element's key
     (``forces.<name>.<key>``) or the joint's initial rate in the model's file;
     ``dt_from`` (e.g. ``"--dt"``) says where dt came from instead of ``simulation.dt``.
     """
@@ -220,7 +223,10 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
     said = f"dt = {dt:g} s" + (f" (from {dt_from})" if dt_from else "")
     rows = []
     per_period = 2.0 * math.pi / STEPS_PER_PERIOD
-    fast = modes(model) if model.joints else []
+    # the small-oscillation and energy estimates are of format 1's hinged tree (point
+    # masses on rods); format 2 (rigid bodies, hinges at points) has only the rate check
+    rods = model.format_version == 1
+    fast = modes(model) if model.joints and rods else []
     swift = element_estimate(model, "oscillation")
     wrong = (f"below {STEPS_PER_PERIOD} steps per period the motion is wrong although "
              + ("energy and rod lengths stay" if model.joints else "the energy stays")
@@ -263,7 +269,7 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
                           f"turning although energy and rod lengths stay exact",
                           f"use dt ≤ {nice_dt(MAX_TURN_PER_STEP / rates[j]):g} s"))
         return rows
-    if rows:  # the bound is looser than either: only when neither fired
+    if rows or not rods:  # the bound is looser than either: only when neither fired
         return rows
     bound = rate_bounds(model)
     j = int(np.argmax(bound))
