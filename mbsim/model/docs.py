@@ -19,7 +19,8 @@ HEADER = (
 # (heading, key path shown, JSON pointer of the object schema)
 TABLES = (
     ("Top level", "", "#"),
-    ("`bodies.<name>`", "bodies.<name>", "#/$defs/body"),
+    ("`bodies.<name>` (format 1; format 2's type `point-mass`)", "bodies.<name>",
+     "#/$defs/body"),
     ("`bodies.<name>` of type `rigid` (format 2)", "bodies.<name>", "#/$defs/rigid_body"),
     ("`bodies.<name>` of type `bar` (format 2)", "bodies.<name>", "#/$defs/bar"),
     ("`joints.<name>` (format 1)", "joints.<name>", "#/$defs/joint"),

@@ -112,7 +112,7 @@ class _Checker2(_Checker):
                 self.add(path + ("at",), "'at' is only for a hinge whose parent is ground",
                          f"give the hinge point on '{parent}' as 'parent_point' (a point "
                          "name or [a, b] in its frame) instead", key=True)
-            if "parent_point" not in raw and parent in self.bodies:
+            elif "parent_point" not in raw and parent in self.bodies:
                 self.add(path, f"missing 'parent_point': where on '{parent}' the hinge is",
                          f"add 'parent_point: NAME' ({self._points_of(parent)}) or "
                          "'parent_point: [a, b]' (m, in its frame)", key=True)
@@ -214,8 +214,10 @@ class _Checker2(_Checker):
                          suggest(key, [*self.joints, *self.bodies])
                          or "name a joint (angle, rate) or a free body (position, velocity)",
                          key=True)
+        # a joint naming an unknown child (reported) was likely meant to hold a free body
+        lost = any(j["child"] not in self.bodies for j in self.joints.values())
         for body in self.free:
-            if body not in raw:
+            if body not in raw and not lost:
                 pose = "position: [x, y], angle: ..." if self.bodies[body]["type"] in RIGID \
                     else "position: [x, y]"
                 self.add(("bodies", body), f"body '{body}' is free (no joint has it as its "
