@@ -81,6 +81,9 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
         for ix, ip in zip(*layout.coordinates(name)):
             rows.extend((ip, ix))
             cols.extend((ix, ip))
+        for il, im in zip(*layout.constraint_slots(name)):  # a body's own (a director's)
+            rows.extend((il, im))
+            cols.extend((il, im))
 
     for jt in reversed(g.model.joints):  # the loader lists joints parents first
         body(jt.child)

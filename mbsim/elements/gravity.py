@@ -1,6 +1,7 @@
-"""Uniform gravity on every body (the paper's Table 1, 'Force' column).
+"""Uniform gravity on every body's centre of mass (the paper's Table 1, 'Force' column).
 
-δξ rows of body b: −Δt m_b g (the generalized force Q). Constant, so no Jacobian block.
+δξ rows of body b: −Δt m_b g (the generalized force Q) in the rows of its position (a
+point mass's x, y; a rigid body's centre of mass). Constant, so no Jacobian block.
 Its potential, V = −Σ m g·(r − r_low), is zero with every rod hanging along gravity.
 
 Struct of arrays ``(I, F)``, one instance per body: ``I`` (n, 2) the body's ξ slots;
@@ -23,8 +24,8 @@ def build(model, layout):
     I = np.zeros((n, 2), dtype=np.int64)
     F = np.zeros((n, 5))
     low = hanging_positions(model)
-    for i, b in enumerate(model.bodies):
-        I[i] = layout.xi(i)
+    for i, b in enumerate(model.bodies):  # a rigid body's centre of mass: its first two ξ
+        I[i] = layout.coordinates(b.name)[0][:2]
         F[i, M] = b.mass
         F[i, G:G + 2] = model.gravity
         F[i, LOW:LOW + 2] = low[i]

@@ -11,19 +11,25 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.elements.base import ElementType, Slots, gather
+from mbsim.model.types import Body
 
 
 X, P = 0, 2  # columns of I
 M = 0  # column of F
 
 
+def instances(model):
+    """The model's point masses (every body of format 1), in model order."""
+    return [b for b in model.bodies if isinstance(b, Body)]
+
+
 def build(model, layout):
-    n = len(model.bodies)
+    bodies = instances(model)
+    n = len(bodies)
     I = np.zeros((n, 4), dtype=np.int64)
     F = np.zeros((n, 1))
-    for i, b in enumerate(model.bodies):
-        I[i, X:X + 2] = layout.xi(i)
-        I[i, P:P + 2] = layout.rho(i)
+    for i, b in enumerate(bodies):
+        I[i, X:X + 2], I[i, P:P + 2] = layout.coordinates(b.name)
         F[i, M] = b.mass
     return I, F
 
@@ -61,7 +67,7 @@ def pattern(s):
 
 
 def slots(model):
-    return Slots(tuple(b.name for b in model.bodies), ("x", "y"), ("p", "q"))
+    return Slots(tuple(b.name for b in instances(model)), ("x", "y"), ("p", "q"))
 
 
 def initial(model, layout, s, z0):
@@ -70,8 +76,9 @@ def initial(model, layout, s, z0):
     nb = len(model.bodies)
     pos0 = np.asarray(model.initial.position, dtype=np.float64).reshape(nb, 2)
     vel0 = np.asarray(model.initial.velocity, dtype=np.float64).reshape(nb, 2)
-    z0[I[:, X:X + 2]] = pos0
-    z0[I[:, P:P + 2]] = vel0 * F[:, M:M + 1]
+    idx = [layout.body(b.name) for b in instances(model)]
+    z0[I[:, X:X + 2]] = pos0[idx]
+    z0[I[:, P:P + 2]] = vel0[idx] * F[:, M:M + 1]
 
 
 def scales(s, scene, zscale, rscale):
@@ -104,8 +111,12 @@ def _num(v: float) -> str:
     return f"{v:.6g}"
 
 
+def _name(graph, e):
+    return graph.layout.instances["point_mass"][e]
+
+
 def rows(graph, s, e):
-    name = graph.model.bodies[e].name
+    name = _name(graph, e)
     m = _num(s[1][e, M])
     for c, mom in (("x", "p"), ("y", "q")):
         yield f"δ{c}[{name}]", f"{mom}⁺[{name}] − {mom}[{name}]"
@@ -136,5 +147,5 @@ OUTPUTS = (
 TYPE = ElementType(outputs=OUTPUTS, schema=SCHEMA, name="point_mass", kind="body", build=build, residual=residual,
                    jacobian=jacobian, pattern=pattern, rows=rows, slots=slots,
                    initial=initial, scales=scales, state=state, kinetic=kinetic,
-                   noun="point masses", label=lambda graph, e: graph.model.bodies[e].name,
+                   noun="point masses", label=_name,
                    doc="planar point mass: x, y, p, q")

@@ -12,8 +12,10 @@ from importlib import import_module
 # one line per type: its module in mbsim.elements, which defines TYPE
 MODULES = (
     "point_mass",
+    "rigid_body",
     "gravity",
     "rod_hinge",
+    "revolute",
     "spring_damper",
 )
 

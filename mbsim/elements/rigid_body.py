@@ -61,3 +61,307 @@ SCHEMA_BAR = {
                                   "the ends)."},
     },
 }
+
+import math  # noqa: E402
+
+from mbsim.elements.base import gather  # noqa: E402
+from mbsim.model.types import RigidBody  # noqa: E402
+
+# Struct of arrays ``(I, F)`` (n rigid bodies): ``I`` (n, 11) int64 the slots of ξ = (x, y,
+# d_x, d_y) (columns X..X+3) and ρ = (p, q, π_x, π_y) (P..P+3), of the director
+# constraint's λ and μ (IL, IM) and of the body angle (IA); ``F`` (n, 3) float64 the mass
+# (M, kg), the inertia about the centre of mass (JC, kg m²) and a length of the body (ELL,
+# m: the farthest of its points from the centre of mass, at least its radius of gyration).
+X, P, IL, IM, IA = 0, 4, 8, 9, 10  # columns of I
+M, JC, ELL = 0, 1, 2  # columns of F
+
+
+def instances(model):
+    """The model's rigid bodies (format 2), in model order."""
+    return [b for b in model.bodies if isinstance(b, RigidBody)]
+
+
+def body_length(b) -> float:
+    """A length of body ``b`` (m): the farthest named point, at least sqrt(J/m)."""
+    far = max((float(np.hypot(*p)) for _n, p in b.points), default=0.0)
+    return max(far, float(np.sqrt(b.inertia / b.mass)))
+
+
+def slots(model):
+    """Four coordinates, one constraint (|d|² = 1) and one tracked coordinate (φ) each."""
+    return Slots(tuple(b.name for b in instances(model)), ("x", "y", "dx", "dy"),
+                 ("p", "q", "πx", "πy"), constraints=1, tracked=1)
+
+
+def build(model, layout):
+    bodies = instances(model)
+    n = len(bodies)
+    I = np.full((n, 11), -1, dtype=np.int64)
+    F = np.zeros((n, 3))
+    for i, b in enumerate(bodies):
+        xi, rho = layout.coordinates(b.name)
+        I[i, X:X + 4], I[i, P:P + 4] = xi, rho
+        lam, mu = layout.constraint_slots(b.name)
+        I[i, IL], I[i, IM] = lam[0], mu[0]
+        I[i, IA] = layout.tracked(b.name)[0]
+        F[i, M], F[i, JC], F[i, ELL] = b.mass, b.inertia, body_length(b)
+    return I, F
+
+
+def residual(e, s, z, zn, dt, R):
+    """Rows of rigid body ``e``: the centre of mass as a point mass; the director
+    δd: π⁺ − π − Δt (2λ d̄ + μ π̄/J), δπ: d⁺ − d − Δt (π̄ − μ d̄)/J; f = |d⁺|² − 1,
+    g = d⁺·π⁺/J (docs/derivation.md §11)."""
+    I, F = s
+    m = F[e, M]
+    jc = F[e, JC]
+    lam = z[I[e, IL]]
+    mu = z[I[e, IM]]
+    for k in range(2):  # centre of mass
+        ix = I[e, X + k]
+        ip = I[e, P + k]
+        R[ix] += z[ip] - zn[ip]
+        R[ip] += z[ix] - zn[ix] - dt * 0.5 * (z[ip] + zn[ip]) / m
+    f = 0.0
+    g = 0.0
+    for k in range(2):  # director
+        ix = I[e, X + 2 + k]
+        ip = I[e, P + 2 + k]
+        db = 0.5 * (z[ix] + zn[ix])
+        pb = 0.5 * (z[ip] + zn[ip])
+        R[ix] += z[ip] - zn[ip] - dt * (2.0 * lam * db + mu * pb / jc)
+        R[ip] += z[ix] - zn[ix] - dt * (pb - mu * db) / jc
+        f += z[ix] * z[ix]
+        g += z[ix] * z[ip]
+    R[I[e, IL]] += f - 1.0
+    R[I[e, IM]] += g / jc
+
+
+def jacobian(e, s, z, zn, dt, J):
+    """∂/∂z of :func:`residual` (∂ξ̄/∂ξ_{n+1} = ∂ρ̄/∂ρ_{n+1} = 1/2)."""
+    I, F = s
+    m = F[e, M]
+    jc = F[e, JC]
+    il = I[e, IL]
+    im = I[e, IM]
+    lam = z[il]
+    mu = z[im]
+    for k in range(2):
+        ix = I[e, X + k]
+        ip = I[e, P + k]
+        J[ix, ip] += 1.0
+        J[ip, ix] += 1.0
+        J[ip, ip] -= 0.5 * dt / m
+    for k in range(2):
+        ix = I[e, X + 2 + k]
+        ip = I[e, P + 2 + k]
+        db = 0.5 * (z[ix] + zn[ix])
+        pb = 0.5 * (z[ip] + zn[ip])
+        J[ix, ix] -= dt * lam
+        J[ix, ip] += 1.0 - 0.5 * dt * mu / jc
+        J[ix, il] -= 2.0 * dt * db
+        J[ix, im] -= dt * pb / jc
+        J[ip, ix] += 1.0 + 0.5 * dt * mu / jc
+        J[ip, ip] -= 0.5 * dt / jc
+        J[ip, im] += dt * db / jc
+        J[il, ix] += 2.0 * z[ix]
+        J[im, ix] += z[ip] / jc
+        J[im, ip] += z[ix] / jc
+
+
+def pattern(s):
+    """Centre of mass: δξ on ρ, δρ on ξ and ρ (component by component). Director: δd on d,
+    π, λ, μ and δπ on d, π, μ (component by component); f on d; g on d and π."""
+    I = s[0]
+    for e in range(I.shape[0]):
+        il, im = int(I[e, IL]), int(I[e, IM])
+        for k in range(2):
+            ix, ip = int(I[e, X + k]), int(I[e, P + k])
+            yield ix, ip
+            yield ip, ix
+            yield ip, ip
+        for k in range(2):
+            ix, ip = int(I[e, X + 2 + k]), int(I[e, P + 2 + k])
+            for c in (ix, ip, il, im):
+                yield ix, c
+            for c in (ix, ip, im):
+                yield ip, c
+            yield il, ix
+            yield im, ix
+            yield im, ip
+
+
+def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
+    """The body angle φ = atan2(d_y, d_x), continuous (the multiple of 2π nearest
+    θ_prev + h (ω_prev + ω)/2, as a hinge's), and its rate ω = d × π / (J |d|²), into the
+    body's tracked slot. Returns the director's error as a distance: ℓ | |d| − 1 | (m), ℓ
+    the body's length (how far its farthest point is off)."""
+    I, F = s
+    j = I[e, IA]
+    dx = z[I[e, X + 2]]
+    dy = z[I[e, X + 3]]
+    d2 = dx * dx + dy * dy
+    omega[j] = (dx * z[I[e, P + 3]] - dy * z[I[e, P + 2]]) / (F[e, JC] * d2)
+    guess = theta_prev[j] + 0.5 * h * (omega_prev[j] + omega[j])
+    a = math.atan2(dy, dx)
+    theta[j] = a + 2.0 * math.pi * math.floor((guess - a) / (2.0 * math.pi) + 0.5)
+    return abs(math.sqrt(d2) - 1.0) * F[e, ELL]
+
+
+def violation(s, z):
+    """ℓ | |d| − 1 | per body (m), from unknowns z (…, nz)."""
+    I, F = s
+    d = z[..., I[:, X + 2:X + 4]]
+    return np.abs(np.hypot(d[..., 0], d[..., 1]) - 1.0) * F[:, ELL]
+
+
+def angles(s, z):
+    """Body angles φ = atan2(d_y, d_x) (…, n), wrapped to (−π, π], and rates (…, n), from
+    unknowns z (…, nz) (the compiled :func:`kinematics` unwraps them step by step)."""
+    I, F = s
+    d = z[..., I[:, X + 2:X + 4]]
+    pi = z[..., I[:, P + 2:P + 4]]
+    d2 = np.sum(d * d, axis=-1)
+    rate = (d[..., 0] * pi[..., 1] - d[..., 1] * pi[..., 0]) / (F[:, JC] * d2)
+    return np.arctan2(d[..., 1], d[..., 0]), rate
+
+
+def initial(model, layout, s, z0):
+    """r and ṙ from the initial position and velocity (centre of mass), φ and φ̇ from the
+    orientation and spin, by body index: d = (cos φ, sin φ), ρ = (m ṙ, J φ̇ R d)."""
+    I, F = s
+    if not I.shape[0]:
+        return
+    init = model.initial
+    nb = len(model.bodies)
+    pos0 = np.asarray(init.position, dtype=np.float64).reshape(nb, 2)
+    vel0 = np.asarray(init.velocity, dtype=np.float64).reshape(nb, 2)
+    for e, b in enumerate(instances(model)):
+        i = layout.body(b.name)
+        phi, w = float(init.orientation[i]), float(init.spin[i])
+        d = np.array([math.cos(phi), math.sin(phi)])
+        z0[I[e, X:X + 2]] = pos0[i]
+        z0[I[e, X + 2:X + 4]] = d
+        z0[I[e, P:P + 2]] = F[e, M] * vel0[i]
+        z0[I[e, P + 2:P + 4]] = F[e, JC] * w * np.array([-d[1], d[0]])
+
+
+def initial_angles(model) -> tuple:
+    """The bodies' tracked angle and rate at t_start (their orientation and spin), by
+    instance: what the marcher's tracked arrays start from."""
+    idx = [model.body_index(b.name) for b in instances(model)]
+    return (np.array([model.initial.orientation[i] for i in idx], dtype=np.float64),
+            np.array([model.initial.spin[i] for i in idx], dtype=np.float64))
+
+
+def scales(s, scene, zscale, rscale):
+    """r, p and their rows as a point mass's (the length from ground; m times the scene's
+    speed v). The director is of size 1, its rows (kinematics) too; π = J ḋ is J v/ℓ
+    (an angular rate v/ℓ, ℓ the body's length), as are the δd rows (a momentum balance).
+    λ (2λ d is a generalized force on d, a torque's size): (J (v/ℓ)² + m_c (|g| + v²/ℓ) ℓ)/2,
+    the centripetal term plus the moment of what the body carries; μ as π; f of size 1 (a
+    distance over ℓ), g a rate v/ℓ."""
+    I, F = s
+    for e in range(I.shape[0]):
+        m, jc, ell = F[e, M], F[e, JC], F[e, ELL]
+        for k in range(2):
+            ix, ip = I[e, X + k], I[e, P + k]
+            zscale[ix] = scene.length[ix]
+            zscale[ip] = m * scene.speed
+            rscale[ix] = m * scene.speed
+            rscale[ip] = scene.length[ix]
+        w = scene.speed / ell
+        for k in range(2):
+            ix, ip = I[e, X + 2 + k], I[e, P + 2 + k]
+            zscale[ix] = 1.0
+            zscale[ip] = jc * w
+            rscale[ix] = jc * w
+            rscale[ip] = 1.0
+        carried = scene.carried[I[e, X]]
+        zscale[I[e, IL]] = 0.5 * (jc * w * w + carried * (scene.gravity + scene.speed * w) * ell)
+        zscale[I[e, IM]] = jc * w
+        rscale[I[e, IL]] = 1.0
+        rscale[I[e, IM]] = w
+
+
+def state(s, z):
+    """Centre-of-mass position r and velocity p/m (…, n, 2) from unknowns z (…, nz)."""
+    I, F = s
+    return gather(z, I[:, X:X + 2]), gather(z, I[:, P:P + 2]) / F[:, M][:, None]
+
+
+def kinetic(s, x, v):
+    """½ m |ṙ|² + ½ J |ḋ|², summed over the rigid bodies, per sample; ``x``, ``v`` (…, n_ξ)
+    the coordinates and their rates by ξ slot (a rigid body's four: ṙ and ḋ = π/J)."""
+    I, F = s
+    vr = gather(v, I[:, X:X + 2])
+    vd = gather(v, I[:, X + 2:X + 4])
+    return (0.5 * np.sum(vr ** 2, axis=-1) @ np.ascontiguousarray(F[:, M])
+            + 0.5 * np.sum(vd ** 2, axis=-1) @ np.ascontiguousarray(F[:, JC]))
+
+
+def kinetic_z(s, z):
+    """½ |p|²/m + ½ |π|²/J summed over the rigid bodies, from unknowns z (…, nz): the form
+    the energy proof conserves (the proposed interface for ``Graph.energy``)."""
+    I, F = s
+    p = gather(z, I[:, P:P + 2])
+    pi = gather(z, I[:, P + 2:P + 4])
+    return (0.5 * np.sum(p ** 2, axis=-1) @ (1.0 / F[:, M])
+            + 0.5 * np.sum(pi ** 2, axis=-1) @ (1.0 / F[:, JC]))
+
+
+def rates(s, z):
+    """The rates of the rigid bodies' coordinates by their ξ slots: ṙ = p/m, ḋ = π/J
+    (…, n, 4), from unknowns z (…, nz) (what :func:`kinetic` reads as ``v``)."""
+    I, F = s
+    return gather(z, I[:, P:P + 4]) / F[:, [M, M, JC, JC]]
+
+
+def _num(v: float) -> str:
+    return f"{v:.6g}"
+
+
+def _name(graph, e):
+    return graph.layout.instances[NAME][e]
+
+
+def rows(graph, s, e):
+    name = _name(graph, e)
+    I, F = s
+    m, jc = _num(F[e, M]), _num(F[e, JC])
+    lam, mu = f"λ[{name}]", f"μ[{name}]"
+    for c, mom in (("x", "p"), ("y", "q")):
+        yield f"δ{c}[{name}]", f"{mom}⁺[{name}] − {mom}[{name}]"
+        yield f"δ{mom}[{name}]", f"{c}⁺[{name}] − {c}[{name}] − Δt {mom}̄[{name}]/{m}"
+    for c, mom in (("dx", "πx"), ("dy", "πy")):
+        yield (f"δ{c}[{name}]", f"{mom}⁺[{name}] − {mom}[{name}] − Δt (2{lam} {c}̄[{name}]"
+               f" + {mu} {mom}̄[{name}]/{jc})")
+        yield (f"δ{mom}[{name}]", f"{c}⁺[{name}] − {c}[{name}] − Δt ({mom}̄[{name}]"
+               f" − {mu} {c}̄[{name}])/{jc}")
+    yield f"f[{name}]", f"dx⁺[{name}]² + dy⁺[{name}]² − 1"
+    yield f"g[{name}]", f"(dx⁺[{name}] πx⁺[{name}] + dy⁺[{name}] πy⁺[{name}])/{jc}"
+
+
+OUTPUTS = (
+    ("position", "m", "position of the centre of mass of {name} in the scene frame (x right, "
+     "y up)", ("time", "component"), "position"),
+    ("velocity", "m/s", "velocity of the centre of mass of {name} in the scene frame",
+     ("time", "component"), "velocity"),
+)
+# Datasets only a rigid body has. Not in TYPE.outputs yet: mbsim.results.layout declares the
+# datasets per kind (every body of a file gets every body type's keys), so these would be
+# written for point masses too; the integration declares them per type and provides the
+# Chunk fields ("tracked", "tracked_rate": the tracked coordinates by tracked slot).
+OUTPUTS_OWN = (
+    ("angle", "rad", "angle of {name}: its x axis from the scene's x axis, counter-clockwise "
+     "(continuous)", ("time",), "tracked"),
+    ("angular_rate", "rad/s", "angular rate of {name}", ("time",), "tracked_rate"),
+)
+
+TYPE = ElementType(
+    name=NAME, kind="body", build=build, residual=residual, jacobian=jacobian,
+    pattern=pattern, rows=rows, kinematics=kinematics, slots=slots, initial=initial,
+    scales=scales, state=state, kinetic=kinetic, violation=violation, outputs=OUTPUTS,
+    reference="the reference solver does not model rigid bodies yet", schema=None,
+    inline=False, noun="rigid bodies", label=_name,
+    doc="planar rigid body in natural coordinates: x, y, d_x, d_y, p, q, π_x, π_y")

@@ -25,19 +25,25 @@ import numpy as np
 
 from mbsim.elements.base import ElementType, Slots
 
-from mbsim.model.types import GROUND  # noqa: E402
+from mbsim.model.types import GROUND, Joint  # noqa: E402
 
 
 CX, CP, PX, PP, IL, IM, IA = 0, 2, 4, 6, 8, 9, 10  # columns of I
 MC, MP, A, L = 0, 1, 2, 4  # columns of F
 
 
+def instances(model):
+    """The model's rod hinges (every joint of format 1), in model order."""
+    return [jt for jt in model.joints if isinstance(jt, Joint)]
+
+
 def build(model, layout):
-    n = len(model.joints)
+    joints = instances(model)
+    n = len(joints)
     I = np.full((n, 11), -1, dtype=np.int64)
     F = np.zeros((n, 5))
     F[:, MP] = 1.0
-    for j, jt in enumerate(model.joints):
+    for j, jt in enumerate(joints):
         c = layout.body(jt.child)
         I[j, CX:CX + 2], I[j, CP:CP + 2] = layout.xi(c), layout.rho(c)
         F[j, MC] = model.bodies[c].mass
@@ -47,7 +53,7 @@ def build(model, layout):
             p = layout.body(jt.parent)
             I[j, PX:PX + 2], I[j, PP:PP + 2] = layout.xi(p), layout.rho(p)
             F[j, MP] = model.bodies[p].mass
-        I[j, IL], I[j, IM] = layout.multipliers(j)
+        (I[j, IL],), (I[j, IM],) = layout.constraint_slots(jt.name)
         I[j, IA] = layout.tracked(jt.name)[0]
         F[j, L] = jt.length
     return I, F
@@ -212,7 +218,7 @@ def _num(v: float) -> str:
 
 def slots(model):
     """One constraint pair (f, g) and one tracked coordinate (the angle) per hinge."""
-    return Slots(tuple(jt.name for jt in model.joints), constraints=1, tracked=1)
+    return Slots(tuple(jt.name for jt in instances(model)), constraints=1, tracked=1)
 
 
 def scales(s, scene, zscale, rscale):
@@ -234,8 +240,12 @@ def violation(s, z):
     return np.abs(np.hypot(*(rods(s, z).T)) - s[1][:, L])
 
 
+def _name(graph, e):
+    return graph.layout.instances["rod_hinge"][e]
+
+
 def rows(graph, s, e):
-    jt = graph.model.joints[e]
+    jt = graph.model.joints[graph.model.joint_index(_name(graph, e))]
     I, F = s
     lam, mu = f"λ[{jt.name}]", f"μ[{jt.name}]"
     c, mc = jt.child, _num(F[e, MC])
@@ -312,5 +322,5 @@ OUTPUTS = (
 TYPE = ElementType(outputs=OUTPUTS, schema=SCHEMA, name="rod_hinge", kind="joint", build=build, residual=residual,
                    jacobian=jacobian, pattern=pattern, rows=rows, slots=slots,
                    scales=scales, violation=violation, noun="hinges",
-                   label=lambda graph, e: graph.model.joints[e].name, kinematics=kinematics,
+                   label=_name, kinematics=kinematics,
                    doc="hinge of format 1: a massless rod of fixed length")

@@ -56,11 +56,11 @@ def build(model, layout):
         a, b = p["between"]
         if b == GROUND:  # the body end is b
             a, b = b, a
-        I[i, XB:XB + 2] = layout.xi(layout.body(b))
+        I[i, XB:XB + 2] = layout.xi(layout.body(b))[:2]  # rigid: its centre of mass
         if a == GROUND:
             F[i, A:A + 2] = p["at"]
         else:
-            I[i, XA:XA + 2] = layout.xi(layout.body(a))
+            I[i, XA:XA + 2] = layout.xi(layout.body(a))[:2]
         F[i, K], F[i, L0], F[i, C] = p["stiffness"], p["rest_length"], p["damping"]
     return I, F
 

@@ -2,7 +2,7 @@
 do not edit (a test regenerates it and compares).
 
 The step residual and Jacobian of any model as a sum of element terms: ``E`` is the tuple
-of the element types' structs of arrays, in registry order (point_mass, gravity, rod_hinge, spring_damper); each loop runs over
+of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, spring_damper); each loop runs over
 one type's instances (none when the model has none of it).
 """
 from __future__ import annotations
@@ -10,8 +10,10 @@ from __future__ import annotations
 from numba import njit
 
 from mbsim.elements import point_mass as _point_mass
+from mbsim.elements import rigid_body as _rigid_body
 from mbsim.elements import gravity as _gravity
 from mbsim.elements import rod_hinge as _rod_hinge
+from mbsim.elements import revolute as _revolute
 from mbsim.elements import spring_damper as _spring_damper
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
@@ -20,10 +22,16 @@ _CALLED = dict(cache=True, error_model="numpy", _nrt=False, inline="never")  # c
 
 point_mass_residual = njit(**_INLINE)(_point_mass.residual)
 point_mass_jacobian = njit(**_INLINE)(_point_mass.jacobian)
+rigid_body_residual = njit(**_CALLED)(_rigid_body.residual)
+rigid_body_jacobian = njit(**_CALLED)(_rigid_body.jacobian)
+rigid_body_kinematics = njit(**_CALLED)(_rigid_body.kinematics)
 gravity_residual = njit(**_INLINE)(_gravity.residual)
 rod_hinge_residual = njit(**_INLINE)(_rod_hinge.residual)
 rod_hinge_jacobian = njit(**_INLINE)(_rod_hinge.jacobian)
 rod_hinge_kinematics = njit(**_INLINE)(_rod_hinge.kinematics)
+revolute_residual = njit(**_CALLED)(_revolute.residual)
+revolute_jacobian = njit(**_CALLED)(_revolute.jacobian)
+revolute_kinematics = njit(**_CALLED)(_revolute.kinematics)
 spring_damper_residual = njit(**_CALLED)(_spring_damper.residual)
 spring_damper_jacobian = njit(**_CALLED)(_spring_damper.jacobian)
 spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
@@ -37,13 +45,19 @@ def residual(z, zn, dt, E, R):
     s = E[0]  # point_mass
     for e in range(s[0].shape[0]):
         point_mass_residual(e, s, z, zn, dt, R)
-    s = E[1]  # gravity
+    s = E[1]  # rigid_body
+    for e in range(s[0].shape[0]):
+        rigid_body_residual(e, s, z, zn, dt, R)
+    s = E[2]  # gravity
     for e in range(s[0].shape[0]):
         gravity_residual(e, s, z, zn, dt, R)
-    s = E[2]  # rod_hinge
+    s = E[3]  # rod_hinge
     for e in range(s[0].shape[0]):
         rod_hinge_residual(e, s, z, zn, dt, R)
-    s = E[3]  # spring_damper
+    s = E[4]  # revolute
+    for e in range(s[0].shape[0]):
+        revolute_residual(e, s, z, zn, dt, R)
+    s = E[5]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_residual(e, s, z, zn, dt, R)
 
@@ -54,10 +68,16 @@ def add_jacobian(z, zn, dt, E, J):
     s = E[0]  # point_mass
     for e in range(s[0].shape[0]):
         point_mass_jacobian(e, s, z, zn, dt, J)
-    s = E[2]  # rod_hinge
+    s = E[1]  # rigid_body
+    for e in range(s[0].shape[0]):
+        rigid_body_jacobian(e, s, z, zn, dt, J)
+    s = E[3]  # rod_hinge
     for e in range(s[0].shape[0]):
         rod_hinge_jacobian(e, s, z, zn, dt, J)
-    s = E[3]  # spring_damper
+    s = E[4]  # revolute
+    for e in range(s[0].shape[0]):
+        revolute_jacobian(e, s, z, zn, dt, J)
+    s = E[5]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_jacobian(e, s, z, zn, dt, J)
 
@@ -75,7 +95,7 @@ def jacobian(z, zn, dt, E, J):
 def dissipation(z, zn, dt, E):
     """Work removed over the step by every dissipative element (J, ≥ 0)."""
     w = 0.0
-    s = E[3]  # spring_damper
+    s = E[5]  # spring_damper
     for e in range(s[0].shape[0]):
         w += spring_damper_dissipation(e, s, z, zn, dt)
     return w
@@ -90,9 +110,19 @@ def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):
     if w != 0.0:
         budget[0] += w
     viol = 0.0
-    s = E[2]  # rod_hinge
+    s = E[1]  # rigid_body
+    for e in range(s[0].shape[0]):
+        v = rigid_body_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        if v > viol:
+            viol = v
+    s = E[3]  # rod_hinge
     for e in range(s[0].shape[0]):
         v = rod_hinge_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        if v > viol:
+            viol = v
+    s = E[4]  # revolute
+    for e in range(s[0].shape[0]):
+        v = revolute_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
     return viol
@@ -102,5 +132,5 @@ def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):
 def n_dissipative(E):
     """How many instances of dissipative element types the model has."""
     n = 0
-    n += E[3][0].shape[0]  # spring_damper
+    n += E[5][0].shape[0]  # spring_damper
     return n

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mbsim.model.types import GROUND, Model
+from mbsim.model.types import GROUND, Model, Revolute
 
 
 def free_bodies(model: Model) -> list[int]:
@@ -24,8 +24,18 @@ def path_lengths(model: Model, free: float = 0.0) -> np.ndarray:
     out[free_bodies(model)] = free
     for jt in model.joints:  # parents first
         base = 0.0 if jt.parent == GROUND else out[index[jt.parent]]
-        out[index[jt.child]] = base + jt.length
+        out[index[jt.child]] = base + _reach(jt)
     return out
+
+
+def _reach(jt) -> float:
+    """How far joint ``jt`` puts its child (its centre of mass) from its parent's, at most:
+    a rod's length; for a hinge at points (format 2), the distance from the parent's centre
+    of mass to its point (none for ground) plus the child's point's from the child's."""
+    if isinstance(jt, Revolute):
+        near = 0.0 if jt.parent == GROUND else float(np.hypot(*jt.parent_point))
+        return near + float(np.hypot(*jt.child_point))
+    return jt.length
 
 
 def hanging_positions(model: Model) -> np.ndarray:
@@ -41,8 +51,33 @@ def hanging_positions(model: Model) -> np.ndarray:
     free = free_bodies(model)
     low = np.zeros((nb, 2))
     low[free] = pos0[free]
+    turn = {}  # a rigid body's hanging orientation, as (cos φ, sin φ)
     for jt in model.joints:  # parents first
+        if isinstance(jt, Revolute):
+            low[index[jt.child]] = _hang(jt, low, turn, index, ghat)
+            continue
         at = np.array(jt.at if jt.at is not None else (0.0, 0.0), dtype=np.float64)
         base = at if jt.parent == GROUND else low[index[jt.parent]]
         low[index[jt.child]] = base + jt.length * ghat
     return low
+
+
+def _hang(jt, low, turn, index, ghat) -> np.ndarray:
+    """The centre of mass of a hinge's child (format 2) hanging from its parent's point,
+    that point straight above it (turned so, its orientation goes into ``turn``): for bars
+    hinged end to end, the lowest pose. (With points off a body's axis, a reference pose
+    that need not be the lowest: the potential is then zero elsewhere, which only shifts
+    the energy by a constant.)"""
+    def at(name, point):  # a body point in the hanging pose
+        c, s = turn.get(name, (1.0, 0.0))
+        a, b = point
+        return low[index[name]] + np.array([c * a - s * b, s * a + c * b])
+
+    pivot = (np.array(jt.parent_point, dtype=np.float64) if jt.parent == GROUND
+             else at(jt.parent, jt.parent_point))
+    a, b = jt.child_point
+    r = float(np.hypot(a, b))
+    if r > 0.0 and np.any(ghat):  # turn the body so that −point points along gravity
+        phi = np.arctan2(ghat[1], ghat[0]) - np.arctan2(-b, -a)
+        turn[jt.child] = (float(np.cos(phi)), float(np.sin(phi)))
+    return pivot + r * ghat
