@@ -285,3 +285,14 @@ def test_the_reaction_force_is_lambda(case, phis, spins):
     for (c, c_exact), (f, f_exact) in zip(coarse, fine):
         assert c < 1e-4 and f < c / 3.5, (c, f)  # second order
         assert c_exact < 1e-8 and f_exact < 1e-8, (c_exact, f_exact)
+
+
+def test_mbsim_graph_prints_every_row():
+    """The terms table (``mbsim graph``) names a term in every row of a model of bars."""
+    from mbsim.assembly.table import render, terms
+
+    g = build(skewed())
+    table = terms(g)
+    assert sorted(table) == sorted(g.rows)
+    assert all(table[row] for row in g.rows)
+    assert "f2[h1]" in render(g)

@@ -19,8 +19,10 @@ COLUMN = {"body": BODY, "joint": JOINT, "force": FORCE}
 
 
 def terms(graph: Graph) -> "OrderedDict[str, list[tuple[str, str, str]]]":
-    """Row name → [(column, element name, term)]: per body δx, δy, δp, δq, then f, g per hinge."""
-    order = [f"δ{c}[{b.name}]" for b in graph.model.bodies for c in ("x", "y", "p", "q")]
+    """Row name → [(column, element name, term)]: per body its δξ rows then its δρ rows (a
+    point mass: δx, δy, δp, δq), then the f and g rows."""
+    order = [graph.rows[k] for b in graph.model.bodies
+             for k in sum(graph.layout.coordinates(b.name), ())]
     order += [r for r in graph.rows if r[0] in "fg"]
     table: OrderedDict = OrderedDict((row, []) for row in order)
     for t, s in zip(TYPES, graph.elements):

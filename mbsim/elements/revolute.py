@@ -331,9 +331,26 @@ def rows(graph, s, e):
         yield f"δq[{b}]", f"{mp} Δt {mu[1]}/{m}"
         yield f"δπx[{b}]", f"{mp} Δt ({a_} {mu[0]} + {b_} {mu[1]})/{jc}"
         yield f"δπy[{b}]", f"{mp} Δt ({a_} {mu[1]} − {b_} {mu[0]})/{jc}"
-    names = ", ".join(f"{'child' if sg > 0 else 'parent'} {b}" for sg, b, _ in ends)
-    yield f"f1[{jt.name}], f2[{jt.name}]", f"P⁺(child) − P⁺(parent), P = r + A d ({names})"
-    yield f"g1[{jt.name}], g2[{jt.name}]", "Ṗ⁺(child) − Ṗ⁺(parent), Ṗ = p/m + A π/J"
+    for k, c in enumerate(("x", "y")):
+        def point(sg, b, side, when, k=k, c=c):
+            a_, b_ = _num(F[e, 4 * side + A]), _num(F[e, 4 * side + B])
+            d1, d2 = ("dx", "dy") if k == 0 else ("dy", "dx")
+            turn = "−" if k == 0 else "+"
+            return f"{c}{when}[{b}] + {a_} {d1}{when}[{b}] {turn} {b_} {d2}{when}[{b}]"
+
+        def rate(sg, b, side, when, k=k):
+            a_, b_ = _num(F[e, 4 * side + A]), _num(F[e, 4 * side + B])
+            m, jc = _num(F[e, 4 * side + M]), _num(F[e, 4 * side + JC])
+            p1, p2 = ("πx", "πy") if k == 0 else ("πy", "πx")
+            turn = "−" if k == 0 else "+"
+            return (f"{'pq'[k]}{when}[{b}]/{m} + ({a_} {p1}{when}[{b}] {turn} {b_} "
+                    f"{p2}{when}[{b}])/{jc}")
+
+        at = _num(F[e, AT + k])
+        fp = (f"({point(*ends[1], '⁺')})" if len(ends) > 1 else at)
+        gp = (f"({rate(*ends[1], '⁺')})" if len(ends) > 1 else "0")
+        yield f"f{k + 1}[{jt.name}]", f"({point(*ends[0], '⁺')}) − {fp}"
+        yield f"g{k + 1}[{jt.name}]", f"({rate(*ends[0], '⁺')}) − {gp}"
 
 
 OUTPUTS = (
