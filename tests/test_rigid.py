@@ -15,7 +15,6 @@ from mbsim.assembly.elimination import plan
 from mbsim.assembly.graph import build
 from mbsim.elements import revolute, rigid_body
 from mbsim.elements.registry import TYPES, index
-from mbsim.model.types import RigidBody
 
 
 def residual(g, z, zn, dt):
@@ -135,16 +134,10 @@ def test_a_format_1_layout_is_unchanged():
 # -- marching with the compiled kernel -----------------------------------------------------
 def tracked0(g):
     """The tracked coordinates at t_start by tracked slot: the bodies' orientations and
-    spins, the hinges' relative angles and rates."""
-    m, lay = g.model, g.layout
+    spins, the hinges' relative angles and rates (each type's ``tracked_initial``)."""
     theta, omega = np.zeros(g.n_tracked), np.zeros(g.n_tracked)
-    for i, b in enumerate(m.bodies):
-        if isinstance(b, RigidBody):
-            (k,) = lay.tracked(b.name)
-            theta[k], omega[k] = m.initial.orientation[i], m.initial.spin[i]
-    for j, jt in enumerate(m.joints):
-        (k,) = lay.tracked(jt.name)
-        theta[k], omega[k] = m.initial.angle[j], m.initial.rate[j]
+    for mod in (rigid_body, revolute):
+        mod.tracked_initial(g.model, g.layout, g.elements[index(mod.NAME)], theta, omega)
     return theta, omega
 
 
@@ -296,3 +289,41 @@ def test_mbsim_graph_prints_every_row():
     assert sorted(table) == sorted(g.rows)
     assert all(table[row] for row in g.rows)
     assert "f2[h1]" in render(g)
+
+
+def test_a_spinning_bar_turns_continuously():
+    """A bar hinged at its centre, no gravity, spinning at 40 rad/s: its angle and its
+    hinge's grow through many turns at the constant rate (the unwrapping of §11)."""
+    m = chain([1.0], [1.0], [0.3], [40.0], gravity=(0.0, 0.0))
+    m = dataclasses.replace(m, joints=(dataclasses.replace(m.joints[0],
+                                                           child_point=(0.0, 0.0)),),
+                            initial=dataclasses.replace(m.initial, position=((0.0, 0.0),),
+                                                        velocity=((0.0, 0.0),)))
+    g, z, th, w, viol = march(m, 2000, 1e-3)
+    t = 1e-3 * np.arange(len(z))
+    assert th[-1, 0] > 12 * math.pi
+    np.testing.assert_allclose(w, 40.0, rtol=1e-12)
+    np.testing.assert_allclose(th[:, 0], th[:, 1], rtol=0, atol=1e-12)
+    # the midpoint rule turns d by 2 atan(ω Δt / 2) a step, not ω Δt
+    np.testing.assert_allclose(th[:, 0], 0.3 + 2 * np.arctan(0.02) / 1e-3 * t, rtol=1e-12)
+
+
+def test_gravity_is_zero_with_the_bars_hanging():
+    """Gravity acts on the centres of mass; its potential is zero with every bar hanging
+    from its parent's point (tree.hanging_positions for hinges at points)."""
+    from mbsim.elements import gravity
+
+    down = chain([1.0, 0.6], [1.0, 0.7], [-math.pi / 2, -math.pi / 2])
+    tilted = chain([1.0, 0.6], [1.0, 0.7], [-1.0, 0.4])
+    for m, expect in ((down, 0.0), (tilted, None)):
+        g = build(m)
+        s = g.elements[index("gravity")]
+        assert [list(r) for r in s[0]] == [list(g.layout.coordinates(b.name)[0][:2])
+                                           for b in m.bodies]
+        V = gravity.potential(s, g.z0[:g.layout.n_xi])
+        if expect is not None:
+            assert abs(V) < 1e-15
+        else:
+            y = g.z0[s[0][:, 1]]
+            assert V == pytest.approx(G * float(s[1][:, 0] @ (y + np.array([0.5, 1.35]))))
+    assert np.all(g.zscale > 0) and np.all(np.isfinite(g.zscale))

@@ -54,10 +54,10 @@ from mbsim.model.types import GROUND, Revolute, RigidBody  # noqa: E402
 # two rows (IL, IL+1; IM, IM+1) and the tracked slot of the relative angle (IA). ``F``
 # (n, 11) float64: per end (columns 4·side + …) the mass (M, kg; 1 for ground), the
 # inertia (JC, kg m²; 1 for ground) and the point (A, B: body frame, m); the ground point
-# ``at`` (AT, AT+1, m; zeros for a body parent) and a length of the hinge (ELL, m: for the
-# scales, the larger body length).
+# ``at`` (AT, AT+1, m; zeros for a body parent), a length and a speed of the hinge (ELL, m,
+# SPEED, m/s: for the scales, the larger of its bodies', rigid_body.point_speed).
 X, P, IL, IM, IA = 0, 4, 16, 18, 20  # columns of I (X, P: plus 8·side)
-M, JC, A, B, AT, ELL = 0, 1, 2, 3, 8, 10  # columns of F (M, JC, A, B: plus 4·side)
+M, JC, A, B, AT, ELL, SPEED = 0, 1, 2, 3, 8, 10, 11  # columns of F (M, JC, A, B: + 4·side)
 
 
 def instances(model):
@@ -72,12 +72,12 @@ def slots(model):
 
 
 def build(model, layout):
-    from mbsim.elements.rigid_body import body_length
+    from mbsim.elements.rigid_body import body_length, point_speed
 
     joints = instances(model)
     n = len(joints)
     I = np.full((n, 21), -1, dtype=np.int64)
-    F = np.zeros((n, 11))
+    F = np.zeros((n, 12))
     for j, jt in enumerate(joints):
         ends = [(0, jt.child, jt.child_point)]
         if jt.parent == GROUND:
@@ -85,7 +85,7 @@ def build(model, layout):
             F[j, AT:AT + 2] = jt.parent_point
         else:
             ends.append((1, jt.parent, jt.parent_point))
-        ell = 0.0
+        ell = speed = 0.0
         for side, name, point in ends:
             b = model.bodies[layout.body(name)]
             if not isinstance(b, RigidBody):
@@ -97,10 +97,12 @@ def build(model, layout):
             F[j, 4 * side + M], F[j, 4 * side + JC] = b.mass, b.inertia
             F[j, 4 * side + A:4 * side + B + 1] = point
             ell = max(ell, body_length(b))
+            speed = max(speed, point_speed(model, b))
         lam, mu = layout.constraint_slots(jt.name)
         I[j, IL:IL + 2], I[j, IM:IM + 2] = lam, mu
         I[j, IA] = layout.tracked(jt.name)[0]
         F[j, ELL] = ell
+        F[j, SPEED] = speed
     return I, F
 
 
@@ -289,18 +291,29 @@ def reaction(s, z):
     return z[..., I[:, IL:IL + 2]]
 
 
+def tracked_initial(model, layout, s, theta, omega):
+    """The hinges' relative angle and rate at t_start (``model.initial.angle``, ``rate``, by
+    joint) into ``theta``, ``omega`` (n_tracked,) at their tracked slots."""
+    for jt in instances(model):
+        j = model.joint_index(jt.name)
+        (k,) = layout.tracked(jt.name)
+        theta[k], omega[k] = model.initial.angle[j], model.initial.rate[j]
+
+
 def scales(s, scene, zscale, rscale):
     """λ: a force, what the child carries at the scene's speed (m_c (|g| + v²/ℓ), ℓ the
-    hinge's length); μ: a momentum, m_c v; the f rows a distance ℓ, the g rows a speed v."""
+    hinge's length, v the scene's speed, at least its bodies' point speed); μ: a momentum,
+    m_c v; the f rows a distance ℓ, the g rows a speed v."""
     I, F = s
     for e in range(I.shape[0]):
         ell = F[e, ELL]
+        v = max(scene.speed, F[e, SPEED])
         carried = scene.carried[I[e, X]]
         for k in range(2):
-            zscale[I[e, IL + k]] = carried * (scene.gravity + scene.speed ** 2 / ell)
-            zscale[I[e, IM + k]] = F[e, M] * scene.speed
+            zscale[I[e, IL + k]] = carried * (scene.gravity + v * v / ell)
+            zscale[I[e, IM + k]] = F[e, M] * v
             rscale[I[e, IL + k]] = ell
-            rscale[I[e, IM + k]] = scene.speed
+            rscale[I[e, IM + k]] = v
 
 
 def _num(v: float) -> str:

@@ -69,11 +69,12 @@ from mbsim.model.types import RigidBody  # noqa: E402
 
 # Struct of arrays ``(I, F)`` (n rigid bodies): ``I`` (n, 11) int64 the slots of ξ = (x, y,
 # d_x, d_y) (columns X..X+3) and ρ = (p, q, π_x, π_y) (P..P+3), of the director
-# constraint's λ and μ (IL, IM) and of the body angle (IA); ``F`` (n, 3) float64 the mass
-# (M, kg), the inertia about the centre of mass (JC, kg m²) and a length of the body (ELL,
-# m: the farthest of its points from the centre of mass, at least its radius of gyration).
+# constraint's λ and μ (IL, IM) and of the body angle (IA); ``F`` (n, 4) float64 the mass
+# (M, kg), the inertia about the centre of mass (JC, kg m²), a length of the body (ELL,
+# m: the farthest of its points from the centre of mass, at least its radius of gyration)
+# and a speed of its points (SPEED, m/s: its initial spin times ELL, at least ELL per run).
 X, P, IL, IM, IA = 0, 4, 8, 9, 10  # columns of I
-M, JC, ELL = 0, 1, 2  # columns of F
+M, JC, ELL, SPEED = 0, 1, 2, 3  # columns of F
 
 
 def instances(model):
@@ -87,6 +88,16 @@ def body_length(b) -> float:
     return max(far, float(np.sqrt(b.inertia / b.mass)))
 
 
+def point_speed(model, b) -> float:
+    """How fast body ``b``'s points move about its centre of mass (m/s), for the scales: its
+    initial spin times its length, at least its length over the run (the scene's speed
+    counts neither: a body spinning in place, or hinged at its centre without gravity)."""
+    ell = body_length(b)
+    sim = model.simulation
+    spin = abs(float(model.initial.spin[model.body_index(b.name)]))
+    return max(spin * ell, ell / max(sim.t_end - sim.t_start, 1e-300))
+
+
 def slots(model):
     """Four coordinates, one constraint (|d|² = 1) and one tracked coordinate (φ) each."""
     return Slots(tuple(b.name for b in instances(model)), ("x", "y", "dx", "dy"),
@@ -97,7 +108,7 @@ def build(model, layout):
     bodies = instances(model)
     n = len(bodies)
     I = np.full((n, 11), -1, dtype=np.int64)
-    F = np.zeros((n, 3))
+    F = np.zeros((n, 4))
     for i, b in enumerate(bodies):
         xi, rho = layout.coordinates(b.name)
         I[i, X:X + 4], I[i, P:P + 4] = xi, rho
@@ -105,6 +116,7 @@ def build(model, layout):
         I[i, IL], I[i, IM] = lam[0], mu[0]
         I[i, IA] = layout.tracked(b.name)[0]
         F[i, M], F[i, JC], F[i, ELL] = b.mass, b.inertia, body_length(b)
+        F[i, SPEED] = point_speed(model, b)
     return I, F
 
 
@@ -246,31 +258,36 @@ def initial(model, layout, s, z0):
         z0[I[e, P + 2:P + 4]] = F[e, JC] * w * np.array([-d[1], d[0]])
 
 
-def initial_angles(model) -> tuple:
-    """The bodies' tracked angle and rate at t_start (their orientation and spin), by
-    instance: what the marcher's tracked arrays start from."""
-    idx = [model.body_index(b.name) for b in instances(model)]
-    return (np.array([model.initial.orientation[i] for i in idx], dtype=np.float64),
-            np.array([model.initial.spin[i] for i in idx], dtype=np.float64))
+def tracked_initial(model, layout, s, theta, omega):
+    """The bodies' tracked angle and rate at t_start, their orientation and spin, into
+    ``theta``, ``omega`` (n_tracked,) at their tracked slots: what the marcher's tracked
+    arrays start from (the proposed hook beside ``initial``)."""
+    for b in instances(model):
+        i = layout.body(b.name)
+        (k,) = layout.tracked(b.name)
+        theta[k], omega[k] = model.initial.orientation[i], model.initial.spin[i]
 
 
 def scales(s, scene, zscale, rscale):
-    """r, p and their rows as a point mass's (the length from ground; m times the scene's
-    speed v). The director is of size 1, its rows (kinematics) too; π = J ḋ is J v/ℓ
-    (an angular rate v/ℓ, ℓ the body's length), as are the δd rows (a momentum balance).
-    λ (2λ d is a generalized force on d, a torque's size): (J (v/ℓ)² + m_c (|g| + v²/ℓ) ℓ)/2,
-    the centripetal term plus the moment of what the body carries; μ as π; f of size 1 (a
-    distance over ℓ), g a rate v/ℓ."""
+    """r, p and their rows as a point mass's (the length from ground, at least ℓ; m times
+    a speed v: the scene's, at least the body's point speed). The director is of size 1,
+    its rows (kinematics) too; π = J ḋ is J v/ℓ (an angular rate v/ℓ, ℓ the body's
+    length), as are the δd rows (a momentum balance). λ (2λ d is a generalized force on
+    d, a torque's size): (J (v/ℓ)² + m_c (|g| + v²/ℓ) ℓ)/2, the centripetal term plus the
+    moment of what the body carries; μ as π; f of size 1 (a distance over ℓ), g a rate
+    v/ℓ."""
     I, F = s
     for e in range(I.shape[0]):
         m, jc, ell = F[e, M], F[e, JC], F[e, ELL]
+        v = max(scene.speed, F[e, SPEED])
         for k in range(2):
             ix, ip = I[e, X + k], I[e, P + k]
-            zscale[ix] = scene.length[ix]
-            zscale[ip] = m * scene.speed
-            rscale[ix] = m * scene.speed
-            rscale[ip] = scene.length[ix]
-        w = scene.speed / ell
+            length = max(scene.length[ix], ell)  # a body hinged at its centre: 0 from ground
+            zscale[ix] = length
+            zscale[ip] = m * v
+            rscale[ix] = m * v
+            rscale[ip] = length
+        w = v / ell
         for k in range(2):
             ix, ip = I[e, X + 2 + k], I[e, P + 2 + k]
             zscale[ix] = 1.0
@@ -278,7 +295,7 @@ def scales(s, scene, zscale, rscale):
             rscale[ix] = jc * w
             rscale[ip] = 1.0
         carried = scene.carried[I[e, X]]
-        zscale[I[e, IL]] = 0.5 * (jc * w * w + carried * (scene.gravity + scene.speed * w) * ell)
+        zscale[I[e, IL]] = 0.5 * (jc * w * w + carried * (scene.gravity + v * w) * ell)
         zscale[I[e, IM]] = jc * w
         rscale[I[e, IL]] = 1.0
         rscale[I[e, IM]] = w
