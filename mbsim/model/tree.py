@@ -1,4 +1,5 @@
-"""The tree of a format-1 scene: which bodies hang from what, and where they hang.
+"""The tree of a scene: which bodies hang from what, and where they hang (rod hinges of format
+1, and hinges at points of format 2).
 
 Model-level facts (NumPy only), used by the assembly for its natural scales and by gravity
 for the zero of its potential.
