@@ -122,3 +122,15 @@ def interrupted_run(out: str, model: Model) -> None:
         summary = simulate(model, w, marcher=marcher,
                            should_stop=lambda: calls.append(1) or len(calls) >= 1)
         w.finish("interrupted", summary.status.message, summary.as_dict())
+
+
+def central_differences(f, z, rel=1e-6):
+    """∂f/∂z (len f(z), len z) by central differences, step ``rel`` · max(1, |z_k|)."""
+    cols = []
+    for k in range(len(z)):
+        h = rel * max(1.0, abs(z[k]))
+        zp, zm = z.copy(), z.copy()
+        zp[k] += h
+        zm[k] -= h
+        cols.append((f(zp) - f(zm)) / (2 * h))
+    return np.stack(cols, axis=1)

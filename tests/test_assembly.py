@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from _models import seed_double_pendulum, tree_model
+from _models import central_differences, seed_double_pendulum, tree_model
 from mbsim.assembly import compact, elimination
 from mbsim.assembly.graph import build
 from mbsim.assembly.table import render, terms
@@ -58,13 +58,7 @@ def test_jacobian_matches_finite_differences(model):
     z, zn = _random_step(g, rng)
     dt = 0.02
     J = _kernel_jacobian(g, z, zn, dt)
-    fd = np.empty_like(J)
-    for k in range(g.nz):
-        h = 1e-6 * max(1.0, abs(z[k]))
-        zp, zm = z.copy(), z.copy()
-        zp[k] += h
-        zm[k] -= h
-        fd[:, k] = (_kernel_residual(g, zp, zn, dt) - _kernel_residual(g, zm, zn, dt)) / (2 * h)
+    fd = central_differences(lambda x: _kernel_residual(g, x, zn, dt), z)
     np.testing.assert_allclose(J, fd, rtol=1e-7, atol=1e-8)
     assert np.count_nonzero(J) > 2 * g.nz  # the check is not vacuous
 

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from _models import central_differences
 from _rigid_models import G, chain
 from mbsim.assembly.elimination import pattern as jacobian_pattern
 from mbsim.assembly.elimination import plan
@@ -67,13 +68,7 @@ def test_jacobian_matches_finite_differences(make):
     for seed in range(3):
         z, zn = random_state(g, seed)
         J = jacobian(g, z, zn, dt)
-        fd = np.empty_like(J)
-        for k in range(g.nz):
-            h = 1e-6 * max(1.0, abs(z[k]))
-            zp, zm = z.copy(), z.copy()
-            zp[k] += h
-            zm[k] -= h
-            fd[:, k] = (residual(g, zp, zn, dt) - residual(g, zm, zn, dt)) / (2 * h)
+        fd = central_differences(lambda x: residual(g, x, zn, dt), z)
         err = np.abs(J - fd).max() / np.abs(J).max()
         assert err < 1e-7, err
 
