@@ -1,7 +1,7 @@
 """The tree of a scene: which bodies hang from what, how far, and where they hang.
 
-Model-level facts (NumPy only), used by the assembly for its natural scales and by gravity
-for the zero of its potential.
+Model-level facts (NumPy only), used by the assembly for its natural scales, by gravity
+for the zero of its potential and by the reference solver for its tree.
 """
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from mbsim.errors import Problem
 from mbsim.model.types import GROUND, Model
 
 
@@ -16,6 +17,37 @@ def free_bodies(model: Model) -> list[int]:
     """Indices of the bodies no joint holds (held by forces only)."""
     held = {jt.child for jt in model.joints}
     return [i for i, b in enumerate(model.bodies) if b.name not in held]
+
+
+def joint_parents(model: Model):
+    """The tree of joints: ``(parent, child_body, problems, orphans)``.
+
+    ``parent`` (n,) int64: the earlier joint whose child is joint j's parent body, −1 for
+    ground (and for an orphan); ``child_body`` (n,) int64: joint j's child's body index;
+    ``problems``: a body that is the child of two joints (not an open tree); ``orphans``:
+    the joints whose parent body is not the child of an earlier joint (the caller says why).
+    """
+    n = len(model.joints)
+    parent = np.full(n, -1, dtype=np.int64)
+    child_body = np.zeros(n, dtype=np.int64)
+    problems, orphans = [], []
+    joint_of_body: dict[str, int] = {}
+    for j, joint in enumerate(model.joints):
+        if joint.child in joint_of_body:
+            problems.append(Problem(
+                f"body {joint.child!r} is already the child of joint "
+                f"{model.joints[joint_of_body[joint.child]].name!r}",
+                "the reference solver handles open trees only (no closed loops)",
+                path=f"joints.{joint.name}"))
+        joint_of_body[joint.child] = j
+        child_body[j] = model.body_index(joint.child)
+        if joint.parent == GROUND:
+            continue
+        if joint.parent in joint_of_body:
+            parent[j] = joint_of_body[joint.parent]
+        else:
+            orphans.append(j)
+    return parent, child_body, problems, orphans
 
 
 def reach(joint) -> tuple[float, float]:

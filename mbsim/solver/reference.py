@@ -36,6 +36,7 @@ from mbsim.errors import MbsimError, Problem
 from mbsim.kernels.crossing import (DIRECTION, level_index, levels_crossed, locate,
                                     section_level)
 from mbsim.kernels.tree_ode import tree_rhs, tree_samples
+from mbsim.model.tree import joint_parents
 from mbsim.model.types import GROUND, Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
                                Status, step_count)
@@ -90,35 +91,23 @@ def tree_arrays(model: Model) -> TreeArrays:
     (the order of ``Model.joints``); no joint hangs from a free body.
     """
     n = len(model.joints)
-    problems = []
     held = {jt.child for jt in model.joints}  # a body no joint holds is free (forces hold it)
-    parent = np.full(n, -1, dtype=np.int64)
-    child_body = np.zeros(n, dtype=np.int64)
+    parent, child_body, problems, orphans = joint_parents(model)
     pivot = np.zeros((n, 2))
-    joint_of_body: dict[str, int] = {}
     for j, joint in enumerate(model.joints):
         where = f"joints.{joint.name}"
-        if joint.child in joint_of_body:
-            problems.append(Problem(
-                f"body {joint.child!r} is already the child of joint "
-                f"{model.joints[joint_of_body[joint.child]].name!r}",
-                "the reference solver handles open trees only (no closed loops)", path=where))
-        joint_of_body[joint.child] = j
-        child_body[j] = model.body_index(joint.child)
         if joint.parent == GROUND:
             if joint.at is None:
                 problems.append(Problem("a joint on ground needs a pivot", "set 'at'",
                                         path=where))
             else:
                 pivot[j] = joint.at
-        elif joint.parent in joint_of_body:
-            parent[j] = joint_of_body[joint.parent]
-        elif joint.parent not in held:
+        elif j in orphans and joint.parent not in held:
             problems.append(Problem(
                 f"joint hangs from body {joint.parent!r}, which no joint holds (a free body)",
                 "the reference solver models a free body as two Cartesian coordinates with "
                 "nothing hinged to it: run this model with --method hwp", path=where))
-        else:
+        elif j in orphans:
             problems.append(Problem(
                 f"parent body {joint.parent!r} is not the child of an earlier joint",
                 "order joints from ground outwards", path=where))
