@@ -9,6 +9,10 @@ A model with free bodies or force elements (``ElementType.reference = "force"``)
 in the extended minimum coordinates of :mod:`mbsim.kernels.tree_forced` instead (NumPy, the
 elements' forces as generalised forces Jᵀ F, their dissipated work as one more state); a
 hinge-only tree keeps the compiled kernels (its results are unchanged, bit for bit).
+A model with rigid bodies (format 2: :class:`~mbsim.model.types.RigidBody` on
+:class:`~mbsim.model.types.Revolute` hinges, an open tree from ground) is integrated in its
+joint angles by :mod:`mbsim.kernels.tree_rigid` (NumPy; ``docs/derivation.md`` §12); its
+chunks also carry HWP's unknowns ``z`` and the tracked coordinates.
 
 Design notes
 
@@ -36,6 +40,7 @@ from mbsim.errors import MbsimError, Problem
 from mbsim.kernels.crossing import (DIRECTION, level_index, levels_crossed, locate,
                                     section_level)
 from mbsim.kernels.tree_ode import tree_rhs, tree_samples
+from mbsim.kernels.tree_rigid import is_rigid, rigid_tree
 from mbsim.model.tree import joint_parents
 from mbsim.model.types import GROUND, Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
@@ -171,11 +176,14 @@ class ReferenceMarcher(Marcher):
         self.model = model
         refuse_unsupported(model)
         self.rtol, self.atol, self.integrator = float(rtol), float(atol), integrator
-        self.tree = tree_arrays(model)
         self.n = len(model.joints)
+        # rigid bodies on hinges at points (format 2): the ODE of mbsim.kernels.tree_rigid
+        self.rigid = rigid_tree(model) if is_rigid(model) else None
+        self._layout = None if self.rigid is None else rigid_layout(model)
+        self.tree = None if self.rigid is not None else tree_arrays(model)
         # with free bodies or force elements: the extended ODE of mbsim.kernels.tree_forced
         # (NumPy); a hinge-only tree keeps the compiled tree_ode kernels, bit for bit
-        self.forced = forced_tree(model, self.tree)
+        self.forced = None if self.rigid is not None else forced_tree(model, self.tree)
         self.nq = self.n if self.forced is None else self.forced.nq  # minimum coordinates
         sim = model.simulation
         self.t_start, self.t_end, self.dt = float(sim.t_start), float(sim.t_end), float(sim.dt)
@@ -207,15 +215,19 @@ class ReferenceMarcher(Marcher):
         it: the scipy solver is made here (its setup calls ``tree_rhs``), and
         ``tree_samples`` is called once on the initial state."""
         self._solver  # noqa: B018 - made on first use
-        if self.forced is None:
+        if self.forced is None and self.rigid is None:
             tree_samples(self.y0[None, :].copy(), *self.tree.sample_args())
 
     @property
     def _solver(self):
         if self._scipy is None:
-            args = self.tree.rhs_args()
-            rhs = (lambda t, y: tree_rhs(y, *args)) if self.forced is None else \
-                (lambda t, y, f=self.forced.rhs: f(y))
+            if self.rigid is not None:
+                rhs = (lambda t, y, f=self.rigid.rhs: f(y))
+            elif self.forced is None:
+                args = self.tree.rhs_args()
+                rhs = (lambda t, y: tree_rhs(y, *args))
+            else:
+                rhs = (lambda t, y, f=self.forced.rhs: f(y))
             self._scipy = getattr(scipy.integrate, self.integrator)(
                 rhs, self.t_start, self.y0, self.t_end, rtol=self.rtol, atol=self.atol)
         return self._scipy
@@ -302,7 +314,8 @@ class ReferenceMarcher(Marcher):
         if projected <= self.max_work:
             return False
         masses = [b.mass for b in self.model.bodies]
-        lengths = [j.length for j in self.model.joints] or [1.0]
+        lengths = (list(self.rigid.lengths()) if self.rigid is not None
+                   else [j.length for j in self.model.joints]) or [1.0]
         self._status = Status(
             FAILED, "stiff",
             f"too much work for the {self.integrator} integrator: {steps:,} steps reached only "
@@ -369,6 +382,8 @@ class ReferenceMarcher(Marcher):
     def _chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
         """Assemble a chunk from times (m,) and states (m, n_y)."""
         m, n, nq = len(t), self.n, self.nq
+        if self.rigid is not None:
+            return self._rigid_chunk(t, y)
         if self.forced is None:
             position, velocity, lam = tree_samples(np.ascontiguousarray(y),
                                                    *self.tree.sample_args())
@@ -379,6 +394,39 @@ class ReferenceMarcher(Marcher):
                      rate=y[:, nq:nq + n].copy(), lam=lam, mu=np.zeros((m, n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=np.zeros(m),
                      dissipated=dissipated, input=np.zeros(m))  # no drives or loads yet
+
+
+    def _rigid_chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
+        """A chunk of a rigid tree: centres of mass, joint angles, HWP's z and the tracked
+        coordinates (when the layout knows the rigid types, :func:`rigid_layout`); the
+        multipliers are not computed here (λ NaN, μ zero)."""
+        m, n = len(t), self.n
+        position, velocity, _phi, _spin = self.rigid.bodies(y)
+        z = tracked = rate = None
+        if self._layout is not None:
+            z, tracked, rate = self.rigid.unknowns(y, self.model, self._layout)
+        return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
+                     rate=y[:, n:2 * n].copy(), lam=np.full((m, n), np.nan),
+                     mu=np.zeros((m, n)), iterations=np.zeros(m, dtype=np.int64),
+                     violation=np.zeros(m), dissipated=np.zeros(m), input=np.zeros(m),
+                     z=z, tracked=tracked, tracked_rate=rate)
+
+
+def rigid_layout(model: Model, layout=None):
+    """HWP's :class:`~mbsim.assembly.graph.Layout` of a rigid tree when the registered
+    element types give its rigid bodies their four ξ slots and a tracked slot (φ), and its
+    joints a tracked slot; None otherwise (z and the tracked coordinates are then not
+    produced)."""
+    from mbsim.assembly.graph import Layout
+
+    try:
+        layout = Layout(model) if layout is None else layout
+        ok = (all(len(layout.coordinates(b.name)[0]) == 4 and len(layout.tracked(b.name)) == 1
+                  for b in model.bodies)
+              and all(len(layout.tracked(jt.name)) == 1 for jt in model.joints))
+    except (KeyError, AttributeError, TypeError):
+        return None
+    return layout if ok else None
 
 
 def _e(x: float) -> str:
