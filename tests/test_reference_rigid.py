@@ -343,3 +343,20 @@ def test_refuses_a_loop_and_joints_out_of_order():
         ReferenceMarcher(Model(**{**m.__dict__, "joints": m.joints + (loop,)}))
     with pytest.raises(MbsimError, match="not the child of an earlier joint"):
         ReferenceMarcher(Model(**{**m.__dict__, "joints": m.joints[::-1]}))
+
+
+def test_the_scheme_accepts_a_rigid_tree():
+    """The reference scheme's model check takes a rigid tree (and refuses a loop in one);
+    prepare() makes the integrator."""
+    from mbsim.schemes.reference import SCHEME
+
+    m = three_bars()
+    SCHEME.check_model(m)
+    loop = hinge("again", GROUND, "end", (1.0, 0.0), m.bodies[1].point("b"))
+    with pytest.raises(MbsimError, match="already the child"):
+        SCHEME.check_model(Model(**{**m.__dict__, "joints": m.joints + (loop,)}))
+    marcher = ReferenceMarcher(m)
+    marcher.prepare()
+    first = marcher.initial_sample()
+    np.testing.assert_allclose(first.position[0], m.initial.position, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(first.velocity[0], m.initial.velocity, rtol=0, atol=1e-14)

@@ -18,7 +18,7 @@ DEFAULT_RTOL = 1e-12
 class Reference(Scheme):
     name = "reference"
     description = ("the minimum-coordinate ODE of the chain, by scipy (open chains and "
-                   "trees; free bodies and spring-dampers).")
+                   "trees; free bodies and spring-dampers; trees of rigid bodies on hinges).")
     label = "reference ODE"
     options = (
         Option("rtol", "Relative tolerance of the integrator.", DEFAULT_RTOL, kind="rtol"),
@@ -49,10 +49,11 @@ class Reference(Scheme):
 
     def check_model(self, model) -> None:
         """Only open trees of hinged point masses, and free bodies with nothing hinged to
-        them (raises MbsimError otherwise)."""
+        them, or open trees of rigid bodies on hinges at points hanging from ground (raises
+        MbsimError otherwise)."""
         from mbsim.solver import reference
 
-        reference.tree_arrays(model)
+        reference.check_tree(model)
 
     def _marcher(self, model, **options):
         from mbsim.solver.reference import ReferenceMarcher

@@ -46,7 +46,7 @@ from mbsim.model.types import GROUND, Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
                                Status, step_count)
 
-__all__ = ["ReferenceMarcher", "TreeArrays", "tree_arrays"]
+__all__ = ["ReferenceMarcher", "TreeArrays", "check_tree", "tree_arrays"]
 
 INTEGRATORS = ("RK45", "DOP853", "Radau", "LSODA")
 ATOL_PER_RTOL = 1e-2  # default atol = 1e-2 * rtol: angles and rates are O(1) rad, rad/s
@@ -137,6 +137,16 @@ def tree_arrays(model: Model) -> TreeArrays:
                       child_mass=child_mass, subtree_mass=ancestor.T @ child_mass,
                       length=np.array([jt.length for jt in model.joints], dtype=float),
                       pivot=pivot, gravity=np.asarray(model.gravity, dtype=float), free=free)
+
+
+def check_tree(model: Model) -> None:
+    """Raise :class:`MbsimError` unless ``model``'s topology is one the reference integrates:
+    an open tree of rigid bodies on hinges (:func:`mbsim.kernels.tree_rigid.rigid_tree`) or
+    of point masses on rods, with free bodies (:func:`tree_arrays`)."""
+    if is_rigid(model):
+        rigid_tree(model)
+    else:
+        tree_arrays(model)
 
 
 class ReferenceMarcher(Marcher):
