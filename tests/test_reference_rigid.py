@@ -360,3 +360,25 @@ def test_the_scheme_accepts_a_rigid_tree():
     first = marcher.initial_sample()
     np.testing.assert_allclose(first.position[0], m.initial.position, rtol=0, atol=1e-15)
     np.testing.assert_allclose(first.velocity[0], m.initial.velocity, rtol=0, atol=1e-14)
+
+
+def test_double_bar_pendulum_equations():
+    """Two uniform bars hinged end to end (θ absolute from hanging, the textbook form):
+    (m1/3 + m2) L1² θ1'' + (m2/2) L1 L2 c θ2'' = −(m2/2) L1 L2 θ2'² s − (m1/2 + m2) g L1 sin θ1,
+    (m2/2) L1 L2 c θ1'' + (m2/3) L2² θ2'' = (m2/2) L1 L2 θ1'² s − (m2/2) g L2 sin θ2,
+    c, s = cos, sin(θ1 − θ2); the rhs agrees to round-off."""
+    m = two_bars()
+    tree = rigid_tree(m)
+    (m1, m2), (l1, l2) = (2.0, 1.0), (1.0, 0.7)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        th, w = rng.uniform(-3, 3, 2), rng.uniform(-4, 4, 2)
+        c, s = math.cos(th[0] - th[1]), math.sin(th[0] - th[1])
+        k = m2 / 2 * l1 * l2
+        mass = np.array([[(m1 / 3 + m2) * l1 ** 2, k * c], [k * c, m2 / 3 * l2 ** 2]])
+        q = np.array([-k * w[1] ** 2 * s - (m1 / 2 + m2) * G * l1 * math.sin(th[0]),
+                      k * w[0] ** 2 * s - m2 / 2 * G * l2 * math.sin(th[1])])
+        expected = np.linalg.solve(mass, q)
+        y = np.concatenate([tree.relative(th + DOWN), tree.relative(w)])
+        got = tree.absolute(*np.split(tree.rhs(y), 2))[1]
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(q).max())
