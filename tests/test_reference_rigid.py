@@ -294,9 +294,14 @@ def test_unknowns_are_consistent(rigid_types):
         assert np.all(np.isnan(z[:, list(lam + mu)]))
 
 
-def test_no_unknowns_without_the_rigid_types():
-    """Without registered rigid types (point-mass slots for every body) the chunks carry no z;
-    the motion is the same."""
+def test_no_unknowns_without_the_rigid_types(monkeypatch):
+    """When the registered types give a rigid body no director slots (format 1's point mass
+    claiming every body) the chunks carry no z; the motion is the same."""
+    import mbsim.assembly.graph as graph
+
+    monkeypatch.setattr(graph, "TYPES", (
+        _stand_in("point_mass", RigidBody, coordinates=("x", "y"), momenta=("p", "q")),
+        _stand_in("rod_hinge", Revolute, constraints=1, tracked=1)))
     m = two_bars(t_end=0.1, dt=0.05)
     assert rigid_layout(m) is None
     chunk, _c, status = run_marcher(ReferenceMarcher(m), 100)
