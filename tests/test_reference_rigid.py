@@ -387,3 +387,32 @@ def test_double_bar_pendulum_equations():
         y = np.concatenate([tree.relative(th + DOWN), tree.relative(w)])
         got = tree.absolute(*np.split(tree.rhs(y), 2))[1]
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(q).max())
+
+
+def _cross(a, b):
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def test_newton_euler_balance():
+    """Newton–Euler, independently of Lagrange: with the hinge forces F_j on each child
+    (−F_j on its parent), every body's J φ̈ equals the torque of its hinges' forces about its
+    centre (1e-12 relative), and a tree hanging at rest carries its weight."""
+    m = three_bars()
+    tree = rigid_tree(m)
+    rng = np.random.default_rng(11)
+    Y = np.concatenate([rng.uniform(-3, 3, (6, 3)), rng.uniform(-4, 4, (6, 3))], axis=1)
+    force = tree.hinge_forces(Y)
+    phi, phidot = tree.absolute(Y[:, :3], Y[:, 3:])
+    phiddot = tree.accelerations(phi, phidot)
+    torque = np.zeros((6, 3))
+    for k, jt in enumerate(m.joints):
+        arm = np.stack([_rot(a, jt.child_point) for a in phi[:, k]])
+        torque[:, k] += _cross(arm, force[:, k])
+        if tree.parent[k] >= 0:
+            p = tree.parent[k]
+            arm = np.stack([_rot(a, jt.parent_point) for a in phi[:, p]])
+            torque[:, p] -= _cross(arm, force[:, k])
+    np.testing.assert_allclose(tree.inertia * phiddot, torque, rtol=0,
+                               atol=1e-12 * np.abs(torque).max())
+    hanging = rigid_tree(two_bars()).hinge_forces(np.array([DOWN, 0.0, 0.0, 0.0]))
+    np.testing.assert_allclose(hanging, [(0.0, 3.0 * G), (0.0, G)], rtol=1e-14, atol=1e-14)

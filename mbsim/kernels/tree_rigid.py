@@ -129,6 +129,20 @@ class RigidTree:
         return np.concatenate([y[..., n:], self.relative(self.accelerations(phi, phidot))],
                               axis=-1)
 
+    def hinge_forces(self, Y: np.ndarray) -> np.ndarray:
+        """The force (…, n, 2) each hinge exerts on its child at states Y (N, scene frame):
+        Newton's law for the bodies at and below joint j, F_j = Σ_{k: j∈P(k)} m_k (r̈_k − g),
+        with r̈_k = Σ_i w_ki φ̈_i − Σ_i u_ki φ̇_i² (§12). Not HWP's multipliers (their sign and
+        scale are the hinge element's convention): a check, and what they are made from."""
+        n = self.n
+        phi, phidot = self.absolute(Y[..., :n], Y[..., n:2 * n])
+        phiddot = self.accelerations(phi, phidot)
+        _r, _rd, u, w = self.kinematics(phi, phidot)
+        acc = (np.einsum("...kix,...i->...kx", w, phiddot)
+               - np.einsum("...kix,...i->...kx", u, phidot ** 2))
+        own = self.mass[:, None] * (acc - self.gravity)
+        return np.einsum("kj,...kx->...jx", self.path, own)
+
     def bodies(self, Y: np.ndarray):
         """Every body's ``(r, ṙ, φ, φ̇)`` in the model's body order: (…, n_b, 2) and (…, n_b)."""
         n = self.n
