@@ -15,7 +15,7 @@ inbound hinge point to the centre of mass (``−child_point``); zero off the pat
 ``base[k]`` the ground point of k's root joint,
 
 .. math:: r_k = \mathrm{base}_k + \sum_i R(φ_i)\, v_{ki}, \qquad
-          \dot r_k = \sum_i φ̇_i\, R(φ_i) J v_{ki}\quad(J\text{: the rotation by } +90°).
+          \dot r_k = \sum_i φ̇_i\, (R(φ_i) v_{ki})^⊥ \quad(a^⊥ = (−a_y, a_x)).
 
 Coordinates
 -----------
@@ -32,7 +32,7 @@ Equations (Lagrange, T = Σ ½ m_k|ṙ_k|² + ½ J_k φ̇_k², V = −Σ m_k g·
           M_{ij} = \sum_k m_k w_{ki}\cdot w_{kj} + J_i δ_{ij}, \qquad
           Q_i = \sum_k m_k w_{ki}\cdot\Bigl(g + \sum_j φ̇_j^2\, u_{kj}\Bigr),
 
-with ``u_ki = R(φ_i) v_ki`` and ``w_ki = J u_ki = ∂r_k/∂φ_i``.
+with ``u_ki = R(φ_i) v_ki`` and ``w_ki = u_ki⊥ = ∂r_k/∂φ_i``.
 """
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ def is_rigid(model: Model) -> bool:
 
 
 def rot90(a: np.ndarray) -> np.ndarray:
-    """J a: the vectors (…, 2) turned by +90° (ω × (x, y) = ω (−y, x))."""
+    """a⊥: the vectors (…, 2) turned by +90° (ω × (x, y) = ω (−y, x))."""
     return np.stack([-a[..., 1], a[..., 0]], axis=-1)
 
 
