@@ -9,6 +9,10 @@ A model with free bodies or force elements (``ElementType.reference = "force"``)
 in the extended minimum coordinates of :mod:`mbsim.kernels.tree_forced` instead (NumPy, the
 elements' forces as generalised forces Jᵀ F, their dissipated work as one more state); a
 hinge-only tree keeps the compiled kernels (its results are unchanged, bit for bit).
+A model with rigid bodies (format 2: :class:`~mbsim.model.types.RigidBody` on
+:class:`~mbsim.model.types.Revolute` hinges, an open tree from ground) is integrated in its
+joint angles by :mod:`mbsim.kernels.tree_rigid` (NumPy; ``docs/derivation.md`` §12); its
+chunks also carry HWP's unknowns ``z`` and the tracked coordinates.
 
 Design notes
 
@@ -36,11 +40,13 @@ from mbsim.errors import MbsimError, Problem
 from mbsim.kernels.crossing import (DIRECTION, level_index, levels_crossed, locate,
                                     section_level)
 from mbsim.kernels.tree_ode import tree_rhs, tree_samples
+from mbsim.kernels.tree_rigid import is_rigid, rigid_tree
+from mbsim.model.tree import joint_parents
 from mbsim.model.types import GROUND, Model
 from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marcher,
                                Status, step_count)
 
-__all__ = ["ReferenceMarcher", "TreeArrays", "tree_arrays"]
+__all__ = ["ReferenceMarcher", "TreeArrays", "check_tree", "tree_arrays"]
 
 INTEGRATORS = ("RK45", "DOP853", "Radau", "LSODA")
 ATOL_PER_RTOL = 1e-2  # default atol = 1e-2 * rtol: angles and rates are O(1) rad, rad/s
@@ -90,35 +96,23 @@ def tree_arrays(model: Model) -> TreeArrays:
     (the order of ``Model.joints``); no joint hangs from a free body.
     """
     n = len(model.joints)
-    problems = []
     held = {jt.child for jt in model.joints}  # a body no joint holds is free (forces hold it)
-    parent = np.full(n, -1, dtype=np.int64)
-    child_body = np.zeros(n, dtype=np.int64)
+    parent, child_body, problems, orphans = joint_parents(model)
     pivot = np.zeros((n, 2))
-    joint_of_body: dict[str, int] = {}
     for j, joint in enumerate(model.joints):
         where = f"joints.{joint.name}"
-        if joint.child in joint_of_body:
-            problems.append(Problem(
-                f"body {joint.child!r} is already the child of joint "
-                f"{model.joints[joint_of_body[joint.child]].name!r}",
-                "the reference solver handles open trees only (no closed loops)", path=where))
-        joint_of_body[joint.child] = j
-        child_body[j] = model.body_index(joint.child)
         if joint.parent == GROUND:
             if joint.at is None:
                 problems.append(Problem("a joint on ground needs a pivot", "set 'at'",
                                         path=where))
             else:
                 pivot[j] = joint.at
-        elif joint.parent in joint_of_body:
-            parent[j] = joint_of_body[joint.parent]
-        elif joint.parent not in held:
+        elif j in orphans and joint.parent not in held:
             problems.append(Problem(
                 f"joint hangs from body {joint.parent!r}, which no joint holds (a free body)",
                 "the reference solver models a free body as two Cartesian coordinates with "
                 "nothing hinged to it: run this model with --method hwp", path=where))
-        else:
+        elif j in orphans:
             problems.append(Problem(
                 f"parent body {joint.parent!r} is not the child of an earlier joint",
                 "order joints from ground outwards", path=where))
@@ -143,6 +137,16 @@ def tree_arrays(model: Model) -> TreeArrays:
                       child_mass=child_mass, subtree_mass=ancestor.T @ child_mass,
                       length=np.array([jt.length for jt in model.joints], dtype=float),
                       pivot=pivot, gravity=np.asarray(model.gravity, dtype=float), free=free)
+
+
+def check_tree(model: Model) -> None:
+    """Raise :class:`MbsimError` unless ``model``'s topology is one the reference integrates:
+    an open tree of rigid bodies on hinges (:func:`mbsim.kernels.tree_rigid.rigid_tree`) or
+    of point masses on rods, with free bodies (:func:`tree_arrays`)."""
+    if is_rigid(model):
+        rigid_tree(model)
+    else:
+        tree_arrays(model)
 
 
 class ReferenceMarcher(Marcher):
@@ -182,11 +186,14 @@ class ReferenceMarcher(Marcher):
         self.model = model
         refuse_unsupported(model)
         self.rtol, self.atol, self.integrator = float(rtol), float(atol), integrator
-        self.tree = tree_arrays(model)
         self.n = len(model.joints)
+        # rigid bodies on hinges at points (format 2): the ODE of mbsim.kernels.tree_rigid
+        self.rigid = rigid_tree(model) if is_rigid(model) else None
+        self._layout = None if self.rigid is None else rigid_layout(model)
+        self.tree = None if self.rigid is not None else tree_arrays(model)
         # with free bodies or force elements: the extended ODE of mbsim.kernels.tree_forced
         # (NumPy); a hinge-only tree keeps the compiled tree_ode kernels, bit for bit
-        self.forced = forced_tree(model, self.tree)
+        self.forced = None if self.rigid is not None else forced_tree(model, self.tree)
         self.nq = self.n if self.forced is None else self.forced.nq  # minimum coordinates
         sim = model.simulation
         self.t_start, self.t_end, self.dt = float(sim.t_start), float(sim.t_end), float(sim.dt)
@@ -218,15 +225,19 @@ class ReferenceMarcher(Marcher):
         it: the scipy solver is made here (its setup calls ``tree_rhs``), and
         ``tree_samples`` is called once on the initial state."""
         self._solver  # noqa: B018 - made on first use
-        if self.forced is None:
+        if self.forced is None and self.rigid is None:
             tree_samples(self.y0[None, :].copy(), *self.tree.sample_args())
 
     @property
     def _solver(self):
         if self._scipy is None:
-            args = self.tree.rhs_args()
-            rhs = (lambda t, y: tree_rhs(y, *args)) if self.forced is None else \
-                (lambda t, y, f=self.forced.rhs: f(y))
+            if self.rigid is not None:
+                rhs = (lambda t, y, f=self.rigid.rhs: f(y))
+            elif self.forced is None:
+                args = self.tree.rhs_args()
+                rhs = (lambda t, y: tree_rhs(y, *args))
+            else:
+                rhs = (lambda t, y, f=self.forced.rhs: f(y))
             self._scipy = getattr(scipy.integrate, self.integrator)(
                 rhs, self.t_start, self.y0, self.t_end, rtol=self.rtol, atol=self.atol)
         return self._scipy
@@ -313,7 +324,8 @@ class ReferenceMarcher(Marcher):
         if projected <= self.max_work:
             return False
         masses = [b.mass for b in self.model.bodies]
-        lengths = [j.length for j in self.model.joints] or [1.0]
+        lengths = (list(self.rigid.lengths()) if self.rigid is not None
+                   else [j.length for j in self.model.joints]) or [1.0]
         self._status = Status(
             FAILED, "stiff",
             f"too much work for the {self.integrator} integrator: {steps:,} steps reached only "
@@ -380,6 +392,8 @@ class ReferenceMarcher(Marcher):
     def _chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
         """Assemble a chunk from times (m,) and states (m, n_y)."""
         m, n, nq = len(t), self.n, self.nq
+        if self.rigid is not None:
+            return self._rigid_chunk(t, y)
         if self.forced is None:
             position, velocity, lam = tree_samples(np.ascontiguousarray(y),
                                                    *self.tree.sample_args())
@@ -390,6 +404,39 @@ class ReferenceMarcher(Marcher):
                      rate=y[:, nq:nq + n].copy(), lam=lam, mu=np.zeros((m, n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=np.zeros(m),
                      dissipated=dissipated, input=np.zeros(m))  # no drives or loads yet
+
+
+    def _rigid_chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
+        """A chunk of a rigid tree: centres of mass, joint angles, HWP's z and the tracked
+        coordinates (when the layout knows the rigid types, :func:`rigid_layout`); the
+        multipliers are not computed here (λ NaN, μ zero)."""
+        m, n = len(t), self.n
+        position, velocity, _phi, _spin = self.rigid.bodies(y)
+        z = tracked = rate = None
+        if self._layout is not None:
+            z, tracked, rate = self.rigid.unknowns(y, self.model, self._layout)
+        return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
+                     rate=y[:, n:2 * n].copy(), lam=np.full((m, n), np.nan),
+                     mu=np.zeros((m, n)), iterations=np.zeros(m, dtype=np.int64),
+                     violation=np.zeros(m), dissipated=np.zeros(m), input=np.zeros(m),
+                     z=z, tracked=tracked, tracked_rate=rate)
+
+
+def rigid_layout(model: Model, layout=None):
+    """HWP's :class:`~mbsim.assembly.graph.Layout` of a rigid tree when the registered
+    element types give its rigid bodies their four ξ slots and a tracked slot (φ), and its
+    joints a tracked slot; None otherwise (z and the tracked coordinates are then not
+    produced)."""
+    from mbsim.assembly.graph import Layout
+
+    try:
+        layout = Layout(model) if layout is None else layout
+        ok = (all(len(layout.coordinates(b.name)[0]) == 4 and len(layout.tracked(b.name)) == 1
+                  for b in model.bodies)
+              and all(len(layout.tracked(jt.name)) == 1 for jt in model.joints))
+    except (KeyError, AttributeError, TypeError):
+        return None
+    return layout if ok else None
 
 
 def _e(x: float) -> str:
