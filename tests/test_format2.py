@@ -45,7 +45,7 @@ def close(a, b, tol=1e-12):
 
 # -- poses -------------------------------------------------------------------------------
 def test_compound_pendulum_pose():
-    m = load_model(DATA / "compound_pendulum.yaml")
+    m = load_model(DATA / "bar_plate_bob.yaml")
     assert m.format_version == 2
     bar, plate, bob = m.bodies
     assert isinstance(bar, RigidBody) and bar.type == "bar"
@@ -227,14 +227,14 @@ def test_validate_warns_of_a_fast_initial_rate(tmp_path):
     assert "warning: joint 'pivot' starts at 1e+03 rad/s" in result.output
 
 
-@pytest.mark.parametrize("command", [["graph"], ["run", "-o", "x.h5"], ["study"]])
-def test_commands_that_need_the_assembly_refuse_format_2(command, tmp_path, monkeypatch):
+@pytest.mark.parametrize("command", [["graph"], ["run", "-o", "x.h5", "--t-end", "0.1"]])
+def test_commands_assemble_and_run_format_2(command, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    result = CliRunner().invoke(cli, [command[0], str(DATA / "compound_pendulum.yaml"),
+    result = CliRunner().invoke(cli, [command[0], str(DATA / "double_bar_pendulum.yaml"),
                                       *command[1:]])
-    assert result.exit_code == 1, result.output
-    assert "cannot assemble or run it yet" in result.output
-    assert not (tmp_path / "x.h5").exists()
+    assert result.exit_code == 0, result.output
+    assert ("rigid bodies" in result.output) if command[0] == "graph" else \
+        (tmp_path / "x.h5").exists()
 
 
 def test_format_1_is_refused_format_2_keys():
@@ -248,5 +248,8 @@ def test_format_1_is_refused_format_2_keys():
                          ids=lambda p: p.name)
 def test_format_1_models_stay_format_1(file):
     m = load_model(file)
+    if "mbsim: 2" in file.read_text():  # the shipped format-2 models
+        assert m.format_version == 2
+        return
     assert m.format_version == 1 and m.initial.orientation == () == m.initial.spin
     assert all(type(b) is Body for b in m.bodies)

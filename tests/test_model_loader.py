@@ -41,7 +41,9 @@ def test_every_model_loads_and_is_consistent(path):
 
 def _assert_consistent(model: Model) -> None:
     """Positions and velocities agree with angles and rates to round-off (a free body, held
-    by forces only, is where the file puts it)."""
+    by forces only, is where the file puts it). Format 2's poses: tests/test_format2.py."""
+    if model.format_version == 2:
+        return
     held = {j.child for j in model.joints}
     pos = {b.name: model.initial.position[i] for i, b in enumerate(model.bodies)
            if b.name not in held}

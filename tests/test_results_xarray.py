@@ -70,8 +70,12 @@ def _groups(path) -> list[str]:
 
 def _check_time_series(path, res):
     """The time-series groups against the reader: dims, coordinates and values."""
-    groups = {f"bodies/{b}": (L.BODY, lambda k, b=b: res.body(b, k)) for b in res.bodies}
-    groups.update({f"joints/{j}": (L.JOINT, lambda k, j=j: res.joint(j, k))
+    def table(kind, name):  # the datasets the instance's element type declares
+        return {k: q for k, (q, _source) in L.outputs(kind, res.types.get(name, "")).items()}
+
+    groups = {f"bodies/{b}": (table("body", b), lambda k, b=b: res.body(b, k))
+              for b in res.bodies}
+    groups.update({f"joints/{j}": (table("joint", j), lambda k, j=j: res.joint(j, k))
                    for j in res.joints})
     groups["energy"] = (L.ENERGY, res.energy)
     groups["solver"] = (L.SOLVER, lambda k: res.series(f"solver.{k}")[0])

@@ -264,8 +264,11 @@ class Graph:
         for t, s in self._typed():
             if not len(s[0]):
                 continue
-            if t.kinetic is not None or t.kinetic_z is not None:
-                k = t.kinetic(s, x, v) if t.kinetic is not None else t.kinetic_z(s, z)
+            if t.kinetic_z is not None and z is not None:  # from ρ: what the proof keeps
+                k = t.kinetic_z(s, z)
+                kinetic = k if kinetic is None else kinetic + k
+            elif t.kinetic is not None:
+                k = t.kinetic(s, x, v)
                 kinetic = k if kinetic is None else kinetic + k
             if t.potential is not None:
                 u = t.potential(s, x)
@@ -276,23 +279,9 @@ class Graph:
         return kinetic, potential, kinetic + potential
 
 
-def refuse_unassembled(model: Model) -> None:
-    """Raise :class:`mbsim.errors.MbsimError` for a model this version cannot assemble or
-    run: format 2 (rigid bodies, hinges at points) until its element terms are registered."""
-    if model.format_version != 1:
-        from mbsim.errors import MbsimError, Problem
-
-        raise MbsimError([Problem(
-            f"format {model.format_version} (rigid bodies, hinges at points) loads and "
-            "validates, but this mbsim cannot assemble or run it yet: its element terms "
-            "are not part of this version", "check it with 'mbsim validate'; run format-1 "
-            "files ('mbsim: 1') for now", file=model.source_path)])
-
-
 def build(model: Model) -> Graph:
     """Assemble the residual graph of ``model``: the layout, every element type's struct of
     arrays, the natural scales and the initial unknowns."""
-    refuse_unassembled(model)
     layout = Layout(model)
     E = elements(model, layout)
     zscale = np.empty(layout.nz)

@@ -45,6 +45,10 @@ def command(file, output, fps, speed, t_from, until, max_frames, trace, dpi, for
     The rods come from the mechanism stored in the file. The time is shown in a corner.
     """
     (res,) = options.open_all([file], samples=2)
+    if res.types:  # element types beyond format 1's (rigid bodies, hinges at points)
+        raise click.ClickException(f"{file}: animate draws format 1's point masses and rods; "
+                                   "this file has rigid bodies, which it cannot draw yet "
+                                   "(plot their angles and positions with 'mbsim plot')")
     out = f"{res.name}.gif" if output is None else output
     options.check_image_path(out, MOVIE_EXTENSIONS)
     options.check_outputs([(out, "-o")], [file], force)

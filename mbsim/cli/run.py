@@ -344,7 +344,6 @@ def command(model_file, output, t_end, dt, tolerance, every, method, quiet, forc
     whatever --every is). Ctrl-C stops at the end of the current chunk and leaves a
     readable file marked 'interrupted'.
     """
-    from mbsim.assembly.graph import refuse_unassembled
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
 
@@ -360,7 +359,6 @@ def command(model_file, output, t_end, dt, tolerance, every, method, quiet, forc
             if model_file is None:
                 raise click.UsageError("give a MODEL.yaml to run, or --resume RESULTS.h5")
             model = load_model(model_file)
-            refuse_unassembled(model)
             out = f"{model.name}.h5" if output is None else output
             for warning in model.warnings:
                 click.echo(warning.format(), err=True)

@@ -189,11 +189,8 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
     options.check_outputs([(output, "-o"), (plot, "--plot")], [model_file], force)
     if output is not None:
         options.check_csv_path(output, hint="-o")
-    from mbsim.assembly.graph import refuse_unassembled
-
     try:
         model = load_model(model_file)
-        refuse_unassembled(model)
     except MbsimError as exc:
         raise click.ClickException(exc.format()) from None
     if t_end is not None:

@@ -76,7 +76,7 @@ What it owns of the unknown vector z and how the scene starts and is scaled:
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable, Optional
 
 
@@ -148,6 +148,9 @@ class ElementType:
     # its datasets in a results file, one group per instance (bodies/<name>, joints/<name>):
     # (key, units, long_name with {name}, dims, the Chunk field it is taken from)
     outputs: tuple = ()
+    # outputs computed from the unknowns rather than read from a Chunk field: source name ->
+    # (s, z) -> (..., n, ...) for the type's n instances (a hinge's reaction from its λ)
+    derived: dict = field(default_factory=dict)
 
 
 def gather(a, slots):

@@ -375,9 +375,7 @@ OUTPUTS = (
      "(continuous)", ("time",), "angle"),
     ("rate", "rad/s", "angular rate of {name} (relative)", ("time",), "rate"),
 )
-# Datasets only a format-2 hinge has: not in TYPE.outputs yet (mbsim.results.layout gives
-# every joint of a file every joint type's keys); the integration declares them per type,
-# with a Chunk field of the two λ of each hinge.
+# datasets only a format-2 hinge has: its reaction, derived from z (ElementType.derived)
 OUTPUTS_OWN = (
     ("reaction", "N", "force of {name} on its child, at the child's point (= λ; the parent "
      "gets its opposite)", ("time", "component"), "reaction"),
@@ -386,6 +384,7 @@ OUTPUTS_OWN = (
 TYPE = ElementType(
     name=NAME, kind="joint", build=build, residual=residual, jacobian=jacobian,
     pattern=pattern, rows=rows, kinematics=kinematics, slots=slots, scales=scales,
-    violation=violation, outputs=OUTPUTS, schema=None, inline=False, noun="hinges at points",
+    violation=violation, outputs=OUTPUTS + OUTPUTS_OWN, derived={"reaction": reaction},
+    schema=None, inline=False, noun="hinges at points",
     reference="the reference solver does not model hinges between rigid bodies yet",
     label=_name, doc="hinge of format 2: a child point held at a parent point")

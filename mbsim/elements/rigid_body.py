@@ -369,10 +369,7 @@ OUTPUTS = (
     ("velocity", "m/s", "velocity of the centre of mass of {name} in the scene frame",
      ("time", "component"), "velocity"),
 )
-# Datasets only a rigid body has. Not in TYPE.outputs yet: mbsim.results.layout declares the
-# datasets per kind (every body of a file gets every body type's keys), so these would be
-# written for point masses too; the integration declares them per type and provides the
-# Chunk fields ("tracked", "tracked_rate": the tracked coordinates by tracked slot).
+# datasets only a rigid body has (its tracked angle and rate)
 OUTPUTS_OWN = (
     ("angle", "rad", "angle of {name}: its x axis from the scene's x axis, counter-clockwise "
      "(continuous)", ("time",), "tracked"),
@@ -382,7 +379,8 @@ OUTPUTS_OWN = (
 TYPE = ElementType(
     name=NAME, kind="body", build=build, residual=residual, jacobian=jacobian,
     pattern=pattern, rows=rows, kinematics=kinematics, slots=slots, initial=initial,
-    scales=scales, state=state, kinetic=kinetic, violation=violation, outputs=OUTPUTS,
+    scales=scales, state=state, kinetic=kinetic, kinetic_z=kinetic_z, violation=violation,
+    outputs=OUTPUTS + OUTPUTS_OWN,
     reference="the reference solver does not model rigid bodies yet", schema=None,
     inline=False, noun="rigid bodies", label=_name,
     doc="planar rigid body in natural coordinates: x, y, d_x, d_y, p, q, π_x, π_y")

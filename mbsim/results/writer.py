@@ -32,6 +32,7 @@ import numpy as np
 
 from mbsim import __version__
 from mbsim.assembly.graph import Layout
+from mbsim.elements.registry import TYPES
 from mbsim.model.types import Model
 from mbsim.results import layout as L
 from mbsim.results.checkpoint import settings_digest, slot_digest
@@ -131,6 +132,8 @@ class ResultsWriter:
         self._links: dict = {}  # group/dim -> scale path, hard-linked at the finish
         self._scales: dict = {}  # path -> the dimension scales made so far
         self._layout = Layout(model)
+        self._types = {t.name: t for t in TYPES}
+        self._derived_arrays: dict = {}  # type name -> its struct of arrays (derived outputs)
         self._chunks = 0
         self.n = 0
         self.section_counts = {s.name: 0 for s in model.sections}
@@ -228,7 +231,7 @@ class ResultsWriter:
                 for k, (q, source) in L.outputs(kind, types.get(x.name, "")).items():
                     self._groups.append((self._dataset(f, f"{group}/{x.name}/{k}", q,
                                                        name=x.name), source,
-                                         self._column(kind, i, x.name, source)))
+                                         self._column(kind, i, x.name, source), x.name))
         self._energy = {k: self._dataset(f, f"energy/{k}", q) for k, q in L.ENERGY.items()}
         self._solver = {k: self._dataset(f, f"solver/{k}", q,
                                          dtype=np.int64 if k == "iterations" else np.float64)
@@ -283,10 +286,29 @@ class ResultsWriter:
 
     def _column(self, kind: str, i: int, name: str, source: str) -> int:
         """The column of Chunk field ``source`` that instance ``i`` (``name``) is written
-        from: its tracked slot for ``tracked``/``tracked_rate``, else its position."""
+        from: its tracked slot for ``tracked``/``tracked_rate``, its place among its type's
+        instances for an output the type derives from z, else its place in the model."""
         if source in ("tracked", "tracked_rate"):
             return self._layout.tracked(name)[0]
+        t = self._types.get(self._layout.types().get(name, ""))
+        if t is not None and source in t.derived:
+            return self._layout.instances[t.name].index(name)
         return i
+
+    def _values(self, chunk: Chunk, source: str, name: str) -> np.ndarray:
+        """Chunk field ``source``, or the output the instance's type derives from z."""
+        if hasattr(chunk, source):
+            return getattr(chunk, source)
+        t = self._types[self._layout.types()[name]]
+        if chunk.z is None:  # a scheme without the unknowns (the reference's multipliers)
+            n = len(self._layout.instances[t.name])
+            return np.full((len(chunk), n) + (2,), np.nan)
+        if t.name not in self._derived_arrays:
+            from mbsim.assembly.graph import elements
+
+            index = [u.name for u in TYPES].index(t.name)
+            self._derived_arrays[t.name] = elements(self.model, self._layout)[index]
+        return t.derived[source](self._derived_arrays[t.name], chunk.z)
 
     def _dataset(self, f, path, q: L.Quantity, *, name: str = "", dtype=np.float64,
                  rows=None):
@@ -331,8 +353,8 @@ class ResultsWriter:
                 return
         if len(chunk):
             self._extend(self._time, chunk.time)
-            for ds, source, column in self._groups:
-                self._extend(ds, getattr(chunk, source)[:, column])
+            for ds, source, column, name in self._groups:
+                self._extend(ds, self._values(chunk, source, name)[:, column])
             for key, values in zip(L.ENERGY, energy):
                 self._extend(self._energy[key], values)
             self._extend(self._solver["iterations"], chunk.iterations)

@@ -1,9 +1,10 @@
 # yaml-language-server: $schema=../../../schemas/mechanism.schema.json
 #
-# A compound pendulum in format 2: a uniform bar hinged at its end 'a' to a fixed point, with
-# a plate hinged at the bar's other end 'b', and a free point mass beside them.
-# Check it:  mbsim validate tests/data/format2/compound_pendulum.yaml
-# (format 2 cannot run yet: its element terms and solver are other steps)
+# A mixed format-2 scene: a uniform bar hinged at its end 'a' to a fixed point, a plate
+# hinged at the bar's other end 'b', and a free point mass beside them.
+# Check it:  mbsim validate tests/data/format2/bar_plate_bob.yaml
+# Run it:    mbsim run tests/data/format2/bar_plate_bob.yaml (HWP; the reference solver
+#            refuses a point mass beside rigid bodies)
 
 mbsim: 2                        # format 2: rigid bodies and hinges at points
 name: compound-pendulum
