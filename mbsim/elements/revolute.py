@@ -321,7 +321,9 @@ def scales(s, scene, zscale, rscale):
 
 
 def _num(v: float) -> str:
-    return f"{v:.6g}"
+    """A coefficient as ``mbsim graph`` prints it: negatives in parentheses (``+ (−0.3) dx``,
+    not ``+ -0.3 dx``)."""
+    return f"{v:.6g}" if v >= 0 else f"(−{-v:.6g})"
 
 
 def _name(graph, e):
