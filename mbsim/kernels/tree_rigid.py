@@ -36,6 +36,8 @@ with ``u_ki = R(φ_i) v_ki`` and ``w_ki = u_ki⊥ = ∂r_k/∂φ_i``.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 
@@ -192,6 +194,11 @@ class RigidTree:
         return z, tracked, rate
 
 
+def _in_file(model: Model, problems: list) -> list:
+    """The problems, named by the model's file (``FILE: key.path: …``, not ``<input>``)."""
+    return [p if p.file else dataclasses.replace(p, file=model.source_path) for p in problems]
+
+
 def rigid_tree(model: Model) -> RigidTree:
     """Describe ``model`` as an open tree of rigid bodies on hinges; raise
     :class:`MbsimError` when it is not one the reference can integrate, or when its initial
@@ -216,7 +223,7 @@ def rigid_tree(model: Model) -> RigidTree:
             "the reference does not model force elements on rigid bodies yet",
             "run this model with --method hwp", path="forces"))
     if problems:
-        raise MbsimError(problems)
+        raise MbsimError(_in_file(model, problems))
     n = len(model.joints)
     parent, child_body, problems, orphans = joint_parents(model)
     base = np.zeros((n, 2))
@@ -236,7 +243,7 @@ def rigid_tree(model: Model) -> RigidTree:
                 "the reference integrates rigid bodies hung from ground by hinges only: run "
                 "this model with --method hwp", path=f"bodies.{b.name}"))
     if problems:
-        raise MbsimError(problems)
+        raise MbsimError(_in_file(model, problems))
     path = np.zeros((n, n))
     v = np.zeros((n, n, 2))
     for k in range(n):
