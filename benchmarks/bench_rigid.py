@@ -1,11 +1,11 @@
 """Format 2 (rigid bodies, hinges at points): step times of the compiled HWP loop, measured
 here, for the targets of the mechanisms issue.
 
-    python benchmarks/bench_rigid.py            # compound pendulum, two bars, 100-bar chain
+    python benchmarks/bench_rigid.py    # compound pendulum, two bars, four-bar, 100-bar chain
 
 It prints µs per step of ``HWPMarcher.advance`` (kernels loaded, one warm-up step), best of
 ``--repeats``, with the energy change and largest constraint violation of the run. Not yet
-here: the four-bar and Exudyn's four-bar beside it (closed loops are the next step).
+here: Exudyn's four-bar beside ours.
 """
 from __future__ import annotations
 
@@ -54,6 +54,8 @@ def main() -> None:
                                                            "compound_pendulum.yaml")), 20000),
              ("two bars", load_model(os.path.join(ROOT, "models",
                                                   "double_bar_pendulum.yaml")), 10000),
+             ("four-bar (a loop)", load_model(os.path.join(ROOT, "models", "four_bar.yaml")),
+              10000),
              ("100-bar chain", load_model("bars100.yaml", text=chain(100)), 1000)]
     print(f"{'case':<20} {'nz':>6} {'µs/step':>10} {'ΔE/E (chunk)':>14} {'violation (m)':>14}")
     for name, model, steps in cases:

@@ -148,14 +148,12 @@ HOSTILE = [
      "joints.pivot.parent_point", "give the fixed hinge point as 'at: [x, y]'"),
     ("no-parent-point", edit("parent: bar, parent_point: b,", "parent: bar,"), 9,
      "joints.elbow", "missing 'parent_point'"),
-    ("loop", edit("  elbow:", "  back: {type: hinge, parent: ground, at: [1, 0], "
-                  "child: plate, child_point: tip}\n  elbow:"), 10, "joints.elbow.child",
-     "joints pivot, back, elbow close a loop; closed loops are not supported yet "
-     "(format 2, next step)"),
+    ("loop-not-assembled", edit("  elbow:", "  back: {type: hinge, parent: ground, at: [1, 0], "
+                                "child: plate, child_point: tip}\n  elbow:"), 10,
+     "joints.elbow", "the loop of joints back, elbow cannot be closed near the angles given"),
     ("cycle", edit("parent: ground, at: [0, 0], child: bar",
                    "parent: plate, parent_point: tip, child: bar"), 8, "joints.pivot",
-     "joints pivot, elbow form a loop that never reaches ground; closed loops are not "
-     "supported yet"),
+     "joints pivot, elbow form a loop that never reaches ground"),
     ("bar-with-inertia", edit("length: 1.2 m}", "length: 1.2 m, inertia: 0.1}"), 5,
      "bodies.bar.inertia", "unknown key 'inertia' (allowed keys: type, mass, length, "
      "points)"),

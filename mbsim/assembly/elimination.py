@@ -85,19 +85,39 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
             rows.extend((il, im))
             cols.extend((il, im))
 
-    for jt in reversed(g.model.joints):  # the loader lists joints parents first
-        body(jt.child)
+    held, closures = set(), []
+    for jt in g.model.joints:  # tree joints first (parents first), loop closures after
+        (closures if jt.child in held else []).append(jt)
+        held.add(jt.child)
+
+    def constraints(jt):
         for il, im in zip(*layout.constraint_slots(jt.name)):
             rows.extend((il, im))
             cols.extend((il, im))
+
+    for jt in reversed([j for j in g.model.joints if j not in closures]):
+        body(jt.child)
+        constraints(jt)
     for b in free_bodies(g.model):  # bodies held by forces only come last
         body(g.model.bodies[b].name)
+    for jt in closures:  # a loop's closing constraints last (the pivots may need exchanges)
+        constraints(jt)
     return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
 
 
 def plan(g: Graph) -> Plan:
-    """The elimination plan of ``g``'s step Jacobian: :func:`order`, then :func:`symbolic`."""
-    return symbolic(g, *order(g))
+    """The elimination plan of ``g``'s step Jacobian: :func:`order`, then :func:`symbolic`;
+    for an order whose pivots are structurally zero (a closed loop's closing constraints can
+    be), the empty plan: every step then uses the pivoting dense LU."""
+    try:
+        return symbolic(g, *order(g))
+    except ValueError:
+        if not any(jt.child in {j.child for j in g.model.joints[:i]}
+                   for i, jt in enumerate(g.model.joints)):
+            raise  # a tree's order is always sound: this is a bug, not a loop
+        empty = np.zeros(0, dtype=np.int64)
+        return Plan(empty, empty, np.zeros(1, dtype=np.int64), empty,
+                    np.zeros(1, dtype=np.int64), empty, empty, empty)
 
 
 def symbolic(g: Graph, prow: np.ndarray, pcol: np.ndarray) -> Plan:

@@ -12,8 +12,11 @@ centre of mass; a hinge's angle is φ_child − φ_parent (φ of ground = 0).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
+
+import numpy as np
 
 from mbsim.errors import MbsimError
 from mbsim.model.semantics import JOINT_FORM, _Checker
@@ -23,7 +26,6 @@ from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
 
 RIGID = ("rigid", "bar")
-LOOPS = "closed loops are not supported yet (format 2, next step)"
 Vec = tuple[float, float]
 
 
@@ -40,7 +42,126 @@ def resolve_model_2(source: Source, data: dict[str, Any]) -> Model:
     if checker.problems:
         raise MbsimError(checker.problems)
     initial = checker.initial_state(order)
+    if checker.closures:
+        initial = close_loops(checker, order, initial)
+        order = order + checker.closures
     return _build(source, data, order, initial)
+
+
+# Closing a loop: Newton on the free joint angles to this accuracy (m), at most this often.
+CLOSE_TOL = 1e-14
+CLOSE_ITERATIONS = 50
+
+
+def close_loops(checker, order: list[str], initial: InitialState) -> InitialState:
+    """Solve the tree joints' angles and rates so that every loop-closing joint closes.
+
+    The free joints are those with ``solve: true`` in ``initial`` and the tree joints not
+    mentioned there; the others are held as given. Gauss–Newton with the least change of
+    the free angles (Δθ = −Jᵀ (J Jᵀ)⁻¹ c, J by central differences), then the rates by the
+    least change that makes the loop velocities vanish (linear in the rates). Raises
+    MbsimError naming the joints when the loop cannot be closed near the guesses.
+    """
+    entries = checker.data.get("initial", {})
+    raw = checker.raw.get("initial", {}) or {}
+    theta = {n: initial.angle[i] for i, n in enumerate(order)}
+    rate = {n: initial.rate[i] for i, n in enumerate(order)}
+    free = [n for n in order if n not in raw or entries.get(n, {}).get("solve", False)]
+    bodies = list(checker.bodies)
+    scale = max([1.0] + [math.hypot(*checker._point(b, p)) for b in bodies
+                         for p in checker.points(b).values()
+                         if checker.bodies[b]["type"] in RIGID])
+
+    def gaps(th, w):
+        state = checker.initial_state(order, {n: (th[n], w[n]) for n in order})
+        out = []
+        for name in checker.closures:
+            pos, vel = _hinge_ends(checker, name, state, bodies)
+            out.append((pos, vel))
+        c = np.array([p for p, _v in out]).ravel()
+        v = np.array([v for _p, v in out]).ravel()
+        return c, v
+
+    loop = ", ".join(sorted(set(free) | set(checker.closures), key=list(checker.joints).index))
+    if not free:
+        c, _v = gaps(theta, rate)
+        if np.max(np.abs(c)) <= CLOSE_TOL * scale:
+            return _with_closures(checker, order, theta, rate, bodies)
+        raise MbsimError([checker.source.problem(
+            ("joints", checker.closures[0]), f"the loop does not close at the angles given "
+            f"({np.max(np.abs(c)):.3g} m apart), and no joint of it may move",
+            "mark the joints whose angles are guesses with 'solve: true' in 'initial'")])
+    for _ in range(CLOSE_ITERATIONS):
+        c, _v = gaps(theta, rate)
+        if np.max(np.abs(c)) <= CLOSE_TOL * scale:
+            break
+        J = np.empty((c.size, len(free)))
+        for k, n in enumerate(free):
+            h = 1e-6
+            up, down = dict(theta), dict(theta)
+            up[n] += h
+            down[n] -= h
+            J[:, k] = (gaps(up, rate)[0] - gaps(down, rate)[0]) / (2 * h)
+        try:
+            step = -J.T @ np.linalg.solve(J @ J.T, c)
+        except np.linalg.LinAlgError:
+            step = np.full(len(free), np.nan)
+        if not np.all(np.isfinite(step)):
+            break
+        for k, n in enumerate(free):
+            theta[n] += float(step[k])
+    c, _v = gaps(theta, rate)
+    if not np.max(np.abs(c)) <= CLOSE_TOL * scale * 10:
+        raise MbsimError([checker.source.problem(
+            ("joints", checker.closures[0]), f"the loop of joints {loop} cannot be closed "
+            f"near the angles given ({np.max(np.abs(c)):.3g} m apart after "
+            f"{CLOSE_ITERATIONS} Newton steps, or a singular position)",
+            "check the lengths and points (can the linkage be assembled at all?), and give "
+            "guesses nearer the intended pose")])
+    _c, v0 = gaps(theta, rate)
+    A = np.empty((v0.size, len(free)))
+    for k, n in enumerate(free):
+        w = dict(rate)
+        w[n] += 1.0
+        A[:, k] = gaps(theta, w)[1] - v0
+    dw = -A.T @ np.linalg.lstsq(A @ A.T, v0, rcond=None)[0]
+    for k, n in enumerate(free):
+        rate[n] += float(dw[k])
+    return _with_closures(checker, order, theta, rate, bodies)
+
+
+def _hinge_ends(checker, name: str, state: InitialState, bodies: list) -> tuple:
+    """A loop-closing hinge's gap: P_child − P_parent and its rate, in the pose ``state``."""
+    joint = checker.joints[name]
+    ends = []
+    for body, point in ((joint["child"], joint["child_point"]),
+                        (joint["parent"], joint.get("parent_point"))):
+        if body == GROUND:
+            ends.append(((float(joint["at"][0]), float(joint["at"][1])), (0.0, 0.0)))
+            continue
+        i = bodies.index(body)
+        arm = rotate(state.orientation[i], checker._point(body, point))
+        turn = cross(state.spin[i], arm)
+        r, v = state.position[i], state.velocity[i]
+        ends.append(((r[0] + arm[0], r[1] + arm[1]), (v[0] + turn[0], v[1] + turn[1])))
+    (pc, vc), (pp, vp) = ends
+    return (pc[0] - pp[0], pc[1] - pp[1]), (vc[0] - vp[0], vc[1] - vp[1])
+
+
+def _with_closures(checker, order, theta, rate, bodies) -> InitialState:
+    """The state of the solved tree, with each loop-closing joint's angle and rate (the
+    relative rotation of its bodies, in (−π, π]) appended."""
+    state = checker.initial_state(order, {n: (theta[n], rate[n]) for n in order})
+    angle, w = list(state.angle), list(state.rate)
+    for name in checker.closures:
+        joint = checker.joints[name]
+        phi = [0.0 if b == GROUND else state.orientation[bodies.index(b)]
+               for b in (joint["child"], joint["parent"])]
+        spin = [0.0 if b == GROUND else state.spin[bodies.index(b)]
+                for b in (joint["child"], joint["parent"])]
+        angle.append(math.remainder(phi[0] - phi[1], 2 * math.pi))
+        w.append(spin[0] - spin[1])
+    return dataclasses.replace(state, angle=tuple(angle), rate=tuple(w))
 
 
 def body_points(body: dict) -> dict[str, Vec]:
@@ -144,26 +265,33 @@ class _Checker2(_Checker):
         for names in holders.values():
             names.sort(key=lambda n: n not in in_order)  # the joint placing the body first
         holder = {body: names[0] for body, names in holders.items() if names}
+        placed = {self.joints[n]["child"] for n in order}
+        self.closures = []  # loop-closing joints: their child is already in the tree
         for body, names in holders.items():
             for extra in names[1:]:
+                parent = self.joints[extra]["parent"]
+                if body in placed and (parent == GROUND or parent in placed):
+                    self.closures.append(extra)
+                    continue
                 loop = self._loop_of(extra, body, holder)
                 self.add(("joints", extra, "child"), f"body '{body}' is already the child "
-                         f"of joint '{names[0]}': joints {', '.join(loop)} close a loop; "
-                         f"{LOOPS}", "each body is the child of at most one joint: remove "
-                         "one of these joints for now")
+                         f"of joint '{names[0]}': joints {', '.join(loop)} close a loop "
+                         "that does not reach ground", "hang one of the loop's bodies from "
+                         "ground (a joint with 'parent: ground')")
+        self.closures.sort(key=list(self.joints).index)
         reported: set[str] = set()
         for name, joint in self.joints.items():
             if (name in in_order or name in reported or joint["parent"] not in self.bodies
                     or joint["parent"] == joint["child"]):  # a joint to itself: reported
                 continue
             if any(name in names[1:] for names in holders.values()):
-                continue  # a second holder: reported above
+                continue  # a second holder: a loop closure, or reported above
             loop = self._loop_from(name, holder)
             if loop and loop[0] not in reported:
                 reported.update(loop)
                 self.add(("joints", loop[0]), "joints " + ", ".join(loop) + " form a loop "
-                         f"that never reaches ground; {LOOPS}", "one of the chain's joints "
-                         "needs 'parent: ground' (or a free body as its parent)", key=True)
+                         "that never reaches ground", "one of the chain's joints needs "
+                         "'parent: ground' (or a free body as its parent)", key=True)
         return order
 
     def _chain(self, body: str, holder: dict[str, str]) -> list[str]:
@@ -231,12 +359,15 @@ class _Checker2(_Checker):
             return self.points(body)[point]
         return (float(point[0]), float(point[1]))
 
-    def initial_state(self, order: list[str]) -> InitialState:
+    def initial_state(self, order: list[str], given: dict | None = None) -> InitialState:
         """Poses and velocities of every body, parents first: for each hinge
         φ_c = φ_p + θ, ω_c = ω_p + θ̇, P = r_p + R(φ_p) p_p (ground: at),
         v_P = v_p + ω_p × R(φ_p) p_p, r_c = P − R(φ_c) p_c, v_c = v_P − ω_c × R(φ_c) p_c.
+        ``given``: joint name -> (θ, θ̇) instead of the file's (the loop closing's guesses).
         """
-        entries = self.data.get("initial", {})
+        entries = dict(self.data.get("initial", {}))
+        for name, (theta, theta_dot) in (given or {}).items():
+            entries[name] = {"angle": theta, "rate": theta_dot}
         pos: dict[str, Vec] = {}
         vel: dict[str, Vec] = {}
         phi: dict[str, float] = {}
