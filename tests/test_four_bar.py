@@ -86,3 +86,84 @@ def test_a_loop_without_free_joints_that_does_not_close_says_what_to_do(tmp_path
         load_model(tmp_path / "held.yaml", text=text)
     assert "the loop does not close at the angles given" in str(err.value)
     assert "solve: true" in str(err.value)
+
+
+def _one_dof(m):
+    """The four-bar as the 1-DOF system it is, written independently of the element terms:
+    the crank angle θ, the other bodies from the closed-form position analysis (complex-step
+    derivatives, exact to round-off), T = ½ M(θ) θ̇², M θ̈ + ½ M'(θ) θ̇² + V'(θ) = 0."""
+    g = 9.807
+    mass = {b.name: b.mass for b in m.bodies}
+    inertia = {b.name: b.inertia for b in m.bodies}
+    # the branch of C the model starts on
+    i = [b.name for b in m.bodies].index("rocker")
+    c0 = _point(np.array(m.initial.position[i]), m.initial.orientation[i], C / 2)
+    tip0 = _point(np.zeros(2), m.initial.orientation[0], A)
+    d0 = np.array([D, 0.0]) - tip0
+    side = np.sign(d0[0] * (c0 - tip0)[1] - d0[1] * (c0 - tip0)[0])
+
+    def poses(theta):  # complex-safe
+        tip = np.array([A * np.cos(theta), A * np.sin(theta)])
+        d = np.array([D, 0.0]) - tip
+        dist = np.sqrt(d[0] ** 2 + d[1] ** 2)
+        along = (B * B - C * C + dist * dist) / (2 * dist)
+        across = np.sqrt(B * B - along * along)
+        u = d / dist
+        c = tip + along * u + side * across * np.array([-u[1], u[0]])
+        # each body: its centre of mass and a vector along it (its angle's direction)
+        return {"crank": (tip / 2, tip), "coupler": ((tip + c) / 2, c - tip),
+                "rocker": ((np.array([D, 0.0]) + c) / 2, c - np.array([D, 0.0]))}
+
+    def rates(theta):  # ∂r/∂θ and ∂φ/∂θ of every body, by the complex step
+        h = 1e-30
+        p = poses(theta + 1j * h)
+        out = {}
+        for k, (r, v) in p.items():
+            re, dv = np.real(v), np.imag(v) / h
+            out[k] = (np.imag(r) / h, (re[0] * dv[1] - re[1] * dv[0]) / (re @ re))
+        return out
+
+    def M(theta):
+        return sum(mass[k] * (r @ r) + inertia[k] * w * w for k, (r, w) in rates(theta).items())
+
+    def dV(theta):
+        return sum(mass[k] * g * r[1] for k, (r, _w) in rates(theta).items())
+
+    def rhs(_t, y):
+        theta, w = y
+        h = 1e-5
+        dM = (M(theta + h) - M(theta - h)) / (2 * h)
+        return [w, -(0.5 * dM * w * w + dV(theta)) / M(theta)]
+
+    return poses, rhs
+
+
+def test_four_bar_agrees_with_its_one_dof_equation_and_is_second_order(tmp_path):
+    """HWP (maximal coordinates, a loop) against the linkage's own 1-DOF equation of motion
+    integrated by DOP853 at rtol 1e-12: RMS position error over 10 s ≤ 1e-6 m at dt 5e-5
+    (measured: 4.50e-4, 1.12e-4, 1.12e-6, 2.81e-7 m at dt 2e-3, 1e-3, 1e-4, 5e-5), and the
+    observed order 2."""
+    from scipy.integrate import solve_ivp
+
+    m = load_model(FILE)
+    poses, rhs = _one_dof(m)
+    t = np.linspace(0.0, 10.0, 1001)
+    sol = solve_ivp(rhs, (0.0, 10.0), [m.initial.orientation[0], m.initial.spin[0]],
+                    method="DOP853", rtol=1e-12, atol=1e-12, t_eval=t)
+    ref = np.array([[np.real(poses(th)[k][0]) for k in ("crank", "coupler", "rocker")]
+                    for th in sol.y[0]])
+    errors = {}
+    for dt in (5e-5, 2e-3, 1e-3):
+        out = tmp_path / f"fb{dt:g}.h5"
+        result = CliRunner().invoke(cli, ["run", FILE, "-o", str(out), "-q", "--dt", str(dt),
+                                          "--every", str(round(0.01 / dt))])
+        assert result.exit_code == 0, result.output
+        with h5py.File(out, "r") as f:
+            np.testing.assert_allclose(f["time"][:], t, atol=1e-9)
+            got = np.stack([f[f"bodies/{k}/position"][:] for k in ("crank", "coupler",
+                                                                    "rocker")], axis=1)
+        d = got - ref
+        errors[dt] = float(np.sqrt(np.mean(np.sum(d * d, axis=-1))))
+    assert errors[5e-5] <= 1e-6, errors
+    order = np.log(errors[2e-3] / errors[1e-3]) / np.log(2.0)
+    assert abs(order - 2.0) < 0.05, errors
