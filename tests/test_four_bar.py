@@ -167,3 +167,32 @@ def test_four_bar_agrees_with_its_one_dof_equation_and_is_second_order(tmp_path)
     assert errors[5e-5] <= 1e-6, errors
     order = np.log(errors[2e-3] / errors[1e-3]) / np.log(2.0)
     assert abs(order - 2.0) < 0.05, errors
+
+
+def test_a_redundant_hinge_is_named(tmp_path):
+    """A second hinge at the same points holds nothing more: the constraint rows are
+    dependent, which the loader reports with the joints instead of a singular Jacobian
+    later."""
+    text = open(FILE).read().replace(
+        "  C: {type: hinge, parent: coupler, parent_point: b, child: rocker, child_point: b}",
+        "  C: {type: hinge, parent: coupler, parent_point: b, child: rocker, child_point: b}\n"
+        "  C2: {type: hinge, parent: coupler, parent_point: b, child: rocker, child_point: b}")
+    with pytest.raises(MbsimError) as err:
+        load_model(tmp_path / "twice.yaml", text=text)
+    message = str(err.value)
+    assert "twice.yaml:" in message and "C, C2" in message and "redundant" in message
+
+
+def test_a_linkage_at_its_dead_point_is_named(tmp_path):
+    """A four-bar with the coupler and rocker in line (crank-rocker at a toggle: here the
+    rocker's hinge at D, the coupler and rocker collinear, the crank pointing at D)."""
+    # crank along +x from A to (0.2, 0); coupler 0.1 then rocker 0.5 in line to D (0.8, 0):
+    # 0.2 + 0.1 + 0.5 = 0.8, all on the x axis — a flattened, singular position
+    text = open(FILE).read().replace("length: 0.7}", "length: 0.1}").replace(
+        "A: {angle: 90 deg, rate: 6 rad/s}", "A: {angle: 0 deg, rate: 0}").replace(
+        "B: {angle: -60 deg, rate: 0, solve: true}", "B: {angle: 0 deg, rate: 0}").replace(
+        "D: {angle: 100 deg, rate: 0, solve: true}", "D: {angle: 180 deg, rate: 0}")
+    with pytest.raises(MbsimError) as err:
+        load_model(tmp_path / "dead.yaml", text=text)
+    message = str(err.value)
+    assert "dead.yaml:" in message and "dead point" in message and "(C)" in message

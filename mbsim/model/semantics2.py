@@ -51,6 +51,9 @@ def resolve_model_2(source: Source, data: dict[str, Any]) -> Model:
 # Closing a loop: Newton on the free joint angles to this accuracy (m), at most this often.
 CLOSE_TOL = 1e-14
 CLOSE_ITERATIONS = 50
+# Closing constraints are independent when the smallest singular value of their Jacobian
+# (with respect to the tree's joint angles) is above this fraction of the largest.
+RANK_TOL = 1e-8
 
 
 def close_loops(checker, order: list[str], initial: InitialState) -> InitialState:
@@ -86,6 +89,7 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
     if not free:
         c, _v = gaps(theta, rate)
         if np.max(np.abs(c)) <= CLOSE_TOL * scale:
+            _check_rank(checker, order, theta, rate, gaps, scale)
             return _with_closures(checker, order, theta, rate, bodies)
         raise MbsimError([checker.source.problem(
             ("joints", checker.closures[0]), f"the loop does not close at the angles given "
@@ -112,12 +116,15 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
             theta[n] += float(step[k])
     c, _v = gaps(theta, rate)
     if not np.max(np.abs(c)) <= CLOSE_TOL * scale * 10:
+        if np.all(np.isfinite(list(theta.values()))):
+            _check_rank(checker, order, theta, rate, gaps, scale)  # redundant: say so
         raise MbsimError([checker.source.problem(
             ("joints", checker.closures[0]), f"the loop of joints {loop} cannot be closed "
             f"near the angles given ({np.max(np.abs(c)):.3g} m apart after "
             f"{CLOSE_ITERATIONS} Newton steps, or a singular position)",
             "check the lengths and points (can the linkage be assembled at all?), and give "
             "guesses nearer the intended pose")])
+    _check_rank(checker, order, theta, rate, gaps, scale)
     _c, v0 = gaps(theta, rate)
     A = np.empty((v0.size, len(free)))
     for k, n in enumerate(free):
@@ -128,6 +135,30 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
     for k, n in enumerate(free):
         rate[n] += float(dw[k])
     return _with_closures(checker, order, theta, rate, bodies)
+
+
+def _check_rank(checker, order, theta, rate, gaps, scale) -> None:
+    """The loop-closing constraints must be independent at the start: the Jacobian of the
+    closing gaps with respect to every tree joint angle has full row rank. It does not when a
+    joint repeats another (redundant: two hinges at the same points) or the linkage sits at a
+    dead point (a singular position): name the joints and say what to do."""
+    J = np.empty((2 * len(checker.closures), len(order)))
+    for k, n in enumerate(order):
+        h = 1e-6
+        up, down = dict(theta), dict(theta)
+        up[n] += h
+        down[n] -= h
+        J[:, k] = (gaps(up, rate)[0] - gaps(down, rate)[0]) / (2 * h)
+    sv = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
+    rank = int(np.sum(sv > RANK_TOL * max(float(sv.max(initial=0.0)), scale)))
+    if rank < J.shape[0]:
+        joints = ", ".join(checker.closures)
+        raise MbsimError([checker.source.problem(
+            ("joints", checker.closures[0]), f"the joints closing the loops ({joints}) do not "
+            f"constrain independently at the start ({rank} of {J.shape[0]} constraint rows): "
+            "a joint repeats another (redundant), or the linkage is at a dead point",
+            "remove the redundant joint (two hinges at the same points hold nothing more), "
+            "or start the linkage away from its dead point")])
 
 
 def _hinge_ends(checker, name: str, state: InitialState, bodies: list) -> tuple:
