@@ -99,13 +99,7 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
         c, _v = gaps(theta, rate)
         if np.max(np.abs(c)) <= CLOSE_TOL * scale:
             break
-        J = np.empty((c.size, len(free)))
-        for k, n in enumerate(free):
-            h = 1e-6
-            up, down = dict(theta), dict(theta)
-            up[n] += h
-            down[n] -= h
-            J[:, k] = (gaps(up, rate)[0] - gaps(down, rate)[0]) / (2 * h)
+        J = _gap_jacobian(gaps, theta, rate, free)
         try:
             step = -J.T @ np.linalg.solve(J @ J.T, c)
         except np.linalg.LinAlgError:
@@ -137,18 +131,24 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
     return _with_closures(checker, order, theta, rate, bodies)
 
 
+def _gap_jacobian(gaps, theta, rate, names) -> np.ndarray:
+    """∂(closing gaps)/∂θ for the joints ``names``, by central differences."""
+    h = 1e-6
+    columns = []
+    for n in names:
+        up, down = dict(theta), dict(theta)
+        up[n] += h
+        down[n] -= h
+        columns.append((gaps(up, rate)[0] - gaps(down, rate)[0]) / (2 * h))
+    return np.array(columns).T
+
+
 def _check_rank(checker, order, theta, rate, gaps, scale) -> None:
     """The loop-closing constraints must be independent at the start: the Jacobian of the
     closing gaps with respect to every tree joint angle has full row rank. It does not when a
     joint repeats another (redundant: two hinges at the same points) or the linkage sits at a
     dead point (a singular position): name the joints and say what to do."""
-    J = np.empty((2 * len(checker.closures), len(order)))
-    for k, n in enumerate(order):
-        h = 1e-6
-        up, down = dict(theta), dict(theta)
-        up[n] += h
-        down[n] -= h
-        J[:, k] = (gaps(up, rate)[0] - gaps(down, rate)[0]) / (2 * h)
+    J = _gap_jacobian(gaps, theta, rate, order)
     sv = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
     rank = int(np.sum(sv > RANK_TOL * max(float(sv.max(initial=0.0)), scale)))
     if rank < J.shape[0]:
