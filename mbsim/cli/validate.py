@@ -14,8 +14,8 @@ def command(files: tuple[str, ...]) -> None:
       mbsim validate models/double_pendulum.yaml
       mbsim validate models/*.yaml
 
-    Prints 'FILE: ok (N bodies, M joints, S sections)' for each valid file and, on
-    stderr, one line 'FILE:LINE:COL: key.path: what is wrong (what to do)' per problem
+    Prints 'FILE: ok (N bodies, M joints[, L loops closed by joints …], S sections)' for each
+    valid file and, on stderr, one line 'FILE:LINE:COL: key.path: what is wrong (what to do)' per problem
     for each invalid one; every problem of a file is reported at once. Warnings (valid but
     probably not meant, e.g. a dt too long for the fastest motion of the mechanism) go to
     stderr too, prefixed 'warning:', and do not change the exit code. Exits 0 when all
@@ -35,8 +35,14 @@ def command(files: tuple[str, ...]) -> None:
             continue
         for warning in (*model.warnings, *dt_warnings(model)):
             click.echo(warning.format(), err=True)
+        held, closing = set(), []  # a joint whose child hangs from another one closes a loop
+        for jt in model.joints:
+            (closing if jt.child in held else []).append(jt.name)
+            held.add(jt.child)
+        loops = (f", {_count(closing, 'loop', 'loops')} closed by joint"
+                 f"{'s' if len(closing) > 1 else ''} {', '.join(closing)}" if closing else "")
         click.echo(f"{file}: ok ({_count(model.bodies, 'body', 'bodies')}, "
-                   f"{_count(model.joints, 'joint', 'joints')}, "
+                   f"{_count(model.joints, 'joint', 'joints')}{loops}, "
                    f"{_count(model.sections, 'section', 'sections')})")
     if failed:
         raise SystemExit(1)
