@@ -15,11 +15,11 @@ def command(files: tuple[str, ...]) -> None:
       mbsim validate models/*.yaml
 
     Prints 'FILE: ok (N bodies, M joints[, L loops closed by joints …], S sections)' for each
-    valid file and, on stderr, one line 'FILE:LINE:COL: key.path: what is wrong (what to do)' per problem
-    for each invalid one; every problem of a file is reported at once. Warnings (valid but
-    probably not meant, e.g. a dt too long for the fastest motion of the mechanism) go to
-    stderr too, prefixed 'warning:', and do not change the exit code. Exits 0 when all
-    files are valid, 1 otherwise.
+    valid file and, on stderr, one line 'FILE:LINE:COL: key.path: what is wrong (what to
+    do)' per problem for each invalid one; every problem of a file is reported at once.
+    Warnings (valid but probably not meant, e.g. a dt too long for the fastest motion of the
+    mechanism) go to stderr too, prefixed 'warning:', and do not change the exit code. Exits
+    0 when all files are valid, 1 otherwise.
     """
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
