@@ -196,3 +196,25 @@ def test_a_linkage_at_its_dead_point_is_named(tmp_path):
         load_model(tmp_path / "dead.yaml", text=text)
     message = str(err.value)
     assert "dead.yaml:" in message and "dead point" in message and "(C)" in message
+
+
+def test_animate_draws_the_bars_where_the_joints_are(tmp_path):
+    """The movie's segments for rigid bodies: each bar from end a to end b, from its stored
+    position and angle; the crank's segment starts at the ground hinge A."""
+    from mbsim.post.frames import sample_frames
+    from mbsim.results.reader import open_results
+
+    out = tmp_path / "fb.h5"
+    runner = CliRunner()
+    assert runner.invoke(cli, ["run", FILE, "-o", str(out), "-q", "--t-end", "0.5"]).exit_code == 0
+    movie = tmp_path / "fb.gif"
+    result = runner.invoke(cli, ["animate", str(out), "-o", str(movie), "--max-frames", "5"])
+    assert result.exit_code == 0, result.output
+    assert movie.stat().st_size > 0
+    with open_results(str(out)) as res:
+        frames = sample_frames(res, np.array([0.0, 0.25]))
+        segments = frames.ends(1)
+    assert len(segments) == 3  # three bars, no rods
+    crank = segments[0]
+    np.testing.assert_allclose(crank[0], [0.0, 0.0], atol=1e-9)  # end a at the hinge A
+    np.testing.assert_allclose(np.hypot(*(crank[1] - crank[0])), A, rtol=1e-12)

@@ -45,10 +45,6 @@ def command(file, output, fps, speed, t_from, until, max_frames, trace, dpi, for
     The rods come from the mechanism stored in the file. The time is shown in a corner.
     """
     (res,) = options.open_all([file], samples=2)
-    if res.types:  # element types beyond format 1's (rigid bodies, hinges at points)
-        raise click.ClickException(f"{file}: animate draws format 1's point masses and rods; "
-                                   "this file has rigid bodies, which it cannot draw yet "
-                                   "(plot their angles and positions with 'mbsim plot')")
     out = f"{res.name}.gif" if output is None else output
     options.check_image_path(out, MOVIE_EXTENSIONS)
     options.check_outputs([(out, "-o")], [file], force)
@@ -87,7 +83,9 @@ def _movie(res, frames, trace, fps, dpi, out) -> None:
     model = res.model()
     masses = np.array([model.bodies[model.body_index(b)].mass for b in res.bodies])
     fig, ax = figures.movie_figure(5.0, dpi)
-    pts = np.concatenate([frames.position.reshape(-1, 2), frames.pivots])
+    pts = np.concatenate([frames.position.reshape(-1, 2), frames.pivots] +
+                         [frames.ends(f).reshape(-1, 2) for f in
+                          range(0, len(frames.time), max(1, len(frames.time) // 50))])
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     pad = 0.08 * max(hi - lo) + 0.1
     ax.set_xlim(lo[0] - pad, hi[0] + pad)
