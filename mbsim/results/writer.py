@@ -133,6 +133,9 @@ class ResultsWriter:
         self._scales: dict = {}  # path -> the dimension scales made so far
         self._layout = Layout(model)
         self._types = {t.name: t for t in TYPES}
+        self._type_of = self._layout.types()  # instance name -> its element type's name
+        self._place = {n: k for names in self._layout.instances.values()
+                       for k, n in enumerate(names)}  # its place among its type's
         self._derived_arrays: dict = {}  # type name -> its struct of arrays (derived outputs)
         self._chunks = 0
         self.n = 0
@@ -217,7 +220,7 @@ class ResultsWriter:
         component.attrs["long_name"] = L.COMPONENT.long_name
         component.make_scale("component")
         self._scales["/component"] = component
-        types = self._layout.types()
+        types = self._type_of
         if any(types.get(x.name, "") != L.DEFAULT_TYPE[kind] for kind, xs in
                (("body", m.bodies), ("joint", m.joints)) for x in xs):
             for key, kind, xs in (("body_types", "body", m.bodies),
@@ -290,25 +293,28 @@ class ResultsWriter:
         instances for an output the type derives from z, else its place in the model."""
         if source in ("tracked", "tracked_rate"):
             return self._layout.tracked(name)[0]
-        t = self._types.get(self._layout.types().get(name, ""))
+        t = self._types.get(self._type_of.get(name, ""))
         if t is not None and source in t.derived:
-            return self._layout.instances[t.name].index(name)
+            return self._place[name]
         return i
 
-    def _values(self, chunk: Chunk, source: str, name: str) -> np.ndarray:
-        """Chunk field ``source``, or the output the instance's type derives from z."""
+    def _values(self, chunk: Chunk, source: str, name: str, derived: dict) -> np.ndarray:
+        """Chunk field ``source``, or the output the instance's type derives from z (once
+        per chunk and type: ``derived`` holds what this chunk computed already)."""
         if hasattr(chunk, source):
             return getattr(chunk, source)
-        t = self._types[self._layout.types()[name]]
-        if chunk.z is None:  # a scheme without the unknowns (the reference's multipliers)
-            n = len(self._layout.instances[t.name])
-            return np.full((len(chunk), n) + (2,), np.nan)
-        if t.name not in self._derived_arrays:
-            from mbsim.assembly.graph import elements
+        t = self._types[self._type_of[name]]
+        if (t.name, source) not in derived:
+            if chunk.z is None:  # every scheme that marches such a type reports z
+                raise ValueError(f"{t.name}'s {source} needs the unknowns z, which the "
+                                 "scheme did not report")
+            if t.name not in self._derived_arrays:
+                from mbsim.assembly.graph import elements
 
-            index = [u.name for u in TYPES].index(t.name)
-            self._derived_arrays[t.name] = elements(self.model, self._layout)[index]
-        return t.derived[source](self._derived_arrays[t.name], chunk.z)
+                index = [u.name for u in TYPES].index(t.name)
+                self._derived_arrays[t.name] = elements(self.model, self._layout)[index]
+            derived[t.name, source] = t.derived[source](self._derived_arrays[t.name], chunk.z)
+        return derived[t.name, source]
 
     def _dataset(self, f, path, q: L.Quantity, *, name: str = "", dtype=np.float64,
                  rows=None):
@@ -353,8 +359,9 @@ class ResultsWriter:
                 return
         if len(chunk):
             self._extend(self._time, chunk.time)
+            derived: dict = {}
             for ds, source, column, name in self._groups:
-                self._extend(ds, self._values(chunk, source, name)[:, column])
+                self._extend(ds, self._values(chunk, source, name, derived)[:, column])
             for key, values in zip(L.ENERGY, energy):
                 self._extend(self._energy[key], values)
             self._extend(self._solver["iterations"], chunk.iterations)
