@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.assembly.graph import Graph, free_bodies
+from mbsim.model.tree import loop_closures
 from mbsim.elements.registry import TYPES
 
 
@@ -77,31 +78,26 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
     cols: list[int] = []
     layout = g.layout
 
-    def body(name):
+    def coordinates(name):  # δρ on ξ, then δξ on ρ
         for ix, ip in zip(*layout.coordinates(name)):
             rows.extend((ip, ix))
             cols.extend((ix, ip))
-        for il, im in zip(*layout.constraint_slots(name)):  # a body's own (a director's)
+
+    def constraints(name):  # f on λ, g on μ (a joint's, or a body's own: a director's)
+        for il, im in zip(*layout.constraint_slots(name)):
             rows.extend((il, im))
             cols.extend((il, im))
 
-    held, closures = set(), []
-    for jt in g.model.joints:  # tree joints first (parents first), loop closures after
-        (closures if jt.child in held else []).append(jt)
-        held.add(jt.child)
-
-    def constraints(jt):
-        for il, im in zip(*layout.constraint_slots(jt.name)):
-            rows.extend((il, im))
-            cols.extend((il, im))
-
-    for jt in reversed([j for j in g.model.joints if j not in closures]):
-        body(jt.child)
-        constraints(jt)
+    closing = loop_closures(g.model)
+    for jt in reversed([j for j in g.model.joints if j.name not in closing]):
+        coordinates(jt.child)
+        constraints(jt.child)
+        constraints(jt.name)
     for b in free_bodies(g.model):  # bodies held by forces only come last
-        body(g.model.bodies[b].name)
-    for jt in closures:  # a loop's closing constraints last (the pivots may need exchanges)
-        constraints(jt)
+        coordinates(g.model.bodies[b].name)
+        constraints(g.model.bodies[b].name)
+    for name in closing:  # a loop's closing constraints last (the pivots may need exchanges)
+        constraints(name)
     return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
 
 
@@ -112,8 +108,7 @@ def plan(g: Graph) -> Plan:
     try:
         return symbolic(g, *order(g))
     except ValueError:
-        if not any(jt.child in {j.child for j in g.model.joints[:i]}
-                   for i, jt in enumerate(g.model.joints)):
+        if not loop_closures(g.model):
             raise  # a tree's order is always sound: this is a bug, not a loop
         empty = np.zeros(0, dtype=np.int64)
         return Plan(empty, empty, np.zeros(1, dtype=np.int64), empty,

@@ -24,6 +24,7 @@ def command(files: tuple[str, ...]) -> None:
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
     from mbsim.model.timescale import dt_warnings
+    from mbsim.model.tree import loop_closures
 
     failed = False
     for file in files:
@@ -35,10 +36,7 @@ def command(files: tuple[str, ...]) -> None:
             continue
         for warning in (*model.warnings, *dt_warnings(model)):
             click.echo(warning.format(), err=True)
-        held, closing = set(), []  # a joint whose child hangs from another one closes a loop
-        for jt in model.joints:
-            (closing if jt.child in held else []).append(jt.name)
-            held.add(jt.child)
+        closing = loop_closures(model)
         loops = (f", {_count(closing, 'loop', 'loops')} closed by joint"
                  f"{'s' if len(closing) > 1 else ''} {', '.join(closing)}" if closing else "")
         click.echo(f"{file}: ok ({_count(model.bodies, 'body', 'bodies')}, "

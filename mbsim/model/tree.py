@@ -59,6 +59,17 @@ def reach(joint) -> tuple[float, float]:
     return inner, math.hypot(*joint.child_point)
 
 
+def loop_closures(model: Model) -> list[str]:
+    """The joints that close a loop: those whose child already hangs from an earlier joint
+    (the loader lists the tree's joints parents first and the closing ones after them)."""
+    held, closing = set(), []
+    for jt in model.joints:
+        if jt.child in held:
+            closing.append(jt.name)
+        held.add(jt.child)
+    return closing
+
+
 def path_lengths(model: Model, free: float = 0.0) -> np.ndarray:
     """For each body, the summed rod length from its ground pivot (m); a free body and
     the chain below it count from ``free``."""
