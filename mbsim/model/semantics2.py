@@ -45,7 +45,7 @@ def resolve_model_2(source: Source, data: dict[str, Any]) -> Model:
     if checker.closures:
         initial = close_loops(checker, order, initial)
         order = order + checker.closures
-    return _build(source, data, order, initial)
+    return _build(checker, source, data, order, initial)
 
 
 # Closing a loop: Newton on the free joint angles to this accuracy (m), at most this often.
@@ -456,8 +456,8 @@ def _body(name: str, body: dict):
                      points=tuple(body_points(body).items()), type=body["type"])
 
 
-def _build(source: Source, data: dict, order: list[str], initial: InitialState) -> Model:
-    checker = _Checker2(source, data)
+def _build(checker, source: Source, data: dict, order: list[str],
+           initial: InitialState) -> Model:
     sections = tuple(
         Section(name=n, joint=s["joint"], angle=s["angle"], direction=s["direction"],
                 record=tuple(s["record"]) if "record" in s else tuple(order))
