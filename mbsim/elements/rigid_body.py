@@ -24,6 +24,14 @@ NAME = "rigid_body"
 POINT = {"type": "array", "description": "A point [a, b] in the body frame (m): a along the "
          "body's x axis, b across it, from the centre of mass.", "x-unit": "m",
          "items": {"$ref": "#/$defs/length"}, "minItems": 2, "maxItems": 2}
+MASS = {"$ref": "#/$defs/mass", "exclusiveMinimum": 0, "description": "The mass (> 0, finite)."}
+
+
+def _points(description: str) -> dict:
+    return {"type": "object", "default": {}, "propertyNames": {"$ref": "#/$defs/new_name"},
+            "additionalProperties": POINT, "description": description}
+
+
 SCHEMA_RIGID = {
     "type": "object",
     "additionalProperties": False,
@@ -34,14 +42,10 @@ SCHEMA_RIGID = {
                    "point (a, b) sits at r + R(phi) (a, b), r its centre of mass.",
     "properties": {
         "type": {"type": "string", "const": "rigid", "description": "The body type: 'rigid'."},
-        "mass": {"$ref": "#/$defs/mass", "exclusiveMinimum": 0,
-                 "description": "The mass (> 0, finite)."},
+        "mass": MASS,
         "inertia": {"$ref": "#/$defs/inertia", "exclusiveMinimum": 0,
                     "description": "The moment of inertia about the centre of mass (> 0)."},
-        "points": {"type": "object", "default": {},
-                   "propertyNames": {"$ref": "#/$defs/new_name"},
-                   "additionalProperties": POINT,
-                   "description": "Named points in the body frame, for joints and forces."},
+        "points": _points("Named points in the body frame, for joints and forces."),
     },
 }
 SCHEMA_BAR = {
@@ -54,15 +58,10 @@ SCHEMA_BAR = {
                    "end 'a' has phi = -90 deg).",
     "properties": {
         "type": {"type": "string", "const": "bar", "description": "The body type: 'bar'."},
-        "mass": {"$ref": "#/$defs/mass", "exclusiveMinimum": 0,
-                 "description": "The mass (> 0, finite)."},
+        "mass": MASS,
         "length": {"$ref": "#/$defs/length", "exclusiveMinimum": 0,
                    "description": "The length (> 0, finite)."},
-        "points": {"type": "object", "default": {},
-                   "propertyNames": {"$ref": "#/$defs/new_name"},
-                   "additionalProperties": POINT,
-                   "description": "More named points in the body frame ('a' and 'b' are "
-                                  "the ends)."},
+        "points": _points("More named points in the body frame ('a' and 'b' are the ends)."),
     },
 }
 
