@@ -87,6 +87,29 @@ class Revolute:
 
 
 @dataclass(frozen=True)
+class Prismatic:
+    """A slider (prismatic joint) or a pin-slot of format 2: the point ``child_point`` of
+    ``child`` moves along the line through ``parent_point`` with unit direction ``axis``,
+    both fixed in ``parent`` (its body frame; for ground, the scene frame).
+
+    A slider (``locked``) also holds the relative rotation φ_child − φ_parent at ``angle``
+    (rad); a pin-slot leaves it free. Its coordinate is the displacement
+    s = (P_child − O)·u along the axis (m; O the line's point, u the axis, both as the
+    parent carries them now) and its rate (m/s); a pin-slot's relative angle is its second.
+    """
+
+    name: str
+    parent: str  # a body name or GROUND
+    child: str  # a body name
+    parent_point: tuple[float, float]  # m: the line's point (parent frame, or scene)
+    axis: tuple[float, float]  # unit direction of the line (parent frame, or scene)
+    child_point: tuple[float, float]  # m, child frame
+    locked: bool = True  # slider (rotation locked) or pin-slot (rotation free)
+    angle: float = 0.0  # rad: the slider's fixed relative rotation φ_child − φ_parent
+    type: str = "prismatic"
+
+
+@dataclass(frozen=True)
 class Section:
     """A Poincaré section: ``joint``'s angle crosses ``angle`` (mod 2π) in ``direction``."""
 
@@ -127,6 +150,10 @@ class InitialState:
     # the scene's x axis) and angular rate (rad/s); empty in format 1 (point masses only)
     orientation: tuple[float, ...] = ()
     spin: tuple[float, ...] = ()
+    # per joint (Model.joints order), format 2: a prismatic joint's displacement along its
+    # axis (m) and its rate (m/s); zeros for hinges (empty when the model has no slider)
+    slide: tuple[float, ...] = ()
+    slide_rate: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
