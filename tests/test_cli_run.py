@@ -152,9 +152,13 @@ def test_every_model_runs_a_few_steps(tmp_path):
             result, text = invoke("run", os.path.join(MODELS, name), "-o", str(out),
                                   "--t-end", "0.5", "--method", method, "-q")
             # every shipped model runs by both (the reference gets springs as Q = Jᵀ F),
-            # but a closed loop, which the minimum-coordinate reference refuses by name
+            # but a closed loop or a slider, which the minimum-coordinate reference
+            # refuses by name
             if method == "reference" and name == "four_bar.yaml":
                 assert result.exit_code == 1 and "no closed loops" in text, text
+                continue
+            if method == "reference" and name in ("slider_crank.yaml", "cart_pole.yaml"):
+                assert result.exit_code == 1 and "hinges at points only" in text, text
                 continue
             assert result.exit_code == 0, (name, method, text)
             with h5py.File(out, "r") as f:

@@ -162,7 +162,7 @@ HOSTILE = [
     ("inertia-unit", edit("0.2 kg*m^2", "0.2 kg"), 6, "bodies.plate.inertia",
      "'kg' is a unit of mass, not of inertia"),
     ("joint-without-type", edit("pivot: {type: hinge, ", "pivot: {"), 8,
-     "joints.pivot.type", "missing required key 'type' (add 'type: hinge'"),
+     "joints.pivot.type", "missing required key 'type' (add 'type: ...': the joint type: 'hinge'"),
     ("rod", edit("elbow: {type: hinge", "elbow: {type: rod"), 9, "joints.elbow.type",
      "'rod') is not supported in format 2 yet"),
     ("body-type", edit("type: bar", "type: beam"), 5, "bodies.bar.type",

@@ -37,7 +37,8 @@ class Layout:
     def __init__(self, model: Model):
         declared = [(t, t.slots(model)) for t in TYPES if t.slots is not None]
         self.n_xi = sum(len(d.names) * len(d.coordinates) for _t, d in declared)
-        self.n_constraints = sum(len(d.names) * d.constraints for _t, d in declared)
+        self.n_constraints = sum(d.constraints_of(k) for _t, d in declared
+                                 for k in range(len(d.names)))
         self.nz = 2 * self.n_xi + 2 * self.n_constraints
         self.n_tracked = 0
         self._xi: dict = {}  # instance name -> its ξ slots (its ρ slots are n_xi further)
@@ -47,21 +48,22 @@ class Layout:
         rows: list = [[], [], [], []]
         xi = lam = 0
         for _t, d in declared:
-            for name in d.names:
+            for k, name in enumerate(d.names):
                 n = len(d.coordinates)
+                nc = d.constraints_of(k)
                 self._xi[name] = tuple(range(xi, xi + n))
                 xi += n
                 unknowns[0] += [f"{c}[{name}]" for c in d.coordinates]
                 unknowns[1] += [f"{c}[{name}]" for c in d.momenta]
                 rows[0] += [f"δ{c}[{name}]" for c in d.coordinates]
                 rows[1] += [f"δ{c}[{name}]" for c in d.momenta]
-                self._lam[name] = tuple(range(lam, lam + d.constraints))
-                lam += d.constraints
-                tag = [""] if d.constraints == 1 else [str(i + 1) for i in range(d.constraints)]
-                unknowns[2] += [f"λ{i}[{name}]" for i in tag[:d.constraints]]
-                unknowns[3] += [f"μ{i}[{name}]" for i in tag[:d.constraints]]
-                rows[2] += [f"f{i}[{name}]" for i in tag[:d.constraints]]
-                rows[3] += [f"g{i}[{name}]" for i in tag[:d.constraints]]
+                self._lam[name] = tuple(range(lam, lam + nc))
+                lam += nc
+                tag = [""] if nc == 1 else [str(i + 1) for i in range(nc)]
+                unknowns[2] += [f"λ{i}[{name}]" for i in tag]
+                unknowns[3] += [f"μ{i}[{name}]" for i in tag]
+                rows[2] += [f"f{i}[{name}]" for i in tag]
+                rows[3] += [f"g{i}[{name}]" for i in tag]
                 self._tracked[name] = tuple(range(self.n_tracked, self.n_tracked + d.tracked))
                 self.n_tracked += d.tracked
         self.unknowns = tuple(unknowns[0] + unknowns[1] + unknowns[2] + unknowns[3])
@@ -180,6 +182,9 @@ class Graph:
             for slot in layout.tracked(body.name)[:1]:
                 theta[slot] = m.initial.orientation[b]
                 omega[slot] = m.initial.spin[b]
+        for t, s in zip(TYPES, self.elements):
+            if t.tracked_initial is not None:
+                t.tracked_initial(m, layout, s, theta, omega)
         return theta, omega
 
     def tracked_slot(self, name: str) -> int:

@@ -87,8 +87,15 @@ class Slots:
     names: tuple  # instance names, in the order of the type's struct of arrays
     coordinates: tuple = ()  # per instance: the names of its ξ components ("x", "y")
     momenta: tuple = ()  # per instance: the names of its ρ components ("p", "q")
-    constraints: int = 0  # per instance: f/g pairs (each with its λ and μ)
+    # per instance: f/g pairs (each with its λ and μ); a tuple when instances differ (a
+    # slider's two, a pin-slot's one)
+    constraints: int | tuple = 0
     tracked: int = 0  # per instance: tracked coordinates (joint angles)
+
+    def constraints_of(self, k: int) -> int:
+        """The f/g pairs of instance ``k``."""
+        c = self.constraints
+        return c if isinstance(c, int) else c[k]
 
 
 @dataclass(frozen=True)
@@ -139,6 +146,9 @@ class ElementType:
     doc: str = ""
     slots: Optional[Callable] = None  # (model) -> Slots; None: owns no slot (a force)
     initial: Optional[Callable] = None  # (model, layout, s, z0) -> None
+    # (model, layout, s, theta, omega) -> None: its tracked coordinates at t_start, for a
+    # type whose tracked slots are not a joint's angle and rate (a slider's displacement)
+    tracked_initial: Optional[Callable] = None
     scales: Optional[Callable] = None  # (s, scene, zscale, rscale) -> None
     kinetic: Optional[Callable] = None  # (s, x, v) -> (...,) J
     kinetic_z: Optional[Callable] = None  # (s, z) -> (...,) J: a body with more than r

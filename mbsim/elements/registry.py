@@ -16,6 +16,7 @@ MODULES = (
     "gravity",
     "rod_hinge",
     "revolute",
+    "prismatic",
     "spring_damper",
 )
 

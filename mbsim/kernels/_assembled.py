@@ -2,7 +2,7 @@
 do not edit (a test regenerates it and compares).
 
 The step residual and Jacobian of any model as a sum of element terms: ``E`` is the tuple
-of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, spring_damper); each loop runs over
+of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper); each loop runs over
 one type's instances (none when the model has none of it).
 """
 from __future__ import annotations
@@ -14,6 +14,7 @@ from mbsim.elements import rigid_body as _rigid_body
 from mbsim.elements import gravity as _gravity
 from mbsim.elements import rod_hinge as _rod_hinge
 from mbsim.elements import revolute as _revolute
+from mbsim.elements import prismatic as _prismatic
 from mbsim.elements import spring_damper as _spring_damper
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
@@ -32,6 +33,9 @@ rod_hinge_kinematics = njit(**_INLINE)(_rod_hinge.kinematics)
 revolute_residual = njit(**_CALLED)(_revolute.residual)
 revolute_jacobian = njit(**_CALLED)(_revolute.jacobian)
 revolute_kinematics = njit(**_CALLED)(_revolute.kinematics)
+prismatic_residual = njit(**_CALLED)(_prismatic.residual)
+prismatic_jacobian = njit(**_CALLED)(_prismatic.jacobian)
+prismatic_kinematics = njit(**_CALLED)(_prismatic.kinematics)
 spring_damper_residual = njit(**_CALLED)(_spring_damper.residual)
 spring_damper_jacobian = njit(**_CALLED)(_spring_damper.jacobian)
 spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
@@ -57,7 +61,10 @@ def residual(z, zn, dt, E, R):
     s = E[4]  # revolute
     for e in range(s[0].shape[0]):
         revolute_residual(e, s, z, zn, dt, R)
-    s = E[5]  # spring_damper
+    s = E[5]  # prismatic
+    for e in range(s[0].shape[0]):
+        prismatic_residual(e, s, z, zn, dt, R)
+    s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_residual(e, s, z, zn, dt, R)
 
@@ -77,7 +84,10 @@ def add_jacobian(z, zn, dt, E, J):
     s = E[4]  # revolute
     for e in range(s[0].shape[0]):
         revolute_jacobian(e, s, z, zn, dt, J)
-    s = E[5]  # spring_damper
+    s = E[5]  # prismatic
+    for e in range(s[0].shape[0]):
+        prismatic_jacobian(e, s, z, zn, dt, J)
+    s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_jacobian(e, s, z, zn, dt, J)
 
@@ -95,7 +105,7 @@ def jacobian(z, zn, dt, E, J):
 def dissipation(z, zn, dt, E):
     """Work removed over the step by every dissipative element (J, ≥ 0)."""
     w = 0.0
-    s = E[5]  # spring_damper
+    s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         w += spring_damper_dissipation(e, s, z, zn, dt)
     return w
@@ -127,6 +137,11 @@ def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):
         v = revolute_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
+    s = E[5]  # prismatic
+    for e in range(s[0].shape[0]):
+        v = prismatic_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        if v > viol:
+            viol = v
     return viol
 
 
@@ -134,5 +149,5 @@ def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):
 def n_dissipative(E):
     """How many instances of dissipative element types the model has."""
     n = 0
-    n += E[5][0].shape[0]  # spring_damper
+    n += E[6][0].shape[0]  # spring_damper
     return n

@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from mbsim.errors import MbsimError
-from mbsim.model.semantics import JOINT_FORM, _Checker
-from mbsim.model.types import (GROUND, Body, InitialState, Model, Output, Revolute,
-                               RigidBody, Section, Simulation)
+from mbsim.model.semantics import BODY_FORM, JOINT_FORM, _Checker
+from mbsim.model.types import (GROUND, Body, InitialState, Model, Output, Prismatic,
+                               Revolute, RigidBody, Section, Simulation)
 from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
 
@@ -57,44 +57,48 @@ RANK_TOL = 1e-8
 
 
 def close_loops(checker, order: list[str], initial: InitialState) -> InitialState:
-    """Solve the tree joints' angles and rates so that every loop-closing joint closes.
+    """Solve the tree joints' coordinates and rates so that every loop-closing joint closes.
 
-    The free joints are those with ``solve: true`` in ``initial`` and the tree joints not
-    mentioned there; the others are held as given. Gauss–Newton with the least change of
-    the free angles (Δθ = −Jᵀ (J Jᵀ)⁻¹ c, J by central differences), then the rates by the
-    least change that makes the loop velocities vanish (linear in the rates). Raises
-    MbsimError naming the joints when the loop cannot be closed near the guesses.
+    A joint's coordinates are a hinge's angle, a slider's displacement, a pin-slot's both
+    (:meth:`_Checker2.coordinates`). The free ones are those of joints with ``solve: true``
+    in ``initial`` and of tree joints not mentioned there; the others are held as given.
+    Gauss–Newton with the least change of the free coordinates (Δθ = −Jᵀ (J Jᵀ)⁻¹ c, J by
+    central differences), then the rates by the least change that makes the loop velocities
+    vanish (linear in the rates). Raises MbsimError naming the joints when the loop cannot
+    be closed near the guesses.
     """
     entries = checker.data.get("initial", {})
     raw = checker.raw.get("initial", {}) or {}
-    theta = {n: initial.angle[i] for i, n in enumerate(order)}
-    rate = {n: initial.rate[i] for i, n in enumerate(order)}
-    free = [n for n in order if n not in raw or entries.get(n, {}).get("solve", False)]
+    theta, rate = checker.tree_coordinates(order, initial)
+    free = [c for c in theta
+            if c[0] not in raw or entries.get(c[0], {}).get("solve", False)]
     bodies = list(checker.bodies)
     scale = max([1.0] + [math.hypot(*checker._point(b, p)) for b in bodies
                          for p in checker.points(b).values()
                          if checker.bodies[b]["type"] in RIGID])
 
     def gaps(th, w):
-        state = checker.initial_state(order, {n: (th[n], w[n]) for n in order})
-        out = []
-        for name in checker.closures:
-            pos, vel = _hinge_ends(checker, name, state, bodies)
-            out.append((pos, vel))
-        c = np.array([p for p, _v in out]).ravel()
-        v = np.array([v for _p, v in out]).ravel()
+        state = checker.initial_state(order, checker.given(th, w))
+        out = [_closure_gap(checker, name, state, bodies, scale) for name in checker.closures]
+        c = np.array([g for pos, _v in out for g in pos])
+        v = np.array([g for _p, vel in out for g in vel])
         return c, v
 
-    loop = ", ".join(sorted(set(free) | set(checker.closures), key=list(checker.joints).index))
+    joints = sorted({n for n, _k in free} | set(checker.closures),
+                    key=list(checker.joints).index)
+    loop = ", ".join(joints)
+    what = ("angles" if all(k == "angle" for _n, k in theta)
+            else "angles and displacements")
     if not free:
         c, _v = gaps(theta, rate)
         if np.max(np.abs(c)) <= CLOSE_TOL * scale:
-            _check_rank(checker, order, theta, rate, gaps, scale)
+            _check_rank(checker, theta, rate, gaps, scale)
             return _with_closures(checker, order, theta, rate, bodies)
         raise MbsimError([checker.source.problem(
-            ("joints", checker.closures[0]), f"the loop does not close at the angles given "
-            f"({np.max(np.abs(c)):.3g} m apart), and no joint of it may move",
-            "mark the joints whose angles are guesses with 'solve: true' in 'initial'")])
+            ("joints", checker.closures[0]), f"the loop does not close at the {what} "
+            f"given ({np.max(np.abs(c)):.3g} m apart), and no joint of it may move",
+            f"mark the joints whose {what} are guesses with 'solve: true' "
+            "in 'initial'")])
     for _ in range(CLOSE_ITERATIONS):
         c, _v = gaps(theta, rate)
         if np.max(np.abs(c)) <= CLOSE_TOL * scale:
@@ -111,14 +115,14 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
     c, _v = gaps(theta, rate)
     if not np.max(np.abs(c)) <= CLOSE_TOL * scale * 10:
         if np.all(np.isfinite(list(theta.values()))):
-            _check_rank(checker, order, theta, rate, gaps, scale)  # redundant: say so
+            _check_rank(checker, theta, rate, gaps, scale)  # redundant: say so
         raise MbsimError([checker.source.problem(
             ("joints", checker.closures[0]), f"the loop of joints {loop} cannot be closed "
-            f"near the angles given ({np.max(np.abs(c)):.3g} m apart after "
+            f"near the {what} given ({np.max(np.abs(c)):.3g} m apart after "
             f"{CLOSE_ITERATIONS} Newton steps, or a singular position)",
             "check the lengths and points (can the linkage be assembled at all?), and give "
             "guesses nearer the intended pose")])
-    _check_rank(checker, order, theta, rate, gaps, scale)
+    _check_rank(checker, theta, rate, gaps, scale)
     _c, v0 = gaps(theta, rate)
     A = np.empty((v0.size, len(free)))
     for k, n in enumerate(free):
@@ -132,7 +136,7 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
 
 
 def _gap_jacobian(gaps, theta, rate, names) -> np.ndarray:
-    """∂(closing gaps)/∂θ for the joints ``names``, by central differences."""
+    """∂(closing gaps)/∂θ for the coordinates ``names``, by central differences."""
     h = 1e-6
     columns = []
     for n in names:
@@ -143,12 +147,13 @@ def _gap_jacobian(gaps, theta, rate, names) -> np.ndarray:
     return np.array(columns).T
 
 
-def _check_rank(checker, order, theta, rate, gaps, scale) -> None:
+def _check_rank(checker, theta, rate, gaps, scale) -> None:
     """The loop-closing constraints must be independent at the start: the Jacobian of the
-    closing gaps with respect to every tree joint angle has full row rank. It does not when a
-    joint repeats another (redundant: two hinges at the same points) or the linkage sits at a
-    dead point (a singular position): name the joints and say what to do."""
-    J = _gap_jacobian(gaps, theta, rate, order)
+    closing gaps with respect to every tree coordinate has full row rank. It does not when a
+    joint repeats another (redundant: two hinges at the same points, two parallel slider
+    guides) or the linkage sits at a dead point (a singular position): name the joints and
+    say what to do."""
+    J = _gap_jacobian(gaps, theta, rate, list(theta))
     sv = np.linalg.svd(J, compute_uv=False) if J.size else np.zeros(0)
     rank = int(np.sum(sv > RANK_TOL * max(float(sv.max(initial=0.0)), scale)))
     if rank < J.shape[0]:
@@ -157,42 +162,79 @@ def _check_rank(checker, order, theta, rate, gaps, scale) -> None:
             ("joints", checker.closures[0]), f"the joints closing the loops ({joints}) do not "
             f"constrain independently at the start ({rank} of {J.shape[0]} constraint rows): "
             "a joint repeats another (redundant), or the linkage is at a dead point",
-            "remove the redundant joint (two hinges at the same points hold nothing more), "
-            "or start the linkage away from its dead point")])
+            "remove the redundant joint (two hinges at the same points, or two sliders on "
+            "parallel guides, hold nothing more than one), or start the linkage away from "
+            "its dead point")])
 
 
-def _hinge_ends(checker, name: str, state: InitialState, bodies: list) -> tuple:
-    """A loop-closing hinge's gap: P_child − P_parent and its rate, in the pose ``state``."""
-    joint = checker.joints[name]
-    ends = []
+def _ends(checker, joint: dict, state: InitialState, bodies: list) -> list:
+    """Per end (child, parent) of ``joint``: the scene position and velocity of its point
+    (the parent's: ``parent_point``, or ``at`` on ground) and the body's φ, ω, r, v (ground:
+    zeros)."""
+    out = []
     for body, point in ((joint["child"], joint["child_point"]),
                         (joint["parent"], joint.get("parent_point"))):
         if body == GROUND:
-            ends.append(((float(joint["at"][0]), float(joint["at"][1])), (0.0, 0.0)))
+            at = (float(joint["at"][0]), float(joint["at"][1]))
+            out.append((at, (0.0, 0.0), 0.0, 0.0, (0.0, 0.0), (0.0, 0.0)))
             continue
         i = bodies.index(body)
         arm = rotate(state.orientation[i], checker._point(body, point))
         turn = cross(state.spin[i], arm)
         r, v = state.position[i], state.velocity[i]
-        ends.append(((r[0] + arm[0], r[1] + arm[1]), (v[0] + turn[0], v[1] + turn[1])))
-    (pc, vc), (pp, vp) = ends
-    return (pc[0] - pp[0], pc[1] - pp[1]), (vc[0] - vp[0], vc[1] - vp[1])
+        out.append(((r[0] + arm[0], r[1] + arm[1]), (v[0] + turn[0], v[1] + turn[1]),
+                    state.orientation[i], state.spin[i], r, v))
+    return out
+
+
+def _closure_gap(checker, name: str, state: InitialState, bodies: list,
+                 scale: float) -> tuple:
+    """A loop-closing joint's gaps and their rates in the pose ``state``: a hinge's
+    P_child − P_parent; a slider's or pin-slot's distance n·(P_child − O) of the child's
+    point from the line, and a slider's rotation error scale · sin(φ_c − φ_p − φ₀) (m)."""
+    joint = checker.joints[name]
+    (pc, vc, phc, wc, _rc, _vc), (pp, vp, php, wp, _rp, _vp) = _ends(checker, joint, state,
+                                                                   bodies)
+    dx, dy = pc[0] - pp[0], pc[1] - pp[1]
+    dvx, dvy = vc[0] - vp[0], vc[1] - vp[1]
+    if joint["type"] == "hinge":
+        return (dx, dy), (dvx, dvy)
+    ux, uy = rotate(php, checker.axis(name))
+    nx, ny = -uy, ux
+    # d/dt n = ω_p R n = −ω_p u
+    pos = [nx * dx + ny * dy]
+    vel = [-wp * (ux * dx + uy * dy) + nx * dvx + ny * dvy]
+    if joint["type"] == "slider":
+        err = phc - php - float(joint.get("angle", 0.0))
+        pos.append(scale * math.sin(err))
+        vel.append(scale * math.cos(err) * (wc - wp))
+    return tuple(pos), tuple(vel)
 
 
 def _with_closures(checker, order, theta, rate, bodies) -> InitialState:
-    """The state of the solved tree, with each loop-closing joint's angle and rate (the
-    relative rotation of its bodies, in (−π, π]) appended."""
-    state = checker.initial_state(order, {n: (theta[n], rate[n]) for n in order})
+    """The state of the solved tree, with each loop-closing joint's coordinates appended:
+    its relative rotation (in (−π, π]) and rate, and a slider's or pin-slot's displacement
+    u·(P_child − O) and its rate."""
+    state = checker.initial_state(order, checker.given(theta, rate))
     angle, w = list(state.angle), list(state.rate)
+    slide, slide_rate = list(state.slide), list(state.slide_rate)
     for name in checker.closures:
         joint = checker.joints[name]
-        phi = [0.0 if b == GROUND else state.orientation[bodies.index(b)]
-               for b in (joint["child"], joint["parent"])]
-        spin = [0.0 if b == GROUND else state.spin[bodies.index(b)]
-                for b in (joint["child"], joint["parent"])]
-        angle.append(math.remainder(phi[0] - phi[1], 2 * math.pi))
-        w.append(spin[0] - spin[1])
-    return dataclasses.replace(state, angle=tuple(angle), rate=tuple(w))
+        (pc, vc, phc, wc, _r, _v), (pp, vp, php, wp, _r2, _v2) = _ends(checker, joint, state,
+                                                                     bodies)
+        angle.append(math.remainder(phc - php, 2 * math.pi))
+        w.append(wc - wp)
+        s = sd = 0.0
+        if joint["type"] != "hinge":
+            ux, uy = rotate(php, checker.axis(name))
+            dx, dy = pc[0] - pp[0], pc[1] - pp[1]
+            s = ux * dx + uy * dy
+            # d/dt u = ω_p R u
+            sd = wp * (-uy * dx + ux * dy) + ux * (vc[0] - vp[0]) + uy * (vc[1] - vp[1])
+        slide.append(s)
+        slide_rate.append(sd)
+    return dataclasses.replace(state, angle=tuple(angle), rate=tuple(w), slide=tuple(slide),
+                               slide_rate=tuple(slide_rate))
 
 
 def body_points(body: dict) -> dict[str, Vec]:
@@ -241,31 +283,47 @@ class _Checker2(_Checker):
         self.free = {b for b in self.bodies if b not in held}
 
     def _check_joint(self, name: str, joint: dict) -> None:
-        self._check_hinge(name, joint)
+        """A joint at points: its ends, where its points are; a slider's or pin-slot's
+        axis and a pin-slot's free rotation."""
+        self._check_at_points(name, joint)
+        kind = joint["type"]
+        if kind == "hinge":
+            return
+        path = ("joints", name)
+        if math.hypot(*joint["axis"]) == 0.0:
+            self.add(path + ("axis",), f"the axis of {kind} '{name}' is zero: it has no "
+                     "direction", "give the line's direction, e.g. 'axis: [1, 0]'")
+        if kind == "pin-slot" and "angle" in self.raw["joints"][name]:
+            self.add(path + ("angle",), "a pin-slot's rotation is free: it has no locked "
+                     "'angle'", f"give its initial relative angle as 'initial.{name}: "
+                     "{angle: ...}', or make it 'type: slider' to lock the rotation",
+                     key=True)
 
-    def _check_hinge(self, name: str, joint: dict) -> None:
+    def _check_at_points(self, name: str, joint: dict) -> None:
         parent, child = joint["parent"], joint["child"]
         path = ("joints", name)
         raw = self.raw["joints"][name]
+        kind = joint["type"]
         self._check_ends(path, parent, child)
         for key, body in (("parent", parent), ("child", child)):
             if body in self.bodies and self.bodies[body]["type"] not in RIGID:
-                self.add(path + (key,), f"'{body}' is a point mass: a hinge of format 2 "
+                self.add(path + (key,), f"'{body}' is a point mass: a {kind} of format 2 "
                          "joins rigid bodies and bars (a point mass has no orientation)",
                          f"make '{body}' 'type: rigid' or 'type: bar', or leave it free "
                          f"with 'initial.{body}: {{position: [x, y]}}'")
+        where = "the hinge point" if kind == "hinge" else "a point of the line"
         if parent == GROUND:
             if "parent_point" in raw:
-                self.add(path + ("parent_point",), "'parent_point' is only for a hinge "
-                         "whose parent is a body", "give the fixed hinge point as 'at: "
+                self.add(path + ("parent_point",), f"'parent_point' is only for a {kind} "
+                         f"whose parent is a body", f"give the fixed {where[4:]} as 'at: "
                          "[x, y]' (in the scene frame) instead", key=True)
         else:
             if "at" in raw:
-                self.add(path + ("at",), "'at' is only for a hinge whose parent is ground",
-                         f"give the hinge point on '{parent}' as 'parent_point' (a point "
+                self.add(path + ("at",), f"'at' is only for a {kind} whose parent is ground",
+                         f"give {where} on '{parent}' as 'parent_point' (a point "
                          "name or [a, b] in its frame) instead", key=True)
             elif "parent_point" not in raw and parent in self.bodies:
-                self.add(path, f"missing 'parent_point': where on '{parent}' the hinge is",
+                self.add(path, f"missing 'parent_point': where on '{parent}' {where} is",
                          f"add 'parent_point: NAME' ({self._points_of(parent)}) or "
                          "'parent_point: [a, b]' (m, in its frame)", key=True)
         for key, body in (("parent_point", parent), ("child_point", child)):
@@ -347,6 +405,7 @@ class _Checker2(_Checker):
         for key, path, given in self._initial_entries():
             if key in self.joints:
                 self._not_body_form(key, given)
+                self._joint_form(key, path, given)
             elif key in self.bodies:
                 kind = self.bodies[key]["type"]
                 if key in child_of:
@@ -384,21 +443,88 @@ class _Checker2(_Checker):
                          f"(velocity and rate default to 0), or a joint with 'child: {body}'",
                          key=True)
 
+    def _joint_form(self, name: str, path: tuple, given: set) -> None:
+        """A joint's initial entry gives only its own coordinates: a hinge's angle, a
+        slider's displacement, a pin-slot's both (and their rates)."""
+        keys = self.coordinates(name)
+        allowed = set(keys) | {self.RATE_OF[k] for k in keys} | {"solve"} | set(BODY_FORM)
+        kind = self.joints[name]["type"]
+        for wrong in sorted(given - allowed):
+            if kind == "slider":
+                hint = (f"a slider's rotation is locked: give its relative angle as "
+                        f"'joints.{name}.angle', and its initial state as 'displacement' "
+                        "and 'displacement_rate'")
+            else:
+                hint = f"give {' and '.join(keys)} (and the rates: " + ", ".join(
+                    self.RATE_OF[k] for k in keys) + ")"
+            self.add(path + (wrong,), f"'{name}' is a {kind}: it has no '{wrong}'", hint,
+                     key=True)
+
+    def _check_sections(self) -> None:
+        """Sections cross and record hinge angles only so far (a slider's tracked
+        coordinate is a displacement, not an angle)."""
+        super()._check_sections()
+        for name, section in self.data.get("sections", {}).items():
+            path = ("sections", name)
+            named = [(path + ("joint",), section["joint"])] + [
+                (path + ("record", i), j) for i, j in enumerate(section.get("record", []))]
+            for where, joint in named:
+                if self.joints.get(joint, {}).get("type", "hinge") != "hinge":
+                    self.add(where, f"'{joint}' is a {self.joints[joint]['type']}: sections "
+                             "cross and record hinge angles only so far",
+                             "name a hinge here")
+
     # -- initial state ------------------------------------------------------------------
     def _point(self, body: str, point: Any) -> Vec:
         if isinstance(point, str):
             return self.points(body)[point]
         return (float(point[0]), float(point[1]))
 
+    # a joint's coordinates, by the key of its initial entry, and the key of each one's rate
+    RATE_OF = {"angle": "rate", "displacement": "displacement_rate"}
+
+    def coordinates(self, name: str) -> tuple[str, ...]:
+        """The keys of joint ``name``'s coordinates: a hinge's angle, a slider's
+        displacement (its rotation is locked), a pin-slot's both."""
+        return {"hinge": ("angle",), "slider": ("displacement",),
+                "pin-slot": ("displacement", "angle")}[self.joints[name]["type"]]
+
+    def tree_coordinates(self, order: list[str], state: InitialState) -> tuple[dict, dict]:
+        """The tree joints' coordinates and rates in ``state``, by (joint, key)."""
+        theta, rate = {}, {}
+        for j, name in enumerate(order):
+            values = {"angle": (state.angle[j], state.rate[j]),
+                      "displacement": (state.slide[j], state.slide_rate[j])}
+            for key in self.coordinates(name):
+                theta[name, key], rate[name, key] = values[key]
+        return theta, rate
+
+    def given(self, theta: dict, rate: dict) -> dict:
+        """Initial entries (joint -> {key: value}) from coordinates and rates by (joint, key)."""
+        out: dict = {}
+        for (name, key), value in theta.items():
+            out.setdefault(name, {})[key] = value
+            out[name][self.RATE_OF[key]] = rate[name, key]
+        return out
+
+    def axis(self, name: str) -> Vec:
+        """The unit direction of a slider's or pin-slot's line (its parent's frame)."""
+        ux, uy = (float(v) for v in self.joints[name]["axis"])
+        norm = math.hypot(ux, uy)
+        return (ux / norm, uy / norm)
+
     def initial_state(self, order: list[str], given: dict | None = None) -> InitialState:
-        """Poses and velocities of every body, parents first: for each hinge
+        """Poses and velocities of every body, parents first. For a hinge
         φ_c = φ_p + θ, ω_c = ω_p + θ̇, P = r_p + R(φ_p) p_p (ground: at),
-        v_P = v_p + ω_p × R(φ_p) p_p, r_c = P − R(φ_c) p_c, v_c = v_P − ω_c × R(φ_c) p_c.
-        ``given``: joint name -> (θ, θ̇) instead of the file's (the loop closing's guesses).
+        v_P = v_p + ω_p × R(φ_p) p_p; for a slider or pin-slot P = O + s u (O, u the line's
+        point and axis as the parent carries them), v_P = v_O + ω_p × (s u) + ṡ u, and
+        φ_c = φ_p + φ₀ (a slider's locked angle; a pin-slot's θ); then r_c = P − R(φ_c) p_c,
+        v_c = v_P − ω_c × R(φ_c) p_c. ``given``: joint name -> entries (angle, rate,
+        displacement, displacement_rate) instead of the file's (the loop closing's guesses).
         """
         entries = dict(self.data.get("initial", {}))
-        for name, (theta, theta_dot) in (given or {}).items():
-            entries[name] = {"angle": theta, "rate": theta_dot}
+        for name, values in (given or {}).items():
+            entries[name] = values
         pos: dict[str, Vec] = {}
         vel: dict[str, Vec] = {}
         phi: dict[str, float] = {}
@@ -411,11 +537,17 @@ class _Checker2(_Checker):
             omega[body] = float(entry.get("rate", 0.0))
         angle: list[float] = []
         rate: list[float] = []
+        slide: list[float] = []
+        slide_rate: list[float] = []
         for name in order:
             joint = self.joints[name]
             parent, child = joint["parent"], joint["child"]
             entry = entries.get(name, {})
             theta, theta_dot = float(entry.get("angle", 0.0)), float(entry.get("rate", 0.0))
+            if joint["type"] == "slider":
+                theta, theta_dot = float(joint.get("angle", 0.0)), 0.0
+            s = float(entry.get("displacement", 0.0))
+            s_dot = float(entry.get("displacement_rate", 0.0))
             if parent == GROUND:
                 phi_p, omega_p = 0.0, 0.0
                 hinge, hinge_v = (float(joint["at"][0]), float(joint["at"][1])), (0.0, 0.0)
@@ -425,6 +557,14 @@ class _Checker2(_Checker):
                 turn = cross(omega_p, arm)
                 hinge = (pos[parent][0] + arm[0], pos[parent][1] + arm[1])
                 hinge_v = (vel[parent][0] + turn[0], vel[parent][1] + turn[1])
+            if joint["type"] != "hinge":  # move along the line
+                u = rotate(phi_p, self.axis(name))
+                turn = cross(omega_p, (s * u[0], s * u[1]))
+                hinge = (hinge[0] + s * u[0], hinge[1] + s * u[1])
+                hinge_v = (hinge_v[0] + turn[0] + s_dot * u[0],
+                           hinge_v[1] + turn[1] + s_dot * u[1])
+            else:
+                s = s_dot = 0.0
             phi[child], omega[child] = phi_p + theta, omega_p + theta_dot
             arm = rotate(phi[child], self._point(child, joint["child_point"]))
             turn = cross(omega[child], arm)
@@ -432,19 +572,29 @@ class _Checker2(_Checker):
             vel[child] = (hinge_v[0] - turn[0], hinge_v[1] - turn[1])
             angle.append(theta)
             rate.append(theta_dot)
+            slide.append(s)
+            slide_rate.append(s_dot)
         return InitialState(angle=tuple(angle), rate=tuple(rate),
                             position=tuple(pos[b] for b in self.bodies),
                             velocity=tuple(vel[b] for b in self.bodies),
                             orientation=tuple(phi[b] for b in self.bodies),
-                            spin=tuple(omega[b] for b in self.bodies))
+                            spin=tuple(omega[b] for b in self.bodies),
+                            slide=tuple(slide), slide_rate=tuple(slide_rate))
 
-    def revolute(self, name: str) -> Revolute:
+    def joint_model(self, name: str):
+        """The model of joint ``name``: a :class:`Revolute` or a :class:`Prismatic`."""
         joint = self.joints[name]
         parent, child = joint["parent"], joint["child"]
         at = (self._point(parent, joint["parent_point"]) if parent != GROUND
               else (float(joint["at"][0]), float(joint["at"][1])))
-        return Revolute(name=name, parent=parent, child=child, parent_point=at,
-                        child_point=self._point(child, joint["child_point"]))
+        point = self._point(child, joint["child_point"])
+        if joint["type"] == "hinge":
+            return Revolute(name=name, parent=parent, child=child, parent_point=at,
+                            child_point=point)
+        return Prismatic(name=name, parent=parent, child=child, parent_point=at,
+                         axis=self.axis(name), child_point=point,
+                         locked=joint["type"] == "slider",
+                         angle=float(joint.get("angle", 0.0)))
 
 
 def _body(name: str, body: dict):
@@ -460,13 +610,14 @@ def _build(checker, source: Source, data: dict, order: list[str],
            initial: InitialState) -> Model:
     sections = tuple(
         Section(name=n, joint=s["joint"], angle=s["angle"], direction=s["direction"],
-                record=tuple(s["record"]) if "record" in s else tuple(order))
+                record=tuple(s["record"]) if "record" in s else
+                tuple(n for n in order if data["joints"][n]["type"] == "hinge"))
         for n, s in data["sections"].items())
     sim = data["simulation"]
     return Model(
         name=data["name"], gravity=tuple(data["gravity"]),
         bodies=tuple(_body(n, b) for n, b in data["bodies"].items()),
-        joints=tuple(checker.revolute(n) for n in order), initial=initial,
+        joints=tuple(checker.joint_model(n) for n in order), initial=initial,
         simulation=Simulation(t_end=sim["t_end"], dt=sim["dt"], tolerance=sim["tolerance"],
                               max_iterations=int(sim["max_iterations"]),
                               t_start=sim["t_start"]),

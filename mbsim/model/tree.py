@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.errors import Problem
-from mbsim.model.types import GROUND, Model, Revolute
+from mbsim.model.types import GROUND, Model, Prismatic, Revolute
 
 
 def free_bodies(model: Model) -> list[int]:
@@ -76,17 +76,19 @@ def path_lengths(model: Model, free: float = 0.0) -> np.ndarray:
     index = {b.name: i for i, b in enumerate(model.bodies)}
     out = np.zeros(len(model.bodies))
     out[free_bodies(model)] = free
-    for jt in model.joints:  # parents first
+    slide = model.initial.slide
+    for j, jt in enumerate(model.joints):  # parents first
         base = 0.0 if jt.parent == GROUND else out[index[jt.parent]]
-        out[index[jt.child]] = base + _reach(jt)
+        out[index[jt.child]] = base + _reach(jt) + (abs(slide[j]) if slide else 0.0)
     return out
 
 
 def _reach(jt) -> float:
     """How far joint ``jt`` puts its child (its centre of mass) from its parent's, at most:
-    a rod's length; for a hinge at points (format 2), the distance from the parent's centre
-    of mass to its point (none for ground) plus the child's point's from the child's."""
-    if isinstance(jt, Revolute):
+    a rod's length; for a joint at points (format 2), the distance from the parent's centre
+    of mass to its point (none for ground) plus the child's point's from the child's (a
+    slider's displacement comes on top)."""
+    if isinstance(jt, (Revolute, Prismatic)):
         near = 0.0 if jt.parent == GROUND else float(np.hypot(*jt.parent_point))
         return near + float(np.hypot(*jt.child_point))
     return jt.length
@@ -107,7 +109,7 @@ def hanging_positions(model: Model) -> np.ndarray:
     low[free] = pos0[free]
     turn = {}  # a rigid body's hanging orientation, as (cos φ, sin φ)
     for jt in model.joints:  # parents first
-        if isinstance(jt, Revolute):
+        if isinstance(jt, (Revolute, Prismatic)):
             low[index[jt.child]] = _hang(jt, low, turn, index, ghat)
             continue
         at = np.array(jt.at if jt.at is not None else (0.0, 0.0), dtype=np.float64)
@@ -131,6 +133,12 @@ def _hang(jt, low, turn, index, ghat) -> np.ndarray:
              else at(jt.parent, jt.parent_point))
     a, b = jt.child_point
     r = float(np.hypot(a, b))
+    if isinstance(jt, Prismatic) and jt.locked:  # a slider: at the line's point, its turn
+        c0, s0 = turn.get(jt.parent, (1.0, 0.0)) if jt.parent != GROUND else (1.0, 0.0)
+        phi = float(np.arctan2(s0, c0)) + jt.angle
+        c, s = float(np.cos(phi)), float(np.sin(phi))
+        turn[jt.child] = (c, s)
+        return pivot - np.array([c * a - s * b, s * a + c * b])
     if r > 0.0 and np.any(ghat):  # turn the body so that −point points along gravity
         phi = np.arctan2(ghat[1], ghat[0]) - np.arctan2(-b, -a)
         turn[jt.child] = (float(np.cos(phi)), float(np.sin(phi)))

@@ -289,10 +289,12 @@ class ResultsWriter:
 
     def _column(self, kind: str, i: int, name: str, source: str) -> int:
         """The column of Chunk field ``source`` that instance ``i`` (``name``) is written
-        from: its tracked slot for ``tracked``/``tracked_rate``, its place among its type's
-        instances for an output the type derives from z, else its place in the model."""
-        if source in ("tracked", "tracked_rate"):
-            return self._layout.tracked(name)[0]
+        from: its tracked slot for ``tracked``/``tracked_rate`` (``tracked@k``: its k-th),
+        its place among its type's instances for an output the type derives from z, else
+        its place in the model."""
+        field, _, k = source.partition("@")
+        if field in ("tracked", "tracked_rate"):
+            return self._layout.tracked(name)[int(k or 0)]
         t = self._types.get(self._type_of.get(name, ""))
         if t is not None and source in t.derived:
             return self._place[name]
@@ -301,8 +303,9 @@ class ResultsWriter:
     def _values(self, chunk: Chunk, source: str, name: str, derived: dict) -> np.ndarray:
         """Chunk field ``source``, or the output the instance's type derives from z (once
         per chunk and type: ``derived`` holds what this chunk computed already)."""
-        if hasattr(chunk, source):
-            return getattr(chunk, source)
+        field = source.partition("@")[0]
+        if hasattr(chunk, field):
+            return getattr(chunk, field)
         t = self._types[self._type_of[name]]
         if (t.name, source) not in derived:
             if chunk.z is None:  # every scheme that marches such a type reports z
