@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from mbsim.elements.registry import TYPES
 from mbsim.model.types import (GROUND, InitialState, Model, Output, Revolute, RigidBody,
                                Simulation)
 
@@ -50,3 +51,81 @@ def chain(masses, lengths, phis, spins=None, *, at=(0.0, 0.0), dt=1e-3, t_end=1.
                         orientation=tuple(phis), spin=tuple(spins))
     return Model("rigid chain", tuple(gravity), bodies, tuple(joints), init,
                  Simulation(t_end, dt, 1e-12, 20), Output(1), format_version=2)
+
+
+def residual(g, z, zn, dt):
+    """The step residual from the uncompiled element terms (NumPy)."""
+    R = np.zeros(g.nz)
+    for t, s in zip(TYPES, g.elements):
+        for e in range(len(s[0])):
+            t.residual(e, s, z, zn, dt, R)
+    return R
+
+
+def jacobian(g, z, zn, dt):
+    J = np.zeros((g.nz, g.nz))
+    for t, s in zip(TYPES, g.elements):
+        if t.jacobian is not None:
+            for e in range(len(s[0])):
+                t.jacobian(e, s, z, zn, dt, J)
+    return J
+
+
+def random_state(g, seed):
+    rng = np.random.default_rng(seed)
+    zn = g.z0 + 0.1 * rng.standard_normal(g.nz)
+    z = zn + 0.05 * rng.standard_normal(g.nz)
+    return z, zn
+
+
+def period(t, theta):
+    """The mean period from the upward zero crossings of ``theta`` (linear interpolation:
+    θ'' vanishes with θ, so its error is of third order)."""
+    k = np.nonzero((theta[:-1] < 0) & (theta[1:] >= 0))[0]
+    tc = t[k] - theta[k] * (t[k + 1] - t[k]) / (theta[k + 1] - theta[k])
+    assert len(tc) >= 2
+    return (tc[-1] - tc[0]) / (len(tc) - 1)
+
+
+def lagrange(poses, mass: dict, inertia: dict, gravity=(0.0, -G)):
+    """The equations of motion of a mechanism in minimum coordinates q, written
+    independently of the element terms: ``poses(q)`` gives every body's centre of mass r
+    and a vector along its x axis, complex-safe (so ∂r/∂q and ∂φ/∂q come by the complex
+    step, exact to round-off); M(q) = Σ m J_rᵀJ_r + J J_φᵀJ_φ, and
+    M q̈ = −Σ_ij (∂M_ki/∂q_j − ½ ∂M_ij/∂q_k) q̇_i q̇_j + Σ m g·J_r (∂M by central
+    differences). Returns ``rhs(t, y)`` for y = (q, q̇)."""
+    g = np.asarray(gravity, dtype=float)
+
+    def jacobians(q):
+        n = len(q)
+        h = 1e-30
+        out = {}
+        for k in range(n):
+            dq = np.zeros(n, dtype=complex)
+            dq[k] = 1j * h
+            for name, (r, v) in poses(np.asarray(q, dtype=complex) + dq).items():
+                re, dv = np.real(v), np.imag(v) / h
+                jr, jphi = out.setdefault(name, (np.zeros((2, n)), np.zeros(n)))
+                jr[:, k] = np.imag(r) / h
+                jphi[k] = (re[0] * dv[1] - re[1] * dv[0]) / (re @ re)
+        return out
+
+    def M(q):
+        return sum(mass[k] * jr.T @ jr + inertia[k] * np.outer(jp, jp)
+                   for k, (jr, jp) in jacobians(q).items())
+
+    def rhs(_t, y):
+        n = len(y) // 2
+        q, qd = np.asarray(y[:n], dtype=float), np.asarray(y[n:], dtype=float)
+        h = 1e-5
+        dM = []
+        for j in range(n):
+            e = np.zeros(n)
+            e[j] = h
+            dM.append((M(q + e) - M(q - e)) / (2 * h))
+        coriolis = sum(dM[j] @ qd * qd[j] for j in range(n)) - 0.5 * np.array(
+            [qd @ dM[k] @ qd for k in range(n)])
+        force = sum(mass[k] * g @ jr for k, (jr, _jp) in jacobians(q).items())
+        return np.concatenate([qd, np.linalg.solve(M(q), force - coriolis)])
+
+    return rhs

@@ -10,30 +10,12 @@ import numpy as np
 import pytest
 
 from _models import central_differences
-from _rigid_models import G, chain
+from _rigid_models import G, chain, jacobian, period, random_state, residual
 from mbsim.assembly.elimination import pattern as jacobian_pattern
 from mbsim.assembly.elimination import plan
 from mbsim.assembly.graph import build
 from mbsim.elements import revolute, rigid_body
-from mbsim.elements.registry import TYPES, index
-
-
-def residual(g, z, zn, dt):
-    """The step residual from the uncompiled element terms (NumPy)."""
-    R = np.zeros(g.nz)
-    for t, s in zip(TYPES, g.elements):
-        for e in range(len(s[0])):
-            t.residual(e, s, z, zn, dt, R)
-    return R
-
-
-def jacobian(g, z, zn, dt):
-    J = np.zeros((g.nz, g.nz))
-    for t, s in zip(TYPES, g.elements):
-        if t.jacobian is not None:
-            for e in range(len(s[0])):
-                t.jacobian(e, s, z, zn, dt, J)
-    return J
+from mbsim.elements.registry import index
 
 
 def skewed():
@@ -49,13 +31,6 @@ def skewed():
                                   child_point=(-0.1, 0.25)),
               m.joints[2])
     return dataclasses.replace(m, bodies=bodies, joints=joints)
-
-
-def random_state(g, seed):
-    rng = np.random.default_rng(seed)
-    zn = g.z0 + 0.1 * rng.standard_normal(g.nz)
-    z = zn + 0.05 * rng.standard_normal(g.nz)
-    return z, zn
 
 
 @pytest.mark.parametrize("make", [skewed, lambda: chain([1.0, 2.0], [1.0, 0.7],
@@ -207,15 +182,6 @@ def test_energy_and_constraints_are_kept_to_round_off(case, phis, spins):
     rel = np.diff(np.hstack([np.zeros((len(z), 1)), th[:, kb]]), axis=1)
     np.testing.assert_allclose(th[:, kj], rel, rtol=0, atol=1e-11)
     assert np.abs(np.diff(th, axis=0)).max() < 0.1  # continuous
-
-
-def period(t, theta):
-    """The mean period from the upward zero crossings of ``theta`` (linear interpolation:
-    θ'' vanishes with θ, so its error is of third order)."""
-    k = np.nonzero((theta[:-1] < 0) & (theta[1:] >= 0))[0]
-    tc = t[k] - theta[k] * (t[k + 1] - t[k]) / (theta[k + 1] - theta[k])
-    assert len(tc) >= 2
-    return (tc[-1] - tc[0]) / (len(tc) - 1)
 
 
 @pytest.mark.parametrize("theta0", [1e-3, math.pi / 3])
