@@ -326,3 +326,43 @@ def _scene(model: Model, layout: Layout, E: tuple) -> Scene:
     for b in range(nb):
         by_xi[list(layout.xi(b))] = b
     return Scene(lpath[by_xi], carried[by_xi], vref, float(np.hypot(*gravity)))
+
+
+# Constraint rows whose scaled Jacobian has a singular value below this fraction of the
+# largest are (nearly) dependent: the mechanism is at or next to a singular position.
+DEPENDENT_RATIO = 1e-5
+DIAGNOSE_MAX_NZ = 3000  # above this, the dense diagnosis costs more than it tells
+
+
+def dependent_joints(graph: Graph, z: np.ndarray, ratio: float = DEPENDENT_RATIO) -> tuple:
+    """The joints whose constraints are (nearly) dependent at the unknowns ``z``: at a
+    singular position (a linkage's change point, two guides that line up) the rows of
+    ∂f/∂ξ lose rank and a step's Jacobian becomes singular. From the scaled f rows'
+    Jacobian (the element terms, uncompiled: this runs once, after a failure), the joints
+    with a large share in the left singular vector of its smallest singular value, largest
+    share first; empty when the rows are independent (the failure has another cause) or the
+    model is too large to diagnose densely."""
+    layout = graph.layout
+    nz, nxi, nc = layout.nz, layout.n_xi, layout.n_constraints
+    if nc == 0 or nz > DIAGNOSE_MAX_NZ:
+        return ()
+    J = np.zeros((nz, nz))
+    for t, s in zip(TYPES, graph.elements):
+        if t.jacobian is not None:
+            for e in range(len(s[0])):
+                t.jacobian(e, s, z, z, 0.0, J)  # Δt = 0: the f rows are all it needs
+    rows = slice(2 * nxi, 2 * nxi + nc)
+    G = J[rows, :nxi] * graph.zscale[:nxi][None, :] / graph.rscale[rows][:, None]
+    u, sv, _vt = np.linalg.svd(G, full_matrices=False)
+    if not sv.size or sv[-1] > ratio * sv[0]:
+        return ()
+    share = np.abs(u[:, -1])
+    joints = {jt.name for jt in graph.model.joints}
+    out: list = []
+    for k in np.argsort(-share):
+        if share[k] < 0.1 * share.max():
+            break
+        name = layout.rows[2 * nxi + k].partition("[")[2][:-1]
+        if name in joints and name not in out:
+            out.append(name)
+    return tuple(out)

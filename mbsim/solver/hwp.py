@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from mbsim.assembly.elimination import plan
-from mbsim.assembly.graph import Graph, build
+from mbsim.assembly.graph import Graph, build, dependent_joints
 from mbsim.kernels import hwp as K
 from mbsim.kernels.crossing import DIRECTION
 from mbsim.model.types import Model
@@ -185,8 +185,19 @@ class HWPMarcher(Marcher):
         sim = self.model.simulation
         t = sim.t_start + self.step * sim.dt
         res, upd = self._counters[K.C_LAST_RES], self._counters[K.C_LAST_UPD]
-        where = (f"in the step from t = {t:.6g} s (step {self.step + 1} of {self.n_total}), "
-                 f"even split into {2 ** K.MAX_HALVINGS} sub-steps")
+        at = f"in the step from t = {t:.6g} s (step {self.step + 1} of {self.n_total})"
+        where = f"{at}, even split into {2 ** K.MAX_HALVINGS} sub-steps"
+        joints = dependent_joints(self.graph, self.hist[0])
+        if joints:  # whatever the code: the constraints themselves lost rank
+            return Status(FAILED, "singular-position",
+                          f"the constraints of joints {', '.join(joints)} are dependent "
+                          f"{at}: the mechanism is at a singular "
+                          "position (a change point or dead point of a linkage, guides "
+                          "that line up), where the joints do not determine its motion",
+                          "start it with another pose or less energy so that it does not "
+                          "reach this position, or change the lengths so that the linkage "
+                          "has none (check Grashof's condition); a smaller dt does not "
+                          "remove a singular position")
         if code == K.NEWTON_MAXITER:
             return Status(FAILED, "newton-maxiter",
                           f"Newton–Raphson did not converge {where}: after "
