@@ -86,7 +86,10 @@ def _body_slider(path):
     return text
 
 
-@pytest.mark.parametrize("path", [SLIDER_CRANK, CART_POLE, TRAMMEL, "body"])
+WELDED = os.path.join(ROOT, "tests", "data", "format2", "welded.yaml")
+
+
+@pytest.mark.parametrize("path", [SLIDER_CRANK, CART_POLE, TRAMMEL, WELDED, "body"])
 def test_jacobian_matches_finite_differences_and_its_pattern(path, tmp_path):
     if path == "body":
         p = tmp_path / "body.yaml"
@@ -263,6 +266,11 @@ HOSTILE = [
     ("hinge-displacement", ("crank_pin: {angle: 60 deg, rate: 20 rad/s}",
                             "crank_pin: {angle: 60 deg, rate: 20 rad/s, displacement: 1}"),
      "initial.crank_pin.displacement", "'crank_pin' is a hinge: it has no 'displacement'"),
+    ("weld-axis", ("guide:     {type: slider, parent: ground, at: [0, 0], axis: [1, 0],",
+                   "guide:     {type: weld, parent: ground, at: [0, 0], axis: [1, 0],"),
+     "joints.guide.axis", "a weld has no axis"),
+    ("slider-without-axis", ("at: [0, 0], axis: [1, 0], child: piston", "at: [0, 0], child: piston"),
+     "joints.guide", "missing 'axis'"),
     ("slider-at-and-point", ("axis: [1, 0], child: piston,",
                              "axis: [1, 0], parent_point: [0, 0], child: piston,"),
      "joints.guide.parent_point", "'parent_point' is only for a slider whose parent is a"),
@@ -326,3 +334,38 @@ def test_mbsim_graph_prints_the_slider_rows():
     assert result.exit_code == 0, result.output
     assert "f1[guide]" in result.output and "f2[guide]" in result.output
     assert "rotation locked" in result.output
+
+
+def test_a_welded_pair_swings_as_one_physical_pendulum(tmp_path):
+    """Bar and plate welded: the weld holds the point and the 30° to round-off, and the
+    pair's period is that of one rigid body with their combined centre of mass c and
+    inertia J_O about the hinge: 4 sqrt(J_O/(m g h)) K(sin²(θ₀/2)), h = |c|."""
+    from scipy.special import ellipk
+
+    path = WELDED
+    m = load_model(path)
+    bar, plate = m.bodies
+    phi0 = math.radians(30)
+    # in the bar's frame with the hinge at the origin and the bar along x
+    c_bar = np.array([0.5, 0.0])
+    c_plate = np.array([1.0, 0.0]) - _rot(phi0, plate.point("corner"))
+    mass = bar.mass + plate.mass
+    c = (bar.mass * c_bar + plate.mass * c_plate) / mass
+    J_O = bar.inertia + bar.mass * c_bar @ c_bar + plate.inertia + plate.mass * c_plate @ c_plate
+    h = float(np.hypot(*c))
+    start = m.initial.orientation[0] + math.atan2(c[1], c[0])  # c's angle in the scene
+    theta0 = start + math.pi / 2  # from hanging
+    exact = 4 * math.sqrt(J_O / (mass * G * h)) * ellipk(math.sin(theta0 / 2) ** 2)
+    with run(tmp_path, path, "--dt", "1e-4", "--t-end", str(2.3 * exact)) as f:
+        t = f["time"][:]
+        rb, rp = f["bodies/bar/position"][:], f["bodies/plate/position"][:]
+        rel = f["bodies/plate/angle"][:] - f["bodies/bar/angle"][:]
+        assert f["solver/constraint_violation"][:].max() <= 1e-12
+        assert np.abs(f["joints/glue/displacement"][:]).max() <= 1e-12
+        e = f["energy/total"][:]
+        assert np.max(np.abs(e - e[0])) / abs(e[0]) <= 1e-11
+    assert np.abs(rel - phi0).max() <= 1e-12
+    cm = (bar.mass * rb + plate.mass * rp) / mass
+    assert np.abs(np.hypot(cm[:, 0], cm[:, 1]) - h).max() <= 1e-12  # on its circle
+    T = period(t, np.arctan2(cm[:, 1], cm[:, 0]) + math.pi / 2)
+    assert abs(T / exact - 1) < 1e-6, T / exact - 1

@@ -1,12 +1,14 @@
-"""Slider (prismatic joint) and pin-slot of format 2: a point of the child body moves along a
-line fixed in the parent body (or in ground); a slider also locks the relative rotation
+"""Slider (prismatic joint), pin-slot and weld of format 2: a point of the child body moves
+along a line fixed in the parent body (or in ground); a slider also locks the relative
+rotation; a weld holds the point at the line's point too, so the two bodies move as one
 (the paper's Table 1, 'Joint' column).
 
 In natural coordinates (docs/derivation.md §11, §13) both rows are *quadratic* in the local
 coordinates q = (r_c, d_c, r_p, d_p) ∈ R⁸ of the two bodies:
 
     on the line:      f₁ = n(d_p) · (P_c − O(r_p, d_p))       n = A_n d_p, O = r_p + A_o d_p
-    rotation locked:  f₂ = (R R(φ₀) d_p) · d_c               (slider only)
+    rotation locked:  f₂ = (R R(φ₀) d_p) · d_c               (slider, weld)
+    along the line:   f₃ = u(d_p) · (P_c − O(r_p, d_p))       (weld only)
 
 so each row is f = ½ qᵀH q + bᵀq + c with constant H, b, c computed once from the geometry
 (a ground parent's coordinates are constants folded into b and c). One set of terms serves
@@ -34,10 +36,11 @@ POINT_REF = {"anyOf": [{"type": "string"},
                         "minItems": 2, "maxItems": 2}],
              "description": "A point of the body: its name, or [a, b] in the body frame (m)."}
 _COMMON = {
-    "type": {"type": "string", "enum": ["slider", "pin-slot"], "description": "The joint "
-             "type: 'slider' (prismatic: the child slides along the line, its rotation "
-             "locked) or 'pin-slot' (the child's point slides along the line, rotation "
-             "free)."},
+    "type": {"type": "string", "enum": ["slider", "pin-slot", "weld"], "description": "The "
+             "joint type: 'slider' (prismatic: the child slides along the line, its "
+             "rotation locked), 'pin-slot' (the child's point slides along the line, "
+             "rotation free) or 'weld' (the child's point held at the parent's point, "
+             "rotation locked: the two move as one)."},
     "parent": {"type": "string", "description": "'ground' or the name of the body that "
                "carries the line."},
     "child": {"type": "string", "description": "The name of the body that slides."},
@@ -47,55 +50,58 @@ _COMMON = {
     "at": {"type": "array", "description": "A point [x, y] of the line fixed in the scene "
            "(a line of ground).", "x-unit": "m", "items": {"$ref": "#/$defs/length"},
            "minItems": 2, "maxItems": 2},
-    "axis": {"type": "array", "description": "The line's direction [ux, uy]: in the scene "
-             "frame for ground, in the parent's frame for a body (any length but zero; the "
-             "displacement is measured along it).", "items": {"type": "number"},
-             "minItems": 2, "maxItems": 2},
-    "angle": {"$ref": "#/$defs/angle", "description": "Slider only: the locked relative "
+    "axis": {"type": "array", "description": "Slider and pin-slot (required): the line's "
+             "direction [ux, uy], in the scene frame for ground, in the parent's frame for "
+             "a body (any length but zero; the displacement is measured along it).",
+             "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
+    "angle": {"$ref": "#/$defs/angle", "description": "Slider and weld: the locked relative "
               "rotation phi_child - phi_parent (default 0). A plain number is in radians: "
               "write '90 deg' for degrees."},
 }
 SCHEMA = {
     "type": "object",
     "additionalProperties": False,
-    "required": ["type", "parent", "child", "child_point", "axis"],
+    "required": ["type", "parent", "child", "child_point"],
     "description": "A slider ('slider': prismatic joint) or a pin in a slot ('pin-slot'): "
                    "the point `child_point` of `child` moves along the line through "
                    "`parent_point` of `parent` (or the fixed point `at` for ground) in the "
                    "direction `axis`. A slider also locks the child's rotation relative to "
                    "the parent at `angle`; a pin-slot leaves it free. Its coordinate is the "
                    "displacement along the axis (m) from the line's point; a pin-slot's "
-                   "second is its relative angle phi_child - phi_parent.",
+                   "second is its relative angle phi_child - phi_parent. A weld ('weld') "
+                   "holds `child_point` at the parent's point and the rotation at `angle`.",
     "properties": _COMMON,
     "if": {"properties": {"parent": {"const": "ground"}}},
     "then": {"properties": {"at": {"default": [0, 0]}}},
 }
 
-# Struct of arrays ``(I, F)`` (n joints). ``I`` (n, 23) int64: per end (side 0 the child,
+# Struct of arrays ``(I, F)`` (n joints). ``I`` (n, 25) int64: per end (side 0 the child,
 # side 1 the parent, columns 8·side + …) the body's ξ slots (x, y, d_x, d_y: X..X+3) and ρ
-# slots (p, q, π_x, π_y: P..P+3), −1 for ground; the λ and μ slots of its rows (IL, IL+1;
-# IM, IM+1; −1 for a pin-slot's second), the tracked slots (IA: displacement, IA+1:
-# relative angle) and the number of rows (NR). ``F`` (n, 13 + 2·ROWLEN) float64: the
+# slots (p, q, π_x, π_y: P..P+3), −1 for ground; the λ and μ slots of its rows (IL..IL+2,
+# IM..IM+2; −1 past its rows: a slider has 2, a pin-slot 1, a weld 3), the tracked slots
+# (IA: displacement, IA+1: relative angle) and the number of rows (NR). ``F``
+# (n, 13 + 3·ROWLEN) float64: the
 # masses and inertias of the ends (MC, JCC, MP, JP; 1 for ground), the line's point (O) and
 # unit axis (U) in the parent frame (scene for ground), the child point (CPT), the locked
 # angle (PHI0), a length and a speed (ELL, SPEED, for the scales), then per row k at
 # ROW + ROWLEN·k its quadratic form: H (8 × 8, row-major), b (8), c.
-X, P, IL, IM, IA, NR = 0, 4, 16, 18, 20, 22  # columns of I (X, P: plus 8·side)
+X, P, IL, IM, IA, NR = 0, 4, 16, 19, 22, 24  # columns of I (X, P: plus 8·side)
 MC, JCC, MP, JP, O, U, CPT, PHI0, ELL, SPEED, ROW = 0, 1, 2, 3, 4, 6, 8, 10, 11, 12, 13
 H, B, C, ROWLEN = 0, 64, 72, 73  # offsets inside a row's block of F
 
 
 def instances(model):
-    """The model's sliders and pin-slots (format 2), in model order."""
+    """The model's sliders, pin-slots and welds (format 2), in model order."""
     return [jt for jt in model.joints if isinstance(jt, Prismatic)]
 
 
 def slots(model):
     """Two constraint pairs for a slider (on the line, rotation locked), one for a
-    pin-slot; two tracked coordinates each (the displacement, the relative angle)."""
+    pin-slot, three for a weld (and held along the line); two tracked coordinates each
+    (the displacement, the relative angle)."""
     joints = instances(model)
     return Slots(tuple(jt.name for jt in joints),
-                 constraints=tuple(2 if jt.locked else 1 for jt in joints), tracked=2)
+                 constraints=tuple(len(forms(jt)) for jt in joints), tracked=2)
 
 
 def _block(a: float, b: float) -> np.ndarray:
@@ -110,12 +116,12 @@ def forms(jt) -> list:
     """The rows of joint ``jt`` as quadratic forms (H, b, c) in q = (r_c, d_c, r_p, d_p),
     before a ground parent's coordinates (r_p = 0, d_p = (1, 0)) are folded in.
 
-    f₁ = (A_n d_p)·(r_c + A_c d_c − r_p − A_o d_p), n = R u; f₂ = (R R(φ₀) d_p)·d_c. Each
+    f₁ = (A_n d_p)·(r_c + A_c d_c − r_p − A_o d_p), n = R u; f₂ = (R R(φ₀) d_p)·d_c;
+    f₃ (a weld) as f₁ with u for n. Each
     term dᵀ B y of two different blocks puts B at (d, y) and Bᵀ at (y, d) of H (f = ½ qᵀHq);
     a term dᵀ C d puts C + Cᵀ at (d, d).
     """
     ua, ub = jt.axis
-    a_n = _block(-ub, ua)  # n = R u in the parent frame: A_n d_p is n in the scene
     a_c = _block(*jt.child_point)
     a_o = _block(*jt.parent_point)
     rc, dc, rp, dp = slice(0, 2), slice(2, 4), slice(4, 6), slice(6, 8)
@@ -124,18 +130,23 @@ def forms(jt) -> list:
         h[s1, s2] += m
         h[s2, s1] += m.T
 
-    h1 = np.zeros((8, 8))
-    bilinear(h1, dp, rc, a_n.T)
-    bilinear(h1, dp, dc, a_n.T @ a_c)
-    bilinear(h1, dp, rp, -a_n.T)
-    cc = -a_n.T @ a_o
-    h1[dp, dp] += cc + cc.T
-    rows = [(h1, np.zeros(8), 0.0)]
+    def on_line(a_n):  # (A_n d_p)·(P_c − O): the offset along the direction A_n d_p
+        h = np.zeros((8, 8))
+        bilinear(h, dp, rc, a_n.T)
+        bilinear(h, dp, dc, a_n.T @ a_c)
+        bilinear(h, dp, rp, -a_n.T)
+        cc = -a_n.T @ a_o
+        h[dp, dp] += cc + cc.T
+        return h, np.zeros(8), 0.0
+
+    rows = [on_line(_block(-ub, ua))]  # n = R u in the parent frame
     if jt.locked:
         c0, s0 = math.cos(jt.angle), math.sin(jt.angle)
         h2 = np.zeros((8, 8))
         bilinear(h2, dp, dc, (ROT @ np.array([[c0, -s0], [s0, c0]])).T)
         rows.append((h2, np.zeros(8), 0.0))
+    if jt.fixed:
+        rows.append(on_line(_block(ua, ub)))
     return rows
 
 
@@ -157,8 +168,8 @@ def build(model, layout):
 
     joints = instances(model)
     n = len(joints)
-    I = np.full((n, 23), -1, dtype=np.int64)
-    F = np.zeros((n, ROW + 2 * ROWLEN))
+    I = np.full((n, NR + 1), -1, dtype=np.int64)
+    F = np.zeros((n, ROW + 3 * ROWLEN))
     for j, jt in enumerate(joints):
         ground = jt.parent == GROUND
         ends = [(0, jt.child)] + ([] if ground else [(1, jt.parent)])
@@ -362,15 +373,17 @@ def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
     off = abs(u_x * gy - u_y * gx)  # |n·(P_c − O)|, n = R u
     if I[e, NR] > 1:
         off += F[e, ELL] * abs(math.sin(rel - F[e, PHI0]))
+    if I[e, NR] > 2:  # a weld: held at the line's point too
+        off += abs(theta[j0])
     return off
 
 
 def _quadratic(s, z):
-    """Every row's value f(q) (…, n, 2) from unknowns z (…, nz) (NaN-free zeros for a
-    pin-slot's missing second row)."""
+    """Every row's value f(q) (…, n, 3) from unknowns z (…, nz) (zeros past an instance's
+    rows)."""
     I, F = s
     n = I.shape[0]
-    out = np.zeros(z.shape[:-1] + (n, 2))
+    out = np.zeros(z.shape[:-1] + (n, 3))
     for e in range(n):
         nl = 8 if I[e, 8 + X] >= 0 else 4
         q = z[..., [_local(I, e, l)[0] for l in range(nl)]]
@@ -384,29 +397,31 @@ def _quadratic(s, z):
 
 
 def violation(s, z):
-    """The child point's distance from the line, plus ℓ |f₂| for a slider (m), (…, n)."""
+    """The child point's distance from the line, plus ℓ |f₂| for a slider, plus |f₃| for a
+    weld (m), (…, n)."""
     I, F = s
     f = _quadratic(s, z)
-    return np.abs(f[..., 0]) + F[:, ELL] * np.abs(f[..., 1])
+    return np.abs(f[..., 0]) + F[:, ELL] * np.abs(f[..., 1]) + np.abs(f[..., 2])
 
 
 def reaction(s, z):
     """The force the joint applies to its child (…, n, 2) (N; the parent gets its
-    opposite), at the child's point: λ₁ n, n the line's normal R u (docs/derivation.md
-    §13); the moment of a slider's lock is :func:`torque`."""
+    opposite), at the child's point: λ₁ n, n the line's normal R u, plus a weld's λ₃ u
+    (docs/derivation.md §13); the moment of the lock is :func:`torque`."""
     I, F = s
     lam = z[..., I[:, IL]]
+    third = I[:, IL + 2]
+    lam3 = np.where(third >= 0, z[..., np.maximum(third, 0)], 0.0)
     ua, ub = F[:, U], F[:, U + 1]
-    nx, ny = -ub, ua  # the normal in the parent frame
     px = np.ones(z.shape[:-1] + (I.shape[0],))
     py = np.zeros_like(px)
     body = I[:, 8 + X] >= 0
     if np.any(body):
         px[..., body] = z[..., I[body, 8 + X + 2]]
         py[..., body] = z[..., I[body, 8 + X + 3]]
-    norm = np.hypot(px, py)
-    return np.stack([lam * (nx * px - ny * py) / norm, lam * (ny * px + nx * py) / norm],
-                    axis=-1)
+    # in the parent frame the force is λ₁ n + λ₃ u, n = (−u_b, u_a); turned by d_p
+    fa, fb = -lam * ub + lam3 * ua, lam * ua + lam3 * ub
+    return np.stack([fa * px - fb * py, fb * px + fa * py], axis=-1)  # λ₁ ∂f₁/∂r_c + …
 
 
 def torque(s, z):
@@ -448,6 +463,11 @@ def scales(s, scene, zscale, rscale):
             zscale[I[e, IM + 1]] = F[e, JCC] * v / ell
             rscale[I[e, IL + 1]] = 1.0
             rscale[I[e, IM + 1]] = v / ell
+        if I[e, NR] > 2:
+            zscale[I[e, IL + 2]] = force
+            zscale[I[e, IM + 2]] = F[e, MC] * v
+            rscale[I[e, IL + 2]] = ell
+            rscale[I[e, IM + 2]] = v
 
 
 def _name(graph, e):
@@ -464,7 +484,7 @@ def rows(graph, s, e):
     if not ground:
         local += [f"{c}[{jt.parent}]" for c in ("x", "y", "dx", "dy")]
     nrows = int(I[e, NR])
-    tag = [""] if nrows == 1 else ["1", "2"]
+    tag = [""] if nrows == 1 else ["1", "2", "3"]
     for k in range(nrows):
         base = ROW + ROWLEN * k
         h = F[e, base + H:base + B].reshape(8, 8)
@@ -480,7 +500,7 @@ def rows(graph, s, e):
                 terms.append(f"{b[i]:+.6g} {local[i]}⁺")
         if F[e, base + C]:
             terms.append(f"{F[e, base + C]:+.6g}")
-        what = "on the line" if k == 0 else "rotation locked"
+        what = ("on the line", "rotation locked", "held along the line")[k]
         yield f"f{tag[k]}[{name}]", " ".join(terms) + f"   ({what}: ½ qᵀHq + bᵀq + c)"
         yield f"g{tag[k]}[{name}]", (f"(H q⁺ + b)ᵀ M⁻¹ ρ⁺ of f{tag[k]}   (δξ −= Δt ((H q̄ + b)"
                                      f" λ{tag[k]} + H M⁻¹ρ̄ μ{tag[k]}), δρ += Δt M⁻¹(H q̄ + b)"
@@ -506,6 +526,7 @@ TYPE = ElementType(
     pattern=pattern, rows=rows, kinematics=kinematics, slots=slots, scales=scales,
     violation=violation, outputs=OUTPUTS,
     derived={"reaction": reaction, "torque": torque}, tracked_initial=tracked_initial,
-    schema=None, inline=False, noun="sliders and pin-slots",
+    schema=None, inline=False, noun="sliders, pin-slots and welds",
     reference="the reference solver does not model sliders yet",
-    label=_name, doc="slider / pin-slot of format 2: a child point on a parent's line")
+    label=_name, doc="slider / pin-slot / weld of format 2: a child point on a parent's "
+    "line")

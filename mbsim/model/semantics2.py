@@ -191,7 +191,8 @@ def _closure_gap(checker, name: str, state: InitialState, bodies: list,
                  scale: float) -> tuple:
     """A loop-closing joint's gaps and their rates in the pose ``state``: a hinge's
     P_child − P_parent; a slider's or pin-slot's distance n·(P_child − O) of the child's
-    point from the line, and a slider's rotation error scale · sin(φ_c − φ_p − φ₀) (m)."""
+    point from the line, a slider's or weld's rotation error scale · sin(φ_c − φ_p − φ₀)
+    (m), and a weld's offset along the line u·(P_child − O)."""
     joint = checker.joints[name]
     (pc, vc, phc, wc, _rc, _vc), (pp, vp, php, wp, _rp, _vp) = _ends(checker, joint, state,
                                                                    bodies)
@@ -204,10 +205,13 @@ def _closure_gap(checker, name: str, state: InitialState, bodies: list,
     # d/dt n = ω_p R n = −ω_p u
     pos = [nx * dx + ny * dy]
     vel = [-wp * (ux * dx + uy * dy) + nx * dvx + ny * dvy]
-    if joint["type"] == "slider":
+    if joint["type"] in ("slider", "weld"):
         err = phc - php - float(joint.get("angle", 0.0))
         pos.append(scale * math.sin(err))
         vel.append(scale * math.cos(err) * (wc - wp))
+    if joint["type"] == "weld":  # held along the line too: d/dt u = ω_p R u = ω_p n
+        pos.append(ux * dx + uy * dy)
+        vel.append(wp * (nx * dx + ny * dy) + ux * dvx + uy * dvy)
     return tuple(pos), tuple(vel)
 
 
@@ -290,7 +294,17 @@ class _Checker2(_Checker):
         if kind == "hinge":
             return
         path = ("joints", name)
-        if math.hypot(*joint["axis"]) == 0.0:
+        if kind == "weld":
+            if "axis" in self.raw["joints"][name]:
+                self.add(path + ("axis",), "a weld has no axis: it holds its child's point "
+                         "at the parent's point", "remove 'axis', or make it 'type: slider' "
+                         "to let the child slide along it", key=True)
+            return
+        if "axis" not in joint:
+            self.add(path, f"missing 'axis': the direction of the {kind}'s line",
+                     "add 'axis: [ux, uy]' (in the parent's frame; the scene's for ground)",
+                     key=True)
+        elif math.hypot(*joint["axis"]) == 0.0:
             self.add(path + ("axis",), f"the axis of {kind} '{name}' is zero: it has no "
                      "direction", "give the line's direction, e.g. 'axis: [1, 0]'")
         if kind == "pin-slot" and "angle" in self.raw["joints"][name]:
@@ -450,7 +464,10 @@ class _Checker2(_Checker):
         allowed = set(keys) | {self.RATE_OF[k] for k in keys} | {"solve"} | set(BODY_FORM)
         kind = self.joints[name]["type"]
         for wrong in sorted(given - allowed):
-            if kind == "slider":
+            if kind == "weld":
+                hint = (f"a weld has no coordinates (its relative angle is "
+                        f"'joints.{name}.angle'): remove 'initial.{name}'")
+            elif kind == "slider":
                 hint = (f"a slider's rotation is locked: give its relative angle as "
                         f"'joints.{name}.angle', and its initial state as 'displacement' "
                         "and 'displacement_rate'")
@@ -487,7 +504,7 @@ class _Checker2(_Checker):
         """The keys of joint ``name``'s coordinates: a hinge's angle, a slider's
         displacement (its rotation is locked), a pin-slot's both."""
         return {"hinge": ("angle",), "slider": ("displacement",),
-                "pin-slot": ("displacement", "angle")}[self.joints[name]["type"]]
+                "pin-slot": ("displacement", "angle"), "weld": ()}[self.joints[name]["type"]]
 
     def tree_coordinates(self, order: list[str], state: InitialState) -> tuple[dict, dict]:
         """The tree joints' coordinates and rates in ``state``, by (joint, key)."""
@@ -509,7 +526,7 @@ class _Checker2(_Checker):
 
     def axis(self, name: str) -> Vec:
         """The unit direction of a slider's or pin-slot's line (its parent's frame)."""
-        ux, uy = (float(v) for v in self.joints[name]["axis"])
+        ux, uy = (float(v) for v in self.joints[name].get("axis", (1.0, 0.0)))
         norm = math.hypot(ux, uy)
         return (ux / norm, uy / norm)
 
@@ -544,7 +561,7 @@ class _Checker2(_Checker):
             parent, child = joint["parent"], joint["child"]
             entry = entries.get(name, {})
             theta, theta_dot = float(entry.get("angle", 0.0)), float(entry.get("rate", 0.0))
-            if joint["type"] == "slider":
+            if joint["type"] in ("slider", "weld"):
                 theta, theta_dot = float(joint.get("angle", 0.0)), 0.0
             s = float(entry.get("displacement", 0.0))
             s_dot = float(entry.get("displacement_rate", 0.0))
@@ -557,7 +574,7 @@ class _Checker2(_Checker):
                 turn = cross(omega_p, arm)
                 hinge = (pos[parent][0] + arm[0], pos[parent][1] + arm[1])
                 hinge_v = (vel[parent][0] + turn[0], vel[parent][1] + turn[1])
-            if joint["type"] != "hinge":  # move along the line
+            if joint["type"] in ("slider", "pin-slot"):  # move along the line
                 u = rotate(phi_p, self.axis(name))
                 turn = cross(omega_p, (s * u[0], s * u[1]))
                 hinge = (hinge[0] + s * u[0], hinge[1] + s * u[1])
@@ -593,8 +610,8 @@ class _Checker2(_Checker):
                             child_point=point)
         return Prismatic(name=name, parent=parent, child=child, parent_point=at,
                          axis=self.axis(name), child_point=point,
-                         locked=joint["type"] == "slider",
-                         angle=float(joint.get("angle", 0.0)))
+                         locked=joint["type"] in ("slider", "weld"),
+                         angle=float(joint.get("angle", 0.0)), fixed=joint["type"] == "weld")
 
 
 def _body(name: str, body: dict):

@@ -96,6 +96,8 @@ class Prismatic:
     (rad); a pin-slot leaves it free. Its coordinate is the displacement
     s = (P_child − O)·u along the axis (m; O the line's point, u the axis, both as the
     parent carries them now) and its rate (m/s); a pin-slot's relative angle is its second.
+    A weld (``fixed``, ``locked``) holds the point at ``parent_point`` and the rotation at
+    ``angle``: the two bodies move as one.
     """
 
     name: str
@@ -106,6 +108,7 @@ class Prismatic:
     child_point: tuple[float, float]  # m, child frame
     locked: bool = True  # slider (rotation locked) or pin-slot (rotation free)
     angle: float = 0.0  # rad: the slider's fixed relative rotation φ_child − φ_parent
+    fixed: bool = False  # a weld: the point held at the line's point too (and locked)
     type: str = "prismatic"
 
 
