@@ -211,10 +211,10 @@ def test_hostile_rows_are_one_per_problem():
 
 # -- the CLI -----------------------------------------------------------------------------
 def test_validate_passes_the_examples():
-    assert len(EXAMPLES) == 3
+    assert len(EXAMPLES) >= 6
     result = CliRunner().invoke(cli, ["validate", *map(str, EXAMPLES)])
     assert result.exit_code == 0, result.output
-    assert result.output.count(": ok (") == 3
+    assert result.output.count(": ok (") == len(EXAMPLES)
 
 
 def test_validate_warns_of_a_fast_initial_rate(tmp_path):

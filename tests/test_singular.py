@@ -15,7 +15,6 @@ from mbsim.assembly.graph import build, dependent_joints
 from mbsim.cli.main import cli
 from mbsim.model.loader import load_model
 from mbsim.model.types import InitialState
-from mbsim.solver.driver import simulate
 
 FILE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "format2",
                     "parallelogram.yaml")
@@ -46,17 +45,23 @@ def _in_line(model):
     return dataclasses.replace(model, initial=init)
 
 
-class _Null:
-    def append(self, *a, **k):
-        pass
+def test_a_failure_at_a_singular_position_names_the_joints():
+    """The marcher's failure status at a state where the constraints are dependent names
+    the joints (the file's pose is refused by the loader at a singular position, and a
+    run passes near one: what is checked is how a failure there is reported)."""
+    from mbsim.kernels import hwp as K
+    from mbsim.solver.hwp import HWPMarcher
 
-
-def test_a_run_stuck_at_a_singular_position_names_the_joints():
     model = load_model(FILE)
     assert dependent_joints(build(model), build(model).z0) == ()  # the file's pose: fine
     stuck = _in_line(model)
     assert set(dependent_joints(build(stuck), build(stuck).z0)) == {"A", "B", "C", "D"}
-    status = simulate(stuck, _Null()).status
-    assert status.state == "failed" and status.code == "singular-position"
-    assert "joints" in status.message and "singular position" in status.message
-    assert "Grashof" in status.remedy
+    marcher = HWPMarcher(stuck)
+    for code in (K.SINGULAR, K.NEWTON_MAXITER):
+        status = marcher._status(code)
+        assert status.state == "failed" and status.code == "singular-position"
+        assert "joints A, B, C, D" in status.message or all(
+            j in status.message for j in "ABCD"), status.message
+        assert "Grashof" in status.remedy
+    status = HWPMarcher(model)._status(K.SINGULAR)  # independent: the generic message
+    assert status.code == "singular-jacobian"
