@@ -151,11 +151,8 @@ def test_every_model_runs_a_few_steps(tmp_path):
             out = tmp_path / f"{name}.{method}.h5"
             result, text = invoke("run", os.path.join(MODELS, name), "-o", str(out),
                                   "--t-end", "0.5", "--method", method, "-q")
-            # every shipped model runs by both (the reference gets springs as Q = Jᵀ F),
-            # but a closed loop, which the minimum-coordinate reference refuses by name
-            if method == "reference" and name == "four_bar.yaml":
-                assert result.exit_code == 1 and "no closed loops" in text, text
-                continue
+            # every shipped model runs by both (the reference gets springs as Q = Jᵀ F,
+            # a closed loop as the DAE of mbsim/kernels/dae_rigid.py)
             assert result.exit_code == 0, (name, method, text)
             with h5py.File(out, "r") as f:
                 assert f.attrs["status"] == "complete"

@@ -340,25 +340,27 @@ def test_refuses_a_body_on_no_joint():
         ReferenceMarcher(loose)
 
 
-def test_refuses_a_loop_and_joints_out_of_order():
+def test_refuses_a_loop_that_does_not_close_and_joints_out_of_order():
+    """A loop goes to the DAE (mbsim/kernels/dae_rigid.py), which refuses an initial state
+    that does not close it, by joint; an open tree out of order stays refused."""
     m = two_bars()
     b0, b1 = m.bodies
     loop = hinge("again", GROUND, "lower", (1.0, 0.0), b1.point("b"))
-    with pytest.raises(MbsimError, match="already the child"):
+    with pytest.raises(MbsimError, match="does not satisfy joint 'again'"):
         ReferenceMarcher(Model(**{**m.__dict__, "joints": m.joints + (loop,)}))
     with pytest.raises(MbsimError, match="not the child of an earlier joint"):
         ReferenceMarcher(Model(**{**m.__dict__, "joints": m.joints[::-1]}))
 
 
 def test_the_scheme_accepts_a_rigid_tree():
-    """The reference scheme's model check takes a rigid tree (and refuses a loop in one);
-    prepare() makes the integrator."""
+    """The reference scheme's model check takes a rigid tree (and refuses a loop in one
+    that does not close); prepare() makes the integrator."""
     from mbsim.schemes.reference import SCHEME
 
     m = three_bars()
     SCHEME.check_model(m)
     loop = hinge("again", GROUND, "end", (1.0, 0.0), m.bodies[1].point("b"))
-    with pytest.raises(MbsimError, match="already the child"):
+    with pytest.raises(MbsimError, match="does not satisfy joint 'again'"):
         SCHEME.check_model(Model(**{**m.__dict__, "joints": m.joints + (loop,)}))
     marcher = ReferenceMarcher(m)
     marcher.prepare()

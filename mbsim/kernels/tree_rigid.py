@@ -47,7 +47,8 @@ from mbsim.errors import MbsimError, Problem
 from mbsim.model.tree import joint_parents
 from mbsim.model.types import GROUND, Model, Revolute, RigidBody
 
-__all__ = ["RigidTree", "rigid_tree", "is_rigid", "rot90"]
+__all__ = ["RigidTree", "rigid_tree", "is_rigid", "rot90", "fill_bodies", "format2_problems",
+           "in_file"]
 
 CONSISTENT = 1e-9  # relative tolerance of the initial state's consistency check
 
@@ -172,38 +173,43 @@ class RigidTree:
     def unknowns(self, Y: np.ndarray, model: Model, layout):
         """HWP's unknowns z (m, nz) and tracked coordinates and rates (m, n_tracked) at
         states Y (m, 2n), in ``layout``'s slots (:class:`mbsim.assembly.graph.Layout`):
-        a body's ξ = (x, y, d_x, d_y), ρ = (m ẋ, m ẏ, J ḋ_x, J ḋ_y), d = (cos φ, sin φ);
-        multipliers NaN (the reference does not compute them); tracked: every body's φ, φ̇
-        and every joint's relative angle and rate."""
+        the bodies' as :func:`fill_bodies`; multipliers NaN (the reference does not compute
+        them); tracked: every joint's relative angle and rate."""
         m = len(Y)
-        pos, vel, ang, spin = self.bodies(Y)
         z = np.full((m, layout.nz), np.nan)
         tracked = np.zeros((m, layout.n_tracked))
         rate = np.zeros_like(tracked)
-        for b, body in enumerate(model.bodies):
-            xi, rho = (list(s) for s in layout.coordinates(body.name))
-            d = np.stack([np.cos(ang[:, b]), np.sin(ang[:, b])], axis=-1)
-            ddot = spin[:, b, None] * rot90(d)
-            z[:, xi] = np.concatenate([pos[:, b], d], axis=-1)
-            z[:, rho] = np.concatenate([body.mass * vel[:, b], body.inertia * ddot], axis=-1)
-            for slot in layout.tracked(body.name)[:1]:
-                tracked[:, slot], rate[:, slot] = ang[:, b], spin[:, b]
+        fill_bodies(z, tracked, rate, *self.bodies(Y), model, layout)
         for j, joint in enumerate(model.joints):
             for slot in layout.tracked(joint.name)[:1]:
                 tracked[:, slot], rate[:, slot] = Y[:, j], Y[:, self.n + j]
         return z, tracked, rate
 
 
-def _in_file(model: Model, problems: list) -> list:
+def fill_bodies(z, tracked, rate, pos, vel, ang, spin, model: Model, layout) -> None:
+    """Write every body's part of HWP's unknowns into z (m, nz) and its tracked slot into
+    ``tracked``, ``rate`` (m, n_tracked), from the bodies' centres, velocities (m, n_b, 2),
+    orientations and spins (m, n_b): ξ = (x, y, d_x, d_y), ρ = (m ẋ, m ẏ, J ḋ_x, J ḋ_y),
+    d = (cos φ, sin φ), ḋ = φ̇ d⊥; tracked φ, φ̇. The bodies' multiplier slots are left
+    alone (the references do not compute the director's multipliers)."""
+    for b, body in enumerate(model.bodies):
+        xi, rho = (list(s) for s in layout.coordinates(body.name))
+        d = np.stack([np.cos(ang[:, b]), np.sin(ang[:, b])], axis=-1)
+        ddot = spin[:, b, None] * rot90(d)
+        z[:, xi] = np.concatenate([pos[:, b], d], axis=-1)
+        z[:, rho] = np.concatenate([body.mass * vel[:, b], body.inertia * ddot], axis=-1)
+        for slot in layout.tracked(body.name)[:1]:
+            tracked[:, slot], rate[:, slot] = ang[:, b], spin[:, b]
+
+
+def in_file(model: Model, problems: list) -> list:
     """The problems, named by the model's file (``FILE: key.path: …``, not ``<input>``)."""
     return [p if p.file else dataclasses.replace(p, file=model.source_path) for p in problems]
 
 
-def rigid_tree(model: Model) -> RigidTree:
-    """Describe ``model`` as an open tree of rigid bodies on hinges; raise
-    :class:`MbsimError` when it is not one the reference can integrate, or when its initial
-    state is not consistent (§12: φ_c = φ_p + θ, and the centres of mass and their velocities
-    from the hinges)."""
+def format2_problems(model: Model, joints: tuple, noun: str) -> list:
+    """What a format-2 reference does not model in ``model``: a body that is not a rigid
+    body, a joint not of the types ``joints`` (``noun`` says which), force elements."""
     problems = []
     for b in model.bodies:
         if not isinstance(b, RigidBody):
@@ -213,17 +219,26 @@ def rigid_tree(model: Model) -> RigidTree:
                 "point masses on rods, not both yet: run this model with --method hwp",
                 path=f"bodies.{b.name}"))
     for jt in model.joints:
-        if not isinstance(jt, Revolute):
+        if not isinstance(jt, joints):
             problems.append(Problem(
                 f"joint {jt.name!r} is a {jt.type} in a model with rigid bodies",
-                "the reference's rigid tree has hinges at points only: run this model with "
-                "--method hwp", path=f"joints.{jt.name}"))
+                f"the reference models {noun} only: run this model with --method hwp",
+                path=f"joints.{jt.name}"))
     if model.forces:
         problems.append(Problem(
             "the reference does not model force elements on rigid bodies yet",
             "run this model with --method hwp", path="forces"))
+    return problems
+
+
+def rigid_tree(model: Model) -> RigidTree:
+    """Describe ``model`` as an open tree of rigid bodies on hinges; raise
+    :class:`MbsimError` when it is not one the reference can integrate, or when its initial
+    state is not consistent (§12: φ_c = φ_p + θ, and the centres of mass and their velocities
+    from the hinges)."""
+    problems = format2_problems(model, (Revolute,), "hinges at points")
     if problems:
-        raise MbsimError(_in_file(model, problems))
+        raise MbsimError(in_file(model, problems))
     n = len(model.joints)
     parent, child_body, problems, orphans = joint_parents(model)
     base = np.zeros((n, 2))
@@ -243,7 +258,7 @@ def rigid_tree(model: Model) -> RigidTree:
                 "the reference integrates rigid bodies hung from ground by hinges only: run "
                 "this model with --method hwp", path=f"bodies.{b.name}"))
     if problems:
-        raise MbsimError(_in_file(model, problems))
+        raise MbsimError(in_file(model, problems))
     path = np.zeros((n, n))
     v = np.zeros((n, n, 2))
     for k in range(n):

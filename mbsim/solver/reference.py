@@ -11,8 +11,10 @@ elements' forces as generalised forces Jᵀ F, their dissipated work as one more
 hinge-only tree keeps the compiled kernels (its results are unchanged, bit for bit).
 A model with rigid bodies (format 2: :class:`~mbsim.model.types.RigidBody` on
 :class:`~mbsim.model.types.Revolute` hinges, an open tree from ground) is integrated in its
-joint angles by :mod:`mbsim.kernels.tree_rigid` (NumPy; ``docs/derivation.md`` §12); its
-chunks also carry HWP's unknowns ``z`` and the tracked coordinates.
+joint angles by :mod:`mbsim.kernels.tree_rigid` (NumPy; ``docs/derivation.md`` §12); one with
+a joint that closes a loop or a :class:`~mbsim.model.types.Prismatic` joint (slider, pin-slot)
+as the index-1 DAE of :mod:`mbsim.kernels.dae_rigid` in absolute coordinates (x, y, φ) per
+body (NumPy; §13). Their chunks also carry HWP's unknowns ``z`` and the tracked coordinates.
 
 Design notes
 
@@ -25,8 +27,10 @@ Design notes
   of steps is :func:`mbsim.solver.base.step_count`'s (the HWP marcher's): ``ceil((t_end −
   t_start) / dt)`` with a ``1e-9`` relative slack, so a ``t_end``
   that is a multiple of ``dt`` up to rounding does not produce a sliver step.
-* The state is exact on the constraint manifold by construction: ``violation`` and ``mu`` are
-  zero and ``iterations`` is zero (there is no Newton solve).
+* The state of the minimum-coordinate ODEs is exact on the constraint manifold by
+  construction: ``violation`` and ``mu`` are zero and ``iterations`` is zero (there is no
+  Newton solve). The DAE's is not (it is not projected): its ``violation`` is the largest
+  |Φ| of its state (m), the drift a user should see; ``mu`` and ``iterations`` are zero.
 """
 from __future__ import annotations
 
@@ -39,6 +43,7 @@ import scipy.integrate
 from mbsim.errors import MbsimError, Problem
 from mbsim.kernels.crossing import (DIRECTION, level_index, levels_crossed, locate,
                                     section_level)
+from mbsim.kernels.dae_rigid import needs_dae, rigid_dae
 from mbsim.kernels.tree_ode import tree_rhs, tree_samples
 from mbsim.kernels.tree_rigid import is_rigid, rigid_tree
 from mbsim.model.tree import joint_parents
@@ -141,9 +146,13 @@ def tree_arrays(model: Model) -> TreeArrays:
 
 def check_tree(model: Model) -> None:
     """Raise :class:`MbsimError` unless ``model``'s topology is one the reference integrates:
-    an open tree of rigid bodies on hinges (:func:`mbsim.kernels.tree_rigid.rigid_tree`) or
-    of point masses on rods, with free bodies (:func:`tree_arrays`)."""
-    if is_rigid(model):
+    an open tree of rigid bodies on hinges (:func:`mbsim.kernels.tree_rigid.rigid_tree`),
+    rigid bodies on hinges and prismatic joints with loops (the DAE,
+    :func:`mbsim.kernels.dae_rigid.rigid_dae`), or a tree of point masses on rods, with free
+    bodies (:func:`tree_arrays`)."""
+    if is_rigid(model) and needs_dae(model):
+        rigid_dae(model)
+    elif is_rigid(model):
         rigid_tree(model)
     else:
         tree_arrays(model)
@@ -163,17 +172,21 @@ class ReferenceMarcher(Marcher):
         Absolute tolerance (rad, rad/s); default ``1e-2 * rtol``.
     integrator : {"RK45", "DOP853", "Radau", "LSODA"}
         The scipy ``OdeSolver`` class that is stepped.
+    dae : bool
+        Integrate a format-2 open tree of hinges as the DAE too (a cross-check of the two
+        formulations); loops and prismatic joints always are.
 
     Notes
     -----
     ``counters``: ``steps`` (integrator steps), ``nfev``, ``njev``, ``nlu`` (scipy's counts),
-    ``crossings``, and ``iterations = max_iterations = 0``, ``max_violation = 0.0`` (exact).
+    ``crossings``, and ``iterations = max_iterations = 0``, ``max_violation = 0.0`` (exact;
+    the DAE's: its largest drift |Φ| over the stored samples, m).
     """
 
     method = "reference"
 
     def __init__(self, model: Model, *, rtol: float = 1e-12, atol: float | None = None,
-                 integrator: str = "DOP853"):
+                 integrator: str = "DOP853", dae: bool = False):
         if integrator not in INTEGRATORS:
             raise ValueError(f"integrator: {integrator!r} is not one of {', '.join(INTEGRATORS)}")
         if not 0 < rtol < 1:  # also refuses nan and inf (an infinite rtol never steps on)
@@ -187,14 +200,18 @@ class ReferenceMarcher(Marcher):
         refuse_unsupported(model)
         self.rtol, self.atol, self.integrator = float(rtol), float(atol), integrator
         self.n = len(model.joints)
+        # format 2 with loops or prismatic joints: the DAE of mbsim.kernels.dae_rigid
+        self.dae = rigid_dae(model) if is_rigid(model) and (dae or needs_dae(model)) else None
         # rigid bodies on hinges at points (format 2): the ODE of mbsim.kernels.tree_rigid
-        self.rigid = rigid_tree(model) if is_rigid(model) else None
-        self._layout = None if self.rigid is None else rigid_layout(model)
-        self.tree = None if self.rigid is not None else tree_arrays(model)
+        self.rigid = rigid_tree(model) if is_rigid(model) and self.dae is None else None
+        fmt2 = self.rigid is not None or self.dae is not None
+        self._layout = rigid_layout(model) if fmt2 else None
+        self.tree = None if fmt2 else tree_arrays(model)
         # with free bodies or force elements: the extended ODE of mbsim.kernels.tree_forced
         # (NumPy); a hinge-only tree keeps the compiled tree_ode kernels, bit for bit
-        self.forced = None if self.rigid is not None else forced_tree(model, self.tree)
-        self.nq = self.n if self.forced is None else self.forced.nq  # minimum coordinates
+        self.forced = None if fmt2 else forced_tree(model, self.tree)
+        self.nq = (self.dae.nq if self.dae is not None  # the DAE's absolute coordinates
+                   else self.n if self.forced is None else self.forced.nq)  # minimum ones
         sim = model.simulation
         self.t_start, self.t_end, self.dt = float(sim.t_start), float(sim.t_end), float(sim.dt)
         self.every = int(model.output.every)
@@ -204,9 +221,13 @@ class ReferenceMarcher(Marcher):
         self._sections = [(model.joint_index(s.joint), float(s.angle), DIRECTION[s.direction])
                           for s in model.sections]
         ini = model.initial
-        self.y0 = np.concatenate([np.asarray(ini.angle, dtype=float),
-                                  np.asarray(ini.rate, dtype=float)]) if self.forced is None \
-            else self.forced.initial(ini.angle, ini.rate, ini.position, ini.velocity)
+        if self.dae is not None:
+            self.y0 = self.dae.y0.copy()
+        elif self.forced is None:
+            self.y0 = np.concatenate([np.asarray(ini.angle, dtype=float),
+                                      np.asarray(ini.rate, dtype=float)])
+        else:
+            self.y0 = self.forced.initial(ini.angle, ini.rate, ini.position, ini.velocity)
         self._scipy = None  # the scipy solver, made by prepare() (its setup calls tree_rhs)
         # interior points of a step where crossings are looked for too (none without sections)
         self._fractions = np.arange(1, SECTION_SUBPOINTS + 1) / (SECTION_SUBPOINTS + 1) \
@@ -225,14 +246,15 @@ class ReferenceMarcher(Marcher):
         it: the scipy solver is made here (its setup calls ``tree_rhs``), and
         ``tree_samples`` is called once on the initial state."""
         self._solver  # noqa: B018 - made on first use
-        if self.forced is None and self.rigid is None:
+        if self.tree is not None and self.forced is None:
             tree_samples(self.y0[None, :].copy(), *self.tree.sample_args())
 
     @property
     def _solver(self):
         if self._scipy is None:
-            if self.rigid is not None:
-                rhs = (lambda t, y, f=self.rigid.rhs: f(y))
+            if self.dae is not None or self.rigid is not None:
+                f = (self.dae or self.rigid).rhs
+                rhs = (lambda t, y, f=f: f(y))
             elif self.forced is None:
                 args = self.tree.rhs_args()
                 rhs = (lambda t, y: tree_rhs(y, *args))
@@ -281,7 +303,16 @@ class ReferenceMarcher(Marcher):
         Returns the number of samples stored (appended to ``times`` and ``states``).
         """
         solver = self._solver
-        message = solver.step()
+        try:
+            message = solver.step()
+        except np.linalg.LinAlgError:  # the DAE's saddle system (a dead point of a linkage)
+            self._dense = None
+            self._status = Status(
+                FAILED, "singular",
+                f"the DAE's saddle system became singular near t = {solver.t:.9g} s: the "
+                "joints' constraints are dependent there (a linkage at a dead point)",
+                "run this model with --method hwp, or start it away from the dead point")
+            return 0
         self.counters["steps"] += 1
         for key in ("nfev", "njev", "nlu"):
             self.counters[key] = int(getattr(solver, key, 0))
@@ -324,7 +355,8 @@ class ReferenceMarcher(Marcher):
         if projected <= self.max_work:
             return False
         masses = [b.mass for b in self.model.bodies]
-        lengths = (list(self.rigid.lengths()) if self.rigid is not None
+        fmt2 = self.dae or self.rigid
+        lengths = (list(fmt2.lengths()) if fmt2 is not None
                    else [j.length for j in self.model.joints]) or [1.0]
         self._status = Status(
             FAILED, "stiff",
@@ -345,15 +377,17 @@ class ReferenceMarcher(Marcher):
         each is located by :func:`mbsim.kernels.crossing.locate` (the marcher's bisection) on
         the dense output, to ``ROOT_XTOL + ROOT_RTOL * |t|``.
         """
+        coordinate = (lambda t, q: dense(t)[q]) if self.dae is None else \
+            (lambda t, q: self._joint_states(dense(t)[None])[0][0, q])
+        angles = grid_y if self.dae is None else self._joint_states(grid_y)[0]
         for s, (j, angle, direction) in enumerate(self._sections):
-            k = level_index(grid_y[:, j], angle)
+            k = level_index(angles[:, j], angle)
             first, count = levels_crossed(k[:-1], k[1:], direction)
             for i in np.flatnonzero(count):
                 a, b = grid_t[i], grid_t[i + 1]
                 tol = ROOT_XTOL + ROOT_RTOL * max(abs(a), abs(b))
                 for nth in range(int(count[i])):
-                    tc = locate(lambda t, q: dense(t)[q], j, a, b,
-                                section_level(angle, first[i] + nth), tol)
+                    tc = locate(coordinate, j, a, b, section_level(angle, first[i] + nth), tol)
                     self._pending.append((s, tc, dense(tc)))
 
     def _take_crossings(self, until: float) -> Crossings:
@@ -364,9 +398,18 @@ class ReferenceMarcher(Marcher):
         if not now:
             return Crossings.empty(self.n)
         y = np.array([c[2] for c in now])
+        angle, rate = self._joint_states(y)
         return Crossings(np.array([c[0] for c in now], dtype=np.int64),
-                         np.array([c[1] for c in now]), y[:, :self.n],
-                         y[:, self.nq:self.nq + self.n])
+                         np.array([c[1] for c in now]), angle, rate)
+
+    def _joint_states(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every joint's (first) coordinate and rate (m, n) at states y (m, n_y): read from
+        y for the minimum-coordinate ODEs; the DAE's from its bodies (a hinge's relative
+        angle, a prismatic joint's displacement, as HWP's first tracked slot)."""
+        if self.dae is None:
+            return y[:, :self.n], y[:, self.nq:self.nq + self.n]
+        coord, rate = self.dae.coordinates(y)
+        return coord[..., 0], rate[..., 0]
 
     # -- samples ---------------------------------------------------------------------------
     def _sample_times(self, lo: int, hi: int) -> np.ndarray:
@@ -394,6 +437,8 @@ class ReferenceMarcher(Marcher):
         m, n, nq = len(t), self.n, self.nq
         if self.rigid is not None:
             return self._rigid_chunk(t, y)
+        if self.dae is not None:
+            return self._dae_chunk(t, y)
         if self.forced is None:
             position, velocity, lam = tree_samples(np.ascontiguousarray(y),
                                                    *self.tree.sample_args())
@@ -422,18 +467,48 @@ class ReferenceMarcher(Marcher):
                      z=z, tracked=tracked, tracked_rate=rate)
 
 
+    def _dae_chunk(self, t: np.ndarray, y: np.ndarray) -> Chunk:
+        """A chunk of the DAE: centres of mass, the joints' (first) coordinates, the first λ
+        of each joint (as HWP's chunks; μ zero), the drift max |Φ| (m) as the violation, and
+        HWP's z and the tracked coordinates when the layout knows the types
+        (:func:`rigid_layout`)."""
+        m = len(t)
+        dae = self.dae
+        position, velocity, _phi, _spin = dae.bodies(y)
+        angle, rate = self._joint_states(y)
+        lam = dae.solve(y)[1] if m else np.zeros((0, dae.n_rows))
+        first = [rows[0] for rows in dae.joint_rows()]
+        violation = dae.violation(y)
+        self.counters["max_violation"] = max(self.counters["max_violation"],
+                                             float(violation.max(initial=0.0)))
+        z = tracked = tracked_rate = None
+        if self._layout is not None:
+            z, tracked, tracked_rate = dae.unknowns(y, lam, self.model, self._layout)
+        return Chunk(time=t, position=position, velocity=velocity, angle=angle.copy(),
+                     rate=rate.copy(), lam=lam[:, first], mu=np.zeros((m, self.n)),
+                     iterations=np.zeros(m, dtype=np.int64), violation=violation,
+                     dissipated=np.zeros(m), input=np.zeros(m), z=z, tracked=tracked,
+                     tracked_rate=tracked_rate)
+
+
+# tracked slots a format-2 joint has in HWP's layout (the prismatic element's contract:
+# [displacement s, relative angle])
+TRACKED = {"revolute": 1, "prismatic": 2}
+
+
 def rigid_layout(model: Model, layout=None):
-    """HWP's :class:`~mbsim.assembly.graph.Layout` of a rigid tree when the registered
+    """HWP's :class:`~mbsim.assembly.graph.Layout` of a format-2 model when the registered
     element types give its rigid bodies their four ξ slots and a tracked slot (φ), and its
-    joints a tracked slot; None otherwise (z and the tracked coordinates are then not
-    produced)."""
+    joints their tracked slots (:data:`TRACKED`); None otherwise (z and the tracked
+    coordinates are then not produced)."""
     from mbsim.assembly.graph import Layout
 
     try:
         layout = Layout(model) if layout is None else layout
         ok = (all(len(layout.coordinates(b.name)[0]) == 4 and len(layout.tracked(b.name)) == 1
                   for b in model.bodies)
-              and all(len(layout.tracked(jt.name)) == 1 for jt in model.joints))
+              and all(len(layout.tracked(jt.name)) == TRACKED.get(jt.type, 1)
+                      for jt in model.joints))
     except (KeyError, AttributeError, TypeError):
         return None
     return layout if ok else None
