@@ -7,8 +7,8 @@ axis), M = diag(m, m, J) and the force F = (m g, 0). Every joint adds constraint
 solves the saddle system
 
 .. math:: \begin{bmatrix} M & G^T \\ G & 0 \end{bmatrix}
-          \begin{bmatrix} \ddot q \\ λ \end{bmatrix} = \begin{bmatrix} F \\ γ \end{bmatrix}
-          \qquad (M \ddot q = F + G^T λ).
+          \begin{bmatrix} \ddot q \\ -λ \end{bmatrix} = \begin{bmatrix} F \\ γ \end{bmatrix}
+          \qquad (M \ddot q = F + G^T λ:\ λ \text{ the joints' forces on their children}).
 
 The formulation is deliberately not HWP's (natural coordinates, a director per body, the
 constraints at the step's end): angles instead of directors, accelerations instead of a
@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.errors import MbsimError, Problem
-from mbsim.kernels.tree_rigid import fill_bodies, format2_problems, in_file, rot90
+from mbsim.kernels.tree_rigid import fill_bodies, format2_problems, in_file
 from mbsim.model.tree import loop_closures
 from mbsim.model.types import GROUND, Model, Prismatic, Revolute
 
@@ -55,45 +55,43 @@ def needs_dae(model: Model) -> bool:
     return bool(loop_closures(model)) or any(isinstance(j, Prismatic) for j in model.joints)
 
 
-def _rotate(phi: np.ndarray, a: np.ndarray) -> np.ndarray:
-    """R(φ_k) a_k for angles φ (…, k) and body-frame vectors a (k, 2): (…, k, 2)."""
-    c, s = np.cos(phi), np.sin(phi)
-    return np.stack([c * a[:, 0] - s * a[:, 1], s * a[:, 0] + c * a[:, 1]], axis=-1)
-
-
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+    """a·b of plane vectors written as complex numbers x + i y."""
+    return a.real * b.real + a.imag * b.imag
 
 
 @dataclass(frozen=True)
 class _Joints:
     """One joint type's instances as arrays: model index, child and parent body (n_b for
-    ground, a phantom body at rest at the origin), the child's point, the parent's point
-    (the scene point for ground) and the first constraint row."""
+    ground, a phantom body at rest at the origin), the child's point and the parent's point
+    (the scene point for ground) as complex numbers a + i b, and the first constraint row."""
 
     index: np.ndarray  # (k,) int64, into model.joints
     child: np.ndarray  # (k,) int64
     parent: np.ndarray  # (k,) int64, n_bodies for ground
-    child_point: np.ndarray  # (k, 2) m
-    parent_point: np.ndarray  # (k, 2) m
+    child_point: np.ndarray  # (k,) complex, m
+    parent_point: np.ndarray  # (k,) complex, m
     row: np.ndarray  # (k,) int64
 
-    def ends(self, r, phi, omega, rdot):
+    def ends(self, r, turn, omega, rdot):
         """The child's arm R(φ_c) a_c, the parent's arm R(φ_p) b_p and the gap
-        e = P_c − P_p with its rate ė (…, k, 2), and φ, ω of both ends (…, k)."""
+        e = P_c − P_p with its rate ė (…, k), complex; from the bodies' centres r,
+        e^{iφ} ``turn``, ω and ṙ (…, n_b + 1)."""
         c, p = self.child, self.parent
-        arm_c = _rotate(phi[..., c], self.child_point)
-        arm_p = _rotate(phi[..., p], self.parent_point)
-        e = r[..., c, :] + arm_c - r[..., p, :] - arm_p
-        edot = (rdot[..., c, :] + omega[..., c, None] * rot90(arm_c)
-                - rdot[..., p, :] - omega[..., p, None] * rot90(arm_p))
+        arm_c = turn[..., c] * self.child_point
+        arm_p = turn[..., p] * self.parent_point
+        e = r[..., c] + arm_c - r[..., p] - arm_p
+        edot = rdot[..., c] + 1j * (omega[..., c] * arm_c) - rdot[..., p] \
+            - 1j * (omega[..., p] * arm_p)
         return arm_c, arm_p, e, edot
 
 
 @dataclass(frozen=True)
 class RigidDae:
     """The DAE of a format-2 scene (see the module docstring). The state is
-    y = [q (3 n_b), q̇ (3 n_b)], q_b = (x, y, φ) in the model's body order."""
+    y = [q (3 n_b), q̇ (3 n_b)], q_b = (x, y, φ) in the model's body order. Plane vectors
+    are complex numbers x + i y inside (R(φ) a = e^{iφ} a, a⊥ = i a: one NumPy operation
+    where components would take two, which is most of a right-hand side's cost)."""
 
     n_bodies: int
     mass: np.ndarray  # (n_b,) kg
@@ -103,14 +101,17 @@ class RigidDae:
     n_rows: int  # constraint rows
     hinges: _Joints  # Revolute
     slides: _Joints  # Prismatic
-    axis: np.ndarray  # (k_s, 2) unit axis of each prismatic joint (parent frame)
+    axis: np.ndarray  # (k_s,) complex: unit axis of each prismatic joint (parent frame)
     locked: np.ndarray  # (k_s,) bool: slider (a rotation row too) or pin-slot
     angle: np.ndarray  # (k_s,) rad: a slider's relative rotation
     row2: np.ndarray  # (k_s,) int64: a slider's rotation row (−1 for a pin-slot)
     reach: np.ndarray  # (k_s,) m: the child's farthest point, turning the rotation row into m
     offset: np.ndarray  # (n_joints,) rad: a hinge's relative angle minus φ_c − φ_p (whole turns)
     y0: np.ndarray  # (6 n_b,) the initial state
-    entries: tuple  # (rows, cols) of G's nonzero entries, in the order _jacobian fills them
+    fixed: np.ndarray  # (n_rows, 3 n_b + 3): G's constant entries (the ±1 of the centres)
+    entries: tuple  # (rows, cols) of G's other entries, in the order _parts gives them
+    saddle: np.ndarray  # (3 n_b + n_rows,)²: the saddle matrix with M = diag(m, m, J) only
+    load: np.ndarray  # (3 n_b + n_rows,): [F; 0], F = (m g_x, m g_y, 0) per body
 
     @property
     def nq(self) -> int:
@@ -122,84 +123,83 @@ class RigidDae:
 
     def lengths(self) -> np.ndarray:
         """The joints' arms |a|, |b| > 0 (m), for messages."""
-        d = np.hypot(*np.concatenate([self.hinges.child_point, self.hinges.parent_point,
-                                      self.slides.child_point, self.slides.parent_point]).T)
+        d = np.abs(np.concatenate([self.hinges.child_point, self.hinges.parent_point,
+                                   self.slides.child_point, self.slides.parent_point]))
         return d[d > 0] if np.any(d > 0) else np.ones(1)
 
     # -- kinematics ---------------------------------------------------------------------
     def _bodies(self, y: np.ndarray):
-        """r, φ, ω, ṙ of every body and of the ground phantom (index n_b), (…, n_b + 1, …)."""
+        """Centres r (complex), φ, ω and ṙ (complex) of every body and of the ground
+        phantom (index n_b, at rest at the origin), (…, n_b + 1)."""
         nb = self.n_bodies
-        lead = y.shape[:-1]
-        q = np.concatenate([y[..., :3 * nb].reshape(lead + (nb, 3)), np.zeros(lead + (1, 3))],
-                           axis=-2)
-        v = np.concatenate([y[..., 3 * nb:].reshape(lead + (nb, 3)), np.zeros(lead + (1, 3))],
-                           axis=-2)
-        return q[..., :2], q[..., 2], v[..., 2], v[..., :2]
+        q = y[..., :3 * nb].reshape(y.shape[:-1] + (nb, 3))
+        v = y[..., 3 * nb:].reshape(y.shape[:-1] + (nb, 3))
+        r, rdot = (np.zeros(y.shape[:-1] + (nb + 1,), complex) for _ in range(2))
+        phi, omega = (np.zeros(y.shape[:-1] + (nb + 1,)) for _ in range(2))
+        r.real[..., :nb], r.imag[..., :nb], phi[..., :nb] = q[..., 0], q[..., 1], q[..., 2]
+        rdot.real[..., :nb], rdot.imag[..., :nb], omega[..., :nb] = v[..., 0], v[..., 1], v[..., 2]
+        return r, phi, omega, rdot
 
     def _parts(self, y: np.ndarray):
-        """Φ (…, n_rows), G's entries (…, n_entries) and γ (…, n_rows) at states y."""
+        """Φ (…, n_rows), G's varying entries (…, n_entries) and γ (…, n_rows) at y."""
         r, phi, omega, rdot = self._bodies(y)
+        turn = np.exp(1j * phi)
         lead = y.shape[:-1]
         res = np.zeros(lead + (self.n_rows,))
         gamma = np.zeros_like(res)
         vals = []
         h = self.hinges
         if len(h.index):
-            arm_c, arm_p, e, _ = h.ends(r, phi, omega, rdot)
-            wc, wp = omega[..., h.child, None], omega[..., h.parent, None]
-            res[..., h.row], res[..., h.row + 1] = e[..., 0], e[..., 1]
-            g = arm_c * wc ** 2 - arm_p * wp ** 2  # γ = −Ġ q̇
-            gamma[..., h.row], gamma[..., h.row + 1] = g[..., 0], g[..., 1]
-            one = np.ones_like(e[..., 0])
-            # row x: (1, 0, −a_cy | −1, 0, +a_py); row y: (0, 1, a_cx | 0, −1, −a_px)
-            vals.append(np.stack([one, -arm_c[..., 1], -one, arm_p[..., 1],
-                                  one, arm_c[..., 0], -one, -arm_p[..., 0]], axis=-1))
+            arm_c, arm_p, e, _ = h.ends(r, turn, omega, rdot)
+            res[..., h.row], res[..., h.row + 1] = e.real, e.imag
+            g = arm_c * omega[..., h.child] ** 2 - arm_p * omega[..., h.parent] ** 2
+            gamma[..., h.row], gamma[..., h.row + 1] = g.real, g.imag  # γ = −Ġ q̇
+            # the φ columns: ∂P/∂φ = i R a, so (−a_y, a_x) of the child's arm, minus the parent's
+            vals += [-arm_c.imag, arm_c.real, arm_p.imag, -arm_p.real]
         s = self.slides
         if len(s.index):
-            arm_c, arm_p, e, edot = s.ends(r, phi, omega, rdot)
-            u = _rotate(phi[..., s.parent], self.axis)
-            n = rot90(u)
+            arm_c, arm_p, e, edot = s.ends(r, turn, omega, rdot)
+            u = turn[..., s.parent] * self.axis
+            n = 1j * u
             wc, wp = omega[..., s.child], omega[..., s.parent]
-            res[..., s.row] = _dot(n, e)
-            gamma[..., s.row] = (wp ** 2 * _dot(n, e) + 2 * wp * _dot(u, edot)
-                                 + wc ** 2 * _dot(n, arm_c) - wp ** 2 * _dot(n, arm_p))
-            delta = phi[..., s.child] - phi[..., s.parent] - self.angle
-            cos = np.cos(delta)
+            ne = _dot(n, e)
+            res[..., s.row] = ne
+            gamma[..., s.row] = (wp ** 2 * (ne - _dot(n, arm_p)) + 2 * wp * _dot(u, edot)
+                                 + wc ** 2 * _dot(n, arm_c))
+            # n·(i R a_c) = u·R a_c; ∂Φ₁/∂φ_p = ∂n/∂φ_p·e − n·(i R b_p) = −u·(e + R b_p)
+            vals += [n.real, n.imag, _dot(u, arm_c), -n.real, -n.imag, -_dot(u, e + arm_p)]
             locked = self.row2 >= 0
-            res[..., self.row2[locked]] = np.sin(delta[..., locked])
-            gamma[..., self.row2[locked]] = (np.sin(delta) * (wc - wp) ** 2)[..., locked]
-            row1 = np.stack([n[..., 0], n[..., 1], _dot(n, rot90(arm_c)),
-                             -n[..., 0], -n[..., 1], -_dot(u, e) - _dot(n, rot90(arm_p))],
-                            axis=-1)
-            vals.append(row1)
-            vals.append(np.stack([cos, -cos], axis=-1)[..., locked, :])
-        flat = [v.reshape(lead + (-1,)) for v in vals]
-        return res, (np.concatenate(flat, axis=-1) if flat else np.zeros(lead + (0,))), gamma
+            if np.any(locked):
+                delta = (phi[..., s.child] - phi[..., s.parent] - self.angle)[..., locked]
+                res[..., self.row2[locked]] = np.sin(delta)
+                gamma[..., self.row2[locked]] = np.sin(delta) * ((wc - wp)[..., locked]) ** 2
+                cos = np.cos(delta)
+                vals += [cos, -cos]
+        flat = np.concatenate(vals, axis=-1) if vals else np.zeros(lead + (0,))
+        return res, flat, gamma
 
     def constraints(self, y: np.ndarray):
         """Φ (…, n_rows), G = ∂Φ/∂q (…, n_rows, 3 n_b) and γ = −Ġ q̇ (…, n_rows) at y."""
         res, vals, gamma = self._parts(y)
         rows, cols = self.entries
-        G = np.zeros(y.shape[:-1] + (self.n_rows, 3 * self.n_bodies + 3))
+        G = np.broadcast_to(self.fixed, y.shape[:-1] + self.fixed.shape).copy()
         G[..., rows, cols] = vals  # within a row the columns differ: no sums needed
         return res, G[..., :3 * self.n_bodies], gamma
 
     def solve(self, y: np.ndarray):
-        """q̈ (…, 3 n_b) and λ (…, n_rows) from the saddle system at states y."""
+        """q̈ (…, 3 n_b) and λ (…, n_rows) from the saddle system at states y, with the sign
+        convention M q̈ = F + Gᵀλ (so λ is the force on the child): the system solved is
+        [[M, Gᵀ], [G, 0]] [q̈; −λ] = [F; γ]."""
         _res, G, gamma = self.constraints(y)
-        nq, nc = self.nq, self.n_rows
+        nq = self.nq
         lead = y.shape[:-1]
-        A = np.zeros(lead + (nq + nc, nq + nc))
-        A[..., np.arange(nq), np.arange(nq)] = self.diagonal()
+        A = np.broadcast_to(self.saddle, lead + self.saddle.shape).copy()
         A[..., :nq, nq:] = np.swapaxes(G, -1, -2)
         A[..., nq:, :nq] = G
-        b = np.zeros(lead + (nq + nc,))
-        b[..., 0:nq:3] = self.mass * self.gravity[0]
-        b[..., 1:nq:3] = self.mass * self.gravity[1]
+        b = np.broadcast_to(self.load, lead + self.load.shape).copy()
         b[..., nq:] = gamma
         x = np.linalg.solve(A, b[..., None])[..., 0]
-        return x[..., :nq], x[..., nq:]
+        return x[..., :nq], -x[..., nq:]
 
     def rhs(self, y: np.ndarray) -> np.ndarray:
         """dy/dt = [q̇, q̈] at a state y (6 n_b,)."""
@@ -221,7 +221,8 @@ class RigidDae:
         """Every body's ``(r, ṙ, φ, φ̇)`` in the model's body order: (…, n_b, 2) and (…, n_b)."""
         r, phi, omega, rdot = self._bodies(Y)
         nb = self.n_bodies
-        return r[..., :nb, :], rdot[..., :nb, :], phi[..., :nb], omega[..., :nb]
+        plane = lambda c: np.stack([c.real, c.imag], axis=-1)[..., :nb, :]  # noqa: E731
+        return plane(r), plane(rdot), phi[..., :nb], omega[..., :nb]
 
     def coordinates(self, Y: np.ndarray):
         """The joints' coordinates and rates (…, n_joints, 2): a hinge's relative angle
@@ -239,11 +240,10 @@ class RigidDae:
             if kind == 0:
                 coord[..., j.index, 0], rate[..., j.index, 0] = rel, relrate
                 continue
-            _ac, _ap, e, edot = j.ends(r, phi, omega, rdot)
-            u = _rotate(phi[..., j.parent], self.axis)
-            wp = omega[..., j.parent]
+            _ac, _ap, e, edot = j.ends(r, np.exp(1j * phi), omega, rdot)
+            u = np.exp(1j * phi[..., j.parent]) * self.axis
             coord[..., j.index, 0] = _dot(u, e)
-            rate[..., j.index, 0] = wp * _dot(rot90(u), e) + _dot(u, edot)
+            rate[..., j.index, 0] = omega[..., j.parent] * _dot(1j * u, e) + _dot(u, edot)
             coord[..., j.index, 1], rate[..., j.index, 1] = rel, relrate
         return coord, rate
 
@@ -289,20 +289,28 @@ class RigidDae:
         return rows
 
 
-def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray) -> tuple:
-    """The (row, column) of every entry :meth:`RigidDae._parts` produces, in its order."""
-    rows, cols = [], []
-    for c, p, r in zip(hinges.child, hinges.parent, hinges.row):
-        rows += [r, r, r, r, r + 1, r + 1, r + 1, r + 1]
-        cols += [3 * c, 3 * c + 2, 3 * p, 3 * p + 2, 3 * c + 1, 3 * c + 2, 3 * p + 1, 3 * p + 2]
-    for c, p, r in zip(slides.child, slides.parent, slides.row):
-        rows += [r] * 6
-        cols += [3 * c, 3 * c + 1, 3 * c + 2, 3 * p, 3 * p + 1, 3 * p + 2]
-    for c, p, r in zip(slides.child, slides.parent, row2):
-        if r >= 0:
-            rows += [r, r]
-            cols += [3 * c + 2, 3 * p + 2]
-    return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
+def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, n_rows: int,
+             n_bodies: int) -> tuple:
+    """G's constant entries (n_rows, 3 n_b + 3) and the (rows, columns) of the others, in
+    the order :meth:`RigidDae._parts` gives them (each quantity for all joints of a type)."""
+    fixed = np.zeros((n_rows, 3 * n_bodies + 3))
+    h, s = hinges, slides
+    for k in range(2):  # a hinge's rows on the centres: +I for the child, −I for the parent
+        fixed[h.row + k, 3 * h.child + k] = 1.0
+        fixed[h.row + k, 3 * h.parent + k] = -1.0
+    locked = row2 >= 0
+    rows = [h.row, h.row + 1, h.row, h.row + 1, *[s.row] * 6, row2[locked], row2[locked]]
+    cols = [3 * h.child + 2, 3 * h.child + 2, 3 * h.parent + 2, 3 * h.parent + 2,
+            3 * s.child, 3 * s.child + 1, 3 * s.child + 2,
+            3 * s.parent, 3 * s.parent + 1, 3 * s.parent + 2,
+            3 * s.child[locked] + 2, 3 * s.parent[locked] + 2]
+    return fixed, (np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64))
+
+
+def _complex(points) -> np.ndarray:
+    """Plane vectors [(x, y), …] as complex numbers x + i y (k,)."""
+    a = np.array(points, float).reshape(-1, 2)
+    return a[:, 0] + 1j * a[:, 1]
 
 
 def _farthest(body) -> float:
@@ -339,25 +347,24 @@ def rigid_dae(model: Model) -> RigidDae:
             child=np.array([index[jt.child] for _j, jt, _r in items], dtype=np.int64),
             parent=np.array([nb if jt.parent == GROUND else index[jt.parent]
                              for _j, jt, _r in items], dtype=np.int64),
-            child_point=np.array([jt.child_point for _j, jt, _r in items],
-                                 float).reshape(-1, 2),
-            parent_point=np.array([jt.parent_point for _j, jt, _r in items],
-                                  float).reshape(-1, 2),
+            child_point=_complex([jt.child_point for _j, jt, _r in items]),
+            parent_point=_complex([jt.parent_point for _j, jt, _r in items]),
             row=np.array([r for _j, _jt, r in items], dtype=np.int64))
 
     hinges, slides = table(kinds[Revolute]), table(kinds[Prismatic])
     prism = [jt for _j, jt, _r in kinds[Prismatic]]
-    axis = np.array([jt.axis for jt in prism], float).reshape(-1, 2)
-    norm = np.hypot(axis[:, 0], axis[:, 1])
+    axis = _complex([jt.axis for jt in prism])
+    norm = np.abs(axis)
     for jt, a in zip(prism, norm):
         if not a > 0:
             raise MbsimError(in_file(model, [Problem(
                 f"joint {jt.name!r}: its axis {jt.axis!r} has no direction",
                 "give a nonzero axis, e.g. [1, 0]", path=f"joints.{jt.name}.axis")]))
-    axis = axis / norm[:, None] if len(axis) else axis
+    axis = axis / norm if len(axis) else axis
     locked = np.array([jt.locked for jt in prism], dtype=bool)
     row2 = np.full(len(prism), -1, dtype=np.int64)
     row2[locked] = n_rows_1 + np.arange(int(locked.sum()))
+    n_rows = n_rows_1 + int(locked.sum())
     ini = model.initial
     q0 = np.zeros((nb, 3))
     v0 = np.zeros((nb, 3))
@@ -365,15 +372,22 @@ def rigid_dae(model: Model) -> RigidDae:
     v0[:, :2] = np.asarray(ini.velocity, float).reshape(nb, 2)
     q0[:, 2] = np.asarray(ini.orientation, float).reshape(nb)
     v0[:, 2] = np.asarray(ini.spin, float).reshape(nb)
+    mass = np.array([b.mass for b in model.bodies], float)
+    inertia = np.array([b.inertia for b in model.bodies], float)
+    gravity = np.asarray(model.gravity, float)
+    saddle = np.zeros((3 * nb + n_rows,) * 2)
+    saddle[:3 * nb, :3 * nb] = np.diag(np.stack([mass, mass, inertia], axis=-1).ravel())
+    load = np.zeros(3 * nb + n_rows)
+    load[0:3 * nb:3], load[1:3 * nb:3] = mass * gravity[0], mass * gravity[1]
     dae = RigidDae(
-        n_bodies=nb, mass=np.array([b.mass for b in model.bodies], float),
-        inertia=np.array([b.inertia for b in model.bodies], float),
-        gravity=np.asarray(model.gravity, float), n_joints=len(model.joints),
-        n_rows=n_rows_1 + int(locked.sum()), hinges=hinges, slides=slides, axis=axis,
+        n_bodies=nb, saddle=saddle, load=load, mass=mass, inertia=inertia, gravity=gravity,
+        n_joints=len(model.joints),
+        n_rows=n_rows, hinges=hinges, slides=slides, axis=axis,
         locked=locked, angle=np.array([jt.angle for jt in prism], float), row2=row2,
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
-        y0=np.concatenate([q0.ravel(), v0.ravel()]), entries=_entries(hinges, slides, row2))
+        y0=np.concatenate([q0.ravel(), v0.ravel()]),
+        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, n_rows, nb))))
     return _checked(dae, model)
 
 
