@@ -58,7 +58,9 @@ def table_lines(study) -> list[str]:
             f"{s.tolerance:g}" if sc.tolerance else "—", _g(r.wall_time),
             f"{r.steps:,}", f"{r.iterations_per_step:.2f}" if sc.iterative else "—",
             _g(r.rms_error), _g(r.max_error), _g(r.energy_change, 2),
-            "0 (exact)" if sc.exact_constraints else _g(r.max_violation, 2)]))
+            # exact by construction, but the reference's DAE (loops, sliders) drifts: its own
+            "0 (exact)" if sc.exact_constraints and not r.max_violation
+            else _g(r.max_violation, 2)]))
         if not r.ok:
             notes.append(f"{s.label()}: {r.status}")
         if r.substepped_steps:

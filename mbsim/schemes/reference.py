@@ -18,7 +18,8 @@ DEFAULT_RTOL = 1e-12
 class Reference(Scheme):
     name = "reference"
     description = ("the minimum-coordinate ODE of the chain, by scipy (open chains and "
-                   "trees; free bodies and spring-dampers; trees of rigid bodies on hinges).")
+                   "trees; free bodies and spring-dampers; trees of rigid bodies on hinges; "
+                   "loops and sliders of rigid bodies as an index-1 DAE).")
     label = "reference ODE"
     options = (
         Option("rtol", "Relative tolerance of the integrator.", DEFAULT_RTOL, kind="rtol"),
@@ -35,7 +36,7 @@ class Reference(Scheme):
     fixed_step = False  # its steps are adaptive; dt only spaces the samples
     tolerance = "rtol"
     iterative = False
-    exact_constraints = True
+    exact_constraints = True  # but the DAE of loops and sliders: its drift is reported
     resumable = False
     checkpoint = "none: the integrator's internal state is not saved"
     resume_hint = "run the model again (the reference ODE is cheap to redo)"
@@ -49,8 +50,8 @@ class Reference(Scheme):
 
     def check_model(self, model) -> None:
         """Only open trees of hinged point masses, and free bodies with nothing hinged to
-        them, or open trees of rigid bodies on hinges at points hanging from ground (raises
-        MbsimError otherwise)."""
+        them, or rigid bodies on hinges at points and prismatic joints (an open tree hanging
+        from ground, or loops and sliders: the DAE) (raises MbsimError otherwise)."""
         from mbsim.solver import reference
 
         reference.check_tree(model)

@@ -7,7 +7,8 @@ its step, what its tolerance sets, its order) is asked of the scheme
 (:class:`mbsim.schemes.base.Scheme`), never read from its name:
 
 * **The reference.** The minimum-coordinate ODE (:class:`~mbsim.solver.reference.ReferenceMarcher`,
-  DOP853 at rtol 1e-13) wherever the model is an open tree, sampled on a grid that holds every
+  DOP853 at rtol 1e-13) wherever the model is an open tree (for rigid bodies with loops or
+  sliders its index-1 DAE, :mod:`mbsim.kernels.dae_rigid`), sampled on a grid that holds every
   run's sample times (one reference run per grid when the time steps are not all whole
   multiples of one). Where :func:`~mbsim.solver.reference.tree_arrays` refuses the topology,
   the finest two runs of the first fixed-step scheme (HWP) at the tightest tolerance give a
@@ -283,7 +284,7 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
             if on_done is not None:
                 on_done(None, summary.wall_time)
         grids = ", ".join(f"{g:g}" for g in ref_grids)
-        ref = Reference(REF_ODE, f"minimum-coordinate ODE, {REFERENCE_INTEGRATOR} rtol "
+        ref = Reference(REF_ODE, f"{_reference_kind_name(model)}, {REFERENCE_INTEGRATOR} rtol "
                                  f"{REFERENCE_RTOL:g} atol {REFERENCE_ATOL:g}, sampled every "
                                  f"{grids} s", ref_grids)
         for result, traj in zip(runs, trajectories):
@@ -429,6 +430,16 @@ def _measure(result: RunResult, traj: _Trajectory, ref: _Trajectory) -> None:
     result.max_error = float(d.max())
     result.body_rms_error = np.sqrt(np.mean(d ** 2, axis=0))
     result.compared = len(i)
+
+
+def _reference_kind_name(model: Model) -> str:
+    """What the reference scheme integrates for ``model``: its minimum-coordinate ODE, or
+    (rigid bodies with a loop or a slider) the index-1 DAE in absolute coordinates."""
+    from mbsim.kernels.dae_rigid import needs_dae
+    from mbsim.kernels.tree_rigid import is_rigid
+
+    return ("index-1 DAE in absolute coordinates" if is_rigid(model) and needs_dae(model)
+            else "minimum-coordinate ODE")
 
 
 def primary(runs: Sequence[RunResult]) -> Optional[Scheme]:
