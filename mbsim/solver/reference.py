@@ -1,4 +1,5 @@
-"""The reference marcher: the minimum-coordinate ODE of an open tree, integrated by scipy.
+"""The reference marcher: the minimum-coordinate ODE of an open tree (or, for rigid bodies
+with loops or sliders, an index-1 DAE), integrated by scipy.
 
 This is the validation baseline for the HWP engine, as the seed paper compares HWP against
 its Eq. (13). The ODE (a generalisation of Eq. 13 to any open tree of hinged point masses, with
@@ -165,7 +166,8 @@ class ReferenceMarcher(Marcher):
     ----------
     model : Model
         An open tree (every body the child of at most one hinge; one of none is free, held by
-        force elements, with nothing hinged to it).
+        force elements, with nothing hinged to it); or rigid bodies on hinges and prismatic
+        joints, loops allowed (the DAE of :mod:`mbsim.kernels.dae_rigid`).
     rtol : float
         Relative tolerance of the integrator.
     atol : float, optional
@@ -341,7 +343,8 @@ class ReferenceMarcher(Marcher):
         if self._sections:
             grid_t = np.concatenate([[t_old], t_grid, [t_new]])
             grid_y = np.concatenate([self._y_old[None], values[:len(t_grid)], solver.y[None]])
-            self._find_crossings(dense, grid_t, grid_y)
+            self._find_crossings(dense, grid_t, grid_y,
+                                 None if self.dae is None else self._joint_states)
         self._y_old = solver.y.copy()
         return len(t_samples)
 
@@ -370,16 +373,19 @@ class ReferenceMarcher(Marcher):
             "made for stiff problems)")
         return True
 
-    def _find_crossings(self, dense, grid_t: np.ndarray, grid_y: np.ndarray) -> None:
+    def _find_crossings(self, dense, grid_t: np.ndarray, grid_y: np.ndarray,
+                        joint_states=None) -> None:
         """Locate every section level crossed between consecutive grid points of a step.
 
         The levels are :func:`mbsim.kernels.crossing.levels_crossed`'s (the marcher's rule);
         each is located by :func:`mbsim.kernels.crossing.locate` (the marcher's bisection) on
-        the dense output, to ``ROOT_XTOL + ROOT_RTOL * |t|``.
+        the dense output, to ``ROOT_XTOL + ROOT_RTOL * |t|``. A joint's coordinate is read
+        from the state, or (the DAE) computed from it by ``joint_states``
+        (:meth:`_joint_states`).
         """
-        coordinate = (lambda t, q: dense(t)[q]) if self.dae is None else \
-            (lambda t, q: self._joint_states(dense(t)[None])[0][0, q])
-        angles = grid_y if self.dae is None else self._joint_states(grid_y)[0]
+        coordinate = (lambda t, q: dense(t)[q]) if joint_states is None else \
+            (lambda t, q: joint_states(dense(t)[None])[0][0, q])
+        angles = grid_y if joint_states is None else joint_states(grid_y)[0]
         for s, (j, angle, direction) in enumerate(self._sections):
             k = level_index(angles[:, j], angle)
             first, count = levels_crossed(k[:-1], k[1:], direction)
