@@ -334,8 +334,9 @@ def test_cart_pole_follows_its_own_equations(with_prismatic):
     """The DAE's cart x and pole φ against the two-coordinate equations of motion
     (cart_pole_rhs) by DOP853 at rtol 1e-13, 3 s: to 1e-8 (measured 1.8e-12 m and
     6.1e-12 rad, the cart travelling 5.2 m and the pole turning 5.1 rad); energy to 1e-10 of
-    the exchange scale (measured 5.6e-13), drift 9.4e-12 m; the rail's multipliers are Newton's on the cart:
-    λ₁ = λ_pin,y − M g_y (n = (0, 1)) and λ₂ = ARM × λ_pin (the torque the rail holds)."""
+    the exchange scale (measured 5.6e-13), drift 9.4e-12 m; the rail's multipliers are
+    Newton's and Euler's laws on the cart: λ₁ = λ_pin,y − M g_y (n = (0, 1)) and
+    λ₂ = ARM × λ_pin (the torque the rail holds)."""
     m = cart_pole()
     chunk, energy, drift = _energy_and_drift(m)
     assert energy <= 1e-10 and drift <= 1e-10, (energy, drift)
