@@ -15,7 +15,6 @@ from scipy.integrate import solve_ivp
 
 from _models import G, run_marcher, section
 from mbsim.cli.main import cli
-from mbsim.elements.base import ElementType, Slots
 from mbsim.errors import MbsimError
 from mbsim.kernels import dae_rigid
 from mbsim.kernels.dae_rigid import rigid_dae
@@ -70,21 +69,6 @@ def scene(bodies, joints, q, qdot, *, gravity=(0.0, -G), t_end=1.0, dt=0.01,
                  output=Output(every=1), sections=tuple(sections), format_version=2)
 
 
-@pytest.fixture
-def with_prismatic(monkeypatch):
-    """The registered types and a stand-in for the prismatic element being written (its
-    contract: two constraint pairs, two tracked slots [s, relative angle]), so the layout
-    gives the DAE's chunks HWP's z and the tracked coordinates."""
-    import mbsim.assembly.graph as graph
-
-    stand_in = ElementType(
-        name="prismatic", kind="joint", build=None, residual=None, jacobian=None,
-        pattern=None, rows=None, slots=lambda model: Slots(
-            tuple(j.name for j in model.joints if isinstance(j, Prismatic)), constraints=2,
-            tracked=2))
-    monkeypatch.setattr(graph, "TYPES", graph.TYPES + (stand_in,))
-
-
 def body_states(model, chunk):
     """The DAE's states y = [q, q̇] (m, 6 n_b) back from a chunk: positions, velocities and
     the bodies' tracked φ, φ̇."""
@@ -100,17 +84,21 @@ def body_states(model, chunk):
 # -- the rows against finite differences -----------------------------------------------------
 def every_row_scene() -> Model:
     """Every kind of row, with ground and with a body as the parent: hinges to ground and
-    between bodies, a slider on ground and on a body, a pin-slot on ground and on a body.
+    between bodies, a slider, a pin-slot and a weld on ground and on a body.
     The state is not consistent (the check is bypassed: the rows are checked anywhere)."""
     b = [bar("b0", 1.0), bar("b1", 0.8, side=(0.1, 0.2)), block("s0"), block("s1"),
-         block("p0"), bar("p1", 0.5)]
+         block("p0"), bar("p1", 0.5), block("w0"), block("w1")]
     joints = [Revolute("h0", GROUND, "b0", (0.3, -0.2), b[0].point("a")),
               Revolute("h1", "b0", "b1", b[0].point("b"), b[1].point("side")),
               Prismatic("s0", GROUND, "s0", (0.5, 0.1), (0.6, 0.8), (0.05, -0.02), True, 0.3),
               Prismatic("s1", "b1", "s1", (0.2, 0.1), (1.0, 0.0), (-0.1, 0.07), True, -0.4),
               Prismatic("p0", GROUND, "p0", (-0.4, 0.3), (0.0, 1.0), (0.1, 0.0), False),
-              Prismatic("p1", "b0", "p1", (0.1, -0.05), (0.8, -0.6), b[5].point("a"), False)]
-    return scene(b, joints, np.zeros((6, 3)), np.zeros((6, 3)))
+              Prismatic("p1", "b0", "p1", (0.1, -0.05), (0.8, -0.6), b[5].point("a"), False),
+              Prismatic("w0", GROUND, "w0", (0.2, -0.3), (1.0, 0.0), (0.1, 0.05), True, 0.2,
+                        fixed=True),
+              Prismatic("w1", "b1", "w1", (-0.1, 0.2), (1.0, 0.0), (0.0, 0.1), True, -0.5,
+                        fixed=True)]
+    return scene(b, joints, np.zeros((8, 3)), np.zeros((8, 3)))
 
 
 def test_jacobian_and_gamma_are_the_derivatives_of_the_rows(monkeypatch):
@@ -120,7 +108,7 @@ def test_jacobian_and_gamma_are_the_derivatives_of_the_rows(monkeypatch):
     monkeypatch.setattr(dae_rigid, "_checked", lambda dae, model: dae)
     m = every_row_scene()
     dae = rigid_dae(m)
-    assert dae.n_rows == 2 + 2 + 2 + 2 + 1 + 1
+    assert dae.n_rows == 2 + 2 + 2 + 2 + 1 + 1 + 3 + 3
     rng = np.random.default_rng(5)
     h = 1e-6
     nq = dae.nq
@@ -304,7 +292,7 @@ def _energy_and_drift(m, every=1):
     return chunk, np.abs(total - total[0]).max() / scale, chunk.violation.max()
 
 
-def test_slider_crank_keeps_energy_and_its_joints(with_prismatic):
+def test_slider_crank_keeps_energy_and_its_joints():
     """2 s of a slider-crank (a loop through a slider): energy constant to 1e-10 of the
     exchange scale (measured 2.7e-12 over 3 s, 1.2e-11 over 10 s), drift ≤ 1e-10 m
     (measured 1.8e-12 m over 3 s, 1.7e-11 m over 10 s); the block
@@ -330,7 +318,7 @@ def test_slider_crank_keeps_energy_and_its_joints(with_prismatic):
     assert np.all(chunk.z[:, list(mu)] == 0.0) and np.all(np.isfinite(chunk.z[:, list(lam)]))
 
 
-def test_cart_pole_follows_its_own_equations(with_prismatic):
+def test_cart_pole_follows_its_own_equations():
     """The DAE's cart x and pole φ against the two-coordinate equations of motion
     (cart_pole_rhs) by DOP853 at rtol 1e-13, 3 s: to 1e-8 (measured 1.8e-12 m and
     6.1e-12 rad, the cart travelling 5.2 m and the pole turning 5.1 rad); energy to 1e-10 of
@@ -382,7 +370,7 @@ def slot_pendulum(t_end=3.0) -> Model:
                  t_end=t_end)
 
 
-def test_pin_slot_on_a_moving_body_keeps_energy_and_its_joint(with_prismatic):
+def test_pin_slot_on_a_moving_body_keeps_energy_and_its_joint():
     """3 s of slot_pendulum: energy to 1e-10 of the exchange scale (measured 2.2e-15), drift
     ≤ 1e-10 m (1.3e-11 m); the pin's tracked s is its distance along the arm from the arm's
     centre, and its relative angle φ_swing − φ_arm."""
@@ -399,8 +387,7 @@ def test_pin_slot_on_a_moving_body_keeps_energy_and_its_joint(with_prismatic):
     pin = chunk.position[:, 1] + a
     np.testing.assert_allclose(s, np.sum((pin - chunk.position[:, 0]) * u, -1), atol=1e-12)
     np.testing.assert_allclose(rel, phi[1] - phi[0], atol=1e-12)
-    assert len(layout.constraint_slots("slot")[0]) == 2
-    assert np.all(chunk.z[:, layout.constraint_slots("slot")[0][1]] == 0.0)  # no second row
+    assert len(layout.constraint_slots("slot")[0]) == 1  # a pin-slot: one row
     assert np.ptp(s) > 0.1
 
 

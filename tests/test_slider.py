@@ -369,3 +369,30 @@ def test_a_welded_pair_swings_as_one_physical_pendulum(tmp_path):
     assert np.abs(np.hypot(cm[:, 0], cm[:, 1]) - h).max() <= 1e-12  # on its circle
     T = period(t, np.arctan2(cm[:, 1], cm[:, 0]) + math.pi / 2)
     assert abs(T / exact - 1) < 1e-6, T / exact - 1
+
+
+@pytest.mark.parametrize("path", [SLIDER_CRANK, CART_POLE, TRAMMEL, WELDED],
+                         ids=["slider-crank", "cart-pole", "trammel", "welded"])
+def test_hwp_agrees_with_the_dae_reference_at_second_order(path, tmp_path):
+    """The independent reference (``--method reference``: the index-1 DAE in x, y, φ,
+    derivation §14) against HWP over 1 s: every body's position at order 2 (measured
+    2.000 for all four; RMS 1.2e-6, 9.4e-9, 6.6e-9, 9.0e-9 m at dt 1e-4), and the joints'
+    reactions the same forces (λ is a step's midpoint value stored at its end: they differ
+    by O(dt), under 2 % here)."""
+    with run(tmp_path, path, "--method", "reference", "--t-end", "1") as ref:
+        bodies = list(ref["bodies"])
+        want = np.concatenate([ref[f"bodies/{k}/position"][:] for k in bodies], axis=1)
+        joints = [k for k in ref["joints"] if "reaction" in ref[f"joints/{k}"]]
+        forces = {k: ref[f"joints/{k}/reaction"][2:] for k in joints}
+        assert ref["solver/constraint_violation"][:].max() <= 1e-10  # its drift
+    errors = []
+    for dt in (2e-4, 1e-4):
+        with run(tmp_path, path, "--t-end", "1", "--dt", str(dt),
+                 "--every", str(round(1e-3 / dt))) as f:
+            got = np.concatenate([f[f"bodies/{k}/position"][:] for k in bodies], axis=1)
+            for k in joints:
+                scale = np.abs(forces[k]).max()
+                assert np.abs(f[f"joints/{k}/reaction"][2:] - forces[k]).max() <= 0.05 * scale
+        errors.append(float(np.sqrt(np.mean((got - want) ** 2))))
+    assert errors[1] <= 2e-6, errors
+    assert abs(np.log2(errors[0] / errors[1]) - 2.0) < 0.05, errors

@@ -105,6 +105,7 @@ class RigidDae:
     locked: np.ndarray  # (k_s,) bool: slider (a rotation row too) or pin-slot
     angle: np.ndarray  # (k_s,) rad: a slider's relative rotation
     row2: np.ndarray  # (k_s,) int64: a slider's rotation row (−1 for a pin-slot)
+    row3: np.ndarray  # (k_s,) int64: a weld's row along the axis (−1 for the others)
     reach: np.ndarray  # (k_s,) m: the child's farthest point, turning the rotation row into m
     offset: np.ndarray  # (n_joints,) rad: a hinge's relative angle minus φ_c − φ_p (whole turns)
     y0: np.ndarray  # (6 n_b,) the initial state
@@ -175,6 +176,16 @@ class RigidDae:
                 gamma[..., self.row2[locked]] = np.sin(delta) * ((wc - wp)[..., locked]) ** 2
                 cos = np.cos(delta)
                 vals += [cos, -cos]
+            held = self.row3 >= 0
+            if np.any(held):  # a weld: Φ₃ = u·(P_c − O), as Φ₁ with u for n
+                uh, nh, eh = u[..., held], n[..., held], e[..., held]
+                res[..., self.row3[held]] = _dot(uh, eh)
+                gamma[..., self.row3[held]] = (
+                    wp[..., held] ** 2 * (_dot(uh, eh) - _dot(uh, arm_p[..., held]))
+                    - 2 * wp[..., held] * _dot(nh, edot[..., held])
+                    + wc[..., held] ** 2 * _dot(uh, arm_c[..., held]))
+                vals += [uh.real, uh.imag, -_dot(nh, arm_c[..., held]), -uh.real, -uh.imag,
+                         _dot(nh, eh + arm_p[..., held])]
         flat = np.concatenate(vals, axis=-1) if vals else np.zeros(lead + (0,))
         return res, flat, gamma
 
@@ -284,13 +295,13 @@ class RigidDae:
         rows: list[list[int]] = [[] for _ in range(self.n_joints)]
         for j, r in zip(self.hinges.index, self.hinges.row):
             rows[j] = [int(r), int(r) + 1]
-        for j, r, r2 in zip(self.slides.index, self.slides.row, self.row2):
-            rows[j] = [int(r)] + ([int(r2)] if r2 >= 0 else [])
+        for j, r, r2, r3 in zip(self.slides.index, self.slides.row, self.row2, self.row3):
+            rows[j] = [int(r)] + ([int(r2)] if r2 >= 0 else []) + ([int(r3)] if r3 >= 0 else [])
         return rows
 
 
-def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, n_rows: int,
-             n_bodies: int) -> tuple:
+def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, row3: np.ndarray,
+             n_rows: int, n_bodies: int) -> tuple:
     """G's constant entries (n_rows, 3 n_b + 3) and the (rows, columns) of the others, in
     the order :meth:`RigidDae._parts` gives them (each quantity for all joints of a type)."""
     fixed = np.zeros((n_rows, 3 * n_bodies + 3))
@@ -299,11 +310,15 @@ def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, n_rows: int,
         fixed[h.row + k, 3 * h.child + k] = 1.0
         fixed[h.row + k, 3 * h.parent + k] = -1.0
     locked = row2 >= 0
-    rows = [h.row, h.row + 1, h.row, h.row + 1, *[s.row] * 6, row2[locked], row2[locked]]
+    held = row3 >= 0
+    rows = [h.row, h.row + 1, h.row, h.row + 1, *[s.row] * 6, row2[locked], row2[locked],
+            *[row3[held]] * 6]
     cols = [3 * h.child + 2, 3 * h.child + 2, 3 * h.parent + 2, 3 * h.parent + 2,
             3 * s.child, 3 * s.child + 1, 3 * s.child + 2,
             3 * s.parent, 3 * s.parent + 1, 3 * s.parent + 2,
-            3 * s.child[locked] + 2, 3 * s.parent[locked] + 2]
+            3 * s.child[locked] + 2, 3 * s.parent[locked] + 2,
+            3 * s.child[held], 3 * s.child[held] + 1, 3 * s.child[held] + 2,
+            3 * s.parent[held], 3 * s.parent[held] + 1, 3 * s.parent[held] + 2]
     return fixed, (np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64))
 
 
@@ -364,7 +379,10 @@ def rigid_dae(model: Model) -> RigidDae:
     locked = np.array([jt.locked for jt in prism], dtype=bool)
     row2 = np.full(len(prism), -1, dtype=np.int64)
     row2[locked] = n_rows_1 + np.arange(int(locked.sum()))
-    n_rows = n_rows_1 + int(locked.sum())
+    held = np.array([jt.fixed for jt in prism], dtype=bool)
+    row3 = np.full(len(prism), -1, dtype=np.int64)
+    row3[held] = n_rows_1 + int(locked.sum()) + np.arange(int(held.sum()))
+    n_rows = n_rows_1 + int(locked.sum()) + int(held.sum())
     ini = model.initial
     q0 = np.zeros((nb, 3))
     v0 = np.zeros((nb, 3))
@@ -384,10 +402,11 @@ def rigid_dae(model: Model) -> RigidDae:
         n_joints=len(model.joints),
         n_rows=n_rows, hinges=hinges, slides=slides, axis=axis,
         locked=locked, angle=np.array([jt.angle for jt in prism], float), row2=row2,
+        row3=row3,
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
         y0=np.concatenate([q0.ravel(), v0.ravel()]),
-        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, n_rows, nb))))
+        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb))))
     return _checked(dae, model)
 
 
