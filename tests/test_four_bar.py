@@ -218,3 +218,20 @@ def test_animate_draws_the_bars_where_the_joints_are(tmp_path):
     crank = segments[0]
     np.testing.assert_allclose(crank[0], [0.0, 0.0], atol=1e-9)  # end a at the hinge A
     np.testing.assert_allclose(np.hypot(*(crank[1] - crank[0])), A, rtol=1e-12)
+
+
+def test_validate_reports_what_closing_the_loop_moved():
+    """Each guessed coordinate: the guess, what it was solved to and the change (the
+    crank's angle and rate, given exactly, are not listed)."""
+    m = load_model(FILE)
+    result = CliRunner().invoke(cli, ["validate", FILE])
+    assert result.exit_code == 0, result.output
+    lines = [ln for ln in result.output.splitlines() if "closing the loop" in ln]
+    assert [ln.split(": ")[1].split(" ")[0] for ln in lines] == ["B.angle", "D.angle"]
+    solved = {jt.name: np.degrees(m.initial.angle[i]) for i, jt in enumerate(m.joints)}
+    for line, guess in zip(lines, (-60.0, 100.0)):
+        name = line.split(": ")[1].split(".")[0]
+        assert f"{guess:g}° → {solved[name]:.6g}°" in line
+        assert f"moved {'+' if solved[name] > guess else '−'}{abs(solved[name] - guess):.6g}°" \
+            in line
+    assert [a[:2] for a in m.assembled] == [("B", "angle"), ("D", "angle")]

@@ -362,6 +362,11 @@ def command(model_file, output, t_end, dt, tolerance, every, method, quiet, forc
             out = f"{model.name}.h5" if output is None else output
             for warning in model.warnings:
                 click.echo(warning.format(), err=True)
+            if not quiet:
+                from mbsim.model.semantics2 import describe_assembly
+
+                for line in describe_assembly(model):
+                    click.echo(f"closing the loop: {line}")
     except MbsimError as exc:
         raise click.ClickException(exc.format()) from None
     if source is None:

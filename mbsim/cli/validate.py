@@ -24,6 +24,7 @@ def command(files: tuple[str, ...]) -> None:
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
     from mbsim.model.timescale import dt_warnings
+    from mbsim.model.semantics2 import describe_assembly
     from mbsim.model.tree import loop_closures
 
     failed = False
@@ -42,6 +43,8 @@ def command(files: tuple[str, ...]) -> None:
         click.echo(f"{file}: ok ({_count(model.bodies, 'body', 'bodies')}, "
                    f"{_count(model.joints, 'joint', 'joints')}{loops}, "
                    f"{_count(model.sections, 'section', 'sections')})")
+        for line in describe_assembly(model):
+            click.echo(f"  closing the loop: {line}")
     if failed:
         raise SystemExit(1)
 

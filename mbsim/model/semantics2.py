@@ -99,6 +99,7 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
             f"given ({np.max(np.abs(c)):.3g} m apart), and no joint of it may move",
             f"mark the joints whose {what} are guesses with 'solve: true' "
             "in 'initial'")])
+    guess, guess_rate = dict(theta), dict(rate)
     for _ in range(CLOSE_ITERATIONS):
         c, _v = gaps(theta, rate)
         if np.max(np.abs(c)) <= CLOSE_TOL * scale:
@@ -132,7 +133,27 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
     dw = -A.T @ np.linalg.lstsq(A @ A.T, v0, rcond=None)[0]
     for k, n in enumerate(free):
         rate[n] += float(dw[k])
+    checker.assembled = [(n, key, guess[n, key], theta[n, key], guess_rate[n, key],
+                          rate[n, key]) for n, key in free]
     return _with_closures(checker, order, theta, rate, bodies)
+
+
+def describe_assembly(model) -> list[str]:
+    """What closing the loops changed, one line per coordinate that moved (``validate`` and
+    ``run`` print them): the guess, the solved value and the change, and the rate's."""
+    out = []
+    for joint, key, guess, solved, rate0, rate1 in model.assembled:
+        if key == "angle":
+            f, runit = (lambda v: f"{math.degrees(v):.6g}°"), "rad/s"
+        else:
+            f, runit = (lambda v: f"{v:.6g} m"), "m/s"
+        moved = solved - guess
+        line = f"{joint}.{key} {f(guess)} → {f(solved)} (moved {'+' if moved >= 0 else '−'}"
+        line += f"{f(abs(moved))})"
+        if rate1 != rate0:
+            line += f", rate {rate0:.6g} → {rate1:.6g} {runit}"
+        out.append(line)
+    return out
 
 
 def _gap_jacobian(gaps, theta, rate, names) -> np.ndarray:
@@ -640,4 +661,5 @@ def _build(checker, source: Source, data: dict, order: list[str],
                               t_start=sim["t_start"]),
         output=Output(every=int(data["output"]["every"])), sections=sections,
         description=data["description"], space=data["space"], forces=(),
+        assembled=tuple(getattr(checker, "assembled", ())),
         format_version=2, source_path=source.file, source_text=source.text)

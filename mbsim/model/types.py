@@ -191,6 +191,9 @@ class Model:
     # things that are valid but probably not meant (mbsim.errors.Problem rows), e.g. an
     # angle of 120 with no unit, read as 120 rad
     warnings: tuple = field(default=(), repr=False, compare=False)
+    # what closing the loops moved (format 2): (joint, coordinate key, guess, solved, rate
+    # guessed, rate solved) per free coordinate of the tree, in SI (rad, m; rad/s, m/s)
+    assembled: tuple = field(default=(), repr=False, compare=False)
 
     # -- lookups -----------------------------------------------------------------------
     def body_index(self, name: str) -> int:
