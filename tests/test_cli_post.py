@@ -10,20 +10,14 @@ import subprocess
 import h5py
 import numpy as np
 import pytest
-from click.testing import CliRunner
 from matplotlib.image import imread
 
-from mbsim.cli.main import cli
+from _cli import fails, invoke, ok
 from mbsim.post.figures import pixel_size
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 MODELS = os.path.join(ROOT, "models")
 POST = ("info", "poincare", "phase", "energy", "compare", "plot", "animate")
-
-
-def invoke(*args):
-    """Run mbsim; ``result.output`` holds stdout and stderr (click >= 8.2)."""
-    return CliRunner().invoke(cli, [str(a) for a in args])
 
 
 def run_model(model: str, out, *extra) -> str:
@@ -50,23 +44,6 @@ def image(path, size="paper"):
     assert img.shape[:2] == (h, w)
     assert img[..., :3].std() > 0.05  # not blank
     return img
-
-
-def ok(*args):
-    result = invoke(*args)
-    assert result.exit_code == 0, result.output + str(result.exception)
-    return result.output
-
-
-def fails(*args, words=()):
-    result = invoke(*args)
-    assert result.exit_code != 0
-    assert result.exit_code in (1, 2), result.output
-    assert isinstance(result.exception, SystemExit), result.exception  # no traceback
-    assert "Traceback" not in result.output
-    for w in words:
-        assert w in result.output, result.output
-    return result
 
 
 @pytest.mark.parametrize("name", POST)
@@ -245,8 +222,11 @@ def test_unknown_section_and_joint(files):
                                                                 "right-to-left"])
     fails("phase", files["hwp"], "--joint", "knee", words=["joints in the file: shoulder, "
                                                            "elbow"])
-    fails("poincare", files["hwp"], "--when", "knee=0", words=["no joint 'knee'"])
-    fails("plot", files["hwp"], "joints.knee.angle", words=["stored: "])
+    fails("poincare", files["hwp"], "--when", "knee=0", words=["no joint or body 'knee'",
+                                                               "joints in the file: shoulder"])
+    fails("plot", files["hwp"], "joints.knee.angle", words=["no joint 'knee'", "joints in "
+                                                            "the file: shoulder, elbow"])
+    fails("plot", files["hwp"], "energy.kinetik", words=["stored: energy.dissipated"])
     fails("poincare", files["hwp"], "--when", "shoulder=0:sideways", words=["direction"])
     fails("energy", files["hwp"], "-o", "x.jpg", words=["must end in .png, .svg, .pdf"])
 

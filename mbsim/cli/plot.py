@@ -23,10 +23,13 @@ def command(file, quantities, t_from, until, output, size, force):
       mbsim plot dp.h5 joints.elbow.angle
       mbsim plot dp.h5 joints.elbow.angle bodies.lower.position --until 20
       mbsim plot dp.h5 energy.total solver.iterations -o solver.pdf
+      mbsim plot fb.h5 bodies.crank.angle joints.A.reaction joints.C.reaction.magnitude
 
     A QUANTITY is a dotted path to a dataset of the file: joints.elbow.angle is
     /joints/elbow/angle (a slash path works too); `mbsim plot FILE ?` lists them all. A
-    (N, 2) dataset such as a position plots its x and y components. Each panel's axis
+    (N, 2) dataset such as a position or a hinge's reaction plots its x and y components;
+    add .x, .y or .magnitude for one of them or the vector's length
+    (joints.A.reaction.magnitude). Each panel's axis
     carries the dataset's long name and its units attribute. Prints each quantity's range.
     """
     from mbsim.errors import MbsimError
@@ -34,6 +37,8 @@ def command(file, quantities, t_from, until, output, size, force):
     (res,) = options.open_all([file])
     if quantities == ("?",):
         click.echo("\n".join(p.replace("/", ".") for p in res.dataset_paths()))
+        click.echo("(a quantity of x and y also takes .x, .y or .magnitude, e.g. "
+                   "bodies.BODY.position.x or joints.JOINT.reaction.magnitude)", err=True)
         res.close()
         return
     if res.n < 2:
@@ -58,8 +63,7 @@ def command(file, quantities, t_from, until, output, size, force):
         else:
             ax.plot(t, values, lw=0.8, color=figures.colour(0))
             ax.yaxis.get_major_formatter().set_useOffset(False)  # no offset over the title
-        ax.set_ylabel(figures.axis_label(q.replace("/", ".").split(".")[-1], units),
-                      fontsize="small")
+        ax.set_ylabel(figures.axis_label(_short(q), units), fontsize="small")
         ax.set_title(long_name, fontsize="small", loc="left")
         ax.grid(True, lw=0.4, alpha=0.5)
         click.echo(f"{q}: {options.value_range(values)} {units}")
@@ -69,3 +73,11 @@ def command(file, quantities, t_from, until, output, size, force):
         figures.save(fig, tmp)
     click.echo(f"wrote {out}")
     res.close()
+
+
+def _short(quantity: str) -> str:
+    """A panel's axis label: the quantity without its group and instance
+    (``joints.A.reaction.x`` -> ``reaction x``, ``energy.total`` -> ``total``)."""
+    parts = quantity.strip("/").replace("/", ".").split(".")
+    return " ".join(parts[2:] if parts[0] in ("bodies", "joints") else parts[1:]) or parts[0]
+

@@ -116,6 +116,35 @@ class SectionData:
         return int(self.time.shape[0])
 
 
+# what a (N, 2) series may be taken by (Results.series): a component or its magnitude
+COMPONENT_PARTS = L.COMPONENTS + ("magnitude",)
+# the coordinate (and its rate) of each kind of instance that has one: a joint's relative
+# angle, a rigid body's angle (a slider's displacement joins here when it writes one)
+COORDINATES = {"joint": (("angle", "rate"),), "body": (("angle", "angular_rate"),)}
+
+
+@dataclass(frozen=True)
+class Coordinate:
+    """A joint's or a rigid body's coordinate over the samples (:meth:`Results.coordinate`).
+
+    Attributes
+    ----------
+    kind : str
+        ``"joint"`` or ``"body"``.
+    name, key, rate_key : str
+        The instance and the datasets read (e.g. ``angle``, ``angular_rate``).
+    values, rate : (N,) ndarray
+        The coordinate (rad, continuous) and its rate (rad/s).
+    """
+
+    kind: str
+    name: str
+    key: str
+    rate_key: str
+    values: np.ndarray
+    rate: np.ndarray
+
+
 class Results:
     """An open results file. Use :func:`open_results`; close it (or use ``with``)."""
 
@@ -269,17 +298,58 @@ class Results:
             raise self._problem(f"no {kind} '{name}'", f"{kind}s in the file: {_listing(names)}",
                                 path=f"{kind}s.{name}")
 
+    def keys(self, kind: str, name: str) -> tuple[str, ...]:
+        """The datasets a ``kind`` ("body" or "joint") instance's element type writes."""
+        return tuple(L.outputs(kind, self.types.get(name, "")))
+
+    def _instance(self, kind: str, name: str, key: str) -> np.ndarray:
+        self._check(kind, name, self.bodies if kind == "body" else self.joints)
+        self._check_key(kind, key, L.BODY if kind == "body" else L.JOINT)
+        keys = self.keys(kind, name)
+        if key not in keys:
+            raise self._problem(f"{kind} '{name}' ({self._type_noun(kind, name)}) stores no "
+                                f"'{key}'", f"it stores {_listing(keys)}",
+                                path=f"{kind}s.{name}.{key}")
+        return self._ds[f"{'bodies' if kind == 'body' else 'joints'}/{name}/{key}"][: self.n]
+
+    def _type_noun(self, kind: str, name: str) -> str:
+        """``a point mass``, ``a rigid body``, ``a revolute``: the instance's element type."""
+        return "a " + (self.types.get(name, "") or L.DEFAULT_TYPE[kind]).replace("_", " ")
+
     def joint(self, name: str, key: str = "angle") -> np.ndarray:
-        """(N,) a joint's ``angle`` (rad, continuous), ``rate``, ``lambda`` or ``mu``."""
-        self._check("joint", name, self.joints)
-        self._check_key("joint", key, L.JOINT)
-        return self._ds[f"joints/{name}/{key}"][: self.n]
+        """(N,) a joint's ``angle`` (rad, continuous), ``rate``, ``lambda`` or ``mu``; (N, 2)
+        a format-2 hinge's ``reaction`` (N)."""
+        return self._instance("joint", name, key)
 
     def body(self, name: str, key: str = "position") -> np.ndarray:
-        """(N, 2) a body's ``position`` (m) or ``velocity`` (m/s)."""
-        self._check("body", name, self.bodies)
-        self._check_key("body", key, L.BODY)
-        return self._ds[f"bodies/{name}/{key}"][: self.n]
+        """(N, 2) a body's ``position`` (m) or ``velocity`` (m/s); (N,) a rigid body's
+        ``angle`` (rad, continuous) or ``angular_rate`` (rad/s)."""
+        return self._instance("body", name, key)
+
+    def coordinate(self, name: str) -> "Coordinate":
+        """The angle and its rate of a joint or a rigid body, by name (names are unique
+        across bodies and joints): what a phase plane or a section takes.
+
+        Raises
+        ------
+        MbsimError
+            Naming the joints and the bodies that have an angle, when ``name`` is none of
+            them.
+        """
+        kind = "joint" if name in self.joints else "body" if name in self.bodies else ""
+        keys = self.keys(kind, name) if kind else ()
+        for coord, rate in COORDINATES.get(kind, ()):
+            if coord in keys and rate in keys:
+                get = self.joint if kind == "joint" else self.body
+                return Coordinate(kind, name, coord, rate, get(name, coord), get(name, rate))
+        angled = [b for b in self.bodies if any(c in self.keys("body", b)
+                                                for c, _ in COORDINATES["body"])]
+        hint = f"joints in the file: {_listing(self.joints)}; bodies with an angle: " \
+               f"{_listing(angled)}"
+        if not kind:
+            raise self._problem(f"no joint or body '{name}'", hint)
+        raise self._problem(f"{kind} '{name}' ({self._type_noun(kind, name)}) has no angle",
+                            hint)
 
     def energy(self, key: str = "total") -> np.ndarray:
         """(N,) ``kinetic``, ``potential`` or ``total`` energy (J)."""
@@ -294,7 +364,7 @@ class Results:
         if name is None:
             if not self.sections:
                 raise self._problem("the file has no sections recorded during the run",
-                                    "define one after the fact with --when JOINT=ANGLE")
+                                    "define one after the fact with --when NAME=ANGLE")
             name = self.sections[0]
         self._check("section", name, self.sections)
         where = f"sections/{name}"
@@ -340,27 +410,76 @@ class Results:
         return out
 
     def series(self, dotted: str) -> tuple[np.ndarray, str, str]:
-        """A stored time series by dotted (``joints.elbow.angle``) or slash path.
+        """A stored time series by dotted (``joints.elbow.angle``) or slash path; an (N, 2)
+        one also by a component: ``.x``, ``.y`` or ``.magnitude`` (the Euclidean norm of
+        x and y), e.g. ``joints.A.reaction.magnitude``.
 
         Returns
         -------
         values : (N,) or (N, 2) ndarray
         units, long_name : str
-            From the dataset's attributes.
+            From the dataset's attributes (the long name says which component).
+
+        Raises
+        ------
+        MbsimError
+            When there is no such quantity, naming what there is: the bodies or joints of
+            the file, or the quantities of the body or joint named.
         """
-        paths = self.dataset_paths()
+        paths = {p.replace("/", "."): p for p in self.dataset_paths()}
         path = dotted.strip("/").replace("/", ".")
-        match = [p for p in paths if p.replace("/", ".") == path]
-        if not match:
-            raise self._problem(f"no stored quantity '{dotted}'",
-                                "stored: " + _listing(p.replace("/", ".") for p in paths))
-        ds = self._ds[match[0]] if match[0] in self._ds else checked_dataset(
-            self._f, match[0], self._f[match[0]].shape[1:], file=self.path)
+        head, _, part = path.rpartition(".")
+        if path in paths:
+            head, part = path, ""
+        elif head not in paths or part not in COMPONENT_PARTS:
+            raise self._no_series(dotted, path, paths)
+        where = paths[head]
+        ds = self._ds[where] if where in self._ds else checked_dataset(
+            self._f, where, self._f[where].shape[1:], file=self.path)
         if ds.shape[0] < self.n:
-            raise self._problem(f"/{match[0]} has {ds.shape[0]} rows, fewer than the "
+            raise self._problem(f"/{where} has {ds.shape[0]} rows, fewer than the "
                                 f"{self.n} samples of /time", DAMAGED)
-        return (ds[: self.n], _text(ds.attrs.get("units", "")),
-                _text(ds.attrs.get("long_name", match[0])))
+        values = ds[: self.n]
+        units = _text(ds.attrs.get("units", ""))
+        long_name = _text(ds.attrs.get("long_name", where))
+        if not part:
+            return values, units, long_name
+        if values.ndim != 2 or values.shape[1] != len(L.COMPONENTS):
+            raise self._problem(f"'{head}' holds one number per sample: it has no component "
+                                f"'{part}'", f"plot it as {head}")
+        if part == "magnitude":
+            return np.hypot(values[:, 0], values[:, 1]), units, f"magnitude of the {long_name}"
+        return (values[:, L.COMPONENTS.index(part)], units,
+                f"{part} component of the {long_name}")
+
+    def _no_series(self, dotted: str, path: str, paths: dict) -> MbsimError:
+        """The problem of a quantity that is not stored, naming what is, as near to what
+        was asked as can be: the instance's quantities, the group's instances, or all."""
+        def described(p: str) -> str:
+            two_d = self._f[paths[p]].ndim == 2
+            return p + (" (also " + ", ".join(f".{c}" for c in COMPONENT_PARTS) + ")"
+                        if two_d else "")
+
+        parts = path.split(".")
+        if parts[0] in ("bodies", "joints") and len(parts) > 1:
+            kind = "body" if parts[0] == "bodies" else "joint"
+            names = self.bodies if kind == "body" else self.joints
+            if parts[1] not in names:
+                return self._problem(f"no {kind} '{parts[1]}' (asked for '{dotted}')",
+                                     f"{kind}s in the file: {_listing(names)}")
+            mine = [p for p in paths if p.startswith(f"{parts[0]}.{parts[1]}.")]
+            rest = ".".join(parts[2:])
+            return self._problem(f"{kind} '{parts[1]}' stores no '{rest}' (asked for "
+                                 f"'{dotted}')", "it stores " + _listing(map(described, mine)))
+        mine = [p for p in paths if p.split(".")[0] == parts[0]]
+        if mine:
+            return self._problem(f"no stored quantity '{dotted}'",
+                                 "stored: " + _listing(map(described, mine)))
+        groups = [{"bodies": "bodies.BODY", "joints": "joints.JOINT"}.get(g, g) + ".KEY"
+                  for g in L.TIME_SERIES_GROUPS]
+        return self._problem(f"no stored quantity '{dotted}'",
+                             f"quantities are {_listing(groups)}; `mbsim plot {self.path} ?` "
+                             "lists them all")
 
 
 def open_results(path: str | os.PathLike) -> Results:
