@@ -381,3 +381,21 @@ def window(res, t_from, until):
         raise click.BadParameter(f"no samples of {res.path} in the window (the file has "
                                  f"t = {t[0]:g} … {t[-1]:g} s)", param_hint="--from/--until")
     return keep
+
+
+def coordinate(res, name: str, kind: str = ""):
+    """``res.coordinate(name)`` (a joint's or a rigid body's angle and rate), checked to be
+    of ``kind`` ("joint", "body"; "" either) when an option says which.
+
+    Raises
+    ------
+    MbsimError
+        Naming the joints and bodies there are, or the option that takes ``name``.
+    """
+    from mbsim.errors import MbsimError, Problem
+
+    c = res.coordinate(name)
+    if kind and c.kind != kind:
+        raise MbsimError(Problem(f"'{name}' is a {c.kind}, not a {kind}",
+                                 f"give it as --{c.kind} {name}", file=res.path))
+    return c

@@ -1,4 +1,4 @@
-"""``mbsim phase``: a joint's phase plane (seed Figs. 2, 3, 7, 8)."""
+"""``mbsim phase``: a joint's or a rigid body's phase plane (seed Figs. 2, 3, 7, 8)."""
 from __future__ import annotations
 
 import click
@@ -6,9 +6,12 @@ import click
 from mbsim.cli import options
 
 
-@click.command(short_help="Plot a joint's angle against its rate.")
+@click.command(short_help="Plot a joint's or a body's angle against its rate.")
 @options.results_files
-@click.option("--joint", help="The joint. Default: the first joint of the model.")
+@click.option("--joint", help="The joint (its angle: relative, for a hinge of format 2). "
+                              "Default: the first joint of the model.")
+@click.option("--body", help="A rigid body or bar instead: its angle (from the scene's x "
+                             "axis) against its angular rate.")
 @options.degrees
 @click.option("--wrap/--no-wrap", default=True,
               help="Wrap the angle to [−π, π) (the line breaks where it wraps) or show it "
@@ -20,22 +23,28 @@ from mbsim.cli import options
 @options.size
 @options.force
 @options.reports_errors
-def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size, force):
-    """Plot the phase plane of a joint: its angle against its rate, one curve per file.
+def command(files, joint, body, degrees, wrap, t_from, until, output, csv_path, size, force):
+    """Plot the phase plane of a joint or of a rigid body: its angle against its rate, one
+    curve per file.
 
     \b
     Examples:
       mbsim phase dp.h5 --joint shoulder
       mbsim phase ode.h5 dp.h5 --joint elbow --degrees -o elbow.png
       mbsim phase dp.h5 --joint elbow --until 50 --csv elbow.csv
+      mbsim phase fb.h5 --body rocker --no-wrap
 
     Several files overlay in distinct colours with a legend (the first drawn widest, so a
     curve on top of it still shows). Every stored sample is drawn.
     """
+    if joint is not None and body is not None:
+        raise click.BadParameter("give --joint or --body, not both", param_hint="--body")
     runs = options.open_all(files, samples=2)
-    joint = runs[0].joints[0] if joint is None else joint
+    name = body if body is not None else runs[0].joints[0] if joint is None else joint
+    coords = [options.coordinate(res, name, "body" if body is not None else "joint")
+              for res in runs]  # every file checked before drawing
     out = options.check_image_path(
-        options.default_output(runs[0], f"phase-{joint}") if output is None else output)
+        options.default_output(runs[0], f"phase-{name}") if output is None else output)
     options.check_outputs([(out, "-o"), (csv_path, "--csv")], files, force)
     if csv_path is not None:
         options.check_csv_path(csv_path)
@@ -46,14 +55,14 @@ def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size, 
     from mbsim.post.tables import write_csv
 
     curves = []
-    for res in runs:
-        angle = res.joint(joint, "angle")
+    for res, c in zip(runs, coords):
         keep = options.window(res, t_from, until)
-        t, a, w = res.time[keep], angle[keep], res.joint(joint, "rate")[keep]
+        t, a, w = res.time[keep], c.values[keep], c.rate[keep]
         curves.append((t, wrap_angle(a) if wrap else a, w))
+    rate = coords[0].rate_key.replace("_", " ")
     if csv_path:
         with options.replacing(csv_path, "--csv") as tmp:
-            write_csv(tmp, ["time (s)", f"{joint} angle (rad)", f"{joint} rate (rad/s)"],
+            write_csv(tmp, ["time (s)", f"{name} angle (rad)", f"{name} {rate} (rad/s)"],
                       [(res.path, c) for res, c in zip(runs, curves)],
                       file_column=len(runs) > 1)
         click.echo(f"wrote {csv_path}")
@@ -69,13 +78,13 @@ def command(files, joint, degrees, wrap, t_from, until, output, csv_path, size, 
             (0.7 if len(t) < 20000 else 0.3)  # dense curves stay legible
         ax.plot(x, y, lw=width, color=figures.colour(i),
                 label=f"{res.label()}, t = {t[0]:g} … {t[-1]:g} s")
-        click.echo(f"{res.path}: {len(t):,} samples, {joint} angle {a.min() * scale:.4g} … "
-                   f"{a.max() * scale:.4g} {au}, rate {w.min() * scale:.4g} … "
+        click.echo(f"{res.path}: {len(t):,} samples, {name} angle {a.min() * scale:.4g} … "
+                   f"{a.max() * scale:.4g} {au}, {rate} {w.min() * scale:.4g} … "
                    f"{w.max() * scale:.4g} {ru}")
     span = f", {figures.wrapped(degrees)}" if wrap else ""
-    ax.set_xlabel(figures.axis_label(f"{joint} angle{span}", au))
-    ax.set_ylabel(figures.axis_label(f"{joint} rate", ru))
-    figures.finish(fig, ax, f"{runs[0].name}: phase plane of {joint}", legend=len(runs) > 1)
+    ax.set_xlabel(figures.axis_label(f"{name} angle{span}", au))
+    ax.set_ylabel(figures.axis_label(f"{name} {rate}", ru))
+    figures.finish(fig, ax, f"{runs[0].name}: phase plane of {name}", legend=len(runs) > 1)
     with options.replacing(out) as tmp:
         figures.save(fig, tmp)
     click.echo(f"wrote {out}")

@@ -27,14 +27,17 @@ def _spec(ctx, param, value):
 @options.results_files
 @click.option("--section", help="Section recorded during the run, by name. Default: the "
                                 "file's first section.")
-@click.option("--when", callback=_spec, metavar="JOINT=ANGLE[:DIRECTION]",
+@click.option("--when", callback=_spec, metavar="NAME=ANGLE[:DIRECTION]",
               help="Define the section after the fact from the stored samples instead: "
-                   "JOINT's angle crosses ANGLE (rad, or e.g. 30deg; mod 2π) in DIRECTION "
+                   "the angle of NAME, a joint or a rigid body (its angle from the scene's "
+                   "x axis), crosses ANGLE (rad, or e.g. 30deg; mod 2π) in DIRECTION "
                    "(decreasing | increasing | both; default both).")
-@click.option("--record", multiple=True, metavar="JOINT",
-              help="With --when: joints whose angle and rate are taken at each crossing "
-                   "(repeatable). Default: every joint.")
+@click.option("--record", multiple=True, metavar="NAME",
+              help="With --when: joints or rigid bodies whose angle and rate are taken at "
+                   "each crossing (repeatable). Default: every joint.")
 @click.option("--joint", help="The recorded joint to plot. Default: the first recorded.")
+@click.option("--body", help="The recorded rigid body to plot instead (with --when and "
+                             "--record BODY).")
 @options.degrees
 @options.output("<model>-poincare.png")
 @options.csv("time (s), then each recorded joint's angle (rad, continuous as stored) and "
@@ -42,7 +45,8 @@ def _spec(ctx, param, value):
 @options.size
 @options.force
 @options.reports_errors
-def command(files, section, when, record, joint, degrees, output, csv_path, size, force):
+def command(files, section, when, record, joint, body, degrees, output, csv_path, size,
+            force):
     """Plot a joint's angle (wrapped to [−π, π)) against its rate at a Poincaré section.
 
     \b
@@ -51,6 +55,7 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
       mbsim poincare ode.h5 dp.h5 -o map.png          # overlaid, as seed Fig. 9
       mbsim poincare dp.h5 --degrees --csv points.csv
       mbsim poincare dp.h5 --when shoulder=0:decreasing --record elbow
+      mbsim poincare fb.h5 --when crank=90deg:increasing --record rocker --body rocker
 
     By default the section is one recorded during the run (located inside each step).
     --when defines one after the fact: each crossing is located between stored samples on
@@ -62,6 +67,8 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
     if when is not None and section is not None:
         raise click.BadParameter("give --section (recorded) or --when (after the fact), "
                                  "not both", param_hint="--when")
+    if joint is not None and body is not None:
+        raise click.BadParameter("give --joint or --body, not both", param_hint="--body")
     if record and when is None:
         raise click.BadParameter("--record goes with --when (a recorded section already "
                                  "says what it records)", param_hint="--record")
@@ -76,17 +83,21 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
     points = []
     for res in runs:
         if when is not None:
-            res.joint(when.joint)  # a clear error listing the joints
-            for j in record:
-                res.joint(j)
+            for name in (when.joint,) + record:  # a clear error listing what there is
+                options.coordinate(res, name)
             pts = section_after_the_fact(res, when, list(record) or None)
         else:
             pts = recorded_section(res, section)
-        shown = points_joint(points, pts) if joint is None else joint
+        asked = body if body is not None else joint
+        shown = points_joint(points, pts) if asked is None else asked
+        if asked is not None:
+            options.coordinate(res, asked, "body" if body is not None else "joint")
         if shown not in pts.record:
-            raise click.BadParameter(f"joint '{shown}' is not recorded at the section of "
-                                     f"{res.path} (recorded: {', '.join(pts.record)})",
-                                     param_hint="--joint")
+            kind = "body" if shown in res.bodies else "joint"
+            more = f"; add --record {shown}" if when is not None else ""
+            raise click.BadParameter(f"{kind} '{shown}' is not recorded at the section of "
+                                     f"{res.path} (recorded: {', '.join(pts.record)}{more})",
+                                     param_hint=f"--{kind}")
         points.append(pts)
         click.echo(f"{res.path}: {len(pts)} points ({pts.describe(degrees)})")
         if not len(pts):
@@ -96,7 +107,7 @@ def command(files, section, when, record, joint, degrees, output, csv_path, size
     if csv_path:
         write_csv(csv_path, runs, points)
         click.echo(f"wrote {csv_path}")
-    _figure(runs, points, joint or points[0].record[0], degrees, out, size)
+    _figure(runs, points, body or joint or points[0].record[0], degrees, out, size)
     click.echo(f"wrote {out}")
     for res in runs:
         res.close()

@@ -30,7 +30,8 @@ def wrap_angle(theta: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SectionSpec:
-    """A section defined after the fact: ``joint`` crosses ``angle`` (rad, mod 2π)."""
+    """A section defined after the fact: ``joint`` (a joint's or a rigid body's name)
+    crosses ``angle`` (rad, mod 2π)."""
 
     joint: str
     angle: float = 0.0
@@ -45,7 +46,8 @@ _SPEC = re.compile(r"^\s*([^=:\s]+)\s*(?:=\s*([^:]+?))?\s*(?::\s*(\w+))?\s*$")
 
 
 def parse_spec(text: str) -> SectionSpec:
-    """Parse ``JOINT[=ANGLE][:DIRECTION]``; ANGLE in rad, or with a ``deg`` suffix.
+    """Parse ``NAME[=ANGLE][:DIRECTION]`` (NAME a joint or a rigid body); ANGLE in rad, or
+    with a ``deg`` suffix.
 
     Raises
     ------
@@ -54,7 +56,7 @@ def parse_spec(text: str) -> SectionSpec:
     """
     m = _SPEC.match(text)
     if not m:
-        raise ValueError(f"'{text}' is not JOINT=ANGLE[:DIRECTION], e.g. shoulder=0:decreasing")
+        raise ValueError(f"'{text}' is not NAME=ANGLE[:DIRECTION], e.g. shoulder=0:decreasing")
     joint, angle_text, direction = m.group(1), m.group(2) or "0", m.group(3) or "both"
     a = angle_text.strip().lower()
     scale = 1.0
@@ -177,15 +179,16 @@ def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPo
     results : mbsim.results.reader.Results
         The open file.
     spec
-        The section's joint, level and direction.
+        The section's joint (or rigid body: its angle), level and direction.
     record : sequence of str, optional
-        Joints whose angle and rate are interpolated at each crossing. Default: all.
+        Joints or rigid bodies whose angle and rate are interpolated at each crossing.
+        Default: every joint.
     """
     t = results.time
-    interval, s = find_crossings(t, results.joint(spec.joint, "angle"),
-                                 results.joint(spec.joint, "rate"), spec)
+    c = results.coordinate(spec.joint)
+    interval, s = find_crossings(t, c.values, c.rate, spec)
     angle_of, rate_of = {}, {}
-    for j in (record or results.joints):
-        angle_of[j], rate_of[j] = interpolate_at(t, results.joint(j, "angle"),
-                                                 results.joint(j, "rate"), interval, s)
+    for name in (record or results.joints):
+        r = results.coordinate(name)
+        angle_of[name], rate_of[name] = interpolate_at(t, r.values, r.rate, interval, s)
     return SectionPoints(t[interval] + s, angle_of, rate_of, spec, "after the fact")
