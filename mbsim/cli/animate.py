@@ -33,6 +33,11 @@ TRACE_POINTS = 120  # points of the fading trace, whatever its length
 def command(file, output, fps, speed, t_from, until, max_frames, trace, dpi, force):
     """Animate the rods and bobs of a run, with a fading trace of the last body.
 
+    Bars are drawn from end to end, other rigid bodies from their centre of mass to each
+    of their points; named points are dots, hinges at points open circles, ground pivots
+    triangles and each body's centre of mass a coloured bob. Markers are sized to the
+    scene: never wider than about half the shortest link, so a 50-link chain stays readable.
+
     \b
     Examples:
       mbsim animate dp.h5
@@ -94,12 +99,18 @@ def _movie(res, frames, trace, fps, dpi, out) -> None:
     ax.set_xlabel(figures.axis_label("x", "m"))
     ax.set_ylabel(figures.axis_label("y", "m"))
     figures.finish(fig, ax, f"{res.name} ({res.method})")
-    ax.plot(frames.pivots[:, 0], frames.pivots[:, 1], "k^", ms=8)
-    rods = LineCollection([], colors="0.25", linewidths=2.0)
+    d = marker_diameter(frames.link_length(), max(hi - lo) + 2 * pad, 0.8 * 5.0 * 72)
+    ax.plot(frames.pivots[:, 0], frames.pivots[:, 1], "k^", ms=min(10.0, 1.4 * d))
+    rods = LineCollection([], colors="0.25", linewidths=float(np.clip(0.15 * d, 0.6, 2.0)))
     ax.add_collection(rods)
-    sizes = 60 + 140 * (masses / masses.max())
+    sizes = (d / 14.0) ** 2 * (60 + 140 * (masses / masses.max()))
     bobs = ax.scatter(frames.position[0, :, 0], frames.position[0, :, 1], s=sizes, zorder=3,
                       color=[figures.colour(i) for i in range(len(masses))])
+    dots = ax.scatter(*np.zeros((2, len(frames.points))), s=(0.3 * d) ** 2, zorder=4,
+                      color="0.15", linewidths=0)
+    hinges = ax.scatter(*np.zeros((2, len(frames.hinges))), s=(0.55 * d) ** 2, zorder=5,
+                        facecolors="white", edgecolors="0.15",
+                        linewidths=float(np.clip(0.08 * d, 0.5, 1.2)))
     stamp = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", family="monospace")
     last = len(res.bodies) - 1
     trail = LineCollection([], linewidths=2.0, zorder=2)
@@ -118,6 +129,8 @@ def _movie(res, frames, trace, fps, dpi, out) -> None:
     def draw(f):
         rods.set_segments(frames.ends(f))
         bobs.set_offsets(frames.position[f])
+        dots.set_offsets(frames.place(f, frames.points))
+        hinges.set_offsets(frames.place(f, frames.hinges))
         stamp.set_text(f"t = {frames.time[f]:8.2f} s")
         if trace > 0:
             now = frames.time[f]
@@ -127,12 +140,12 @@ def _movie(res, frames, trace, fps, dpi, out) -> None:
             alpha = np.linspace(0.0, 1.0, len(seg))
             trail.set_segments(seg)
             trail.set_color(np.column_stack([np.tile(rgb, (len(seg), 1)), alpha]))
-        return rods, bobs, stamp, trail
+        return rods, bobs, dots, hinges, stamp, trail
 
     # Draw the still parts (axes, ticks, labels, pivots) once and only the moving artists
     # per frame (blitting). matplotlib.animation's writers redraw the whole figure for every
     # frame, twice, which is ~10x slower; frames go straight to Pillow (GIF) or ffmpeg.
-    for artist in (rods, bobs, stamp, trail):
+    for artist in (rods, bobs, dots, hinges, stamp, trail):
         artist.set_animated(True)
     canvas = fig.canvas
     canvas.draw()
@@ -153,6 +166,16 @@ def _movie(res, frames, trace, fps, dpi, out) -> None:
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+
+
+def marker_diameter(link: float, span: float, width: float, largest: float = 14.0) -> float:
+    """The largest bob's diameter (pt): ``largest`` where the links are long on screen,
+    else 45% of the shortest link's length there (``link`` m of a ``span`` m wide scene
+    drawn ``width`` pt wide), so that 50 short links still show between their bobs; never
+    below 2 pt."""
+    if link <= 0 or span <= 0:
+        return largest
+    return float(min(largest, max(2.0, 0.45 * link * width / span)))
 
 
 def _write_gif(out, images, fps) -> None:

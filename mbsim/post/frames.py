@@ -39,6 +39,23 @@ class Frames:
     # and its outline, segments between body-frame points: body index -> [(p, q), ...]
     angle: Optional[np.ndarray] = None
     outlines: dict = dc_field(default_factory=dict)
+    # body-frame points drawn as dots (every named point of a rigid body) and as hinges
+    # (the child point of each hinge at points): [(body index, (a, b)), ...]
+    points: list = dc_field(default_factory=list)
+    hinges: list = dc_field(default_factory=list)
+
+    def place(self, f: int, pairs) -> np.ndarray:
+        """(K, 2) scene positions in frame ``f`` of body-frame points ``[(b, (a, b)), ...]``
+        (a point mass has no angle: its point is its position)."""
+        out = np.empty((len(pairs), 2))
+        for k, (b, p) in enumerate(pairs):
+            phi = self.angle[f, b] if self.angle is not None else np.nan
+            if np.isnan(phi):
+                out[k] = self.position[f, b]
+                continue
+            c, s = np.cos(phi), np.sin(phi)
+            out[k] = self.position[f, b] + (c * p[0] - s * p[1], s * p[0] + c * p[1])
+        return out
 
     def ends(self, f: int) -> np.ndarray:
         """(R, 2, 2) rod end points in frame ``f``, then the rigid bodies' outline segments
@@ -47,13 +64,17 @@ class Frames:
         pts = np.concatenate([self.position[f], self.pivots])
         idx = np.array([[p if p >= 0 else nb - 1 - p for p in rod] for rod in self.rods],
                        dtype=int).reshape(-1, 2)
-        segments = [pts[idx]]
-        for b, pairs in self.outlines.items():
-            c, s = np.cos(self.angle[f, b]), np.sin(self.angle[f, b])
-            turn = np.array([[c, -s], [s, c]])
-            for p, q in pairs:
-                segments.append((self.position[f, b] + np.array([p, q]) @ turn.T)[None])
-        return np.concatenate(segments)
+        pairs = [(b, p) for b, segments in self.outlines.items() for pq in segments
+                 for p in pq]
+        return np.concatenate([pts[idx], self.place(f, pairs).reshape(-1, 2, 2)])
+
+    def link_length(self) -> float:
+        """The shortest rod or outline segment (m; 0 when there is none): the scale the
+        markers are drawn to, so that they do not hide the links."""
+        ends = self.ends(0)
+        lengths = np.hypot(*(ends[:, 1] - ends[:, 0]).T) if len(ends) else np.zeros(0)
+        lengths = lengths[lengths > 1e-12]
+        return float(lengths.min()) if len(lengths) else 0.0
 
 
 def frame_times(t0: float, t1: float, fps: float, speed: float,
@@ -92,16 +113,31 @@ def outlines(model, bodies) -> dict:
     """Body index -> outline segments in its own frame: a bar from end 'a' to end 'b', any
     other rigid body from its centre of mass to each of its points."""
     out = {}
-    for i, name in enumerate(bodies):
-        body = model.bodies[model.body_index(name)]
-        points = dict(getattr(body, "points", ()))
-        if not hasattr(body, "inertia"):
-            continue
+    for i, body in _rigid(model, bodies):
+        points = dict(body.points)
         if body.type == "bar":
             out[i] = [(points["a"], points["b"])]
         else:
             out[i] = [((0.0, 0.0), p) for p in points.values()] or [((0.0, 0.0), (0.0, 0.0))]
     return out
+
+
+def marked_points(model, bodies) -> tuple[list, list]:
+    """The body-frame points to mark: every named point of each rigid body, and the child
+    point of each hinge at points, as ``[(body index, (a, b)), ...]`` (see :class:`Frames`)."""
+    index = {name: i for i, name in enumerate(bodies)}
+    points = [(i, p) for i, body in _rigid(model, bodies) for p in dict(body.points).values()]
+    hinges = [(index[j.child], j.child_point) for j in model.joints
+              if hasattr(j, "child_point")]
+    return points, hinges
+
+
+def _rigid(model, bodies):
+    """(index, body) of the rigid bodies (those with an inertia) among ``bodies``."""
+    for i, name in enumerate(bodies):
+        body = model.bodies[model.body_index(name)]
+        if hasattr(body, "inertia"):
+            yield i, body
 
 
 def sample_frames(results, times: np.ndarray) -> Frames:
@@ -114,6 +150,7 @@ def sample_frames(results, times: np.ndarray) -> Frames:
     model = results.model()
     rods, pivots = topology(model, results.bodies)
     shapes = outlines(model, results.bodies)
+    points, hinges = marked_points(model, results.bodies)
     angle = None
     if shapes:  # the angle by cubic Hermite on the stored angle and rate, as the positions
         angle = np.full((len(times), len(results.bodies)), np.nan)
@@ -122,4 +159,4 @@ def sample_frames(results, times: np.ndarray) -> Frames:
             phi = results.body(name, "angle")[:, None]
             w = results.body(name, "angular_rate")[:, None]
             angle[:, b] = interpolate_positions(t, phi, w, times)[:, 0]
-    return Frames(times, pos, rods, pivots, angle, shapes)
+    return Frames(times, pos, rods, pivots, angle, shapes, points, hinges)
