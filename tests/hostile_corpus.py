@@ -339,7 +339,7 @@ def option_cases():
                               "shoulder=", "=0", "shoulder=0:sideways", "shoulder=abc",
                               "shoulder=1e400"], (2,), r"--when")
     yield from _option_cases(["poincare", "good.h5"], "--when", ["nope=0"], (1,),
-                             r"no joint 'nope'")
+                             r"no joint or body 'nope'")
     yield from _option_cases(["poincare", "good.h5"], "--section", ["nope", ""], (1,),
                              r"nope|section")
     yield from _option_cases(["phase", "good.h5"], "--joint", ["nope", "", "upper"], (1,),
