@@ -144,16 +144,20 @@ def test_interrupted_run_is_marked(tmp_path):
 
 
 def test_every_model_runs_a_few_steps(tmp_path):
+    from mbsim.model.loader import load_model
+    from mbsim.model.tree import loop_closures
+
     for name in sorted(os.listdir(MODELS)):
         if not name.endswith(".yaml"):
             continue
+        loop = bool(loop_closures(load_model(os.path.join(MODELS, name))))
         for method in ("hwp", "reference"):
             out = tmp_path / f"{name}.{method}.h5"
             result, text = invoke("run", os.path.join(MODELS, name), "-o", str(out),
                                   "--t-end", "0.5", "--method", method, "-q")
             # every shipped model runs by both (the reference gets springs as Q = Jᵀ F),
             # but a closed loop, which the minimum-coordinate reference refuses by name
-            if method == "reference" and name == "four_bar.yaml":
+            if method == "reference" and loop:
                 assert result.exit_code == 1 and "no closed loops" in text, text
                 continue
             assert result.exit_code == 0, (name, method, text)
