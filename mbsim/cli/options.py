@@ -383,9 +383,10 @@ def window(res, t_from, until):
     return keep
 
 
-def coordinate(res, name: str, kind: str = ""):
-    """``res.coordinate(name)`` (a joint's or a rigid body's angle and rate), checked to be
-    of ``kind`` ("joint", "body"; "" either) when an option says which.
+def coordinate_kind(res, name: str, kind: str = "") -> str:
+    """The kind ("joint" or "body") of ``name``, checked to have an angle (see
+    ``Results.coordinate_keys``, nothing read) and to be of ``kind`` when an option says
+    which ("" either).
 
     Raises
     ------
@@ -394,8 +395,8 @@ def coordinate(res, name: str, kind: str = ""):
     """
     from mbsim.errors import MbsimError, Problem
 
-    c = res.coordinate(name)
-    if kind and c.kind != kind:
-        raise MbsimError(Problem(f"'{name}' is a {c.kind}, not a {kind}",
-                                 f"give it as --{c.kind} {name}", file=res.path))
-    return c
+    found = res.coordinate_keys(name)[0]
+    if kind and found != kind:
+        raise MbsimError(Problem(f"'{name}' is a {found}, not a {kind}",
+                                 f"give it as --{found} {name}", file=res.path))
+    return found

@@ -41,8 +41,8 @@ def command(files, joint, body, degrees, wrap, t_from, until, output, csv_path, 
         raise click.BadParameter("give --joint or --body, not both", param_hint="--body")
     runs = options.open_all(files, samples=2)
     name = body if body is not None else runs[0].joints[0] if joint is None else joint
-    coords = [options.coordinate(res, name, "body" if body is not None else "joint")
-              for res in runs]  # every file checked before drawing
+    for res in runs:  # every file checked before reading any
+        options.coordinate_kind(res, name, "body" if body is not None else "joint")
     out = options.check_image_path(
         options.default_output(runs[0], f"phase-{name}") if output is None else output)
     options.check_outputs([(out, "-o"), (csv_path, "--csv")], files, force)
@@ -55,11 +55,12 @@ def command(files, joint, body, degrees, wrap, t_from, until, output, csv_path, 
     from mbsim.post.tables import write_csv
 
     curves = []
-    for res, c in zip(runs, coords):
+    for res in runs:
+        c = res.coordinate(name)
         keep = options.window(res, t_from, until)
         t, a, w = res.time[keep], c.values[keep], c.rate[keep]
         curves.append((t, wrap_angle(a) if wrap else a, w))
-    rate = coords[0].rate_key.replace("_", " ")
+    rate = runs[0].coordinate_keys(name)[2].replace("_", " ")
     if csv_path:
         with options.replacing(csv_path, "--csv") as tmp:
             write_csv(tmp, ["time (s)", f"{name} angle (rad)", f"{name} {rate} (rad/s)"],

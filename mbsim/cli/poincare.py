@@ -47,7 +47,8 @@ def _spec(ctx, param, value):
 @options.reports_errors
 def command(files, section, when, record, joint, body, degrees, output, csv_path, size,
             force):
-    """Plot a joint's angle (wrapped to [−π, π)) against its rate at a Poincaré section.
+    """Plot a joint's or a rigid body's angle (wrapped to [−π, π)) against its rate at a
+    Poincaré section.
 
     \b
     Examples:
@@ -84,14 +85,14 @@ def command(files, section, when, record, joint, body, degrees, output, csv_path
     for res in runs:
         if when is not None:
             for name in (when.joint,) + record:  # a clear error listing what there is
-                options.coordinate(res, name)
+                options.coordinate_kind(res, name)
             pts = section_after_the_fact(res, when, list(record) or None)
         else:
             pts = recorded_section(res, section)
         asked = body if body is not None else joint
         shown = points_joint(points, pts) if asked is None else asked
         if asked is not None:
-            options.coordinate(res, asked, "body" if body is not None else "joint")
+            options.coordinate_kind(res, asked, "body" if body is not None else "joint")
         if shown not in pts.record:
             kind = "body" if shown in res.bodies else "joint"
             more = f"; add --record {shown}" if when is not None else ""

@@ -47,15 +47,14 @@ class Frames:
     def place(self, f: int, pairs) -> np.ndarray:
         """(K, 2) scene positions in frame ``f`` of body-frame points ``[(b, (a, b)), ...]``
         (a point mass has no angle: its point is its position)."""
-        out = np.empty((len(pairs), 2))
-        for k, (b, p) in enumerate(pairs):
-            phi = self.angle[f, b] if self.angle is not None else np.nan
-            if np.isnan(phi):
-                out[k] = self.position[f, b]
-                continue
-            c, s = np.cos(phi), np.sin(phi)
-            out[k] = self.position[f, b] + (c * p[0] - s * p[1], s * p[0] + c * p[1])
-        return out
+        if not len(pairs):
+            return np.zeros((0, 2))
+        b = np.array([i for i, _ in pairs], dtype=int)
+        p = np.array([q for _, q in pairs], dtype=float)
+        phi = self.angle[f, b] if self.angle is not None else np.full(len(b), np.nan)
+        c, s = np.cos(phi), np.sin(phi)
+        arm = np.stack([c * p[:, 0] - s * p[:, 1], s * p[:, 0] + c * p[:, 1]], axis=-1)
+        return self.position[f, b] + np.where(np.isnan(phi)[:, None], 0.0, arm)
 
     def ends(self, f: int) -> np.ndarray:
         """(R, 2, 2) rod end points in frame ``f``, then the rigid bodies' outline segments

@@ -334,14 +334,19 @@ class Results:
         ------
         MbsimError
             Naming the joints and the bodies that have an angle, when ``name`` is none of
-            them.
+            them (:meth:`coordinate_keys`).
         """
+        kind, key, rate = self.coordinate_keys(name)
+        get = self.joint if kind == "joint" else self.body
+        return Coordinate(kind, name, key, rate, get(name, key), get(name, rate))
+
+    def coordinate_keys(self, name: str) -> tuple[str, str, str]:
+        """(kind, coordinate key, rate key) of :meth:`coordinate`, checked, nothing read."""
         kind = "joint" if name in self.joints else "body" if name in self.bodies else ""
         keys = self.keys(kind, name) if kind else ()
         for coord, rate in COORDINATES.get(kind, ()):
             if coord in keys and rate in keys:
-                get = self.joint if kind == "joint" else self.body
-                return Coordinate(kind, name, coord, rate, get(name, coord), get(name, rate))
+                return kind, coord, rate
         angled = [b for b in self.bodies if any(c in self.keys("body", b)
                                                 for c, _ in COORDINATES["body"])]
         hint = f"joints in the file: {_listing(self.joints)}; bodies with an angle: " \
