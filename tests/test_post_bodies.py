@@ -96,8 +96,12 @@ def test_plot_draws_reaction_components_magnitude_and_body_angles(files, figure)
     assert panels[3][0].get_title(loc="left").startswith("magnitude of the force of C on its child")
     assert panels[1][0].get_title(loc="left").startswith("x component of the force of C")
     mag = np.hypot(reaction_c[:, 0], reaction_c[:, 1])
-    assert f"joints.C.reaction.magnitude: {mag.min():.6g} … {mag.max():.6g} N" in out
-    assert mag.max() > 1.0  # a loop's closing hinge carries a force
+    # no step ends at the first sample: its multipliers, so the reactions, are NaN (as
+    # format 1's λ, μ), not a zero force that the range and the curve would show
+    assert np.isnan(reaction_c[0]).all() and np.isfinite(reaction_c[1:]).all()
+    lo, hi = mag[1:].min(), mag[1:].max()
+    assert f"joints.C.reaction.magnitude: {lo:.6g} … {hi:.6g} N" in out
+    assert lo > 1.0  # a loop's closing hinge carries a force
 
 
 def test_plot_lists_components(files):

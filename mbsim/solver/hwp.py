@@ -96,17 +96,18 @@ class HWPMarcher(Marcher):
     # -- contract ------------------------------------------------------------------------
     def initial_sample(self) -> Chunk:
         g = self.graph
-        z = g.z0[None, :]
+        z = g.z0[None, :].copy()
         pos, vel = g.state(z)
         viol = g.violation(g.z0)
         nan = np.full((1, g.nj), np.nan)  # multipliers live on steps; none has been taken
+        z[:, 2 * g.layout.n_xi:] = np.nan  # so what derives from them (a hinge's reaction) too
         th, w = self.theta[None, :].copy(), self.omega[None, :].copy()
         cols = self._joint_cols
         return Chunk(np.array([self.model.simulation.t_start]), pos, vel,
                      th if cols is None else th[:, cols], w if cols is None else w[:, cols],
                      nan, nan.copy(), np.zeros(1, np.int64),
                      np.array([viol]), self._budget[:1].copy(), self._budget[1:].copy(),
-                     z=z.copy(), tracked=th, tracked_rate=w)
+                     z=z, tracked=th, tracked_rate=w)
 
     def advance(self, n_samples: int, _n_total: int | None = None
                 ) -> tuple[Chunk, Crossings, Status]:
