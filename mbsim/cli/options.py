@@ -381,3 +381,22 @@ def window(res, t_from, until):
         raise click.BadParameter(f"no samples of {res.path} in the window (the file has "
                                  f"t = {t[0]:g} … {t[-1]:g} s)", param_hint="--from/--until")
     return keep
+
+
+def coordinate_kind(res, name: str, kind: str = "") -> str:
+    """The kind ("joint" or "body") of ``name``, checked to have an angle (see
+    ``Results.coordinate_keys``, nothing read) and to be of ``kind`` when an option says
+    which ("" either).
+
+    Raises
+    ------
+    MbsimError
+        Naming the joints and bodies there are, or the option that takes ``name``.
+    """
+    from mbsim.errors import MbsimError, Problem
+
+    found = res.coordinate_keys(name)[0]
+    if kind and found != kind:
+        raise MbsimError(Problem(f"'{name}' is a {found}, not a {kind}",
+                                 f"give it as --{found} {name}", file=res.path))
+    return found
