@@ -396,3 +396,36 @@ def test_hwp_agrees_with_the_dae_reference_at_second_order(path, tmp_path):
         errors.append(float(np.sqrt(np.mean((got - want) ** 2))))
     assert errors[1] <= 2e-6, errors
     assert abs(np.log2(errors[0] / errors[1]) - 2.0) < 0.05, errors
+
+
+def test_phase_takes_a_slider_and_sections_refuse_one(tmp_path):
+    """A slider's phase plane is its displacement (m) against its rate (m/s), the file's
+    datasets; a section crosses angles, so it refuses a slider by name, and its default
+    record (every joint) leaves sliders out."""
+    import csv
+
+    out = tmp_path / "sc.h5"
+    result = CliRunner().invoke(cli, ["run", SLIDER_CRANK, "-o", str(out), "-q",
+                                      "--t-end", "1"])
+    assert result.exit_code == 0, result.output
+    table = tmp_path / "p.csv"
+    result = CliRunner().invoke(cli, ["phase", str(out), "--joint", "guide", "-o",
+                                      str(tmp_path / "p.png"), "--csv", str(table)])
+    assert result.exit_code == 0, result.output
+    assert "guide displacement 0.2" in result.output and " m," in result.output
+    rows = list(csv.reader(open(table)))
+    assert rows[0] == ["time (s)", "guide displacement (m)", "guide displacement rate (m/s)"]
+    data = np.array(rows[1:], dtype=float)
+    with h5py.File(out, "r") as f:
+        np.testing.assert_array_equal(data[:, 1], f["joints/guide/displacement"][:])
+        np.testing.assert_array_equal(data[:, 2], f["joints/guide/displacement_rate"][:])
+    result = CliRunner().invoke(cli, ["poincare", str(out), "--when", "guide=0", "-o",
+                                      str(tmp_path / "q.png")])
+    assert result.exit_code != 0 and "'guide' is a slider" in result.output, result.output
+    assert "Traceback" not in result.output
+    result = CliRunner().invoke(cli, ["poincare", str(out), "--when", "crank_pin=0",
+                                      "-o", str(tmp_path / "q.png"), "--csv",
+                                      str(tmp_path / "q.csv")])
+    assert result.exit_code == 0, result.output
+    header = open(tmp_path / "q.csv").readline()
+    assert "crank_pin" in header and "guide" not in header

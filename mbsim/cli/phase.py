@@ -54,21 +54,27 @@ def command(files, joint, body, degrees, wrap, t_from, until, output, csv_path, 
     from mbsim.post.sections import wrap_angle
     from mbsim.post.tables import write_csv
 
+    _kind, key, rate = runs[0].coordinate_keys(name)
+    linear = key == "displacement"  # a slider's: metres, never wrapped
+    wrap = wrap and not linear
     curves = []
     for res in runs:
         c = res.coordinate(name)
         keep = options.window(res, t_from, until)
         t, a, w = res.time[keep], c.values[keep], c.rate[keep]
         curves.append((t, wrap_angle(a) if wrap else a, w))
-    rate = runs[0].coordinate_keys(name)[2].replace("_", " ")
+    rate = rate.replace("_", " ")
+    what = "displacement" if linear else "angle"
     if csv_path:
+        units = ("m", "m/s") if linear else ("rad", "rad/s")
         with options.replacing(csv_path, "--csv") as tmp:
-            write_csv(tmp, ["time (s)", f"{name} angle (rad)", f"{name} {rate} (rad/s)"],
+            write_csv(tmp, ["time (s)", f"{name} {what} ({units[0]})",
+                            f"{name} {rate} ({units[1]})"],
                       [(res.path, c) for res, c in zip(runs, curves)],
                       file_column=len(runs) > 1)
         click.echo(f"wrote {csv_path}")
 
-    scale, au, ru = figures.angle_units(degrees)
+    scale, au, ru = (1.0, "m", "m/s") if linear else figures.angle_units(degrees)
     fig, ax = figures.new_figure(size)
     for i, (res, (t, a, w)) in enumerate(zip(runs, curves)):
         x, y = scale * a, scale * w
@@ -79,11 +85,11 @@ def command(files, joint, body, degrees, wrap, t_from, until, output, csv_path, 
             (0.7 if len(t) < 20000 else 0.3)  # dense curves stay legible
         ax.plot(x, y, lw=width, color=figures.colour(i),
                 label=f"{res.label()}, t = {t[0]:g} … {t[-1]:g} s")
-        click.echo(f"{res.path}: {len(t):,} samples, {name} angle {a.min() * scale:.4g} … "
+        click.echo(f"{res.path}: {len(t):,} samples, {name} {what} {a.min() * scale:.4g} … "
                    f"{a.max() * scale:.4g} {au}, {rate} {w.min() * scale:.4g} … "
                    f"{w.max() * scale:.4g} {ru}")
     span = f", {figures.wrapped(degrees)}" if wrap else ""
-    ax.set_xlabel(figures.axis_label(f"{name} angle{span}", au))
+    ax.set_xlabel(figures.axis_label(f"{name} {what}{span}", au))
     ax.set_ylabel(figures.axis_label(f"{name} {rate}", ru))
     figures.finish(fig, ax, f"{runs[0].name}: phase plane of {name}", legend=len(runs) > 1)
     with options.replacing(out) as tmp:

@@ -186,9 +186,17 @@ def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPo
     """
     t = results.time
     c = results.coordinate(spec.joint)
-    interval, s = find_crossings(t, c.values, c.rate, spec)
+    for name, coordinate in [(spec.joint, c)] + [(n, results.coordinate(n))
+                                                 for n in (record or ())]:
+        if coordinate.key != "angle":
+            raise results._problem(
+                f"'{name}' is a slider: its coordinate is a displacement (m), and sections "
+                "cross and record angles", "name a hinge or a rigid body (its angle)",
+                path=f"joints/{name}")
     angle_of, rate_of = {}, {}
-    for name in (record or results.joints):
+    interval, s = find_crossings(t, c.values, c.rate, spec)
+    default = [n for n in results.joints if results.coordinate_keys(n)[1] == "angle"]
+    for name in (record or default):
         r = results.coordinate(name)
         angle_of[name], rate_of[name] = interpolate_at(t, r.values, r.rate, interval, s)
     return SectionPoints(t[interval] + s, angle_of, rate_of, spec, "after the fact")

@@ -120,7 +120,9 @@ class SectionData:
 COMPONENT_PARTS = L.COMPONENTS + ("magnitude",)
 # the coordinate (and its rate) of each kind of instance that has one: a joint's relative
 # angle, a rigid body's angle (a slider's displacement joins here when it writes one)
-COORDINATES = {"joint": (("angle", "rate"),), "body": (("angle", "angular_rate"),)}
+# a joint's coordinate: a slider's or pin-slot's displacement (m) first, else its angle
+COORDINATES = {"joint": (("displacement", "displacement_rate"), ("angle", "rate")),
+               "body": (("angle", "angular_rate"),)}
 
 
 @dataclass(frozen=True)
