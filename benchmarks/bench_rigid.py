@@ -4,8 +4,8 @@ here, for the targets of the mechanisms issue.
     python benchmarks/bench_rigid.py    # compound pendulum, two bars, four-bar, 100-bar chain
 
 It prints µs per step of ``HWPMarcher.advance`` (kernels loaded, one warm-up step), best of
-``--repeats``, with the energy change and largest constraint violation of the run. Not yet
-here: Exudyn's four-bar beside ours.
+``--repeats``, with the energy change and largest constraint violation of the run. The
+four-bar beside Exudyn's at the same dt: bench_four_bar.py.
 """
 from __future__ import annotations
 

@@ -4,7 +4,8 @@ Each ``run_*`` function marches the seed's double pendulum (Table 2) and returns
 :class:`Run`: the wall time of the solver call alone and the samples it stored, converted to
 bob positions and velocities in the scene frame (x right, y up, pivot at the origin). The
 conversion is done after the clock stops. A peer that is not installed is reported by
-:func:`missing`, never raised.
+:func:`missing`, never raised. (``exudyn_four_bar`` is the exception: rigid bodies and
+hinges for ``benchmarks/bench_four_bar.py``, its samples the bodies' poses and rates.)
 """
 from __future__ import annotations
 
