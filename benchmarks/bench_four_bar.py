@@ -240,7 +240,8 @@ def main(argv=None):
                     f"{eus:.2f} ({eus / us:.1f}× {'faster' if eus > us else 'SLOWER'}); "
                     f"ΔE/E0 {mm['de']:.1e} vs {em['de']:.1e} "
                     f"({'smaller' if mm['de'] < em['de'] else 'NOT smaller'}, "
-                    f"{em['de'] / mm['de']:.0e}×)")
+                    f"{em['de'] / mm['de']:.0e}×); RMS Δr vs reference {dr:.1e} vs "
+                    f"{edr:.1e} m ({edr / dr:.1f}× {'smaller' if dr < edr else 'LARGER'})")
     rows.append(["mbsim", "reference: HWP, not timed", f"{REF_DT:g}", "—", "—",
                  f"{ref['steps']:,}", f"{m_ref['de']:.2e}", f"{m_ref['gap']:.1e}", "0", "0",
                  f"{difference(ref, ref_ex)[0]:.2e}" if ref_ex is not None else "—",
