@@ -1,6 +1,6 @@
 """The four-bar beside Exudyn's at the same dt: time per step, energy, joints, agreement.
 
-    python benchmarks/bench_four_bar.py            # 5 s runs, best of 3 (~1 min)
+    python benchmarks/bench_four_bar.py            # 5 s runs, best of 3 (~40 s)
     python benchmarks/bench_four_bar.py --quick    # smoke check: 1 s runs, one repeat, no file
 
 The mechanism is models/four_bar.yaml (crank-rocker, free under gravity), its start pose and
