@@ -139,7 +139,8 @@ def test_slider_crank_follows_its_closed_form_and_keeps_energy_and_joints(tmp_pa
         assert np.abs(f["bodies/piston/position"][:, 1]).max() <= 1e-12
         assert np.abs(f["bodies/piston/angle"][:]).max() <= 1e-12  # locked
         # the guide's force is normal to it (vertical), its rate the piston's speed
-        assert np.abs(f["joints/guide/reaction"][:, 0]).max() == 0.0
+        assert np.isnan(f["joints/guide/reaction"][0]).all()  # no step yet: no force
+        assert np.abs(f["joints/guide/reaction"][1:, 0]).max() == 0.0
         np.testing.assert_allclose(f["joints/guide/displacement_rate"][:],
                                    f["bodies/piston/velocity"][:, 0], rtol=0, atol=1e-12)
 

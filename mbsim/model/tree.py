@@ -108,7 +108,10 @@ def hanging_positions(model: Model) -> np.ndarray:
     low = np.zeros((nb, 2))
     low[free] = pos0[free]
     turn = {}  # a rigid body's hanging orientation, as (cos φ, sin φ)
+    closing = set(loop_closures(model))  # their child hangs from its tree joint already
     for jt in model.joints:  # parents first
+        if jt.name in closing:
+            continue
         if isinstance(jt, (Revolute, Prismatic)):
             low[index[jt.child]] = _hang(jt, low, turn, index, ghat)
             continue
