@@ -89,15 +89,15 @@ def source() -> str:
         if t.dissipation is not None:
             body += loop(i, t, f"w += {t.name}_dissipation(e, s, z, zn, dt)")
     body.append("    return w")
-    body += ["", "", "@njit(**_INLINE)",
+    body += ["", "", "@njit(**_NO_REFCOUNT)",
              "def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):",
              '    """After a step from ``zn`` to ``z``: every joint\'s angle and rate into '
              '``theta``, ``omega``',
              '    (its angle slot), and the work dissipative elements removed added to '
              '``budget[0]``;',
-             '    returns the largest constraint violation (m). Inlined into its one call',
-             '    site: a call passes every field of every array of E (each element type',
-             '    added ~1.5 % to a double-pendulum step through this call alone)."""']
+             '    returns the largest constraint violation (m). One call per step, not',
+             '    inlined: inlined into march, the seed case\'s step measured 32 % slower',
+             '    (1.22 → 1.61 µs, fresh caches)."""']
     if any(t.dissipation is not None for t in TYPES):
         body += ["    w = dissipation(z, zn, h, E)", "    if w != 0.0:",
                  "        budget[0] += w"]
