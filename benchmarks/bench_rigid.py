@@ -1,7 +1,8 @@
 """Format 2 (rigid bodies, hinges at points): step times of the compiled HWP loop, measured
 here, for the targets of the mechanisms issue.
 
-    python benchmarks/bench_rigid.py    # compound pendulum, two bars, four-bar, 100-bar chain
+    python benchmarks/bench_rigid.py    # compound pendulum, two bars, four-bar, slider-crank,
+                                        # cart-pole, Watt's linkage, 100-bar chain
 
 It prints µs per step of ``HWPMarcher.advance`` (kernels loaded, one warm-up step), best of
 ``--repeats``, with the energy change and largest constraint violation of the run. The
@@ -50,18 +51,21 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    cases = [("compound pendulum", load_model(os.path.join(ROOT, "models",
-                                                           "compound_pendulum.yaml")), 20000),
-             ("two bars", load_model(os.path.join(ROOT, "models",
-                                                  "double_bar_pendulum.yaml")), 10000),
-             ("four-bar (a loop)", load_model(os.path.join(ROOT, "models", "four_bar.yaml")),
-              10000),
+    def model(name):
+        return load_model(os.path.join(ROOT, "models", name))
+
+    cases = [("compound pendulum", model("compound_pendulum.yaml"), 20000),
+             ("two bars", model("double_bar_pendulum.yaml"), 10000),
+             ("four-bar (a loop)", model("four_bar.yaml"), 10000),
+             ("slider-crank (a loop)", model("slider_crank.yaml"), 10000),
+             ("cart-pole (a slider)", model("cart_pole.yaml"), 10000),
+             ("Watt's linkage", model("watt_linkage.yaml"), 10000),
              ("100-bar chain", load_model("bars100.yaml", text=chain(100)), 1000)]
-    print(f"{'case':<20} {'nz':>6} {'µs/step':>10} {'ΔE/E (chunk)':>14} {'violation (m)':>14}")
+    print(f"{'case':<22} {'nz':>6} {'µs/step':>10} {'ΔE/E (chunk)':>14} {'violation (m)':>14}")
     for name, model, steps in cases:
         us, de, viol = per_step(model, steps, args.repeats)
         nz = HWPMarcher(model).graph.nz
-        print(f"{name:<20} {nz:>6} {us * 1e6:>10.2f} {de:>14.2e} {viol:>14.2e}")
+        print(f"{name:<22} {nz:>6} {us * 1e6:>10.2f} {de:>14.2e} {viol:>14.2e}")
 
 
 if __name__ == "__main__":
