@@ -11,7 +11,8 @@ MAX_LINKS = 1000
 
 
 @click.command(short_help="Write a starter mechanism file.")
-@click.argument("kind", type=click.Choice(["chain"]), default="chain")
+@click.argument("kind", type=click.Choice(["chain", "bars", "four-bar", "slider-crank"]),
+                default="chain")
 @click.option("--links", type=click.IntRange(1, MAX_LINKS), default=2, show_default=True,
               help=f"Number of bodies in the chain (at most {MAX_LINKS:,}: the largest "
                    "file the loader reads).")
@@ -36,11 +37,16 @@ def command(kind: str, links: int, mass: str, length: str, angles: tuple[str, ..
       mbsim new --links 3 --mass '500 g' --length '50 cm' --angle '90 deg' -o triple.yaml
       mbsim new --links 3 --angle '90 deg,45 deg,0' -o bent.yaml
       mbsim new > pendulum.yaml
+      mbsim new bars --links 2 --length '40 cm' -o bars.yaml
+      mbsim new four-bar -o linkage.yaml
 
     KIND is the kind of mechanism; 'chain' (the default) is a chain of point masses on
     rigid rods hanging from a ground pivot at [0, 0], with gravity, a 10 s run and a
-    Poincare section on the first joint. Without -o the file goes to stdout. An existing
-    file is never overwritten unless --force is given.
+    Poincare section on the first joint; 'bars' the same chain of uniform bars hinged end
+    to end (format 2; --angle is each bar's swing from hanging, relative to the bar
+    above); 'four-bar' and 'slider-crank' the closed-loop linkages of models/ (format 2;
+    they take no --links, --mass, --length or --angle). Without -o the file goes to
+    stdout. An existing file is never overwritten unless --force is given.
     """
     import math
     from pathlib import Path
@@ -48,8 +54,17 @@ def command(kind: str, links: int, mass: str, length: str, angles: tuple[str, ..
     from mbsim.errors import MbsimError
     from mbsim.model import schema as sch
     from mbsim.model.loader import load_model
-    from mbsim.model.starter import chain_text
+    from mbsim.model.starter import bars_text, chain_text, mechanism_text
 
+    ctx = click.get_current_context()
+    if kind in ("four-bar", "slider-crank"):
+        flags = {"links": "--links", "mass": "--mass", "length": "--length",
+                 "angles": "--angle"}
+        given = [flag for p, flag in flags.items()
+                 if ctx.get_parameter_source(p) == click.core.ParameterSource.COMMANDLINE]
+        if given:
+            raise click.BadParameter(f"a {kind} is written as models/ has it: edit the file "
+                                     "for other sizes", param_hint=given[0])
     angle = [a.strip() for given in angles for a in given.split(",")]
     if len(angle) > links:
         raise click.BadParameter(f"{len(angle)} angles for {links} joint"
@@ -67,7 +82,13 @@ def command(kind: str, links: int, mass: str, length: str, angles: tuple[str, ..
             raise click.BadParameter(f"{value} must be > 0", param_hint=hint)
     options.check_outputs([(output, "-o")], force=force)
     name = Path(output).stem if output else ""
-    text = chain_text(links, mass=mass, length=length, angle=angle, name=name)
+    if kind == "chain":
+        text = chain_text(links, mass=mass, length=length, angle=angle, name=name)
+    elif kind == "bars":
+        swing = [math.degrees(sch.parse_quantity(_number_or_text(a), "angle")) for a in angle]
+        text = bars_text(links, mass=mass, length=length, angle=swing, name=name)
+    else:
+        text = mechanism_text(kind, name=name)
     try:  # what is written must validate, whatever the options were
         load_model(output or "<stdout>", text=text)
     except MbsimError as exc:
@@ -79,8 +100,9 @@ def command(kind: str, links: int, mass: str, length: str, angles: tuple[str, ..
         return
     with options.replacing(output) as tmp:
         Path(tmp).write_text(text, encoding="utf-8")
-    click.echo(f"wrote {output} ({links} link{'s' if links != 1 else ''}); check it with: mbsim validate {output}",
-               err=True)
+    what = (f"{links} link{'s' if links != 1 else ''}" if kind in ("chain", "bars")
+            else kind)
+    click.echo(f"wrote {output} ({what}); check it with: mbsim validate {output}", err=True)
 
 
 def _number_or_text(value: str) -> float | str:

@@ -89,3 +89,130 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
         lines.append(f"    record: [{', '.join(joints[1:])}]")
     return "\n".join(lines) + "\n"
 
+
+
+def bars_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
+              angle: Sequence[float] = (30.0,), name: str = "") -> str:
+    """A planar chain of ``links`` uniform bars (format 2), hinged end to end and to a ground
+    pivot at [0, 0]. ``angle``: the first joints' swing from hanging, in degrees (the
+    file gives hinge angles relative to the parent: the first −90° + swing, the others the
+    swing of each bar relative to the one above)."""
+    if links < 1:
+        raise ValueError("a chain needs at least one bar")
+    if len(angle) > links:
+        raise ValueError(f"{len(angle)} angles for {links} joints")
+    name = name if name and NAME_RE.match(name) else f"bars-{links}"
+    bodies = [f"b{i}" for i in range(1, links + 1)]
+    joints = [f"j{i}" for i in range(1, links + 1)]
+    lines = [
+        f"# A chain of {links} uniform bar{'s' if links > 1 else ''} hinged end to end, "
+        "hanging from a pivot (format 2).",
+        *_HEADER,
+        "mbsim: 2                  # format 2: rigid bodies and joints at points",
+        f"name: {name}",
+        f"description: A chain of {links} bars",
+        "gravity: [0, -9.807]      # m/s^2; x to the right, y up",
+        "",
+        "# A bar's ends are its points 'a' (-L/2, 0) and 'b' (+L/2, 0); its inertia is m L^2/12.",
+        "bodies:",
+        *(f"  {b}: {{type: bar, mass: {mass.strip()}, length: {length.strip()}}}"
+          for b in bodies),
+        "",
+        "# A hinge holds the child's point at the parent's point (or at `at` on ground).",
+        "joints:",
+    ]
+    for i, (j, b) in enumerate(zip(joints, bodies)):
+        parent = ("parent: ground, at: [0, 0]" if i == 0
+                  else f"parent: {bodies[i - 1]}, parent_point: b")
+        lines.append(f"  {j}: {{type: hinge, {parent}, child: {b}, child_point: a}}")
+    lines += [
+        "",
+        "# A hinge's angle is the child's rotation relative to its parent's (ground: the x",
+        "# axis), counter-clockwise: -90 deg hangs the first bar straight down.",
+        "initial:",
+        *(f"  {j}: {{angle: {_exact((-90.0 if i == 0 else 0.0) + a)} deg, rate: 0}}"
+          for i, (j, a) in enumerate(zip(joints, angle))),
+        *(f"  {j}: {{angle: {-90 if i == 0 else 0} deg, rate: 0}}"
+          for i, j in enumerate(joints) if i >= len(angle)),
+        "",
+        "simulation: {t_end: 10, dt: 0.001, tolerance: 1.0e-12}   # s, s, relative",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _exact(x: float) -> str:
+    """``x`` as short as it reads back exactly ('-60', '11.459155902616466')."""
+    short = f"{x:g}"
+    return short if float(short) == x else repr(x)
+
+
+_HEADER = (
+    "# Written by `mbsim new`. Check it with `mbsim validate FILE`, run it with",
+    "# `mbsim run FILE`. The format: docs/format.md, or `mbsim schema`.",
+    "# Numbers are SI (m, kg, s, rad); a string with a unit also works: '30 deg', '500 mm'.",
+)
+
+FOUR_BAR = """# A four-bar linkage (crank-rocker), free under gravity (format 2): a crank hinged at
+# A = (0, 0), a rocker hinged at D = (0.8 m, 0), a coupler joining their ends; the hinge C
+# closes the loop. The crank's angle and rate are given exactly; the others are guesses
+# (`solve: true`) that mbsim corrects so that C closes, and reports what it moved.
+{header}
+mbsim: 2
+name: {name}
+gravity: [0, -9.807]            # m/s^2; x to the right, y up
+
+bodies:
+  crank:   {{type: bar, mass: 0.5, length: 0.2}}
+  coupler: {{type: bar, mass: 1.5, length: 0.7}}
+  rocker:  {{type: bar, mass: 1.2, length: 0.5}}
+
+joints:
+  A: {{type: hinge, parent: ground, at: [0, 0], child: crank, child_point: a}}
+  B: {{type: hinge, parent: crank, parent_point: b, child: coupler, child_point: a}}
+  D: {{type: hinge, parent: ground, at: [0.8, 0], child: rocker, child_point: a}}
+  C: {{type: hinge, parent: coupler, parent_point: b, child: rocker, child_point: b}}   # closes the loop
+
+initial:
+  A: {{angle: 90 deg, rate: 6 rad/s}}
+  B: {{angle: -60 deg, rate: 0, solve: true}}
+  D: {{angle: 100 deg, rate: 0, solve: true}}
+
+simulation: {{t_end: 10, dt: 0.001, tolerance: 1.0e-12}}
+"""
+
+SLIDER_CRANK = """# A slider-crank (a piston engine's mechanism), free under gravity (format 2): a crank
+# hinged at the origin, a rod from its end to a piston that slides along the x axis; the
+# wrist pin closes the loop. The rod's angle and the piston's place are guesses.
+{header}
+mbsim: 2
+name: {name}
+gravity: [0, -9.807]            # m/s^2; x to the right, y up
+
+bodies:
+  crank:  {{type: bar, mass: 0.5, length: 0.1}}
+  rod:    {{type: bar, mass: 1.0, length: 0.3}}
+  piston: {{type: rigid, mass: 2.0, inertia: 0.002}}    # kg, kg m^2 about its centre
+
+joints:
+  crank_pin: {{type: hinge, parent: ground, at: [0, 0], child: crank, child_point: a}}
+  big_end:   {{type: hinge, parent: crank, parent_point: b, child: rod, child_point: a}}
+  # the piston's centre slides along the x axis, its rotation locked
+  guide:     {{type: slider, parent: ground, at: [0, 0], axis: [1, 0], child: piston,
+              child_point: [0, 0]}}
+  wrist_pin: {{type: hinge, parent: piston, parent_point: [0, 0], child: rod,
+              child_point: b}}      # closes the loop
+
+initial:
+  crank_pin: {{angle: 60 deg, rate: 20 rad/s}}
+  big_end:   {{angle: -80 deg, solve: true}}
+  guide:     {{displacement: 0.3 m, solve: true}}
+
+simulation: {{t_end: 5, dt: 0.001, tolerance: 1.0e-12}}
+"""
+
+
+def mechanism_text(kind: str, name: str = "") -> str:
+    """The starter file of a named mechanism: 'four-bar' or 'slider-crank'."""
+    template = {"four-bar": FOUR_BAR, "slider-crank": SLIDER_CRANK}[kind]
+    name = name if name and NAME_RE.match(name) else kind
+    return template.format(header="\n".join(_HEADER), name=name)
