@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
 from mbsim.kernels._assembled import (add_jacobian, jacobian, kinematics, n_dissipative,
                                       residual)
@@ -72,6 +73,17 @@ ROUNDOFF_CONTRACTION = 0.5
 # Simplified Newton: refresh the step's Jacobian when an iteration shrinks the update by
 # less than this factor (full Newton from a good predictor contracts by ~1e-6).
 JAC_REFRESH_RATE = 0.25
+# Models with rigid bodies (format 2) also accept an iterate whose scaled residual is at
+# round-off (at most this many ulps, and ≤ tol) when the contraction says it is within tol of
+# the solution (Hairer and Wanner's stopping rule for simplified Newton: with θ the update's
+# contraction, the distance left is about θ/(1 − θ) upd; on the first iteration, a full
+# Newton step from the predictor, θ ≈ upd). The update test alone made them iterate once more
+# to shrink updates that were round-off already: their multipliers (a body's μ_d) are
+# resolved only to ~1e-13 of their scales, near the tolerance. Only a residual at round-off
+# is accepted so: accepting any residual ≤ tol (~1e-14 left a step) put the slider-crank's
+# energy error at 5e-12 instead of 2e-14 over a 10 s run. Format 1 keeps the update test alone, so its runs stay bit for bit.
+RIGID_BODY = _type_index("rigid_body")
+CONTRACTION_RES_ULPS = 8.0
 # A step whose Newton iteration fails is retried with 2, 4, ... 2**MAX_HALVINGS sub-steps.
 MAX_HALVINGS = 6
 
@@ -255,8 +267,11 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
 
     Norms are taken with rows and unknowns divided by ``rscale`` and ``zscale`` (the
     natural size of each residual row and unknown), so ``tol`` is relative. Converged when
-    the last scaled update and the scaled residual at the updated point are both ≤ ``tol``;
-    an iterate whose update stalls at the round-off floor is accepted and flagged.
+    the last scaled update and the scaled residual at the updated point are both ≤ ``tol``,
+    or (models with rigid bodies) the residual is at round-off (``CONTRACTION_RES_ULPS``) and
+    the contraction θ = upd_k/upd_{k−1} (θ ≈ upd_1 on the first, full Newton, iteration)
+    puts the iterate within θ/(1 − θ) upd_k ≤ ``tol`` of the solution (Hairer–Wanner); an
+    iterate whose update stalls at the round-off floor is accepted and flagged.
 
     The linear solves use the elimination ``plan`` (sparse, fixed order) or, with
     ``pivoting``, the dense LU with partial pivoting (the fallback of :func:`recover`).
@@ -277,6 +292,7 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
     prev_upd = np.inf
     n_jac = 0
     fresh = False
+    contraction = E[RIGID_BODY][0].shape[0] > 0
     for it in range(maxit + 1):
         residual(z, zn, dt, E, R)
         res = 0.0
@@ -293,6 +309,10 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
         if it > 0:
             if upd <= tol and res <= tol:
                 return OK, it, n_jac, False
+            if contraction and res <= min(tol, CONTRACTION_RES_ULPS * 2.2e-16):
+                theta = upd / prev_upd if it > 1 else upd
+                if theta < 1.0 and theta / (1.0 - theta) * upd <= tol:
+                    return OK, it, n_jac, False
             # The attainable accuracy is the round-off floor times the conditioning of the
             # step (extreme mass ratios raise it far above a few ulps): an iterate whose
             # residual is converged and whose update no longer shrinks has reached it.
