@@ -235,3 +235,46 @@ def test_validate_reports_what_closing_the_loop_moved():
         assert f"moved {'+' if solved[name] > guess else '−'}{abs(solved[name] - guess):.6g}°" \
             in line
     assert [a[:2] for a in m.assembled] == [("B", "angle"), ("D", "angle")]
+
+
+def test_four_bar_takes_few_newton_iterations_and_stays_exact():
+    """Format 2's Newton stops on its contraction once the residual is at round-off, from a
+    quartic predictor (mbsim.kernels.hwp): the four-bar at dt = 1e-3 took 2.47 iterations a
+    step with the update test and the cubic, 1.23 with them; energy and joints stay at
+    round-off."""
+    from mbsim.solver.hwp import HWPMarcher
+
+    m = load_model(FILE)
+    marcher = HWPMarcher(m)
+    chunk, _c, status = marcher.advance(marcher.n_total)
+    assert status.state == "finished"
+    c = marcher.counters
+    assert c["iterations"] / c["steps"] < 1.4
+    assert c["roundoff_steps"] == 0
+    g = marcher.graph
+    e = g.energy(chunk.position, chunk.velocity, chunk.z)[2]
+    assert np.max(np.abs(e - e[0])) / abs(e[0]) < 2e-14
+    assert chunk.violation.max() < 1e-15
+
+
+def test_a_checkpoint_with_the_four_row_history_restores():
+    """A checkpoint written before format 2's predictor kept five solutions (four rows of
+    history) restores: the fifth row fills as the run goes on."""
+    from mbsim.solver.hwp import HWPMarcher
+
+    m = load_model(FILE)
+    whole = HWPMarcher(m)
+    assert whole.hist.shape[0] == 5
+    whole.advance(400)
+    first = HWPMarcher(m)
+    first.advance(200)
+    floats, ints = first.checkpoint()
+    nz = first.hist.shape[1]
+    old = np.concatenate([floats[:4 * nz], floats[5 * nz:]])  # the four-row layout
+    second = HWPMarcher(m)
+    second.restore(old, np.array([ints[0], min(int(ints[1]), 4)]))
+    assert second.step == 200 and second.n_hist == 4
+    np.testing.assert_array_equal(second.hist[:4], first.hist[:4])
+    chunk, _c, _s = second.advance(200)
+    assert second.step == 400 and second.n_hist == 5
+    np.testing.assert_allclose(second.hist[0], whole.hist[0], rtol=0, atol=1e-9)

@@ -84,6 +84,16 @@ JAC_REFRESH_RATE = 0.25
 # energy error at 5e-12 instead of 2e-14 over a 10 s run. Format 1 keeps the update test alone, so its runs stay bit for bit.
 RIGID_BODY = _type_index("rigid_body")
 CONTRACTION_RES_ULPS = 8.0
+# The predictor's history for models with rigid bodies: five solutions, a quartic. From the
+# cubic's O(Δt⁴) the first Newton iteration often left a residual above round-off (the
+# four-bar at Δt = 1e-3: 1.62 iterations a step); the quartic's O(Δt⁵) takes it to 1.23
+# (the slider-crank 2.51 → 2.13). Format 1 keeps four (its runs stay bit for bit).
+HISTORY_RIGID = 5
+
+
+def history(E) -> int:
+    """How many past solutions :func:`march`'s predictor keeps for the model of ``E``."""
+    return HISTORY_RIGID if E[RIGID_BODY][0].shape[0] > 0 else 4
 # A step whose Newton iteration fails is retried with 2, 4, ... 2**MAX_HALVINGS sub-steps.
 MAX_HALVINGS = 6
 
@@ -499,12 +509,14 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
           c_sec, c_t, c_th, c_w, counters, budget):
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
 
-    ``hist`` (4, nz) holds z_n, z_{n−1}, z_{n−2}, z_{n−3} (``n_hist`` valid) and is updated
+    ``hist`` (k, nz) holds z_n, z_{n−1}, … z_{n−k+1} (``n_hist`` valid; k = 4, or
+    :data:`HISTORY_RIGID` for models with rigid bodies, see :func:`history`) and is updated
     in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``
     (among them the largest turn of a joint in one step, C_MAXTURN: a step too long for the
     motion still converges and conserves energy, and this is how the run sees it).
     The predictor extrapolates the last ``n_hist`` solutions (cubic when four exist: from
-    O(Δt⁴) the step converges in two Newton iterations).
+    O(Δt⁴) the step converges in two Newton iterations; quartic when five do, which only
+    a five-row ``hist`` holds).
     Each step's linear solves use the elimination ``plan`` (the arrays of
     :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
     by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
@@ -539,7 +551,11 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         for i in range(nz):
             zn[i] = hist[0, i]
         # predictor: polynomial extrapolation through the last solutions
-        if n_hist >= 4:
+        if n_hist >= 5:
+            for i in range(nz):
+                z[i] = (5.0 * hist[0, i] - 10.0 * hist[1, i] + 10.0 * hist[2, i]
+                        - 5.0 * hist[3, i] + hist[4, i])
+        elif n_hist >= 4:
             for i in range(nz):
                 z[i] = 4.0 * hist[0, i] - 6.0 * hist[1, i] + 4.0 * hist[2, i] - hist[3, i]
         elif n_hist == 3:

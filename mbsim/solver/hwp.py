@@ -34,7 +34,7 @@ class HWPMarcher(Marcher):
         sim = model.simulation
         self.n_total, self.dt_last = step_count(sim.t_start, sim.t_end, sim.dt)
         self.step = 0
-        self.hist = np.zeros((4, g.nz))
+        self.hist = np.zeros((K.history(g.elements), g.nz))
         self.hist[0] = g.z0
         self.n_hist = 1
         # the tracked coordinates (joint angles, bodies' orientations) and their rates
@@ -68,6 +68,10 @@ class HWPMarcher(Marcher):
     def restore(self, floats: np.ndarray, ints: np.ndarray) -> None:
         nh, nj = self.hist.size, self.theta.size
         floats = np.asarray(floats, dtype=np.float64)
+        short = nh - self.hist.shape[1]  # a history of one row fewer: written before
+        if self.hist.shape[0] > 4 and floats.size - short in (  # the quartic predictor
+                2 * nj + K.C_MAXTURN, 2 * nj + K.N_COUNTERS, 2 * nj + K.N_COUNTERS + 2):
+            floats = np.concatenate([floats[:short], np.zeros(nh - short), floats[short:]])
         if floats.size == nh + 2 * nj + K.C_MAXTURN:  # written before C_MAXTURN existed
             floats = np.concatenate([floats, np.zeros(K.N_COUNTERS - K.C_MAXTURN)])
         if floats.size == nh + 2 * nj + K.N_COUNTERS:  # written before the energy budget
