@@ -37,6 +37,7 @@ import numpy as np
 from numba import njit
 from numba.extending import register_jitable
 
+from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
 from mbsim.kernels._assembled import (add_jacobian, jacobian, kinematics, n_dissipative,
                                       residual)
@@ -72,6 +73,27 @@ ROUNDOFF_CONTRACTION = 0.5
 # Simplified Newton: refresh the step's Jacobian when an iteration shrinks the update by
 # less than this factor (full Newton from a good predictor contracts by ~1e-6).
 JAC_REFRESH_RATE = 0.25
+# Models with rigid bodies (format 2) also accept an iterate whose scaled residual is at
+# round-off (at most this many ulps, and ≤ tol) when the contraction says it is within tol of
+# the solution (Hairer and Wanner's stopping rule for simplified Newton: with θ the update's
+# contraction, the distance left is about θ/(1 − θ) upd; on the first iteration, a full
+# Newton step from the predictor, θ ≈ upd). The update test alone made them iterate once more
+# to shrink updates that were round-off already: their multipliers (a body's μ_d) are
+# resolved only to ~1e-13 of their scales, near the tolerance. Only a residual at round-off
+# is accepted so: accepting any residual ≤ tol (~1e-14 left a step) put the slider-crank's
+# energy error at 5e-12 instead of 2e-14 over a 10 s run. Format 1 keeps the update test alone, so its runs stay bit for bit.
+RIGID_BODY = _type_index("rigid_body")
+CONTRACTION_RES_ULPS = 8.0
+# The predictor's history for models with rigid bodies: five solutions, a quartic. From the
+# cubic's O(Δt⁴) the first Newton iteration often left a residual above round-off (the
+# four-bar at Δt = 1e-3: 1.62 iterations a step); the quartic's O(Δt⁵) takes it to 1.23
+# (the slider-crank 2.51 → 2.13). Format 1 keeps four (its runs stay bit for bit).
+HISTORY_RIGID = 5
+
+
+def history(E) -> int:
+    """How many past solutions :func:`march`'s predictor keeps for the model of ``E``."""
+    return HISTORY_RIGID if E[RIGID_BODY][0].shape[0] > 0 else 4
 # A step whose Newton iteration fails is retried with 2, 4, ... 2**MAX_HALVINGS sub-steps.
 MAX_HALVINGS = 6
 
@@ -255,8 +277,11 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
 
     Norms are taken with rows and unknowns divided by ``rscale`` and ``zscale`` (the
     natural size of each residual row and unknown), so ``tol`` is relative. Converged when
-    the last scaled update and the scaled residual at the updated point are both ≤ ``tol``;
-    an iterate whose update stalls at the round-off floor is accepted and flagged.
+    the last scaled update and the scaled residual at the updated point are both ≤ ``tol``,
+    or (models with rigid bodies) the residual is at round-off (``CONTRACTION_RES_ULPS``) and
+    the contraction θ = upd_k/upd_{k−1} (θ ≈ upd_1 on the first, full Newton, iteration)
+    puts the iterate within θ/(1 − θ) upd_k ≤ ``tol`` of the solution (Hairer–Wanner); an
+    iterate whose update stalls at the round-off floor is accepted and flagged.
 
     The linear solves use the elimination ``plan`` (sparse, fixed order) or, with
     ``pivoting``, the dense LU with partial pivoting (the fallback of :func:`recover`).
@@ -277,6 +302,7 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
     prev_upd = np.inf
     n_jac = 0
     fresh = False
+    contraction = E[RIGID_BODY][0].shape[0] > 0
     for it in range(maxit + 1):
         residual(z, zn, dt, E, R)
         res = 0.0
@@ -293,6 +319,10 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
         if it > 0:
             if upd <= tol and res <= tol:
                 return OK, it, n_jac, False
+            if contraction and res <= min(tol, CONTRACTION_RES_ULPS * 2.2e-16):
+                theta = upd / prev_upd if it > 1 else upd
+                if theta < 1.0 and theta / (1.0 - theta) * upd <= tol:
+                    return OK, it, n_jac, False
             # The attainable accuracy is the round-off floor times the conditioning of the
             # step (extreme mass ratios raise it far above a few ulps): an iterate whose
             # residual is converged and whose update no longer shrinks has reached it.
@@ -479,12 +509,14 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
           c_sec, c_t, c_th, c_w, counters, budget):
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
 
-    ``hist`` (4, nz) holds z_n, z_{n−1}, z_{n−2}, z_{n−3} (``n_hist`` valid) and is updated
+    ``hist`` (k, nz) holds z_n, z_{n−1}, … z_{n−k+1} (``n_hist`` valid; k = 4, or
+    :data:`HISTORY_RIGID` for models with rigid bodies, see :func:`history`) and is updated
     in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``
     (among them the largest turn of a joint in one step, C_MAXTURN: a step too long for the
     motion still converges and conserves energy, and this is how the run sees it).
     The predictor extrapolates the last ``n_hist`` solutions (cubic when four exist: from
-    O(Δt⁴) the step converges in two Newton iterations).
+    O(Δt⁴) the step converges in two Newton iterations; quartic when five do, which only
+    a five-row ``hist`` holds).
     Each step's linear solves use the elimination ``plan`` (the arrays of
     :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
     by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
@@ -519,7 +551,11 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         for i in range(nz):
             zn[i] = hist[0, i]
         # predictor: polynomial extrapolation through the last solutions
-        if n_hist >= 4:
+        if n_hist >= 5:
+            for i in range(nz):
+                z[i] = (5.0 * hist[0, i] - 10.0 * hist[1, i] + 10.0 * hist[2, i]
+                        - 5.0 * hist[3, i] + hist[4, i])
+        elif n_hist >= 4:
             for i in range(nz):
                 z[i] = 4.0 * hist[0, i] - 6.0 * hist[1, i] + 4.0 * hist[2, i] - hist[3, i]
         elif n_hist == 3:
