@@ -3,7 +3,8 @@
 ``python tests/fingerprints.py`` (from the repository root) writes
 ``tests/data/fingerprints.json``; it was run at the commit before the element registry
 (issue #11), and ``tests/test_fingerprints.py`` asserts every later commit reproduces it,
-bit for bit. Regenerate only when a change of results is intended and explained.
+bit for bit; the format-2 models were added (``--add``) at the end of issue #12. Regenerate
+only when a change of results is intended and explained.
 
 The cases: every file in ``models/`` (its first ``STEPS`` steps at its own dt and output
 settings) and the test models of ``tests/_models.py`` (the seed case, a branched tree with
@@ -80,13 +81,21 @@ def fingerprint(model, method) -> dict:
                         walk(obj, name + "/")
                     elif name.split("/")[0] not in SKIP:
                         a = np.ascontiguousarray(obj[()])
-                        out[name] = hashlib.sha256(a.tobytes()).hexdigest()
+                        if a.dtype.kind == "O":  # strings: their text, not the pointers
+                            data = "\0".join(map(str, a.ravel())).encode()
+                        else:
+                            data = a.tobytes()
+                        out[name] = hashlib.sha256(data).hexdigest()
             walk(f, "")
     return out
 
 
 def main() -> None:
-    table = {name: fingerprint(model, method) for name, model, method in cases()}
+    """Write every case's fingerprint; with ``--add``, only the cases not stored yet (the
+    stored ones stay as they were made: e.g. the format-2 models, added after issue #12)."""
+    table = json.load(open(DATA)) if "--add" in sys.argv and os.path.exists(DATA) else {}
+    table.update({name: fingerprint(model, method) for name, model, method in cases()
+                  if name not in table})
     os.makedirs(os.path.dirname(DATA), exist_ok=True)
     with open(DATA, "w") as fh:
         json.dump(table, fh, indent=1, sort_keys=True)
