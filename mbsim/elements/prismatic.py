@@ -18,6 +18,11 @@ exactly. Its tracked coordinates: the displacement s = u·(P_c − O) along the 
 relative angle φ_c − φ_p, with their rates. The force on the child is λ₁ n (N, normal to
 the line), the slider's locking torque λ₂ (N m).
 
+A point mass may be an end (§15): a hinge with a point-mass end is a *pin* (f₁ and f₃, no
+lock; ``locked=False, fixed=True``), a pin-slot may carry a point-mass bead. Its director is
+folded at d = (1, 0) (:func:`fold`, as a ground parent's coordinates are), its director
+slots are −1 and skipped, and its angle is taken as 0.
+
 Terms, arrays and tests: see the functions below.
 """
 from __future__ import annotations
@@ -27,7 +32,7 @@ import math
 import numpy as np
 
 from mbsim.elements.base import ElementType, Slots
-from mbsim.model.types import GROUND, Prismatic, RigidBody
+from mbsim.model.types import GROUND, Body, Prismatic, RigidBody
 
 NAME = "prismatic"
 
@@ -79,13 +84,16 @@ SCHEMA = {
 # side 1 the parent, columns 8·side + …) the body's ξ slots (x, y, d_x, d_y: X..X+3) and ρ
 # slots (p, q, π_x, π_y: P..P+3), −1 for ground; the λ and μ slots of its rows (IL..IL+2,
 # IM..IM+2; −1 past its rows: a slider has 2, a pin-slot 1, a weld 3), the tracked slots
-# (IA: displacement, IA+1: relative angle) and the number of rows (NR). ``F``
+# (IA: displacement, IA+1: relative angle), the number of rows (NR) and each row's kind
+# (KIND..KIND+2: ON_LINE, LOCK or ALONG; a pin has f₁ and f₃). A point-mass end has no
+# director: its slots X+2, X+3, P+2, P+3 are −1 and its inertia a placeholder 1. ``F``
 # (n, 13 + 3·ROWLEN) float64: the
 # masses and inertias of the ends (MC, JCC, MP, JP; 1 for ground), the line's point (O) and
 # unit axis (U) in the parent frame (scene for ground), the child point (CPT), the locked
 # angle (PHI0), a length and a speed (ELL, SPEED, for the scales), then per row k at
 # ROW + ROWLEN·k its quadratic form: H (8 × 8, row-major), b (8), c.
-X, P, IL, IM, IA, NR = 0, 4, 16, 19, 22, 24  # columns of I (X, P: plus 8·side)
+X, P, IL, IM, IA, NR, KIND = 0, 4, 16, 19, 22, 24, 25  # columns of I (X, P: plus 8·side)
+ON_LINE, LOCK, ALONG = 0, 1, 2  # the kinds of row (I[e, KIND + k]): f₁, f₂, f₃
 MC, JCC, MP, JP, O, U, CPT, PHI0, ELL, SPEED, ROW = 0, 1, 2, 3, 4, 6, 8, 10, 11, 12, 13
 H, B, C, ROWLEN = 0, 64, 72, 73  # offsets inside a row's block of F
 
@@ -150,17 +158,30 @@ def forms(jt) -> list:
     return rows
 
 
+def fold(h, b, c, idx, qv):
+    """The form with the local coordinates ``idx`` held at the values ``qv``:
+    b_rest += H_(rest, idx) qv, c += ½ qvᵀ H_(idx, idx) qv + b_idxᵀ qv; their rows and
+    columns zeroed (a ground parent's r_p, d_p; a point mass's director, which it has not)."""
+    qv = np.asarray(qv, float)
+    h, b = h.copy(), b.copy()
+    rest = [k for k in range(8) if k not in idx]
+    b[rest] += h[np.ix_(rest, idx)] @ qv
+    c = c + 0.5 * qv @ h[np.ix_(idx, idx)] @ qv + b[idx] @ qv
+    h[:, idx] = 0.0
+    h[idx, :] = 0.0
+    b[idx] = 0.0
+    return h, b, c
+
+
 def fold_ground(h, b, c):
     """The form in the child's coordinates alone, with the parent's held at r_p = 0,
     d_p = (1, 0): b_c += H_cp q_p, c += ½ q_pᵀ H_pp q_p + b_pᵀ q_p; parent rows zeroed."""
-    qp = np.array([0.0, 0.0, 1.0, 0.0])
-    h, b = h.copy(), b.copy()
-    b[:4] += h[:4, 4:] @ qp
-    c = c + 0.5 * qp @ h[4:, 4:] @ qp + b[4:] @ qp
-    h[:, 4:] = 0.0
-    h[4:, :] = 0.0
-    b[4:] = 0.0
-    return h, b, c
+    return fold(h, b, c, [4, 5, 6, 7], (0.0, 0.0, 1.0, 0.0))
+
+
+def kinds(jt) -> list:
+    """The kinds of the rows :func:`forms` gives, in order."""
+    return [ON_LINE] + ([LOCK] if jt.locked else []) + ([ALONG] if jt.fixed else [])
 
 
 def build(model, layout):
@@ -168,33 +189,45 @@ def build(model, layout):
 
     joints = instances(model)
     n = len(joints)
-    I = np.full((n, NR + 1), -1, dtype=np.int64)
+    I = np.full((n, KIND + 3), -1, dtype=np.int64)
     F = np.zeros((n, ROW + 3 * ROWLEN))
     for j, jt in enumerate(joints):
         ground = jt.parent == GROUND
         ends = [(0, jt.child)] + ([] if ground else [(1, jt.parent)])
         F[j, MP] = F[j, JP] = 1.0
         ell = speed = 0.0
+        points = []  # point masses: their director's local coordinates, held at (1, 0)
         for side, name in ends:
             b = model.bodies[layout.body(name)]
-            if not isinstance(b, RigidBody):
-                raise ValueError(f"slider '{jt.name}': body '{name}' is not a rigid body "
-                                 "(a format-2 slider joins rigid bodies)")
             xi, rho = layout.coordinates(name)
-            I[j, 8 * side + X:8 * side + X + 4] = xi
-            I[j, 8 * side + P:8 * side + P + 4] = rho
-            F[j, 2 * side], F[j, 2 * side + 1] = b.mass, b.inertia
-            ell = max(ell, body_length(b))
-            speed = max(speed, point_speed(model, b))
+            rigid = isinstance(b, RigidBody)
+            if not rigid and not isinstance(b, Body):
+                raise ValueError(f"slider '{jt.name}': body '{name}' is neither a rigid "
+                                 "body nor a point mass")
+            I[j, 8 * side + X:8 * side + X + len(xi)] = xi
+            I[j, 8 * side + P:8 * side + P + len(rho)] = rho
+            F[j, 2 * side] = b.mass
+            F[j, 2 * side + 1] = b.inertia if rigid else 1.0
+            if rigid:
+                ell = max(ell, body_length(b))
+                speed = max(speed, point_speed(model, b))
+            else:
+                points += [4 * side + 2, 4 * side + 3]
+        if not ell:  # two point masses (or one on ground): the arm, else a metre
+            ell = math.hypot(*jt.child_point) + (0.0 if ground
+                                                 else math.hypot(*jt.parent_point)) or 1.0
         lam, mu = layout.constraint_slots(jt.name)
         I[j, IL:IL + len(lam)], I[j, IM:IM + len(mu)] = lam, mu
         I[j, IA:IA + 2] = layout.tracked(jt.name)
         I[j, NR] = len(lam)
+        I[j, KIND:KIND + len(lam)] = kinds(jt)
         F[j, O:O + 2], F[j, U:U + 2] = jt.parent_point, jt.axis
         F[j, CPT:CPT + 2] = jt.child_point
         F[j, PHI0] = jt.angle
         F[j, ELL], F[j, SPEED] = ell, speed
         for k, (h, b, c) in enumerate(forms(jt)):
+            if points:
+                h, b, c = fold(h, b, c, points, [1.0, 0.0] * (len(points) // 2))
             if ground:
                 h, b, c = fold_ground(h, b, c)
             base = ROW + ROWLEN * k
@@ -214,7 +247,8 @@ def residual(e, s, z, zn, dt, R):
     (docs/derivation.md §13): with q̄, ρ̄ the midpoint coordinates and momenta and
     v̄ = M⁻¹ρ̄, δξ −= Δt ((H q̄ + b) λ + H v̄ μ), δρ += Δt M⁻¹(H q̄ + b) μ;
     f = ½ q⁺ᵀH q⁺ + bᵀq⁺ + c, g = (H q⁺ + b)ᵀ M⁻¹ρ⁺. Coordinates of a ground parent are
-    skipped (their slots are −1 and their columns of H zero)."""
+    skipped (their slots are −1 and their columns of H zero), and so is a point mass's
+    director, which it has not (its slots −1, its H and b folded at d = (1, 0))."""
     I, F = s
     nl = 8 if I[e, 8 + X] >= 0 else 4
     for k in range(I[e, NR]):
@@ -225,6 +259,8 @@ def residual(e, s, z, zn, dt, R):
         g = 0.0
         for l in range(nl):
             il = I[e, 8 * (l // 4) + l % 4]
+            if il < 0:  # a point mass's director: it has none
+                continue
             ip = I[e, 8 * (l // 4) + 4 + l % 4]
             w = 1.0 / F[e, 2 * (l // 4) + (l % 4) // 2]
             grad_bar = F[e, base + B + l]  # (H q̄ + b)_l
@@ -262,6 +298,8 @@ def jacobian(e, s, z, zn, dt, J):
         mu = z[im_]
         for l in range(nl):
             xl = I[e, 8 * (l // 4) + l % 4]
+            if xl < 0:
+                continue
             pl = I[e, 8 * (l // 4) + 4 + l % 4]
             w = 1.0 / F[e, 2 * (l // 4) + (l % 4) // 2]
             grad_bar = F[e, base + B + l]
@@ -307,6 +345,8 @@ def pattern(s):
             il_, im_ = int(I[e, IL + k]), int(I[e, IM + k])
             for l in range(nl):
                 xl, pl = _local(I, e, l)
+                if xl < 0:
+                    continue
                 for m in range(nl):
                     if h[l, m] != 0.0:
                         xm, pm = _local(I, e, m)
@@ -335,7 +375,12 @@ def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
     vo_x = vo_y = vu_x = vu_y = wp = 0.0
     px = 1.0
     py = 0.0
-    if I[e, 8 + X] >= 0:
+    if I[e, 8 + X] >= 0 and I[e, 8 + X + 2] < 0:  # a point-mass parent: it only moves
+        o_x += z[I[e, 8 + X]]
+        o_y += z[I[e, 8 + X + 1]]
+        vo_x = z[I[e, 8 + P]] / F[e, MP]
+        vo_y = z[I[e, 8 + P + 1]] / F[e, MP]
+    elif I[e, 8 + X] >= 0:
         ua, ub, oa, ob = u_x, u_y, o_x, o_y
         px = z[I[e, 8 + X + 2]]
         py = z[I[e, 8 + X + 3]]
@@ -350,13 +395,15 @@ def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
         vu_x = ua * vx - ub * vy
         vu_y = ub * vx + ua * vy
         wp = (px * vy - py * vx) / (px * px + py * py)
-    cx = z[I[e, X + 2]]
-    cy = z[I[e, X + 3]]
-    jc = F[e, JCC]
+    cx = 1.0  # a point-mass child: its angle is 0 (it has no director), as ground's
+    cy = vdx = vdy = 0.0
+    if I[e, X + 2] >= 0:
+        cx = z[I[e, X + 2]]
+        cy = z[I[e, X + 3]]
+        vdx = z[I[e, P + 2]] / F[e, JCC]
+        vdy = z[I[e, P + 3]] / F[e, JCC]
     mc = F[e, MC]
     a, b = F[e, CPT], F[e, CPT + 1]
-    vdx = z[I[e, P + 2]] / jc
-    vdy = z[I[e, P + 3]] / jc
     gx = z[I[e, X]] + a * cx - b * cy - o_x
     gy = z[I[e, X + 1]] + b * cx + a * cy - o_y
     vgx = z[I[e, P]] / mc + a * vdx - b * vdy - vo_x
@@ -371,10 +418,11 @@ def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
     rel = math.atan2(px * cy - py * cx, px * cx + py * cy)
     theta[j1] = rel + 2.0 * math.pi * math.floor((guess - rel) / (2.0 * math.pi) + 0.5)
     off = abs(u_x * gy - u_y * gx)  # |n·(P_c − O)|, n = R u
-    if I[e, NR] > 1:
-        off += F[e, ELL] * abs(math.sin(rel - F[e, PHI0]))
-    if I[e, NR] > 2:  # a weld: held at the line's point too
-        off += abs(theta[j0])
+    for k in range(1, I[e, NR]):
+        if I[e, KIND + k] == LOCK:
+            off += F[e, ELL] * abs(math.sin(rel - F[e, PHI0]))
+        else:  # a weld or a pin: held at the line's point too
+            off += abs(theta[j0])
     return off
 
 
@@ -386,7 +434,8 @@ def _quadratic(s, z):
     out = np.zeros(z.shape[:-1] + (n, 3))
     for e in range(n):
         nl = 8 if I[e, 8 + X] >= 0 else 4
-        q = z[..., [_local(I, e, l)[0] for l in range(nl)]]
+        slot = np.array([_local(I, e, l)[0] for l in range(nl)])
+        q = np.where(slot >= 0, z[..., np.maximum(slot, 0)], 0.0)  # a point mass: no d
         for k in range(int(I[e, NR])):
             base = ROW + ROWLEN * k
             h = F[e, base + H:base + B].reshape(8, 8)[:nl, :nl]
@@ -396,26 +445,48 @@ def _quadratic(s, z):
     return out
 
 
+def _by_kind(I, kind, column=IL):
+    """Per instance the slot (column IL: λ, IM: μ) of its row of ``kind``, −1 if none; and
+    the row's index k (−1 if none)."""
+    k = np.full(I.shape[0], -1, dtype=np.int64)
+    for r in range(3):
+        k = np.where(I[:, KIND + r] == kind, r, k)
+    slot = np.where(k >= 0, I[np.arange(I.shape[0]), column + np.maximum(k, 0)], -1)
+    return slot, k
+
+
+def _take(z, slot):
+    """z at per-instance ``slot`` (…, n), 0 where the slot is −1."""
+    return np.where(slot >= 0, z[..., np.maximum(slot, 0)], 0.0)
+
+
+def _row_value(f, k):
+    """f (…, n, 3) at per-instance row ``k`` (…, n), 0 where k is −1."""
+    n = f.shape[-2]
+    return np.where(k >= 0, f[..., np.arange(n), np.maximum(k, 0)], 0.0)
+
+
 def violation(s, z):
     """The child point's distance from the line, plus ℓ |f₂| for a slider, plus |f₃| for a
-    weld (m), (…, n)."""
+    weld or a pin (m), (…, n)."""
     I, F = s
     f = _quadratic(s, z)
-    return np.abs(f[..., 0]) + F[:, ELL] * np.abs(f[..., 1]) + np.abs(f[..., 2])
+    lock, along = _by_kind(I, LOCK)[1], _by_kind(I, ALONG)[1]
+    return (np.abs(f[..., 0]) + F[:, ELL] * np.abs(_row_value(f, lock))
+            + np.abs(_row_value(f, along)))
 
 
 def reaction(s, z):
     """The force the joint applies to its child (…, n, 2) (N; the parent gets its
-    opposite), at the child's point: λ₁ n, n the line's normal R u, plus a weld's λ₃ u
-    (docs/derivation.md §13); the moment of the lock is :func:`torque`."""
+    opposite), at the child's point: λ₁ n, n the line's normal R u, plus a weld's or a
+    pin's λ₃ u (docs/derivation.md §13); the moment of the lock is :func:`torque`."""
     I, F = s
     lam = z[..., I[:, IL]]
-    third = I[:, IL + 2]
-    lam3 = np.where(third >= 0, z[..., np.maximum(third, 0)], 0.0)
+    lam3 = _take(z, _by_kind(I, ALONG)[0])
     ua, ub = F[:, U], F[:, U + 1]
     px = np.ones(z.shape[:-1] + (I.shape[0],))
     py = np.zeros_like(px)
-    body = I[:, 8 + X] >= 0
+    body = I[:, 8 + X + 2] >= 0  # a parent with a director (not ground, not a point mass)
     if np.any(body):
         px[..., body] = z[..., I[body, 8 + X + 2]]
         py[..., body] = z[..., I[body, 8 + X + 3]]
@@ -426,11 +497,8 @@ def reaction(s, z):
 
 def torque(s, z):
     """The moment the slider's lock applies to its child (…, n) (N m; the parent gets its
-    opposite): λ₂ (zero for a pin-slot, which has no lock)."""
-    I = s[0]
-    second = I[:, IL + 1]
-    out = z[..., np.maximum(second, 0)]
-    return np.where(second >= 0, out, 0.0)
+    opposite): λ₂ (zero for a pin-slot or a pin, which have no lock)."""
+    return _take(z, _by_kind(s[0], LOCK)[0])
 
 
 def tracked_initial(model, layout, s, theta, omega):
@@ -458,16 +526,17 @@ def scales(s, scene, zscale, rscale):
         zscale[I[e, IM]] = F[e, MC] * v
         rscale[I[e, IL]] = ell
         rscale[I[e, IM]] = v
-        if I[e, NR] > 1:
-            zscale[I[e, IL + 1]] = force * ell
-            zscale[I[e, IM + 1]] = F[e, JCC] * v / ell
-            rscale[I[e, IL + 1]] = 1.0
-            rscale[I[e, IM + 1]] = v / ell
-        if I[e, NR] > 2:
-            zscale[I[e, IL + 2]] = force
-            zscale[I[e, IM + 2]] = F[e, MC] * v
-            rscale[I[e, IL + 2]] = ell
-            rscale[I[e, IM + 2]] = v
+        for k in range(1, I[e, NR]):
+            if I[e, KIND + k] == LOCK:
+                zscale[I[e, IL + k]] = force * ell
+                zscale[I[e, IM + k]] = F[e, JCC] * v / ell
+                rscale[I[e, IL + k]] = 1.0
+                rscale[I[e, IM + k]] = v / ell
+            else:  # held along the line (a weld, a pin): as f₁
+                zscale[I[e, IL + k]] = force
+                zscale[I[e, IM + k]] = F[e, MC] * v
+                rscale[I[e, IL + k]] = ell
+                rscale[I[e, IM + k]] = v
 
 
 def _name(graph, e):
@@ -500,7 +569,7 @@ def rows(graph, s, e):
                 terms.append(f"{b[i]:+.6g} {local[i]}⁺")
         if F[e, base + C]:
             terms.append(f"{F[e, base + C]:+.6g}")
-        what = ("on the line", "rotation locked", "held along the line")[k]
+        what = ("on the line", "rotation locked", "held along the line")[int(I[e, KIND + k])]
         yield f"f{tag[k]}[{name}]", " ".join(terms) + f"   ({what}: ½ qᵀHq + bᵀq + c)"
         yield f"g{tag[k]}[{name}]", (f"(H q⁺ + b)ᵀ M⁻¹ ρ⁺ of f{tag[k]}   (δξ −= Δt ((H q̄ + b)"
                                      f" λ{tag[k]} + H M⁻¹ρ̄ μ{tag[k]}), δρ += Δt M⁻¹(H q̄ + b)"
