@@ -169,9 +169,14 @@ HOSTILE = [
      "allowed: point-mass, rigid, bar"),
     ("bar-end-as-point", edit("length: 1.2 m}", "length: 1.2 m, points: {a: [0, 0]}}"),
      5, "bodies.bar.points.a", "a bar's ends are its points 'a' and 'b'"),
-    ("hinge-on-point-mass", edit("  plate:", "  bob: {mass: 1}\n  plate:").replace(
-        "child: plate, child_point: pin", "child: bob, child_point: [0, 0]"), 10,
-     "joints.elbow.child", "'bob' is a point mass"),
+    ("hinge-off-a-point-mass", edit("  plate:", "  bob: {mass: 1}\n  plate:").replace(
+        "child: plate, child_point: pin", "child: bob, child_point: [0.1, 0]"), 10,
+     "joints.elbow.child_point", "'bob' is a point mass: the hinge holds it at its centre"),
+    ("slider-on-point-mass", edit("  plate:", "  bob: {mass: 1}\n  plate:").replace(
+        "type: hinge, parent: bar, parent_point: b, child: plate, child_point: pin",
+        "type: slider, parent: bar, parent_point: b, axis: [1, 0], child: bob, "
+        "child_point: [0, 0]"), 10, "joints.elbow.child", "has no rotation for a slider "
+     "to lock"),
     ("free-without-position", edit("  plate:", "  bob: {mass: 1}\n  plate:"), 6,
      "bodies.bob", "body 'bob' is free (no joint has it as its child): give its initial "
      "pose (add 'initial.bob: {position: [x, y]}'"),

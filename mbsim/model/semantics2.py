@@ -340,12 +340,7 @@ class _Checker2(_Checker):
         raw = self.raw["joints"][name]
         kind = joint["type"]
         self._check_ends(path, parent, child)
-        for key, body in (("parent", parent), ("child", child)):
-            if body in self.bodies and self.bodies[body]["type"] not in RIGID:
-                self.add(path + (key,), f"'{body}' is a point mass: a {kind} of format 2 "
-                         "joins rigid bodies and bars (a point mass has no orientation)",
-                         f"make '{body}' 'type: rigid' or 'type: bar', or leave it free "
-                         f"with 'initial.{body}: {{position: [x, y]}}'")
+        self._check_point_mass_ends(name, joint)
         where = "the hinge point" if kind == "hinge" else "a point of the line"
         if parent == GROUND:
             if "parent_point" in raw:
@@ -357,7 +352,8 @@ class _Checker2(_Checker):
                 self.add(path + ("at",), f"'at' is only for a {kind} whose parent is ground",
                          f"give {where} on '{parent}' as 'parent_point' (a point "
                          "name or [a, b] in its frame) instead", key=True)
-            elif "parent_point" not in raw and parent in self.bodies:
+            elif ("parent_point" not in raw and parent in self.bodies
+                  and not self.is_point_mass(parent)):
                 self.add(path, f"missing 'parent_point': where on '{parent}' {where} is",
                          f"add 'parent_point: NAME' ({self._points_of(parent)}) or "
                          "'parent_point: [a, b]' (m, in its frame)", key=True)
@@ -369,6 +365,39 @@ class _Checker2(_Checker):
                 self.add(path + (key,), f"'{point}' is not a point of '{body}'",
                          suggest(point, self.points(body)) or self._points_of(body)
                          + f"; or give [a, b] (m, in the frame of '{body}')")
+
+    def is_point_mass(self, body: str) -> bool:
+        return body in self.bodies and self.bodies[body]["type"] not in RIGID
+
+    def _check_point_mass_ends(self, name: str, joint: dict) -> None:
+        """A point mass may be either end of a hinge (held at its centre: its point is
+        [0, 0]) and the child of a pin-slot (a bead on the line); it has no orientation, so
+        no slider or weld holds it (nothing to lock), and it carries no line."""
+        kind = joint["type"]
+        path = ("joints", name)
+        for key, body in (("parent", joint["parent"]), ("child", joint["child"])):
+            if not self.is_point_mass(body):
+                continue
+            if kind in ("slider", "weld") or (kind == "pin-slot" and key == "parent"):
+                what = ("carries no line (it has no orientation)" if kind == "pin-slot"
+                        else f"has no rotation for a {kind} to lock")
+                remedy = ("make it 'type: pin-slot' (a bead on the line: for a point mass "
+                          "a slider is one)" if kind == "slider" else
+                          "make it 'type: hinge' (for a point mass a weld is one)"
+                          if kind == "weld" else
+                          f"make '{body}' 'type: rigid' or 'type: bar' to carry the line")
+                self.add(path + (key,), f"'{body}' is a point mass: it {what}", remedy)
+                continue
+            pkey = f"{key}_point"
+            point = joint.get(pkey)
+            if point is None:
+                continue
+            if isinstance(point, str) or any(float(v) != 0.0 for v in point):
+                self.add(path + (pkey,), f"'{body}' is a point mass: the {kind} holds it at "
+                         f"its centre, so its point is [0, 0], not {point!r}",
+                         f"write '{pkey}: [0, 0]'" + (" (or leave it out)" if key == "parent"
+                                                     else "") + "; to hold it off its "
+                         f"centre, make '{body}' 'type: rigid' with that point")
 
     def points(self, body: str) -> dict[str, Vec]:
         return body_points(self.bodies[body])
@@ -485,7 +514,14 @@ class _Checker2(_Checker):
         allowed = set(keys) | {self.RATE_OF[k] for k in keys} | {"solve"} | set(BODY_FORM)
         kind = self.joints[name]["type"]
         for wrong in sorted(given - allowed):
-            if kind == "weld":
+            if not keys and kind == "hinge":
+                hint = (f"it holds point mass '{self.joints[name]['child']}' at its centre, "
+                        "and a point mass has no angle: the joint has no coordinates; "
+                        f"remove 'initial.{name}' (the pose follows from its parent's)")
+            elif kind == "pin-slot" and wrong in ("angle", "rate"):
+                hint = (f"it holds point mass '{self.joints[name]['child']}', which has no "
+                        "angle: give 'displacement' and 'displacement_rate' only")
+            elif kind == "weld":
                 hint = (f"a weld has no coordinates (its relative angle is "
                         f"'joints.{name}.angle'): remove 'initial.{name}'")
             elif kind == "slider":
@@ -507,13 +543,21 @@ class _Checker2(_Checker):
             named = [(path + ("joint",), section["joint"])] + [
                 (path + ("record", i), j) for i, j in enumerate(section.get("record", []))]
             for where, joint in named:
-                if self.joints.get(joint, {}).get("type", "hinge") != "hinge":
+                if (self.joints.get(joint, {}).get("type") == "hinge"
+                        and not self.coordinates(joint)):
+                    self.add(where, f"'{joint}' holds point mass "
+                             f"'{self.joints[joint]['child']}', which has no angle: "
+                             "sections cross and record hinge angles only",
+                             "name a hinge whose child is a rigid body or a bar")
+                elif self.joints.get(joint, {}).get("type", "hinge") != "hinge":
                     self.add(where, f"'{joint}' is a {self.joints[joint]['type']}: sections "
                              "cross and record hinge angles only so far",
                              "name a hinge here")
 
     # -- initial state ------------------------------------------------------------------
     def _point(self, body: str, point: Any) -> Vec:
+        if point is None:  # a point mass's: its centre
+            return (0.0, 0.0)
         if isinstance(point, str):
             return self.points(body)[point]
         return (float(point[0]), float(point[1]))
@@ -524,8 +568,12 @@ class _Checker2(_Checker):
     def coordinates(self, name: str) -> tuple[str, ...]:
         """The keys of joint ``name``'s coordinates: a hinge's angle, a slider's
         displacement (its rotation is locked), a pin-slot's both."""
+        joint = self.joints[name]
+        if self.is_point_mass(joint["child"]):  # it has no angle: a pin, a bead
+            return {"hinge": (), "pin-slot": ("displacement",), "slider": ("displacement",),
+                    "weld": ()}[joint["type"]]
         return {"hinge": ("angle",), "slider": ("displacement",),
-                "pin-slot": ("displacement", "angle"), "weld": ()}[self.joints[name]["type"]]
+                "pin-slot": ("displacement", "angle"), "weld": ()}[joint["type"]]
 
     def tree_coordinates(self, order: list[str], state: InitialState) -> tuple[dict, dict]:
         """The tree joints' coordinates and rates in ``state``, by (joint, key)."""
@@ -591,7 +639,7 @@ class _Checker2(_Checker):
                 hinge, hinge_v = (float(joint["at"][0]), float(joint["at"][1])), (0.0, 0.0)
             else:
                 phi_p, omega_p = phi[parent], omega[parent]
-                arm = rotate(phi_p, self._point(parent, joint["parent_point"]))
+                arm = rotate(phi_p, self._point(parent, joint.get("parent_point")))
                 turn = cross(omega_p, arm)
                 hinge = (pos[parent][0] + arm[0], pos[parent][1] + arm[1])
                 hinge_v = (vel[parent][0] + turn[0], vel[parent][1] + turn[1])
@@ -603,6 +651,8 @@ class _Checker2(_Checker):
                            hinge_v[1] + turn[1] + s_dot * u[1])
             else:
                 s = s_dot = 0.0
+            if self.is_point_mass(child):  # its angle is 0: its joint's is −φ_p
+                theta, theta_dot = -phi_p, -omega_p
             phi[child], omega[child] = phi_p + theta, omega_p + theta_dot
             arm = rotate(phi[child], self._point(child, joint["child_point"]))
             turn = cross(omega[child], arm)
@@ -623,9 +673,16 @@ class _Checker2(_Checker):
         """The model of joint ``name``: a :class:`Revolute` or a :class:`Prismatic`."""
         joint = self.joints[name]
         parent, child = joint["parent"], joint["child"]
-        at = (self._point(parent, joint["parent_point"]) if parent != GROUND
+        at = (self._point(parent, joint.get("parent_point")) if parent != GROUND
               else (float(joint["at"][0]), float(joint["at"][1])))
         point = self._point(child, joint["child_point"])
+        if joint["type"] == "hinge" and (self.is_point_mass(child)
+                                         or self.is_point_mass(parent)):
+            # a pin: the point held on two perpendicular lines, n·(P_c − O) = 0 and
+            # u·(P_c − O) = 0 (both linear at a point-mass end), no rotation row
+            return Prismatic(name=name, parent=parent, child=child,
+                             parent_point=at,
+                             axis=(1.0, 0.0), child_point=point, locked=False, fixed=True)
         if joint["type"] == "hinge":
             return Revolute(name=name, parent=parent, child=child, parent_point=at,
                             child_point=point)
@@ -649,7 +706,8 @@ def _build(checker, source: Source, data: dict, order: list[str],
     sections = tuple(
         Section(name=n, joint=s["joint"], angle=s["angle"], direction=s["direction"],
                 record=tuple(s["record"]) if "record" in s else
-                tuple(n for n in order if data["joints"][n]["type"] == "hinge"))
+                tuple(n for n in order if data["joints"][n]["type"] == "hinge"
+                      and checker.coordinates(n)))
         for n, s in data["sections"].items())
     sim = data["simulation"]
     return Model(
