@@ -423,7 +423,7 @@ def test_the_four_bar_chunks_carry_hwp_unknowns():
 
 def test_refusals_name_what_and_say_what_to_do():
     m = cart_pole()
-    with pytest.raises(MbsimError, match="point-mass in a model with rigid bodies.*hwp"):
+    with pytest.raises(MbsimError, match="locks the rotation of point mass 'cart'.*pin-slot"):
         ReferenceMarcher(Model(**{**m.__dict__, "bodies": (Body("cart", 1.0),) + m.bodies[1:]}))
     twice = m.joints + (Prismatic("again", GROUND, "cart", (0.0, 0.0), (1.0, 0.0),
                                   (0.0, 0.0)),)

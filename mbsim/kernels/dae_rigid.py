@@ -26,6 +26,10 @@ Rows per joint (P = r + R(φ)(a, b) a body point; ground: r = 0, φ = 0)
   R(φ_p) parent_point, Φ₁ = n·(P_child − O) (λ₁ the normal force on the child along n, N);
   a slider (``locked``) also Φ₂ = sin(φ_c − φ_p − angle) (λ₂ ≈ the torque on the child,
   N m). A pin-slot has row 1 only.
+* A pin (a hinge with a point-mass end, a ``Prismatic`` with ``fixed`` and not ``locked``):
+  as a hinge, Φ = P_child − P_parent. A point mass is a body (x, y, φ) with a placeholder
+  inertia whose φ no row touches (its points are its centre): it stays at 0
+  (``docs/derivation.md`` §15).
 
 Plain NumPy, vectorised over the joints of each type (index arrays built once) and over any
 leading sample axes; no numba (the scenes are small; one function serves the right-hand
@@ -47,6 +51,15 @@ __all__ = ["RigidDae", "rigid_dae", "needs_dae"]
 
 CONSISTENT = 1e-9  # relative tolerance of the initial state's consistency check
 SINGULAR = 1e-10  # smallest singular value of G M^-1/2 (relative) the DAE accepts at t_start
+
+
+PLACEHOLDER = 1.0  # kg m²: a point mass's inertia about its decoupled φ
+
+
+def is_pin(jt) -> bool:
+    """A hinge with a point-mass end, which the model writes as a prismatic joint held on
+    two perpendicular lines (``fixed``, not ``locked``)."""
+    return isinstance(jt, Prismatic) and jt.fixed and not jt.locked
 
 
 def needs_dae(model: Model) -> bool:
@@ -108,6 +121,7 @@ class RigidDae:
     row3: np.ndarray  # (k_s,) int64: a weld's row along the axis (−1 for the others)
     reach: np.ndarray  # (k_s,) m: the child's farthest point, turning the rotation row into m
     offset: np.ndarray  # (n_joints,) rad: a hinge's relative angle minus φ_c − φ_p (whole turns)
+    pins: np.ndarray  # (k_h,) bool: a hinge row pair that is a pin (a point-mass end)
     y0: np.ndarray  # (6 n_b,) the initial state
     fixed: np.ndarray  # (n_rows, 3 n_b + 3): G's constant entries (the ±1 of the centres)
     entries: tuple  # (rows, cols) of G's other entries, in the order _parts gives them
@@ -248,8 +262,9 @@ class RigidDae:
                 continue
             rel = phi[..., j.child] - phi[..., j.parent] + self.offset[j.index]
             relrate = omega[..., j.child] - omega[..., j.parent]
-            if kind == 0:
-                coord[..., j.index, 0], rate[..., j.index, 0] = rel, relrate
+            if kind == 0:  # a pin's slots are a prismatic joint's: [s = 0, angle]
+                at = np.where(self.pins, 1, 0)
+                coord[..., j.index, at], rate[..., j.index, at] = rel, relrate
                 continue
             _ac, _ap, e, edot = j.ends(r, np.exp(1j * phi), omega, rdot)
             u = np.exp(1j * phi[..., j.parent]) * self.axis
@@ -286,6 +301,12 @@ class RigidDae:
             z[:, list(mslots)] = 0.0
             mine = rows[j][:len(lslots)]
             z[:, list(lslots[:len(mine)])] = lam[:, mine]
+            if is_pin(joint):  # HWP's rows n·e, u·e (u = R(φ_p) x̂): λ₁ = n·F, λ₃ = u·F
+                phi_p = (0.0 if joint.parent == GROUND
+                         else self.bodies(Y)[2][:, model.body_index(joint.parent)])
+                c, s = np.cos(phi_p), np.sin(phi_p)
+                fx, fy = lam[:, mine[0]], lam[:, mine[1]]
+                z[:, lslots[0]], z[:, lslots[1]] = -s * fx + c * fy, c * fx + s * fy
             for k, slot in enumerate(layout.tracked(joint.name)[:2]):
                 tracked[:, slot], rate[:, slot] = coord[:, j, k], crate[:, j, k]
         return z, tracked, rate
@@ -331,6 +352,8 @@ def _complex(points) -> np.ndarray:
 def _farthest(body) -> float:
     """The distance of a body's farthest named point from its centre, at least
     sqrt(J/m) (its radius of gyration) (m)."""
+    if not hasattr(body, "inertia"):  # a point mass: no rotation row reaches it
+        return 1.0
     pts = [math.hypot(*p) for _n, p in body.points]
     gyration = math.sqrt(body.inertia / body.mass) if body.mass > 0 else 0.0
     return max(pts + [gyration]) or 1.0
@@ -340,10 +363,29 @@ def rigid_dae(model: Model) -> RigidDae:
     """The DAE of a format-2 ``model`` (rigid bodies on hinges and prismatic joints, loops
     allowed); raise :class:`MbsimError` for what it does not model, an initial state that
     does not satisfy the constraints, or constraints that are dependent at the start."""
-    problems = format2_problems(model, (Revolute, Prismatic), "hinges and prismatic joints")
+    problems = format2_problems(model, (Revolute, Prismatic), "hinges and prismatic joints",
+                                point_masses=True)
     nb = len(model.bodies)
     index = {b.name: i for i, b in enumerate(model.bodies)}
+    rigid = {b.name: hasattr(b, "inertia") for b in model.bodies}
     for jt in model.joints:
+        for end, point in ((jt.child, jt.child_point), (jt.parent, jt.parent_point)):
+            if end == GROUND or rigid.get(end, True):
+                continue
+            if isinstance(jt, Prismatic) and jt.locked:
+                problems.append(Problem(
+                    f"joint {jt.name!r} locks the rotation of point mass {end!r}, which has "
+                    "none", "hold a point mass by a pin-slot or a hinge (or make it a rigid "
+                    "body)", path=f"joints.{jt.name}"))
+            elif isinstance(jt, Prismatic) and not jt.fixed and end == jt.parent:
+                problems.append(Problem(
+                    f"pin-slot {jt.name!r}: point mass {end!r} carries no line (it has no "
+                    "orientation)", "make the parent a rigid body", path=f"joints.{jt.name}"))
+            elif tuple(point) != (0.0, 0.0):
+                problems.append(Problem(
+                    f"joint {jt.name!r} holds point mass {end!r} at {tuple(point)!r}, off "
+                    "its centre", "a point mass's point is its centre, [0, 0] (or make it a "
+                    "rigid body)", path=f"joints.{jt.name}"))
         if jt.child == jt.parent:
             problems.append(Problem(f"joint {jt.name!r} joins body {jt.child!r} to itself",
                                     "give it another parent", path=f"joints.{jt.name}"))
@@ -352,8 +394,12 @@ def rigid_dae(model: Model) -> RigidDae:
     row = 0
     kinds = {Revolute: [], Prismatic: []}
     for j, jt in enumerate(model.joints):
-        kinds[type(jt)].append((j, jt, row))
-        row += 2 if isinstance(jt, Revolute) else 1
+        # a pin (a hinge with a point-mass end, HWP's two perpendicular lines): here as a
+        # hinge, P_c − P_p = 0, its point-mass end's point its centre (so no row touches
+        # that body's φ)
+        kind = Revolute if is_pin(jt) else type(jt)
+        kinds[kind].append((j, jt, row))
+        row += 2 if kind is Revolute else 1
     n_rows_1 = row
 
     def table(items) -> _Joints:
@@ -391,7 +437,9 @@ def rigid_dae(model: Model) -> RigidDae:
     q0[:, 2] = np.asarray(ini.orientation, float).reshape(nb)
     v0[:, 2] = np.asarray(ini.spin, float).reshape(nb)
     mass = np.array([b.mass for b in model.bodies], float)
-    inertia = np.array([b.inertia for b in model.bodies], float)
+    # a point mass: φ decoupled (no row has its φ column: its points are its centre), at
+    # rest at 0, with a placeholder inertia (its ½ J ω² stays 0)
+    inertia = np.array([getattr(b, "inertia", PLACEHOLDER) for b in model.bodies], float)
     gravity = np.asarray(model.gravity, float)
     saddle = np.zeros((3 * nb + n_rows,) * 2)
     saddle[:3 * nb, :3 * nb] = np.diag(np.stack([mass, mass, inertia], axis=-1).ravel())
@@ -405,6 +453,7 @@ def rigid_dae(model: Model) -> RigidDae:
         row3=row3,
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
+        pins=np.array([is_pin(jt) for _j, jt, _r in kinds[Revolute]], dtype=bool),
         y0=np.concatenate([q0.ravel(), v0.ravel()]),
         **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb))))
     return _checked(dae, model)

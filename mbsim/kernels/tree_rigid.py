@@ -54,8 +54,12 @@ CONSISTENT = 1e-9  # relative tolerance of the initial state's consistency check
 
 
 def is_rigid(model: Model) -> bool:
-    """True when the model has a rigid body (format 2): the reference integrates it here."""
-    return any(isinstance(b, RigidBody) for b in model.bodies)
+    """True when the model has a rigid body, or a format-2 joint (a point mass on a pin or
+    a pin-slot, which the DAE models): the reference integrates it here."""
+    from mbsim.model.types import Prismatic
+
+    return (any(isinstance(b, RigidBody) for b in model.bodies)
+            or any(isinstance(j, (Revolute, Prismatic)) for j in model.joints))
 
 
 def rot90(a: np.ndarray) -> np.ndarray:
@@ -194,6 +198,9 @@ def fill_bodies(z, tracked, rate, pos, vel, ang, spin, model: Model, layout) -> 
     alone (the references do not compute the director's multipliers)."""
     for b, body in enumerate(model.bodies):
         xi, rho = (list(s) for s in layout.coordinates(body.name))
+        if not isinstance(body, RigidBody):  # a point mass: ξ = r, ρ = m ṙ
+            z[:, xi], z[:, rho] = pos[:, b], body.mass * vel[:, b]
+            continue
         d = np.stack([np.cos(ang[:, b]), np.sin(ang[:, b])], axis=-1)
         ddot = spin[:, b, None] * rot90(d)
         z[:, xi] = np.concatenate([pos[:, b], d], axis=-1)
@@ -207,12 +214,13 @@ def in_file(model: Model, problems: list) -> list:
     return [p if p.file else dataclasses.replace(p, file=model.source_path) for p in problems]
 
 
-def format2_problems(model: Model, joints: tuple, noun: str) -> list:
+def format2_problems(model: Model, joints: tuple, noun: str, point_masses=False) -> list:
     """What a format-2 reference does not model in ``model``: a body that is not a rigid
-    body, a joint not of the types ``joints`` (``noun`` says which), force elements."""
+    body (unless ``point_masses``: the DAE models them), a joint not of the types ``joints``
+    (``noun`` says which), force elements."""
     problems = []
     for b in model.bodies:
-        if not isinstance(b, RigidBody):
+        if not isinstance(b, RigidBody) and not point_masses:
             problems.append(Problem(
                 f"body {b.name!r} is a {b.type} in a model with rigid bodies",
                 "the reference integrates trees of rigid bodies on hinges, or (format 1) of "

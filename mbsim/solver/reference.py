@@ -505,13 +505,15 @@ TRACKED = {"revolute": 1, "prismatic": 2}
 def rigid_layout(model: Model, layout=None):
     """HWP's :class:`~mbsim.assembly.graph.Layout` of a format-2 model when the registered
     element types give its rigid bodies their four ξ slots and a tracked slot (φ), and its
-    joints their tracked slots (:data:`TRACKED`); None otherwise (z and the tracked
+    joints their tracked slots (:data:`TRACKED`), its point masses two ξ slots and none
+    tracked; None otherwise (z and the tracked
     coordinates are then not produced)."""
     from mbsim.assembly.graph import Layout
 
     try:
         layout = Layout(model) if layout is None else layout
-        ok = (all(len(layout.coordinates(b.name)[0]) == 4 and len(layout.tracked(b.name)) == 1
+        ok = (all((len(layout.coordinates(b.name)[0]), len(layout.tracked(b.name)))
+                  == ((4, 1) if hasattr(b, "inertia") else (2, 0))  # a point mass: (2, 0)
                   for b in model.bodies)
               and all(len(layout.tracked(jt.name)) == TRACKED.get(jt.type, 1)
                       for jt in model.joints))
