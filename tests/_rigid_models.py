@@ -71,6 +71,22 @@ def jacobian(g, z, zn, dt):
     return J
 
 
+def assert_jacobian_and_pattern(g, dt=0.01, seeds=3):
+    """The Jacobian of the uncompiled terms against central differences of their residual
+    (relative 1e-7) at random states, and no entry outside the elimination's pattern."""
+    from _models import central_differences
+    from mbsim.assembly.elimination import pattern as jacobian_pattern
+
+    P = jacobian_pattern(g)
+    for seed in range(seeds):
+        z, zn = random_state(g, seed)
+        J = jacobian(g, z, zn, dt)
+        fd = central_differences(lambda x: residual(g, x, zn, dt), z)
+        assert np.abs(J - fd).max() / np.abs(J).max() < 1e-7
+        assert not np.any((J != 0) & ~P), [(g.rows[r], g.unknowns[c])
+                                           for r, c in zip(*np.nonzero((J != 0) & ~P))]
+
+
 def random_state(g, seed):
     rng = np.random.default_rng(seed)
     zn = g.z0 + 0.1 * rng.standard_normal(g.nz)

@@ -14,9 +14,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from _models import central_differences
-from _rigid_models import G, jacobian, lagrange, period, random_state, residual
-from mbsim.assembly.elimination import pattern as jacobian_pattern
+from _rigid_models import G, assert_jacobian_and_pattern, lagrange, period
 from mbsim.assembly.graph import build
 from mbsim.cli.main import cli
 from mbsim.elements import prismatic
@@ -100,15 +98,7 @@ def test_jacobian_matches_finite_differences_and_its_pattern(path, tmp_path):
         model = load_model(path)
     g = build(model)
     assert len(g.elements[index("prismatic")][0]) >= 1
-    P = jacobian_pattern(g)
-    dt = 0.01
-    for seed in range(3):
-        z, zn = random_state(g, seed)
-        J = jacobian(g, z, zn, dt)
-        fd = central_differences(lambda x: residual(g, x, zn, dt), z)
-        assert np.abs(J - fd).max() / np.abs(J).max() < 1e-7
-        assert not np.any((J != 0) & ~P), [(g.rows[r], g.unknowns[c])
-                                           for r, c in zip(*np.nonzero((J != 0) & ~P))]
+    assert_jacobian_and_pattern(g)
 
 
 def _slider_crank_poses(model):
