@@ -163,8 +163,9 @@ HOSTILE = [
      "'kg' is a unit of mass, not of inertia"),
     ("joint-without-type", edit("pivot: {type: hinge, ", "pivot: {"), 8,
      "joints.pivot.type", "missing required key 'type' (add 'type: ...': the joint type: 'hinge'"),
-    ("rod", edit("elbow: {type: hinge", "elbow: {type: rod"), 9, "joints.elbow.type",
-     "'rod') is not supported in format 2 yet"),
+    ("rod-without-length", edit("elbow: {type: hinge", "elbow: {type: rod"), 9,
+     "joints.elbow.length", "missing required key 'length' (add 'length: ...': the rod's "
+     "length"),
     ("body-type", edit("type: bar", "type: beam"), 5, "bodies.bar.type",
      "allowed: point-mass, rigid, bar"),
     ("bar-end-as-point", edit("length: 1.2 m}", "length: 1.2 m, points: {a: [0, 0]}}"),

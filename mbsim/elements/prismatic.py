@@ -18,6 +18,10 @@ exactly. Its tracked coordinates: the displacement s = u·(P_c − O) along the 
 relative angle φ_c − φ_p, with their rates. The force on the child is λ₁ n (N, normal to
 the line), the slider's locking torque λ₂ (N m).
 
+A rod (§15, ``length`` > 0) is one more row kind: f = |P_c − P_p|² − L², H = 2 BᵀB with
+P_c − P_p = B q, c = −L²; its tracked slots are its length |P_c − P_p| (constant to
+round-off) and its direction from the parent's x axis; its force on the child 2λ(P_c − P_p).
+
 A point mass may be an end (§15): a hinge with a point-mass end is a *pin* (f₁ and f₃, no
 lock; ``locked=False, fixed=True``), a pin-slot may carry a point-mass bead. Its director is
 folded at d = (1, 0) (:func:`fold`, as a ground parent's coordinates are), its director
@@ -80,6 +84,31 @@ SCHEMA = {
     "then": {"properties": {"at": {"default": [0, 0]}}},
 }
 
+ROD_SCHEMA = {
+    "type": "object",
+    "additionalProperties": False,
+    "required": ["type", "parent", "child", "child_point", "length"],
+    "description": "A rod ('rod'): a massless link of `length` between the point "
+                   "`child_point` of `child` and `parent_point` of `parent` (or the fixed "
+                   "point `at` for ground), free to turn at both ends. Its coordinate is its "
+                   "direction: the angle of P_child - P_parent from the parent's x axis (the "
+                   "scene's for ground), counter-clockwise; its first tracked value is its "
+                   "length.",
+    "properties": {
+        "type": {"type": "string", "enum": ["rod"], "description": "The joint type."},
+        "parent": dict(_COMMON["parent"], description="'ground' or the name of the body "
+                       "at the rod's other end."),
+        "child": dict(_COMMON["child"], description="The name of the body the rod holds."),
+        **{key: dict(_COMMON[key], description=text) for key, text in (
+            ("child_point", "The child's end of the rod."),
+            ("parent_point", "The parent's end of the rod (not with ground)."),
+            ("at", "The rod's fixed end [x, y] in the scene (a rod to ground)."))},
+        "length": {"$ref": "#/$defs/length", "description": "The rod's length (m, > 0)."},
+    },
+    "if": {"properties": {"parent": {"const": "ground"}}},
+    "then": {"properties": {"at": {"default": [0, 0]}}},
+}
+
 # Struct of arrays ``(I, F)`` (n joints). ``I`` (n, 25) int64: per end (side 0 the child,
 # side 1 the parent, columns 8·side + …) the body's ξ slots (x, y, d_x, d_y: X..X+3) and ρ
 # slots (p, q, π_x, π_y: P..P+3), −1 for ground; the λ and μ slots of its rows (IL..IL+2,
@@ -90,11 +119,12 @@ SCHEMA = {
 # (n, 13 + 3·ROWLEN) float64: the
 # masses and inertias of the ends (MC, JCC, MP, JP; 1 for ground), the line's point (O) and
 # unit axis (U) in the parent frame (scene for ground), the child point (CPT), the locked
-# angle (PHI0), a length and a speed (ELL, SPEED, for the scales), then per row k at
+# angle (PHI0), a length and a speed (ELL, SPEED, for the scales), a rod's length (LEN; 0
+# for the others), then per row k at
 # ROW + ROWLEN·k its quadratic form: H (8 × 8, row-major), b (8), c.
 X, P, IL, IM, IA, NR, KIND = 0, 4, 16, 19, 22, 24, 25  # columns of I (X, P: plus 8·side)
-ON_LINE, LOCK, ALONG = 0, 1, 2  # the kinds of row (I[e, KIND + k]): f₁, f₂, f₃
-MC, JCC, MP, JP, O, U, CPT, PHI0, ELL, SPEED, ROW = 0, 1, 2, 3, 4, 6, 8, 10, 11, 12, 13
+ON_LINE, LOCK, ALONG, ROD = 0, 1, 2, 3  # the kinds of row (I[e, KIND + k]): f₁, f₂, f₃, a rod's
+MC, JCC, MP, JP, O, U, CPT, PHI0, ELL, SPEED, LEN, ROW = 0, 1, 2, 3, 4, 6, 8, 10, 11, 12, 13, 14
 H, B, C, ROWLEN = 0, 64, 72, 73  # offsets inside a row's block of F
 
 
@@ -147,6 +177,9 @@ def forms(jt) -> list:
         h[dp, dp] += cc + cc.T
         return h, np.zeros(8), 0.0
 
+    if jt.length > 0.0:  # a rod: |P_c − P_p|² − L², P_c − P_p = B q, H = 2 BᵀB
+        bq = np.hstack([np.eye(2), a_c, -np.eye(2), -a_o])
+        return [(2.0 * bq.T @ bq, np.zeros(8), -jt.length ** 2)]
     rows = [on_line(_block(-ub, ua))]  # n = R u in the parent frame
     if jt.locked:
         c0, s0 = math.cos(jt.angle), math.sin(jt.angle)
@@ -181,6 +214,8 @@ def fold_ground(h, b, c):
 
 def kinds(jt) -> list:
     """The kinds of the rows :func:`forms` gives, in order."""
+    if jt.length > 0.0:
+        return [ROD]
     return [ON_LINE] + ([LOCK] if jt.locked else []) + ([ALONG] if jt.fixed else [])
 
 
@@ -224,7 +259,8 @@ def build(model, layout):
         F[j, O:O + 2], F[j, U:U + 2] = jt.parent_point, jt.axis
         F[j, CPT:CPT + 2] = jt.child_point
         F[j, PHI0] = jt.angle
-        F[j, ELL], F[j, SPEED] = ell, speed
+        F[j, ELL], F[j, SPEED] = max(ell, jt.length), speed
+        F[j, LEN] = jt.length
         for k, (h, b, c) in enumerate(forms(jt)):
             if points:
                 h, b, c = fold(h, b, c, points, [1.0, 0.0] * (len(points) // 2))
@@ -409,9 +445,18 @@ def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
     vgx = z[I[e, P]] / mc + a * vdx - b * vdy - vo_x
     vgy = z[I[e, P + 1]] / mc + b * vdx + a * vdy - vo_y
     j0 = I[e, IA]
+    j1 = I[e, IA + 1]
+    if I[e, KIND] == ROD:  # its length and rate; its direction from the parent's x axis
+        ln = math.sqrt(gx * gx + gy * gy)
+        theta[j0] = ln
+        omega[j0] = (gx * vgx + gy * vgy) / ln
+        omega[j1] = (gx * vgy - gy * vgx) / (ln * ln) - wp
+        guess = theta_prev[j1] + 0.5 * h * (omega_prev[j1] + omega[j1])
+        rel = math.atan2(px * gy - py * gx, px * gx + py * gy)
+        theta[j1] = rel + 2.0 * math.pi * math.floor((guess - rel) / (2.0 * math.pi) + 0.5)
+        return abs(ln - F[e, LEN])
     theta[j0] = u_x * gx + u_y * gy
     omega[j0] = vu_x * gx + vu_y * gy + u_x * vgx + u_y * vgy
-    j1 = I[e, IA + 1]
     wc = (cx * vdy - cy * vdx) / (cx * cx + cy * cy)
     omega[j1] = wc - wp
     guess = theta_prev[j1] + 0.5 * h * (omega_prev[j1] + omega[j1])
@@ -472,8 +517,19 @@ def violation(s, z):
     I, F = s
     f = _quadratic(s, z)
     lock, along = _by_kind(I, LOCK)[1], _by_kind(I, ALONG)[1]
-    return (np.abs(f[..., 0]) + F[:, ELL] * np.abs(_row_value(f, lock))
-            + np.abs(_row_value(f, along)))
+    rod = I[:, KIND] == ROD  # |P_c − P_p|² − L² = (|e| − L)(|e| + L): over 2L, in m
+    first = np.abs(f[..., 0]) / np.where(rod, 2.0 * np.where(rod, F[:, LEN], 1.0), 1.0)
+    return first + F[:, ELL] * np.abs(_row_value(f, lock)) + np.abs(_row_value(f, along))
+
+
+def _child_gradient(s, z, e):
+    """∂f₁/∂r_c = (H q + b) at r_c (…, 2) of instance ``e``'s first row."""
+    I, F = s
+    nl = 8 if I[e, 8 + X] >= 0 else 4
+    slot = np.array([_local(I, e, l)[0] for l in range(nl)])
+    q = np.where(slot >= 0, z[..., np.maximum(slot, 0)], 0.0)
+    h = F[e, ROW + H:ROW + B].reshape(8, 8)[:2, :nl]
+    return q @ h.T + F[e, ROW + B:ROW + B + 2]
 
 
 def reaction(s, z):
@@ -492,7 +548,10 @@ def reaction(s, z):
         py[..., body] = z[..., I[body, 8 + X + 3]]
     # in the parent frame the force is λ₁ n + λ₃ u, n = (−u_b, u_a); turned by d_p
     fa, fb = -lam * ub + lam3 * ua, lam * ua + lam3 * ub
-    return np.stack([fa * px - fb * py, fb * px + fa * py], axis=-1)  # λ₁ ∂f₁/∂r_c + …
+    out = np.stack([fa * px - fb * py, fb * px + fa * py], axis=-1)  # λ₁ ∂f₁/∂r_c + …
+    for e in np.nonzero(I[:, KIND] == ROD)[0]:  # a rod: λ ∂f/∂r_c = 2 λ (P_c − P_p)
+        out[..., e, :] = lam[..., e, None] * _child_gradient(s, z, e)
+    return out
 
 
 def torque(s, z):
@@ -526,6 +585,11 @@ def scales(s, scene, zscale, rscale):
         zscale[I[e, IM]] = F[e, MC] * v
         rscale[I[e, IL]] = ell
         rscale[I[e, IM]] = v
+        if I[e, KIND] == ROD:  # f of size ℓ², g = 2 e·v of 2 ℓ v: λ, μ per 2ℓ
+            zscale[I[e, IL]] = force / (2.0 * ell)
+            zscale[I[e, IM]] = F[e, MC] * v / (2.0 * ell)
+            rscale[I[e, IL]] = ell * ell
+            rscale[I[e, IM]] = 2.0 * ell * v
         for k in range(1, I[e, NR]):
             if I[e, KIND + k] == LOCK:
                 zscale[I[e, IL + k]] = force * ell
@@ -569,7 +633,8 @@ def rows(graph, s, e):
                 terms.append(f"{b[i]:+.6g} {local[i]}⁺")
         if F[e, base + C]:
             terms.append(f"{F[e, base + C]:+.6g}")
-        what = ("on the line", "rotation locked", "held along the line")[int(I[e, KIND + k])]
+        what = ("on the line", "rotation locked", "held along the line",
+                "rod: |P_c − P_p|² − L²")[int(I[e, KIND + k])]
         yield f"f{tag[k]}[{name}]", " ".join(terms) + f"   ({what}: ½ qᵀHq + bᵀq + c)"
         yield f"g{tag[k]}[{name}]", (f"(H q⁺ + b)ᵀ M⁻¹ ρ⁺ of f{tag[k]}   (δξ −= Δt ((H q̄ + b)"
                                      f" λ{tag[k]} + H M⁻¹ρ̄ μ{tag[k]}), δρ += Δt M⁻¹(H q̄ + b)"
@@ -577,15 +642,18 @@ def rows(graph, s, e):
 
 
 OUTPUTS = (
-    ("displacement", "m", "displacement of {name} along its axis, from the line's point",
+    ("displacement", "m", "displacement of {name} along its axis, from the line's point (a "
+     "rod: its length)",
      ("time",), "tracked"),
     ("displacement_rate", "m/s", "rate of the displacement of {name}", ("time",),
      "tracked_rate"),
     ("angle", "rad", "angle of {name}: the child's rotation relative to the parent's "
-     "(continuous; a slider's is fixed)", ("time",), "tracked@1"),
+     "(continuous; a slider's is fixed; a point mass's rotation is 0; a rod's: its direction "
+     "from the parent's x axis)", ("time",), "tracked@1"),
     ("rate", "rad/s", "angular rate of {name} (relative)", ("time",), "tracked_rate@1"),
     ("reaction", "N", "force of {name} on its child, normal to its line, at the child's "
-     "point (= λ₁ n; the parent gets its opposite)", ("time", "component"), "reaction"),
+     "point (= λ₁ n, plus a weld's or pin's λ₃ u; a rod's 2 λ (P_c − P_p); the parent gets "
+     "its opposite)", ("time", "component"), "reaction"),
     ("torque", "N*m", "moment of the rotation lock of {name} on its child (= λ₂; zero for "
      "a pin-slot)", ("time",), "torque"),
 )
@@ -595,7 +663,7 @@ TYPE = ElementType(
     pattern=pattern, rows=rows, kinematics=kinematics, slots=slots, scales=scales,
     violation=violation, outputs=OUTPUTS,
     derived={"reaction": reaction, "torque": torque}, tracked_initial=tracked_initial,
-    schema=None, inline=False, noun="sliders, pin-slots and welds",
+    schema=None, inline=False, noun="sliders, pin-slots, welds, pins and rods",
     reference="the reference solver does not model sliders yet",
-    label=_name, doc="slider / pin-slot / weld of format 2: a child point on a parent's "
-    "line")
+    label=_name, doc="slider / pin-slot / weld / pin / rod of format 2: a child point on a "
+    "parent's line, at its point, or at a distance")

@@ -1,5 +1,7 @@
 """Semantic checks and resolution of format 2 (``mbsim: 2``): rigid bodies, bars and point
-masses joined by hinges at points, in open trees.
+masses joined by hinges, sliders, pin-slots, welds and rods at points, in trees and loops
+(a point mass held at its centre: a hinge with a point-mass end is a pin, ``Prismatic``
+with ``locked=False, fixed=True``; a rod is a ``Prismatic`` with a ``length``).
 
 The schema has checked the shape; this checks what it means: names and points resolve,
 each body is the child of at most one joint, the joints form trees that reach ground (or a
@@ -221,6 +223,9 @@ def _closure_gap(checker, name: str, state: InitialState, bodies: list,
     dvx, dvy = vc[0] - vp[0], vc[1] - vp[1]
     if joint["type"] == "hinge":
         return (dx, dy), (dvx, dvy)
+    if joint["type"] == "rod":  # |e| − L, and its rate e·ė/|e|
+        ln = math.hypot(dx, dy)
+        return (ln - float(joint["length"]),), ((dx * dvx + dy * dvy) / ln,)
     ux, uy = rotate(php, checker.axis(name))
     nx, ny = -uy, ux
     # d/dt n = ω_p R n = −ω_p u
@@ -247,9 +252,18 @@ def _with_closures(checker, order, theta, rate, bodies) -> InitialState:
         joint = checker.joints[name]
         (pc, vc, phc, wc, _r, _v), (pp, vp, php, wp, _r2, _v2) = _ends(checker, joint, state,
                                                                      bodies)
+        s = sd = 0.0
+        dx, dy = pc[0] - pp[0], pc[1] - pp[1]
+        if joint["type"] == "rod":  # its direction from the parent's axis; its length
+            dvx, dvy = vc[0] - vp[0], vc[1] - vp[1]
+            ln2 = dx * dx + dy * dy
+            angle.append(math.remainder(math.atan2(dy, dx) - php, 2 * math.pi))
+            w.append((dx * dvy - dy * dvx) / ln2 - wp)
+            slide.append(math.sqrt(ln2))
+            slide_rate.append((dx * dvx + dy * dvy) / math.sqrt(ln2))
+            continue
         angle.append(math.remainder(phc - php, 2 * math.pi))
         w.append(wc - wp)
-        s = sd = 0.0
         if joint["type"] != "hinge":
             ux, uy = rotate(php, checker.axis(name))
             dx, dy = pc[0] - pp[0], pc[1] - pp[1]
@@ -315,6 +329,13 @@ class _Checker2(_Checker):
         if kind == "hinge":
             return
         path = ("joints", name)
+        if kind == "rod":
+            if not float(joint["length"]) > 0.0:
+                self.add(path + ("length",), f"the length of rod '{name}' is "
+                         f"{float(joint['length']):g} m: a rod needs a positive length",
+                         "give the distance between its two points, e.g. 'length: 1 m' (to "
+                         "hold the points together, use 'type: hinge')")
+            return
         if kind == "weld":
             if "axis" in self.raw["joints"][name]:
                 self.add(path + ("axis",), "a weld has no axis: it holds its child's point "
@@ -341,7 +362,8 @@ class _Checker2(_Checker):
         kind = joint["type"]
         self._check_ends(path, parent, child)
         self._check_point_mass_ends(name, joint)
-        where = "the hinge point" if kind == "hinge" else "a point of the line"
+        where = {"hinge": "the hinge point", "rod": "the rod's end"}.get(kind,
+                                                                         "a point of the line")
         if parent == GROUND:
             if "parent_point" in raw:
                 self.add(path + ("parent_point",), f"'parent_point' is only for a {kind} "
@@ -432,6 +454,16 @@ class _Checker2(_Checker):
                          "that does not reach ground", "hang one of the loop's bodies from "
                          "ground (a joint with 'parent: ground')")
         self.closures.sort(key=list(self.joints).index)
+        for name in order:
+            joint = self.joints[name]
+            if joint["type"] == "rod" and not self.is_point_mass(joint["child"]) \
+                    and joint["child"] in self.bodies:
+                self.add(("joints", name, "child"), f"rod '{name}' holds "
+                         f"{self.bodies[joint['child']]['type']} '{joint['child']}' in the "
+                         "tree: the rod fixes where its point is, not how the body turns "
+                         "about it (a coordinate the tree cannot place)", "hinge it "
+                         "instead (a bar between the two points, hinged at both ends), or "
+                         "let the rod close a loop (hold the body by another joint first)")
         reported: set[str] = set()
         for name, joint in self.joints.items():
             if (name in in_order or name in reported or joint["parent"] not in self.bodies
@@ -571,8 +603,8 @@ class _Checker2(_Checker):
         joint = self.joints[name]
         if self.is_point_mass(joint["child"]):  # it has no angle: a pin, a bead
             return {"hinge": (), "pin-slot": ("displacement",), "slider": ("displacement",),
-                    "weld": ()}[joint["type"]]
-        return {"hinge": ("angle",), "slider": ("displacement",),
+                    "weld": (), "rod": ("angle",)}[joint["type"]]
+        return {"hinge": ("angle",), "slider": ("displacement",), "rod": ("angle",),
                 "pin-slot": ("displacement", "angle"), "weld": ()}[joint["type"]]
 
     def tree_coordinates(self, order: list[str], state: InitialState) -> tuple[dict, dict]:
@@ -643,6 +675,18 @@ class _Checker2(_Checker):
                 turn = cross(omega_p, arm)
                 hinge = (pos[parent][0] + arm[0], pos[parent][1] + arm[1])
                 hinge_v = (vel[parent][0] + turn[0], vel[parent][1] + turn[1])
+            if joint["type"] == "rod":  # a point-mass child at the rod's far end
+                psi, length = phi_p + theta, float(joint["length"])
+                c, sn = math.cos(psi), math.sin(psi)
+                w = omega_p + theta_dot
+                pos[child] = (hinge[0] + length * c, hinge[1] + length * sn)
+                vel[child] = (hinge_v[0] - length * w * sn, hinge_v[1] + length * w * c)
+                phi[child], omega[child] = 0.0, 0.0
+                angle.append(theta)
+                rate.append(theta_dot)
+                slide.append(length)
+                slide_rate.append(0.0)
+                continue
             if joint["type"] in ("slider", "pin-slot"):  # move along the line
                 u = rotate(phi_p, self.axis(name))
                 turn = cross(omega_p, (s * u[0], s * u[1]))
@@ -686,6 +730,10 @@ class _Checker2(_Checker):
         if joint["type"] == "hinge":
             return Revolute(name=name, parent=parent, child=child, parent_point=at,
                             child_point=point)
+        if joint["type"] == "rod":
+            return Prismatic(name=name, parent=parent, child=child, parent_point=at,
+                             axis=(1.0, 0.0), child_point=point, locked=False,
+                             length=float(joint["length"]))
         return Prismatic(name=name, parent=parent, child=child, parent_point=at,
                          axis=self.axis(name), child_point=point,
                          locked=joint["type"] in ("slider", "weld"),
