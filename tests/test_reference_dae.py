@@ -84,7 +84,7 @@ def body_states(model, chunk):
 # -- the rows against finite differences -----------------------------------------------------
 def every_row_scene() -> Model:
     """Every kind of row, with ground and with a body as the parent: hinges to ground and
-    between bodies, a slider, a pin-slot and a weld on ground and on a body.
+    between bodies, a slider, a pin-slot, a weld and a rod on ground and on a body.
     The state is not consistent (the check is bypassed: the rows are checked anywhere)."""
     b = [bar("b0", 1.0), bar("b1", 0.8, side=(0.1, 0.2)), block("s0"), block("s1"),
          block("p0"), bar("p1", 0.5), block("w0"), block("w1")]
@@ -97,7 +97,11 @@ def every_row_scene() -> Model:
               Prismatic("w0", GROUND, "w0", (0.2, -0.3), (1.0, 0.0), (0.1, 0.05), True, 0.2,
                         fixed=True),
               Prismatic("w1", "b1", "w1", (-0.1, 0.2), (1.0, 0.0), (0.0, 0.1), True, -0.5,
-                        fixed=True)]
+                        fixed=True),
+              Prismatic("r0", GROUND, "p0", (0.1, 0.2), (1.0, 0.0), (0.05, 0.02), False,
+                        length=0.7),
+              Prismatic("r1", "b0", "b1", (0.2, 0.0), (1.0, 0.0), (-0.1, 0.05), False,
+                        length=0.6)]
     return scene(b, joints, np.zeros((8, 3)), np.zeros((8, 3)))
 
 
@@ -108,7 +112,7 @@ def test_jacobian_and_gamma_are_the_derivatives_of_the_rows(monkeypatch):
     monkeypatch.setattr(dae_rigid, "_checked", lambda dae, model: dae)
     m = every_row_scene()
     dae = rigid_dae(m)
-    assert dae.n_rows == 2 + 2 + 2 + 2 + 1 + 1 + 3 + 3
+    assert dae.n_rows == 2 + 2 + 2 + 2 + 1 + 1 + 3 + 3 + 1 + 1
     rng = np.random.default_rng(5)
     h = 1e-6
     nq = dae.nq

@@ -26,6 +26,9 @@ Rows per joint (P = r + R(φ)(a, b) a body point; ground: r = 0, φ = 0)
   R(φ_p) parent_point, Φ₁ = n·(P_child − O) (λ₁ the normal force on the child along n, N);
   a slider (``locked``) also Φ₂ = sin(φ_c − φ_p − angle) (λ₂ ≈ the torque on the child,
   N m). A pin-slot has row 1 only.
+* A rod (a ``Prismatic`` with a ``length`` L): Φ = (|e|² − L²)/(2L), e = P_c − P_p
+  (≈ |e| − L, in m), G = eᵀ/L ∂e/∂q, γ = (φ̇_c² e·R_c a − φ̇_p² e·R_p b − |ė|²)/L; its λ is
+  the tension-like multiplier, the force on the child λ e/L.
 * A pin (a hinge with a point-mass end, a ``Prismatic`` with ``fixed`` and not ``locked``):
   as a hinge, Φ = P_child − P_parent. A point mass is a body (x, y, φ) with a placeholder
   inertia whose φ no row touches (its points are its centre): it stays at 0
@@ -114,6 +117,8 @@ class RigidDae:
     n_rows: int  # constraint rows
     hinges: _Joints  # Revolute
     slides: _Joints  # Prismatic
+    rods: _Joints  # a rod (Prismatic with a length): one row (|e|² − L²)/(2L)
+    rod_length: np.ndarray  # (k_r,) m
     axis: np.ndarray  # (k_s,) complex: unit axis of each prismatic joint (parent frame)
     locked: np.ndarray  # (k_s,) bool: slider (a rotation row too) or pin-slot
     angle: np.ndarray  # (k_s,) rad: a slider's relative rotation
@@ -139,7 +144,9 @@ class RigidDae:
     def lengths(self) -> np.ndarray:
         """The joints' arms |a|, |b| > 0 (m), for messages."""
         d = np.abs(np.concatenate([self.hinges.child_point, self.hinges.parent_point,
-                                   self.slides.child_point, self.slides.parent_point]))
+                                   self.slides.child_point, self.slides.parent_point,
+                                   self.rods.child_point, self.rods.parent_point,
+                                   self.rod_length + 0j]))
         return d[d > 0] if np.any(d > 0) else np.ones(1)
 
     # -- kinematics ---------------------------------------------------------------------
@@ -200,6 +207,17 @@ class RigidDae:
                     + wc[..., held] ** 2 * _dot(uh, arm_c[..., held]))
                 vals += [uh.real, uh.imag, -_dot(nh, arm_c[..., held]), -uh.real, -uh.imag,
                          _dot(nh, eh + arm_p[..., held])]
+        k = self.rods
+        if len(k.index):  # Φ = (|e|² − L²)/(2L): G = eᵀ/L ∂e/∂q, γ = (ω_c² e·R_c a
+            arm_c, arm_p, e, edot = k.ends(r, turn, omega, rdot)  # − ω_p² e·R_p b − |ė|²)/L
+            ell = self.rod_length
+            res[..., k.row] = (_dot(e, e) - ell ** 2) / (2 * ell)
+            gamma[..., k.row] = (omega[..., k.child] ** 2 * _dot(e, arm_c)
+                                 - omega[..., k.parent] ** 2 * _dot(e, arm_p)
+                                 - _dot(edot, edot)) / ell
+            el = e / ell
+            vals += [el.real, el.imag, _dot(el, 1j * arm_c), -el.real, -el.imag,
+                     -_dot(el, 1j * arm_p)]
         flat = np.concatenate(vals, axis=-1) if vals else np.zeros(lead + (0,))
         return res, flat, gamma
 
@@ -271,6 +289,15 @@ class RigidDae:
             coord[..., j.index, 0] = _dot(u, e)
             rate[..., j.index, 0] = omega[..., j.parent] * _dot(1j * u, e) + _dot(u, edot)
             coord[..., j.index, 1], rate[..., j.index, 1] = rel, relrate
+        k = self.rods
+        if len(k.index):  # [|e|, its direction from the parent's x axis]: in (−π, π] plus
+            _ac, _ap, e, edot = k.ends(r, np.exp(1j * phi), omega, rdot)  # initial turns
+            coord[..., k.index, 0] = np.abs(e)
+            rate[..., k.index, 0] = _dot(e, edot) / np.abs(e)
+            coord[..., k.index, 1] = (np.angle(e) - phi[..., k.parent]
+                                      + self.offset[k.index])
+            rate[..., k.index, 1] = (_dot(1j * e, edot) / _dot(e, e)
+                                     - omega[..., k.parent])
         return coord, rate
 
     def energy(self, Y: np.ndarray):
@@ -301,6 +328,8 @@ class RigidDae:
             z[:, list(mslots)] = 0.0
             mine = rows[j][:len(lslots)]
             z[:, list(lslots[:len(mine)])] = lam[:, mine]
+            if getattr(joint, "length", 0.0) > 0.0:  # HWP's f = |e|² − L² = 2L Φ
+                z[:, lslots[0]] = lam[:, mine[0]] / (2 * joint.length)
             if is_pin(joint):  # HWP's rows n·e, u·e (u = R(φ_p) x̂): λ₁ = n·F, λ₃ = u·F
                 phi_p = (0.0 if joint.parent == GROUND
                          else self.bodies(Y)[2][:, model.body_index(joint.parent)])
@@ -318,11 +347,13 @@ class RigidDae:
             rows[j] = [int(r), int(r) + 1]
         for j, r, r2, r3 in zip(self.slides.index, self.slides.row, self.row2, self.row3):
             rows[j] = [int(r)] + ([int(r2)] if r2 >= 0 else []) + ([int(r3)] if r3 >= 0 else [])
+        for j, r in zip(self.rods.index, self.rods.row):
+            rows[j] = [int(r)]
         return rows
 
 
 def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, row3: np.ndarray,
-             n_rows: int, n_bodies: int) -> tuple:
+             n_rows: int, n_bodies: int, rods: _Joints) -> tuple:
     """G's constant entries (n_rows, 3 n_b + 3) and the (rows, columns) of the others, in
     the order :meth:`RigidDae._parts` gives them (each quantity for all joints of a type)."""
     fixed = np.zeros((n_rows, 3 * n_bodies + 3))
@@ -333,13 +364,14 @@ def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, row3: np.ndarra
     locked = row2 >= 0
     held = row3 >= 0
     rows = [h.row, h.row + 1, h.row, h.row + 1, *[s.row] * 6, row2[locked], row2[locked],
-            *[row3[held]] * 6]
+            *[row3[held]] * 6, *[rods.row] * 6]
     cols = [3 * h.child + 2, 3 * h.child + 2, 3 * h.parent + 2, 3 * h.parent + 2,
             3 * s.child, 3 * s.child + 1, 3 * s.child + 2,
             3 * s.parent, 3 * s.parent + 1, 3 * s.parent + 2,
             3 * s.child[locked] + 2, 3 * s.parent[locked] + 2,
             3 * s.child[held], 3 * s.child[held] + 1, 3 * s.child[held] + 2,
-            3 * s.parent[held], 3 * s.parent[held] + 1, 3 * s.parent[held] + 2]
+            3 * s.parent[held], 3 * s.parent[held] + 1, 3 * s.parent[held] + 2,
+            *[3 * rods.child + k for k in range(3)], *[3 * rods.parent + k for k in range(3)]]
     return fixed, (np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64))
 
 
@@ -377,7 +409,8 @@ def rigid_dae(model: Model) -> RigidDae:
                     f"joint {jt.name!r} locks the rotation of point mass {end!r}, which has "
                     "none", "hold a point mass by a pin-slot or a hinge (or make it a rigid "
                     "body)", path=f"joints.{jt.name}"))
-            elif isinstance(jt, Prismatic) and not jt.fixed and end == jt.parent:
+            elif (isinstance(jt, Prismatic) and not jt.fixed and not jt.length > 0
+                  and end == jt.parent):
                 problems.append(Problem(
                     f"pin-slot {jt.name!r}: point mass {end!r} carries no line (it has no "
                     "orientation)", "make the parent a rigid body", path=f"joints.{jt.name}"))
@@ -397,8 +430,8 @@ def rigid_dae(model: Model) -> RigidDae:
         # a pin (a hinge with a point-mass end, HWP's two perpendicular lines): here as a
         # hinge, P_c − P_p = 0, its point-mass end's point its centre (so no row touches
         # that body's φ)
-        kind = Revolute if is_pin(jt) else type(jt)
-        kinds[kind].append((j, jt, row))
+        kind = Revolute if is_pin(jt) else "rod" if getattr(jt, "length", 0.0) > 0 else type(jt)
+        kinds.setdefault(kind, []).append((j, jt, row))
         row += 2 if kind is Revolute else 1
     n_rows_1 = row
 
@@ -413,6 +446,7 @@ def rigid_dae(model: Model) -> RigidDae:
             row=np.array([r for _j, _jt, r in items], dtype=np.int64))
 
     hinges, slides = table(kinds[Revolute]), table(kinds[Prismatic])
+    rods = table(kinds.get("rod", []))
     prism = [jt for _j, jt, _r in kinds[Prismatic]]
     axis = _complex([jt.axis for jt in prism])
     norm = np.abs(axis)
@@ -448,14 +482,15 @@ def rigid_dae(model: Model) -> RigidDae:
     dae = RigidDae(
         n_bodies=nb, saddle=saddle, load=load, mass=mass, inertia=inertia, gravity=gravity,
         n_joints=len(model.joints),
-        n_rows=n_rows, hinges=hinges, slides=slides, axis=axis,
+        n_rows=n_rows, hinges=hinges, slides=slides, axis=axis, rods=rods,
+        rod_length=np.array([jt.length for _j, jt, _r in kinds.get("rod", [])], float),
         locked=locked, angle=np.array([jt.angle for jt in prism], float), row2=row2,
         row3=row3,
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
         pins=np.array([is_pin(jt) for _j, jt, _r in kinds[Revolute]], dtype=bool),
         y0=np.concatenate([q0.ravel(), v0.ravel()]),
-        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb))))
+        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb, rods))))
     return _checked(dae, model)
 
 
@@ -493,6 +528,9 @@ def _checked(dae: RigidDae, model: Model) -> RigidDae:
                     f"joint {jt.name!r}: its angle {ini.angle[j]!r} rad is not the child's "
                     f"orientation minus the parent's ({pc - pp!r} rad) up to whole turns",
                     "give a consistent initial state (φ_child = φ_parent + θ)", path=where))
+        if isinstance(jt, Prismatic) and jt.length > 0 and len(ini.angle) == dae.n_joints:
+            coord = dae.coordinates(y0)[0][j, 1]  # its direction in (−π, π]
+            offset[j] = 2 * math.pi * round((ini.angle[j] - coord) / (2 * math.pi))
         if isinstance(jt, Prismatic) and jt.locked and math.cos(pc - pp - jt.angle) < 0:
             problems.append(Problem(
                 f"slider {jt.name!r}: the child's rotation relative to the parent is "
