@@ -114,6 +114,22 @@ def _positions(f):
                      for b in f.attrs["bodies"]], axis=1)
 
 
+def assert_second_order_against_the_dae(tmp_path, text):
+    """HWP's centres against the DAE reference (rtol 1e-12) over the file's run, RMS at
+    Δt = 2e-3 and 1e-3: observed order 2."""
+    ref = _run(tmp_path, text, "ref", "--method", "reference", "--rtol", "1e-12", "--dt",
+               "0.01")
+    errors = {}
+    for dt in (2e-3, 1e-3):
+        with _run(tmp_path, text, "hwp", "--dt", str(dt), "--every",
+                  str(round(0.01 / dt))) as a:
+            d = _positions(a) - _positions(ref)
+            errors[dt] = float(np.sqrt(np.mean(np.sum(d * d, axis=-1))))
+    ref.close()
+    order = math.log(errors[2e-3] / errors[1e-3]) / math.log(2.0)
+    assert abs(order - 2.0) < 0.05, errors
+
+
 @pytest.mark.parametrize("theta0", [10.0, 60.0, 150.0])
 def test_bob_on_a_bar_swings_with_the_physical_pendulums_elliptic_period(tmp_path, theta0):
     """J_O θ'' = −(m_bar g L/2 + m_bob g L) sin θ, J_O = m_bar L²/3 + m_bob L²: period
@@ -176,17 +192,7 @@ def test_slider_crank_with_a_point_mass_piston_closes_and_agrees_with_the_dae(tm
         bead = f["bodies/bead/position"][:]
         assert np.max(np.abs(bead[:, 0] - x)) <= 1e-12
         assert np.max(np.abs(bead[:, 1])) <= 1e-12
-    ref = _run(tmp_path, CRANK_BEAD, "crank", "--method", "reference", "--rtol", "1e-12",
-               "--dt", "0.01")
-    errors = {}
-    for dt in (2e-3, 1e-3):
-        with _run(tmp_path, CRANK_BEAD, "crank", "--dt", str(dt), "--every",
-                  str(round(0.01 / dt))) as a:
-            d = _positions(a) - _positions(ref)
-            errors[dt] = float(np.sqrt(np.mean(np.sum(d * d, axis=-1))))
-    ref.close()
-    order = math.log(errors[2e-3] / errors[1e-3]) / math.log(2.0)
-    assert abs(order - 2.0) < 0.05, errors
+    assert_second_order_against_the_dae(tmp_path, CRANK_BEAD)
 
 
 def _equivalent_rigid_chain(L1=1.0, m1=1.5, mk=0.7):
@@ -327,3 +333,121 @@ def test_the_dae_leaves_a_point_masss_angle_alone(name, tmp_path):
         Gp, Gm = dae.constraints(y + h * move)[1], dae.constraints(y - h * move)[1]
         np.testing.assert_allclose(gamma, -(Gp - Gm) @ y[dae.nq:] / (2 * h), rtol=0,
                                    atol=1e-8 * np.abs(gamma).max())
+
+
+# -- the rod: a massless distance link ------------------------------------------------------
+ROD_PENDULUM = """\
+mbsim: 2
+name: rod-pendulum
+gravity: [0, -9.807]
+bodies:
+  bob: {type: point-mass, mass: 1}
+joints:
+  pivot: {type: rod, parent: ground, at: [0, 0], child: bob, child_point: [0, 0], length: 1}
+initial:
+  pivot: {angle: -80 deg}       # its direction from the scene's x axis: 10 deg from hanging
+simulation: {t_end: 20, dt: 0.01}
+"""
+
+# format 1's models/double_pendulum.yaml: a rod's angle is its direction from the parent's x
+# axis (a point mass's is 0: the scene's), format 1's from straight down
+ROD_DOUBLE = """\
+mbsim: 2
+name: rod-double
+bodies:
+  upper: {type: point-mass, mass: 2}
+  lower: {type: point-mass, mass: 1}
+gravity: [0, -9.807]
+joints:
+  shoulder: {type: rod, parent: ground, at: [0, 0], child: upper, child_point: [0, 0],
+             length: 5}
+  elbow: {type: rod, parent: upper, child: lower, child_point: [0, 0], length: 2}
+initial:
+  shoulder: {angle: -60 deg}
+  elbow: {angle: -60 deg}
+simulation: {t_end: 20, dt: 0.01, tolerance: 1.0e-10}
+"""
+
+# a four-bar whose coupler is a rod between the crank's and the rocker's ends (it closes the
+# loop between two rigid bodies)
+ROD_FOUR_BAR = """\
+mbsim: 2
+name: rod-four-bar
+bodies:
+  crank: {type: bar, mass: 1.0, length: 0.5}
+  rocker: {type: bar, mass: 1.5, length: 0.9}
+gravity: [0, -9.807]
+joints:
+  a: {type: hinge, parent: ground, at: [0, 0], child: crank, child_point: a}
+  d: {type: hinge, parent: ground, at: [1.2, 0], child: rocker, child_point: a}
+  coupler: {type: rod, parent: crank, parent_point: b, child: rocker, child_point: b,
+            length: 1.0}
+initial:
+  a: {angle: 60 deg, rate: 2}
+  d: {angle: 100 deg, solve: true}
+simulation: {t_end: 3, dt: 0.001, tolerance: 1.0e-12}
+"""
+
+
+@pytest.mark.parametrize("mine,theirs", [(ROD_PENDULUM, "single_pendulum.yaml"),
+                                         (ROD_DOUBLE, "double_pendulum.yaml")])
+def test_a_rod_pendulum_is_format_1s_to_round_off(tmp_path, mine, theirs):
+    """Format 1's rod rows f = |d|² − L², g = d·u and the rod row of the quadratic element
+    (f the same, g = 2 d·u: μ halves) are the same equations: the positions agree to
+    1e-12 m over 20 s (2000 steps), the rod's length is L, its angle format 1's − 90°."""
+    from pathlib import Path
+
+    models = Path(__file__).resolve().parents[1] / "models"
+    one = _run(tmp_path, (models / theirs).read_text(), "one", "--t-end", "20", "--dt",
+               "0.01")
+    with _run(tmp_path, mine, "two") as two:
+        for body in ("bob",) if "bob" in mine else ("upper", "lower"):
+            d = two[f"bodies/{body}/position"][:] - one[f"bodies/{body}/position"][:]
+            assert np.max(np.abs(d)) <= 1e-12, np.max(np.abs(d))
+        first = "pivot" if "bob" in mine else "shoulder"
+        np.testing.assert_allclose(two[f"joints/{first}/angle"][:],
+                                   one[f"joints/{first}/angle"][:] - math.pi / 2, atol=1e-11)
+        length = two[f"joints/{first}/displacement"][:]
+        assert np.max(np.abs(length - length[0])) <= 1e-12
+    one.close()
+
+
+def test_a_rod_closing_a_four_bar_keeps_energy_and_agrees_with_the_dae(tmp_path):
+    """The coupler a rod between two bars (a loop): energy to 1e-11, the rod's length to
+    1e-12 m; HWP against the DAE reference at second order (RMS of the centres)."""
+    with _run(tmp_path, ROD_FOUR_BAR, "fb", "--dt", "1e-4", "--every", "10") as f:
+        e = f["energy/total"][:]
+        assert np.max(np.abs(e - e[0])) / abs(e[0]) <= 1e-11
+        assert f["solver/constraint_violation"][:].max() <= 1e-12
+        rc, pc = f["bodies/crank/position"][:], f["bodies/crank/angle"][:]
+        rr, pr = f["bodies/rocker/position"][:], f["bodies/rocker/angle"][:]
+        gap = (rr + 0.45 * np.stack([np.cos(pr), np.sin(pr)], 1)
+               - rc - 0.25 * np.stack([np.cos(pc), np.sin(pc)], 1))
+        assert np.max(np.abs(np.hypot(*gap.T) - 1.0)) <= 1e-12
+        np.testing.assert_allclose(f["joints/coupler/displacement"][:], 1.0, atol=1e-12)
+    assert_second_order_against_the_dae(tmp_path, ROD_FOUR_BAR)
+
+
+@pytest.mark.parametrize("text", [ROD_PENDULUM, ROD_DOUBLE, ROD_FOUR_BAR],
+                         ids=["pendulum", "double", "four-bar"])
+def test_the_rods_jacobian_matches_finite_differences_and_its_pattern(text, tmp_path):
+    g = build(load_model(_write(tmp_path, text, "rod")))
+    assert_jacobian_and_pattern(g)
+
+
+@pytest.mark.parametrize("edit,path,what,remedy", [
+    (("length: 1}", "length: 0}"), "joints.pivot.length", "a rod needs a positive length",
+     "use 'type: hinge'"),
+    (("length: 1}", "length: -0.5}"), "joints.pivot.length", "is -0.5 m", "e.g. 'length: 1 m'"),
+    (("bob: {type: point-mass, mass: 1}", "bob: {type: bar, mass: 1, length: 0.2}"),
+     "joints.pivot.child", "the rod fixes where its point is, not how the body turns",
+     "hinge it instead"),
+    (("child_point: [0, 0], length", "child_point: [0.1, 0], length"),
+     "joints.pivot.child_point", "the rod holds it at its centre", "'child_point: [0, 0]'"),
+])
+def test_hostile_rods_say_where_and_what(edit, path, what, remedy, tmp_path):
+    text = ROD_PENDULUM.replace(*edit)
+    f = _write(tmp_path, text, "rod")
+    out = fails("validate", f, words=(what, remedy)).output
+    rows = [r for r in out.splitlines() if f": {path}:" in r]
+    assert rows and rows[0].startswith(f"{f}:") and rows[0].split(":")[1].isdigit(), out
