@@ -99,9 +99,9 @@ def every_row_scene() -> Model:
               Prismatic("w1", "b1", "w1", (-0.1, 0.2), (1.0, 0.0), (0.0, 0.1), True, -0.5,
                         fixed=True),
               Prismatic("r0", GROUND, "p0", (0.1, 0.2), (1.0, 0.0), (0.05, 0.02), False,
-                        length=0.7),
+                        rod_length=0.7),
               Prismatic("r1", "b0", "b1", (0.2, 0.0), (1.0, 0.0), (-0.1, 0.05), False,
-                        length=0.6)]
+                        rod_length=0.6)]
     return scene(b, joints, np.zeros((8, 3)), np.zeros((8, 3)))
 
 

@@ -18,7 +18,7 @@ exactly. Its tracked coordinates: the displacement s = u·(P_c − O) along the 
 relative angle φ_c − φ_p, with their rates. The force on the child is λ₁ n (N, normal to
 the line), the slider's locking torque λ₂ (N m).
 
-A rod (§15, ``length`` > 0) is one more row kind: f = |P_c − P_p|² − L², H = 2 BᵀB with
+A rod (§15, ``rod_length`` > 0) is one more row kind: f = |P_c − P_p|² − L², H = 2 BᵀB with
 P_c − P_p = B q, c = −L²; its tracked slots are its length |P_c − P_p| (constant to
 round-off) and its direction from the parent's x axis; its force on the child 2λ(P_c − P_p).
 
@@ -177,9 +177,9 @@ def forms(jt) -> list:
         h[dp, dp] += cc + cc.T
         return h, np.zeros(8), 0.0
 
-    if jt.length > 0.0:  # a rod: |P_c − P_p|² − L², P_c − P_p = B q, H = 2 BᵀB
+    if jt.rod_length > 0.0:  # a rod: |P_c − P_p|² − L², P_c − P_p = B q, H = 2 BᵀB
         bq = np.hstack([np.eye(2), a_c, -np.eye(2), -a_o])
-        return [(2.0 * bq.T @ bq, np.zeros(8), -jt.length ** 2)]
+        return [(2.0 * bq.T @ bq, np.zeros(8), -jt.rod_length ** 2)]
     rows = [on_line(_block(-ub, ua))]  # n = R u in the parent frame
     if jt.locked:
         c0, s0 = math.cos(jt.angle), math.sin(jt.angle)
@@ -214,7 +214,7 @@ def fold_ground(h, b, c):
 
 def kinds(jt) -> list:
     """The kinds of the rows :func:`forms` gives, in order."""
-    if jt.length > 0.0:
+    if jt.rod_length > 0.0:
         return [ROD]
     return [ON_LINE] + ([LOCK] if jt.locked else []) + ([ALONG] if jt.fixed else [])
 
@@ -259,8 +259,8 @@ def build(model, layout):
         F[j, O:O + 2], F[j, U:U + 2] = jt.parent_point, jt.axis
         F[j, CPT:CPT + 2] = jt.child_point
         F[j, PHI0] = jt.angle
-        F[j, ELL], F[j, SPEED] = max(ell, jt.length), speed
-        F[j, LEN] = jt.length
+        F[j, ELL], F[j, SPEED] = max(ell, jt.rod_length), speed
+        F[j, LEN] = jt.rod_length
         for k, (h, b, c) in enumerate(forms(jt)):
             if points:
                 h, b, c = fold(h, b, c, points, [1.0, 0.0] * (len(points) // 2))

@@ -26,7 +26,7 @@ Rows per joint (P = r + R(φ)(a, b) a body point; ground: r = 0, φ = 0)
   R(φ_p) parent_point, Φ₁ = n·(P_child − O) (λ₁ the normal force on the child along n, N);
   a slider (``locked``) also Φ₂ = sin(φ_c − φ_p − angle) (λ₂ ≈ the torque on the child,
   N m). A pin-slot has row 1 only.
-* A rod (a ``Prismatic`` with a ``length`` L): Φ = (|e|² − L²)/(2L), e = P_c − P_p
+* A rod (a ``Prismatic`` with a ``rod_length`` L): Φ = (|e|² − L²)/(2L), e = P_c − P_p
   (≈ |e| − L, in m), G = eᵀ/L ∂e/∂q, γ = (φ̇_c² e·R_c a − φ̇_p² e·R_p b − |ė|²)/L; its λ is
   the tension-like multiplier, the force on the child λ e/L.
 * A pin (a hinge with a point-mass end, a ``Prismatic`` with ``fixed`` and not ``locked``):
@@ -117,7 +117,7 @@ class RigidDae:
     n_rows: int  # constraint rows
     hinges: _Joints  # Revolute
     slides: _Joints  # Prismatic
-    rods: _Joints  # a rod (Prismatic with a length): one row (|e|² − L²)/(2L)
+    rods: _Joints  # a rod (Prismatic with a rod_length): one row (|e|² − L²)/(2L)
     rod_length: np.ndarray  # (k_r,) m
     axis: np.ndarray  # (k_s,) complex: unit axis of each prismatic joint (parent frame)
     locked: np.ndarray  # (k_s,) bool: slider (a rotation row too) or pin-slot
@@ -328,8 +328,8 @@ class RigidDae:
             z[:, list(mslots)] = 0.0
             mine = rows[j][:len(lslots)]
             z[:, list(lslots[:len(mine)])] = lam[:, mine]
-            if getattr(joint, "length", 0.0) > 0.0:  # HWP's f = |e|² − L² = 2L Φ
-                z[:, lslots[0]] = lam[:, mine[0]] / (2 * joint.length)
+            if getattr(joint, "rod_length", 0.0) > 0.0:  # HWP's f = |e|² − L² = 2L Φ
+                z[:, lslots[0]] = lam[:, mine[0]] / (2 * joint.rod_length)
             if is_pin(joint):  # HWP's rows n·e, u·e (u = R(φ_p) x̂): λ₁ = n·F, λ₃ = u·F
                 phi_p = (0.0 if joint.parent == GROUND
                          else self.bodies(Y)[2][:, model.body_index(joint.parent)])
@@ -409,7 +409,7 @@ def rigid_dae(model: Model) -> RigidDae:
                     f"joint {jt.name!r} locks the rotation of point mass {end!r}, which has "
                     "none", "hold a point mass by a pin-slot or a hinge (or make it a rigid "
                     "body)", path=f"joints.{jt.name}"))
-            elif (isinstance(jt, Prismatic) and not jt.fixed and not jt.length > 0
+            elif (isinstance(jt, Prismatic) and not jt.fixed and not jt.rod_length > 0
                   and end == jt.parent):
                 problems.append(Problem(
                     f"pin-slot {jt.name!r}: point mass {end!r} carries no line (it has no "
@@ -430,7 +430,8 @@ def rigid_dae(model: Model) -> RigidDae:
         # a pin (a hinge with a point-mass end, HWP's two perpendicular lines): here as a
         # hinge, P_c − P_p = 0, its point-mass end's point its centre (so no row touches
         # that body's φ)
-        kind = Revolute if is_pin(jt) else "rod" if getattr(jt, "length", 0.0) > 0 else type(jt)
+        kind = (Revolute if is_pin(jt) else "rod" if getattr(jt, "rod_length", 0.0) > 0
+                else type(jt))
         kinds.setdefault(kind, []).append((j, jt, row))
         row += 2 if kind is Revolute else 1
     n_rows_1 = row
@@ -483,7 +484,7 @@ def rigid_dae(model: Model) -> RigidDae:
         n_bodies=nb, saddle=saddle, load=load, mass=mass, inertia=inertia, gravity=gravity,
         n_joints=len(model.joints),
         n_rows=n_rows, hinges=hinges, slides=slides, axis=axis, rods=rods,
-        rod_length=np.array([jt.length for _j, jt, _r in kinds.get("rod", [])], float),
+        rod_length=np.array([jt.rod_length for _j, jt, _r in kinds.get("rod", [])], float),
         locked=locked, angle=np.array([jt.angle for jt in prism], float), row2=row2,
         row3=row3,
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
@@ -528,7 +529,7 @@ def _checked(dae: RigidDae, model: Model) -> RigidDae:
                     f"joint {jt.name!r}: its angle {ini.angle[j]!r} rad is not the child's "
                     f"orientation minus the parent's ({pc - pp!r} rad) up to whole turns",
                     "give a consistent initial state (φ_child = φ_parent + θ)", path=where))
-        if isinstance(jt, Prismatic) and jt.length > 0 and len(ini.angle) == dae.n_joints:
+        if isinstance(jt, Prismatic) and jt.rod_length > 0 and len(ini.angle) == dae.n_joints:
             coord = dae.coordinates(y0)[0][j, 1]  # its direction in (−π, π]
             offset[j] = 2 * math.pi * round((ini.angle[j] - coord) / (2 * math.pi))
         if isinstance(jt, Prismatic) and jt.locked and math.cos(pc - pp - jt.angle) < 0:

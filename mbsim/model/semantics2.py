@@ -1,7 +1,7 @@
 """Semantic checks and resolution of format 2 (``mbsim: 2``): rigid bodies, bars and point
 masses joined by hinges, sliders, pin-slots, welds and rods at points, in trees and loops
 (a point mass held at its centre: a hinge with a point-mass end is a pin, ``Prismatic``
-with ``locked=False, fixed=True``; a rod is a ``Prismatic`` with a ``length``).
+with ``locked=False, fixed=True``; a rod is a ``Prismatic`` with a ``rod_length``).
 
 The schema has checked the shape; this checks what it means: names and points resolve,
 each body is the child of at most one joint, the joints form trees that reach ground (or a
@@ -733,7 +733,7 @@ class _Checker2(_Checker):
         if joint["type"] == "rod":
             return Prismatic(name=name, parent=parent, child=child, parent_point=at,
                              axis=(1.0, 0.0), child_point=point, locked=False,
-                             length=float(joint["length"]))
+                             rod_length=float(joint["length"]))
         return Prismatic(name=name, parent=parent, child=child, parent_point=at,
                          axis=self.axis(name), child_point=point,
                          locked=joint["type"] in ("slider", "weld"),

@@ -90,7 +90,7 @@ def _reach(jt) -> float:
     slider's displacement comes on top)."""
     if isinstance(jt, (Revolute, Prismatic)):
         near = 0.0 if jt.parent == GROUND else float(np.hypot(*jt.parent_point))
-        return near + float(np.hypot(*jt.child_point)) + getattr(jt, "length", 0.0)
+        return near + float(np.hypot(*jt.child_point)) + getattr(jt, "rod_length", 0.0)
     return jt.length
 
 
@@ -136,8 +136,8 @@ def _hang(jt, low, turn, index, ghat) -> np.ndarray:
              else at(jt.parent, jt.parent_point))
     a, b = jt.child_point
     r = float(np.hypot(a, b))
-    if isinstance(jt, Prismatic) and jt.length > 0.0:  # a rod: its point-mass child below
-        return pivot + jt.length * ghat
+    if isinstance(jt, Prismatic) and jt.rod_length > 0.0:  # a rod: its point-mass child below
+        return pivot + jt.rod_length * ghat
     if isinstance(jt, Prismatic) and jt.locked:  # a slider: at the line's point, its turn
         c0, s0 = turn.get(jt.parent, (1.0, 0.0)) if jt.parent != GROUND else (1.0, 0.0)
         phi = float(np.arctan2(s0, c0)) + jt.angle

@@ -110,10 +110,10 @@ class Prismatic:
     angle: float = 0.0  # rad: the slider's fixed relative rotation φ_child − φ_parent
     fixed: bool = False  # a weld: the point held at the line's point too (and locked)
     type: str = "prismatic"
-    # a rod (> 0, m): instead of the line, the massless distance link |P_c − P_p| = length
+    # a rod (> 0, m): instead of the line, the massless distance link |P_c − P_p| = rod_length
     # between child_point and parent_point (docs/derivation.md §15); axis, locked, angle,
     # fixed unused
-    length: float = 0.0
+    rod_length: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -490,11 +490,29 @@ class ReferenceMarcher(Marcher):
         z = tracked = tracked_rate = None
         if self._layout is not None:
             z, tracked, tracked_rate = dae.unknowns(y, lam, self.model, self._layout)
+            self._unwrap_rods(tracked)
         return Chunk(time=t, position=position, velocity=velocity, angle=angle.copy(),
                      rate=rate.copy(), lam=lam[:, first], mu=np.zeros((m, self.n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=violation,
                      dissipated=np.zeros(m), input=np.zeros(m), z=z, tracked=tracked,
                      tracked_rate=tracked_rate)
+
+
+    def _unwrap_rods(self, tracked: np.ndarray) -> None:
+        """A rod's direction (its second tracked slot) from the DAE is an atan2, in (−π, π]
+        plus the initial turns: make it continuous from sample to sample, across chunks
+        (they come in time order, the first at t_start), as HWP's is. Needs samples less than
+        half a turn of the rod apart."""
+        rods = [j for j in self.model.joints if getattr(j, "rod_length", 0.0) > 0.0]
+        if not rods or not len(tracked):
+            return
+        last = self.__dict__.setdefault("_rod_last", {})
+        for jt in rods:
+            slot = self._layout.tracked(jt.name)[1]
+            before = last.get(jt.name, tracked[0, slot])
+            seq = np.unwrap(np.concatenate([[before], tracked[:, slot]]))
+            tracked[:, slot] = seq[1:]
+            last[jt.name] = float(seq[-1])
 
 
 # tracked slots a format-2 joint has in HWP's layout (the prismatic element's contract:
