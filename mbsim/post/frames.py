@@ -95,6 +95,16 @@ def topology(model, bodies) -> tuple[list, np.ndarray]:
     index = {name: i for i, name in enumerate(bodies)}
     rods, pivots = [], []
     for joint in model.joints:
+        centres = (tuple(getattr(joint, "child_point", ())) == (0.0, 0.0)
+                   and (joint.parent == "ground" or tuple(joint.parent_point) == (0.0, 0.0)))
+        if getattr(joint, "rod_length", 0.0) > 0.0 and centres:  # a rod of format 2 between
+            if joint.parent == "ground":  # centres (point masses, or one on ground): a rod
+                pivots.append(joint.parent_point)
+                parent = -len(pivots)
+            else:
+                parent = index[joint.parent]
+            rods.append((parent, index[joint.child]))
+            continue
         if not hasattr(joint, "length"):  # a hinge at points: its ground point, no rod
             if joint.parent == "ground":
                 pivots.append(joint.parent_point)
