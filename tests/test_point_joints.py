@@ -389,6 +389,44 @@ simulation: {t_end: 3, dt: 0.001, tolerance: 1.0e-12}
 """
 
 
+# a point mass on a rod from a swinging bar's end: the rod's angle is relative to the bar
+ROD_ON_BAR = """\
+mbsim: 2
+name: rod-on-bar
+bodies:
+  crank: {type: bar, mass: 1.0, length: 0.5}
+  bob: {type: point-mass, mass: 0.4}
+gravity: [0, -9.807]
+joints:
+  a: {type: hinge, parent: ground, at: [0, 0], child: crank, child_point: a}
+  sling: {type: rod, parent: crank, parent_point: b, child: bob, child_point: [0, 0],
+          length: 1.0}
+initial:
+  a: {angle: 60 deg, rate: 2}
+  sling: {angle: -100 deg, rate: 1}
+simulation: {t_end: 3, dt: 0.001, tolerance: 1.0e-12}
+"""
+
+
+def test_a_rod_from_a_bar_places_its_bob_and_agrees_with_the_dae(tmp_path):
+    """The tree places the bob at the bar's end plus L R(φ_bar + θ) x̂; HWP's rod angle (its
+    direction from the bar's axis) against the DAE's (atan2, made continuous across
+    samples) to 1e-3 rad at Δt = 1e-3; energy and length to round-off; second order."""
+    with _run(tmp_path, ROD_ON_BAR, "hwp", "--every", "10") as a, \
+            _run(tmp_path, ROD_ON_BAR, "dae", "--method", "reference", "--rtol", "1e-12",
+                 "--dt", "0.01") as b:
+        r, phi = a["bodies/crank/position"][:], a["bodies/crank/angle"][:]
+        th = a["joints/sling/angle"][:]
+        bob = (r + 0.25 * np.stack([np.cos(phi), np.sin(phi)], 1)
+               + np.stack([np.cos(phi + th), np.sin(phi + th)], 1))
+        assert np.max(np.abs(bob - a["bodies/bob/position"][:])) <= 1e-12
+        assert np.max(np.abs(th - b["joints/sling/angle"][:])) <= 1e-3
+        e = a["energy/total"][:]
+        assert np.max(np.abs(e - e[0])) / abs(e[0]) <= 1e-12
+        assert np.max(np.abs(a["joints/sling/displacement"][:] - 1.0)) <= 1e-12
+    assert_second_order_against_the_dae(tmp_path, ROD_ON_BAR)
+
+
 @pytest.mark.parametrize("mine,theirs", [(ROD_PENDULUM, "single_pendulum.yaml"),
                                          (ROD_DOUBLE, "double_pendulum.yaml")])
 def test_a_rod_pendulum_is_format_1s_to_round_off(tmp_path, mine, theirs):
@@ -428,8 +466,8 @@ def test_a_rod_closing_a_four_bar_keeps_energy_and_agrees_with_the_dae(tmp_path)
     assert_second_order_against_the_dae(tmp_path, ROD_FOUR_BAR)
 
 
-@pytest.mark.parametrize("text", [ROD_PENDULUM, ROD_DOUBLE, ROD_FOUR_BAR],
-                         ids=["pendulum", "double", "four-bar"])
+@pytest.mark.parametrize("text", [ROD_PENDULUM, ROD_DOUBLE, ROD_FOUR_BAR, ROD_ON_BAR],
+                         ids=["pendulum", "double", "four-bar", "on-a-bar"])
 def test_the_rods_jacobian_matches_finite_differences_and_its_pattern(text, tmp_path):
     g = build(load_model(_write(tmp_path, text, "rod")))
     assert_jacobian_and_pattern(g)
@@ -451,3 +489,17 @@ def test_hostile_rods_say_where_and_what(edit, path, what, remedy, tmp_path):
     out = fails("validate", f, words=(what, remedy)).output
     rows = [r for r in out.splitlines() if f": {path}:" in r]
     assert rows and rows[0].startswith(f"{f}:") and rows[0].split(":")[1].isdigit(), out
+
+
+def test_animate_draws_a_rod_between_centres_and_no_rod_for_a_pin(tmp_path):
+    """``mbsim animate``'s topology: a format-2 rod from ground to a point mass, and between
+    two point masses, is a drawn link (a ground pivot at its end); a pin (a hinge with a
+    point-mass end) draws none (the bar's outline ends at the bob)."""
+    from mbsim.post.frames import topology
+
+    model = load_model(_write(tmp_path, ROD_DOUBLE, "dbl"))
+    rods, pivots = topology(model, [b.name for b in model.bodies])
+    assert rods == [(-1, 0), (0, 1)] and pivots.tolist() == [[0.0, 0.0]]
+    model = load_model(_write(tmp_path, BOB.format(g=G, L=1.2, mbar=2.0, mbob=0.5,
+                                                   phi=-30.0, t_end=1, dt=0.01), "bob"))
+    assert topology(model, [b.name for b in model.bodies])[0] == []
