@@ -26,6 +26,13 @@ Rows per joint (P = r + R(φ)(a, b) a body point; ground: r = 0, φ = 0)
   R(φ_p) parent_point, Φ₁ = n·(P_child − O) (λ₁ the normal force on the child along n, N);
   a slider (``locked``) also Φ₂ = sin(φ_c − φ_p − angle) (λ₂ ≈ the torque on the child,
   N m). A pin-slot has row 1 only.
+* A rod (a ``Prismatic`` with a ``rod_length`` L): Φ = (|e|² − L²)/(2L), e = P_c − P_p
+  (≈ |e| − L, in m), G = eᵀ/L ∂e/∂q, γ = (φ̇_c² e·R_c a − φ̇_p² e·R_p b − |ė|²)/L; its λ is
+  the tension-like multiplier, the force on the child λ e/L.
+* A pin (a hinge with a point-mass end, a ``Prismatic`` with ``fixed`` and not ``locked``):
+  as a hinge, Φ = P_child − P_parent. A point mass is a body (x, y, φ) with a placeholder
+  inertia whose φ no row touches (its points are its centre): it stays at 0
+  (``docs/derivation.md`` §15).
 
 Plain NumPy, vectorised over the joints of each type (index arrays built once) and over any
 leading sample axes; no numba (the scenes are small; one function serves the right-hand
@@ -47,6 +54,15 @@ __all__ = ["RigidDae", "rigid_dae", "needs_dae"]
 
 CONSISTENT = 1e-9  # relative tolerance of the initial state's consistency check
 SINGULAR = 1e-10  # smallest singular value of G M^-1/2 (relative) the DAE accepts at t_start
+
+
+PLACEHOLDER = 1.0  # kg m²: a point mass's inertia about its decoupled φ
+
+
+def is_pin(jt) -> bool:
+    """A hinge with a point-mass end, which the model writes as a prismatic joint held on
+    two perpendicular lines (``fixed``, not ``locked``)."""
+    return isinstance(jt, Prismatic) and jt.fixed and not jt.locked
 
 
 def needs_dae(model: Model) -> bool:
@@ -101,6 +117,8 @@ class RigidDae:
     n_rows: int  # constraint rows
     hinges: _Joints  # Revolute
     slides: _Joints  # Prismatic
+    rods: _Joints  # a rod (Prismatic with a rod_length): one row (|e|² − L²)/(2L)
+    rod_length: np.ndarray  # (k_r,) m
     axis: np.ndarray  # (k_s,) complex: unit axis of each prismatic joint (parent frame)
     locked: np.ndarray  # (k_s,) bool: slider (a rotation row too) or pin-slot
     angle: np.ndarray  # (k_s,) rad: a slider's relative rotation
@@ -108,6 +126,7 @@ class RigidDae:
     row3: np.ndarray  # (k_s,) int64: a weld's row along the axis (−1 for the others)
     reach: np.ndarray  # (k_s,) m: the child's farthest point, turning the rotation row into m
     offset: np.ndarray  # (n_joints,) rad: a hinge's relative angle minus φ_c − φ_p (whole turns)
+    pins: np.ndarray  # (k_h,) bool: a hinge row pair that is a pin (a point-mass end)
     y0: np.ndarray  # (6 n_b,) the initial state
     fixed: np.ndarray  # (n_rows, 3 n_b + 3): G's constant entries (the ±1 of the centres)
     entries: tuple  # (rows, cols) of G's other entries, in the order _parts gives them
@@ -125,7 +144,9 @@ class RigidDae:
     def lengths(self) -> np.ndarray:
         """The joints' arms |a|, |b| > 0 (m), for messages."""
         d = np.abs(np.concatenate([self.hinges.child_point, self.hinges.parent_point,
-                                   self.slides.child_point, self.slides.parent_point]))
+                                   self.slides.child_point, self.slides.parent_point,
+                                   self.rods.child_point, self.rods.parent_point,
+                                   self.rod_length + 0j]))
         return d[d > 0] if np.any(d > 0) else np.ones(1)
 
     # -- kinematics ---------------------------------------------------------------------
@@ -186,6 +207,17 @@ class RigidDae:
                     + wc[..., held] ** 2 * _dot(uh, arm_c[..., held]))
                 vals += [uh.real, uh.imag, -_dot(nh, arm_c[..., held]), -uh.real, -uh.imag,
                          _dot(nh, eh + arm_p[..., held])]
+        k = self.rods
+        if len(k.index):  # Φ = (|e|² − L²)/(2L): G = eᵀ/L ∂e/∂q, γ = (ω_c² e·R_c a
+            arm_c, arm_p, e, edot = k.ends(r, turn, omega, rdot)  # − ω_p² e·R_p b − |ė|²)/L
+            ell = self.rod_length
+            res[..., k.row] = (_dot(e, e) - ell ** 2) / (2 * ell)
+            gamma[..., k.row] = (omega[..., k.child] ** 2 * _dot(e, arm_c)
+                                 - omega[..., k.parent] ** 2 * _dot(e, arm_p)
+                                 - _dot(edot, edot)) / ell
+            el = e / ell
+            vals += [el.real, el.imag, _dot(el, 1j * arm_c), -el.real, -el.imag,
+                     -_dot(el, 1j * arm_p)]
         flat = np.concatenate(vals, axis=-1) if vals else np.zeros(lead + (0,))
         return res, flat, gamma
 
@@ -248,14 +280,24 @@ class RigidDae:
                 continue
             rel = phi[..., j.child] - phi[..., j.parent] + self.offset[j.index]
             relrate = omega[..., j.child] - omega[..., j.parent]
-            if kind == 0:
-                coord[..., j.index, 0], rate[..., j.index, 0] = rel, relrate
+            if kind == 0:  # a pin's slots are a prismatic joint's: [s = 0, angle]
+                at = np.where(self.pins, 1, 0)
+                coord[..., j.index, at], rate[..., j.index, at] = rel, relrate
                 continue
             _ac, _ap, e, edot = j.ends(r, np.exp(1j * phi), omega, rdot)
             u = np.exp(1j * phi[..., j.parent]) * self.axis
             coord[..., j.index, 0] = _dot(u, e)
             rate[..., j.index, 0] = omega[..., j.parent] * _dot(1j * u, e) + _dot(u, edot)
             coord[..., j.index, 1], rate[..., j.index, 1] = rel, relrate
+        k = self.rods
+        if len(k.index):  # [|e|, its direction from the parent's x axis]: in (−π, π] plus
+            _ac, _ap, e, edot = k.ends(r, np.exp(1j * phi), omega, rdot)  # initial turns
+            coord[..., k.index, 0] = np.abs(e)
+            rate[..., k.index, 0] = _dot(e, edot) / np.abs(e)
+            coord[..., k.index, 1] = (np.angle(e) - phi[..., k.parent]
+                                      + self.offset[k.index])
+            rate[..., k.index, 1] = (_dot(1j * e, edot) / _dot(e, e)
+                                     - omega[..., k.parent])
         return coord, rate
 
     def energy(self, Y: np.ndarray):
@@ -286,6 +328,14 @@ class RigidDae:
             z[:, list(mslots)] = 0.0
             mine = rows[j][:len(lslots)]
             z[:, list(lslots[:len(mine)])] = lam[:, mine]
+            if getattr(joint, "rod_length", 0.0) > 0.0:  # HWP's f = |e|² − L² = 2L Φ
+                z[:, lslots[0]] = lam[:, mine[0]] / (2 * joint.rod_length)
+            if is_pin(joint):  # HWP's rows n·e, u·e (u = R(φ_p) x̂): λ₁ = n·F, λ₃ = u·F
+                phi_p = (0.0 if joint.parent == GROUND
+                         else self.bodies(Y)[2][:, model.body_index(joint.parent)])
+                c, s = np.cos(phi_p), np.sin(phi_p)
+                fx, fy = lam[:, mine[0]], lam[:, mine[1]]
+                z[:, lslots[0]], z[:, lslots[1]] = -s * fx + c * fy, c * fx + s * fy
             for k, slot in enumerate(layout.tracked(joint.name)[:2]):
                 tracked[:, slot], rate[:, slot] = coord[:, j, k], crate[:, j, k]
         return z, tracked, rate
@@ -297,11 +347,13 @@ class RigidDae:
             rows[j] = [int(r), int(r) + 1]
         for j, r, r2, r3 in zip(self.slides.index, self.slides.row, self.row2, self.row3):
             rows[j] = [int(r)] + ([int(r2)] if r2 >= 0 else []) + ([int(r3)] if r3 >= 0 else [])
+        for j, r in zip(self.rods.index, self.rods.row):
+            rows[j] = [int(r)]
         return rows
 
 
 def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, row3: np.ndarray,
-             n_rows: int, n_bodies: int) -> tuple:
+             n_rows: int, n_bodies: int, rods: _Joints) -> tuple:
     """G's constant entries (n_rows, 3 n_b + 3) and the (rows, columns) of the others, in
     the order :meth:`RigidDae._parts` gives them (each quantity for all joints of a type)."""
     fixed = np.zeros((n_rows, 3 * n_bodies + 3))
@@ -312,13 +364,14 @@ def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, row3: np.ndarra
     locked = row2 >= 0
     held = row3 >= 0
     rows = [h.row, h.row + 1, h.row, h.row + 1, *[s.row] * 6, row2[locked], row2[locked],
-            *[row3[held]] * 6]
+            *[row3[held]] * 6, *[rods.row] * 6]
     cols = [3 * h.child + 2, 3 * h.child + 2, 3 * h.parent + 2, 3 * h.parent + 2,
             3 * s.child, 3 * s.child + 1, 3 * s.child + 2,
             3 * s.parent, 3 * s.parent + 1, 3 * s.parent + 2,
             3 * s.child[locked] + 2, 3 * s.parent[locked] + 2,
             3 * s.child[held], 3 * s.child[held] + 1, 3 * s.child[held] + 2,
-            3 * s.parent[held], 3 * s.parent[held] + 1, 3 * s.parent[held] + 2]
+            3 * s.parent[held], 3 * s.parent[held] + 1, 3 * s.parent[held] + 2,
+            *[3 * rods.child + k for k in range(3)], *[3 * rods.parent + k for k in range(3)]]
     return fixed, (np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64))
 
 
@@ -331,6 +384,8 @@ def _complex(points) -> np.ndarray:
 def _farthest(body) -> float:
     """The distance of a body's farthest named point from its centre, at least
     sqrt(J/m) (its radius of gyration) (m)."""
+    if not hasattr(body, "inertia"):  # a point mass: no rotation row reaches it
+        return 1.0
     pts = [math.hypot(*p) for _n, p in body.points]
     gyration = math.sqrt(body.inertia / body.mass) if body.mass > 0 else 0.0
     return max(pts + [gyration]) or 1.0
@@ -340,10 +395,30 @@ def rigid_dae(model: Model) -> RigidDae:
     """The DAE of a format-2 ``model`` (rigid bodies on hinges and prismatic joints, loops
     allowed); raise :class:`MbsimError` for what it does not model, an initial state that
     does not satisfy the constraints, or constraints that are dependent at the start."""
-    problems = format2_problems(model, (Revolute, Prismatic), "hinges and prismatic joints")
+    problems = format2_problems(model, (Revolute, Prismatic), "hinges and prismatic joints",
+                                point_masses=True)
     nb = len(model.bodies)
     index = {b.name: i for i, b in enumerate(model.bodies)}
+    rigid = {b.name: hasattr(b, "inertia") for b in model.bodies}
     for jt in model.joints:
+        for end, point in ((jt.child, jt.child_point), (jt.parent, jt.parent_point)):
+            if end == GROUND or rigid.get(end, True):
+                continue
+            if isinstance(jt, Prismatic) and jt.locked:
+                problems.append(Problem(
+                    f"joint {jt.name!r} locks the rotation of point mass {end!r}, which has "
+                    "none", "hold a point mass by a pin-slot or a hinge (or make it a rigid "
+                    "body)", path=f"joints.{jt.name}"))
+            elif (isinstance(jt, Prismatic) and not jt.fixed and not jt.rod_length > 0
+                  and end == jt.parent):
+                problems.append(Problem(
+                    f"pin-slot {jt.name!r}: point mass {end!r} carries no line (it has no "
+                    "orientation)", "make the parent a rigid body", path=f"joints.{jt.name}"))
+            elif tuple(point) != (0.0, 0.0):
+                problems.append(Problem(
+                    f"joint {jt.name!r} holds point mass {end!r} at {tuple(point)!r}, off "
+                    "its centre", "a point mass's point is its centre, [0, 0] (or make it a "
+                    "rigid body)", path=f"joints.{jt.name}"))
         if jt.child == jt.parent:
             problems.append(Problem(f"joint {jt.name!r} joins body {jt.child!r} to itself",
                                     "give it another parent", path=f"joints.{jt.name}"))
@@ -352,8 +427,13 @@ def rigid_dae(model: Model) -> RigidDae:
     row = 0
     kinds = {Revolute: [], Prismatic: []}
     for j, jt in enumerate(model.joints):
-        kinds[type(jt)].append((j, jt, row))
-        row += 2 if isinstance(jt, Revolute) else 1
+        # a pin (a hinge with a point-mass end, HWP's two perpendicular lines): here as a
+        # hinge, P_c − P_p = 0, its point-mass end's point its centre (so no row touches
+        # that body's φ)
+        kind = (Revolute if is_pin(jt) else "rod" if getattr(jt, "rod_length", 0.0) > 0
+                else type(jt))
+        kinds.setdefault(kind, []).append((j, jt, row))
+        row += 2 if kind is Revolute else 1
     n_rows_1 = row
 
     def table(items) -> _Joints:
@@ -367,6 +447,7 @@ def rigid_dae(model: Model) -> RigidDae:
             row=np.array([r for _j, _jt, r in items], dtype=np.int64))
 
     hinges, slides = table(kinds[Revolute]), table(kinds[Prismatic])
+    rods = table(kinds.get("rod", []))
     prism = [jt for _j, jt, _r in kinds[Prismatic]]
     axis = _complex([jt.axis for jt in prism])
     norm = np.abs(axis)
@@ -391,7 +472,9 @@ def rigid_dae(model: Model) -> RigidDae:
     q0[:, 2] = np.asarray(ini.orientation, float).reshape(nb)
     v0[:, 2] = np.asarray(ini.spin, float).reshape(nb)
     mass = np.array([b.mass for b in model.bodies], float)
-    inertia = np.array([b.inertia for b in model.bodies], float)
+    # a point mass: φ decoupled (no row has its φ column: its points are its centre), at
+    # rest at 0, with a placeholder inertia (its ½ J ω² stays 0)
+    inertia = np.array([getattr(b, "inertia", PLACEHOLDER) for b in model.bodies], float)
     gravity = np.asarray(model.gravity, float)
     saddle = np.zeros((3 * nb + n_rows,) * 2)
     saddle[:3 * nb, :3 * nb] = np.diag(np.stack([mass, mass, inertia], axis=-1).ravel())
@@ -400,13 +483,15 @@ def rigid_dae(model: Model) -> RigidDae:
     dae = RigidDae(
         n_bodies=nb, saddle=saddle, load=load, mass=mass, inertia=inertia, gravity=gravity,
         n_joints=len(model.joints),
-        n_rows=n_rows, hinges=hinges, slides=slides, axis=axis,
+        n_rows=n_rows, hinges=hinges, slides=slides, axis=axis, rods=rods,
+        rod_length=np.array([jt.rod_length for _j, jt, _r in kinds.get("rod", [])], float),
         locked=locked, angle=np.array([jt.angle for jt in prism], float), row2=row2,
         row3=row3,
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
+        pins=np.array([is_pin(jt) for _j, jt, _r in kinds[Revolute]], dtype=bool),
         y0=np.concatenate([q0.ravel(), v0.ravel()]),
-        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb))))
+        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb, rods))))
     return _checked(dae, model)
 
 
@@ -444,6 +529,9 @@ def _checked(dae: RigidDae, model: Model) -> RigidDae:
                     f"joint {jt.name!r}: its angle {ini.angle[j]!r} rad is not the child's "
                     f"orientation minus the parent's ({pc - pp!r} rad) up to whole turns",
                     "give a consistent initial state (φ_child = φ_parent + θ)", path=where))
+        if isinstance(jt, Prismatic) and jt.rod_length > 0 and len(ini.angle) == dae.n_joints:
+            coord = dae.coordinates(y0)[0][j, 1]  # its direction in (−π, π]
+            offset[j] = 2 * math.pi * round((ini.angle[j] - coord) / (2 * math.pi))
         if isinstance(jt, Prismatic) and jt.locked and math.cos(pc - pp - jt.angle) < 0:
             problems.append(Problem(
                 f"slider {jt.name!r}: the child's rotation relative to the parent is "

@@ -1,5 +1,7 @@
 """Semantic checks and resolution of format 2 (``mbsim: 2``): rigid bodies, bars and point
-masses joined by hinges at points, in open trees.
+masses joined by hinges, sliders, pin-slots, welds and rods at points, in trees and loops
+(a point mass held at its centre: a hinge with a point-mass end is a pin, ``Prismatic``
+with ``locked=False, fixed=True``; a rod is a ``Prismatic`` with a ``rod_length``).
 
 The schema has checked the shape; this checks what it means: names and points resolve,
 each body is the child of at most one joint, the joints form trees that reach ground (or a
@@ -221,6 +223,9 @@ def _closure_gap(checker, name: str, state: InitialState, bodies: list,
     dvx, dvy = vc[0] - vp[0], vc[1] - vp[1]
     if joint["type"] == "hinge":
         return (dx, dy), (dvx, dvy)
+    if joint["type"] == "rod":  # |e| − L, and its rate e·ė/|e|
+        ln = math.hypot(dx, dy)
+        return (ln - float(joint["length"]),), ((dx * dvx + dy * dvy) / ln,)
     ux, uy = rotate(php, checker.axis(name))
     nx, ny = -uy, ux
     # d/dt n = ω_p R n = −ω_p u
@@ -247,9 +252,18 @@ def _with_closures(checker, order, theta, rate, bodies) -> InitialState:
         joint = checker.joints[name]
         (pc, vc, phc, wc, _r, _v), (pp, vp, php, wp, _r2, _v2) = _ends(checker, joint, state,
                                                                      bodies)
+        s = sd = 0.0
+        dx, dy = pc[0] - pp[0], pc[1] - pp[1]
+        if joint["type"] == "rod":  # its direction from the parent's axis; its length
+            dvx, dvy = vc[0] - vp[0], vc[1] - vp[1]
+            ln2 = dx * dx + dy * dy
+            angle.append(math.remainder(math.atan2(dy, dx) - php, 2 * math.pi))
+            w.append((dx * dvy - dy * dvx) / ln2 - wp)
+            slide.append(math.sqrt(ln2))
+            slide_rate.append((dx * dvx + dy * dvy) / math.sqrt(ln2))
+            continue
         angle.append(math.remainder(phc - php, 2 * math.pi))
         w.append(wc - wp)
-        s = sd = 0.0
         if joint["type"] != "hinge":
             ux, uy = rotate(php, checker.axis(name))
             dx, dy = pc[0] - pp[0], pc[1] - pp[1]
@@ -315,6 +329,13 @@ class _Checker2(_Checker):
         if kind == "hinge":
             return
         path = ("joints", name)
+        if kind == "rod":
+            if not float(joint["length"]) > 0.0:
+                self.add(path + ("length",), f"the length of rod '{name}' is "
+                         f"{float(joint['length']):g} m: a rod needs a positive length",
+                         "give the distance between its two points, e.g. 'length: 1 m' (to "
+                         "hold the points together, use 'type: hinge')")
+            return
         if kind == "weld":
             if "axis" in self.raw["joints"][name]:
                 self.add(path + ("axis",), "a weld has no axis: it holds its child's point "
@@ -340,13 +361,9 @@ class _Checker2(_Checker):
         raw = self.raw["joints"][name]
         kind = joint["type"]
         self._check_ends(path, parent, child)
-        for key, body in (("parent", parent), ("child", child)):
-            if body in self.bodies and self.bodies[body]["type"] not in RIGID:
-                self.add(path + (key,), f"'{body}' is a point mass: a {kind} of format 2 "
-                         "joins rigid bodies and bars (a point mass has no orientation)",
-                         f"make '{body}' 'type: rigid' or 'type: bar', or leave it free "
-                         f"with 'initial.{body}: {{position: [x, y]}}'")
-        where = "the hinge point" if kind == "hinge" else "a point of the line"
+        self._check_point_mass_ends(name, joint)
+        where = {"hinge": "the hinge point", "rod": "the rod's end"}.get(kind,
+                                                                         "a point of the line")
         if parent == GROUND:
             if "parent_point" in raw:
                 self.add(path + ("parent_point",), f"'parent_point' is only for a {kind} "
@@ -357,7 +374,8 @@ class _Checker2(_Checker):
                 self.add(path + ("at",), f"'at' is only for a {kind} whose parent is ground",
                          f"give {where} on '{parent}' as 'parent_point' (a point "
                          "name or [a, b] in its frame) instead", key=True)
-            elif "parent_point" not in raw and parent in self.bodies:
+            elif ("parent_point" not in raw and parent in self.bodies
+                  and not self.is_point_mass(parent)):
                 self.add(path, f"missing 'parent_point': where on '{parent}' {where} is",
                          f"add 'parent_point: NAME' ({self._points_of(parent)}) or "
                          "'parent_point: [a, b]' (m, in its frame)", key=True)
@@ -369,6 +387,39 @@ class _Checker2(_Checker):
                 self.add(path + (key,), f"'{point}' is not a point of '{body}'",
                          suggest(point, self.points(body)) or self._points_of(body)
                          + f"; or give [a, b] (m, in the frame of '{body}')")
+
+    def is_point_mass(self, body: str) -> bool:
+        return body in self.bodies and self.bodies[body]["type"] not in RIGID
+
+    def _check_point_mass_ends(self, name: str, joint: dict) -> None:
+        """A point mass may be either end of a hinge (held at its centre: its point is
+        [0, 0]) and the child of a pin-slot (a bead on the line); it has no orientation, so
+        no slider or weld holds it (nothing to lock), and it carries no line."""
+        kind = joint["type"]
+        path = ("joints", name)
+        for key, body in (("parent", joint["parent"]), ("child", joint["child"])):
+            if not self.is_point_mass(body):
+                continue
+            if kind in ("slider", "weld") or (kind == "pin-slot" and key == "parent"):
+                what = ("carries no line (it has no orientation)" if kind == "pin-slot"
+                        else f"has no rotation for a {kind} to lock")
+                remedy = ("make it 'type: pin-slot' (a bead on the line: for a point mass "
+                          "a slider is one)" if kind == "slider" else
+                          "make it 'type: hinge' (for a point mass a weld is one)"
+                          if kind == "weld" else
+                          f"make '{body}' 'type: rigid' or 'type: bar' to carry the line")
+                self.add(path + (key,), f"'{body}' is a point mass: it {what}", remedy)
+                continue
+            pkey = f"{key}_point"
+            point = joint.get(pkey)
+            if point is None:
+                continue
+            if isinstance(point, str) or any(float(v) != 0.0 for v in point):
+                self.add(path + (pkey,), f"'{body}' is a point mass: the {kind} holds it at "
+                         f"its centre, so its point is [0, 0], not {point!r}",
+                         f"write '{pkey}: [0, 0]'" + (" (or leave it out)" if key == "parent"
+                                                     else "") + "; to hold it off its "
+                         f"centre, make '{body}' 'type: rigid' with that point")
 
     def points(self, body: str) -> dict[str, Vec]:
         return body_points(self.bodies[body])
@@ -403,6 +454,16 @@ class _Checker2(_Checker):
                          "that does not reach ground", "hang one of the loop's bodies from "
                          "ground (a joint with 'parent: ground')")
         self.closures.sort(key=list(self.joints).index)
+        for name in order:
+            joint = self.joints[name]
+            if joint["type"] == "rod" and not self.is_point_mass(joint["child"]) \
+                    and joint["child"] in self.bodies:
+                self.add(("joints", name, "child"), f"rod '{name}' holds "
+                         f"{self.bodies[joint['child']]['type']} '{joint['child']}' in the "
+                         "tree: the rod fixes where its point is, not how the body turns "
+                         "about it (a coordinate the tree cannot place)", "hinge it "
+                         "instead (a bar between the two points, hinged at both ends), or "
+                         "let the rod close a loop (hold the body by another joint first)")
         reported: set[str] = set()
         for name, joint in self.joints.items():
             if (name in in_order or name in reported or joint["parent"] not in self.bodies
@@ -485,7 +546,14 @@ class _Checker2(_Checker):
         allowed = set(keys) | {self.RATE_OF[k] for k in keys} | {"solve"} | set(BODY_FORM)
         kind = self.joints[name]["type"]
         for wrong in sorted(given - allowed):
-            if kind == "weld":
+            if not keys and kind == "hinge":
+                hint = (f"it holds point mass '{self.joints[name]['child']}' at its centre, "
+                        "and a point mass has no angle: the joint has no coordinates; "
+                        f"remove 'initial.{name}' (the pose follows from its parent's)")
+            elif kind == "pin-slot" and wrong in ("angle", "rate"):
+                hint = (f"it holds point mass '{self.joints[name]['child']}', which has no "
+                        "angle: give 'displacement' and 'displacement_rate' only")
+            elif kind == "weld":
                 hint = (f"a weld has no coordinates (its relative angle is "
                         f"'joints.{name}.angle'): remove 'initial.{name}'")
             elif kind == "slider":
@@ -507,13 +575,21 @@ class _Checker2(_Checker):
             named = [(path + ("joint",), section["joint"])] + [
                 (path + ("record", i), j) for i, j in enumerate(section.get("record", []))]
             for where, joint in named:
-                if self.joints.get(joint, {}).get("type", "hinge") != "hinge":
+                if (self.joints.get(joint, {}).get("type") == "hinge"
+                        and not self.coordinates(joint)):
+                    self.add(where, f"'{joint}' holds point mass "
+                             f"'{self.joints[joint]['child']}', which has no angle: "
+                             "sections cross and record hinge angles only",
+                             "name a hinge whose child is a rigid body or a bar")
+                elif self.joints.get(joint, {}).get("type", "hinge") != "hinge":
                     self.add(where, f"'{joint}' is a {self.joints[joint]['type']}: sections "
                              "cross and record hinge angles only so far",
                              "name a hinge here")
 
     # -- initial state ------------------------------------------------------------------
     def _point(self, body: str, point: Any) -> Vec:
+        if point is None:  # a point mass's: its centre
+            return (0.0, 0.0)
         if isinstance(point, str):
             return self.points(body)[point]
         return (float(point[0]), float(point[1]))
@@ -524,8 +600,12 @@ class _Checker2(_Checker):
     def coordinates(self, name: str) -> tuple[str, ...]:
         """The keys of joint ``name``'s coordinates: a hinge's angle, a slider's
         displacement (its rotation is locked), a pin-slot's both."""
-        return {"hinge": ("angle",), "slider": ("displacement",),
-                "pin-slot": ("displacement", "angle"), "weld": ()}[self.joints[name]["type"]]
+        joint = self.joints[name]
+        if self.is_point_mass(joint["child"]):  # it has no angle: a pin, a bead
+            return {"hinge": (), "pin-slot": ("displacement",), "slider": ("displacement",),
+                    "weld": (), "rod": ("angle",)}[joint["type"]]
+        return {"hinge": ("angle",), "slider": ("displacement",), "rod": ("angle",),
+                "pin-slot": ("displacement", "angle"), "weld": ()}[joint["type"]]
 
     def tree_coordinates(self, order: list[str], state: InitialState) -> tuple[dict, dict]:
         """The tree joints' coordinates and rates in ``state``, by (joint, key)."""
@@ -591,10 +671,22 @@ class _Checker2(_Checker):
                 hinge, hinge_v = (float(joint["at"][0]), float(joint["at"][1])), (0.0, 0.0)
             else:
                 phi_p, omega_p = phi[parent], omega[parent]
-                arm = rotate(phi_p, self._point(parent, joint["parent_point"]))
+                arm = rotate(phi_p, self._point(parent, joint.get("parent_point")))
                 turn = cross(omega_p, arm)
                 hinge = (pos[parent][0] + arm[0], pos[parent][1] + arm[1])
                 hinge_v = (vel[parent][0] + turn[0], vel[parent][1] + turn[1])
+            if joint["type"] == "rod":  # a point-mass child at the rod's far end
+                psi, length = phi_p + theta, float(joint["length"])
+                c, sn = math.cos(psi), math.sin(psi)
+                w = omega_p + theta_dot
+                pos[child] = (hinge[0] + length * c, hinge[1] + length * sn)
+                vel[child] = (hinge_v[0] - length * w * sn, hinge_v[1] + length * w * c)
+                phi[child], omega[child] = 0.0, 0.0
+                angle.append(theta)
+                rate.append(theta_dot)
+                slide.append(length)
+                slide_rate.append(0.0)
+                continue
             if joint["type"] in ("slider", "pin-slot"):  # move along the line
                 u = rotate(phi_p, self.axis(name))
                 turn = cross(omega_p, (s * u[0], s * u[1]))
@@ -603,6 +695,8 @@ class _Checker2(_Checker):
                            hinge_v[1] + turn[1] + s_dot * u[1])
             else:
                 s = s_dot = 0.0
+            if self.is_point_mass(child):  # its angle is 0: its joint's is −φ_p
+                theta, theta_dot = -phi_p, -omega_p
             phi[child], omega[child] = phi_p + theta, omega_p + theta_dot
             arm = rotate(phi[child], self._point(child, joint["child_point"]))
             turn = cross(omega[child], arm)
@@ -623,12 +717,23 @@ class _Checker2(_Checker):
         """The model of joint ``name``: a :class:`Revolute` or a :class:`Prismatic`."""
         joint = self.joints[name]
         parent, child = joint["parent"], joint["child"]
-        at = (self._point(parent, joint["parent_point"]) if parent != GROUND
+        at = (self._point(parent, joint.get("parent_point")) if parent != GROUND
               else (float(joint["at"][0]), float(joint["at"][1])))
         point = self._point(child, joint["child_point"])
+        if joint["type"] == "hinge" and (self.is_point_mass(child)
+                                         or self.is_point_mass(parent)):
+            # a pin: the point held on two perpendicular lines, n·(P_c − O) = 0 and
+            # u·(P_c − O) = 0 (both linear at a point-mass end), no rotation row
+            return Prismatic(name=name, parent=parent, child=child,
+                             parent_point=at,
+                             axis=(1.0, 0.0), child_point=point, locked=False, fixed=True)
         if joint["type"] == "hinge":
             return Revolute(name=name, parent=parent, child=child, parent_point=at,
                             child_point=point)
+        if joint["type"] == "rod":
+            return Prismatic(name=name, parent=parent, child=child, parent_point=at,
+                             axis=(1.0, 0.0), child_point=point, locked=False,
+                             rod_length=float(joint["length"]))
         return Prismatic(name=name, parent=parent, child=child, parent_point=at,
                          axis=self.axis(name), child_point=point,
                          locked=joint["type"] in ("slider", "weld"),
@@ -649,7 +754,8 @@ def _build(checker, source: Source, data: dict, order: list[str],
     sections = tuple(
         Section(name=n, joint=s["joint"], angle=s["angle"], direction=s["direction"],
                 record=tuple(s["record"]) if "record" in s else
-                tuple(n for n in order if data["joints"][n]["type"] == "hinge"))
+                tuple(n for n in order if data["joints"][n]["type"] == "hinge"
+                      and checker.coordinates(n)))
         for n, s in data["sections"].items())
     sim = data["simulation"]
     return Model(
