@@ -40,10 +40,8 @@ from mbsim.model.types import GROUND, Body, Prismatic, RigidBody
 
 NAME = "prismatic"
 
-POINT_REF = {"anyOf": [{"type": "string"},
-                       {"type": "array", "x-unit": "m", "items": {"$ref": "#/$defs/length"},
-                        "minItems": 2, "maxItems": 2}],
-             "description": "A point of the body: its name, or [a, b] in the body frame (m)."}
+from mbsim.elements.revolute import POINT_REF  # noqa: E402  (one definition of a point)
+
 _COMMON = {
     "type": {"type": "string", "enum": ["slider", "pin-slot", "weld"], "description": "The "
              "joint type: 'slider' (prismatic: the child slides along the line, its "

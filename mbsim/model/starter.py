@@ -27,14 +27,8 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
     name
         The mechanism name; default ``chain-<links>``.
     """
-    if links < 1:
-        raise ValueError("a chain needs at least one link")
     angles = [angle] if isinstance(angle, str) else list(angle)
-    if len(angles) > links:
-        raise ValueError(f"{len(angles)} angles for {links} joints")
-    name = name if name and NAME_RE.match(name) else f"chain-{links}"
-    bodies = [f"b{i}" for i in range(1, links + 1)]
-    joints = [f"j{i}" for i in range(1, links + 1)]
+    name, bodies, joints = _names(links, angles, name, "chain")
     lines = [
         f"# A chain of {links} point mass{'es' if links > 1 else ''} on rigid massless rods,"
         " hanging from a pivot.",
@@ -97,13 +91,7 @@ def bars_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
     pivot at [0, 0]. ``angle``: the first joints' swing from hanging, in degrees (the
     file gives hinge angles relative to the parent: the first −90° + swing, the others the
     swing of each bar relative to the one above)."""
-    if links < 1:
-        raise ValueError("a chain needs at least one bar")
-    if len(angle) > links:
-        raise ValueError(f"{len(angle)} angles for {links} joints")
-    name = name if name and NAME_RE.match(name) else f"bars-{links}"
-    bodies = [f"b{i}" for i in range(1, links + 1)]
-    joints = [f"j{i}" for i in range(1, links + 1)]
+    name, bodies, joints = _names(links, angle, name, "bars")
     lines = [
         f"# A chain of {links} uniform bar{'s' if links > 1 else ''} hinged end to end, "
         "hanging from a pivot (format 2).",
@@ -138,6 +126,17 @@ def bars_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
         "simulation: {t_end: 10, dt: 0.001, tolerance: 1.0e-12}   # s, s, relative",
     ]
     return "\n".join(lines) + "\n"
+
+
+def _names(links: int, angles: Sequence, name: str, kind: str) -> tuple:
+    """A chain's checked name and its bodies' and joints' names (b1…, j1…)."""
+    if links < 1:
+        raise ValueError("a chain needs at least one link")
+    if len(angles) > links:
+        raise ValueError(f"{len(angles)} angles for {links} joints")
+    name = name if name and NAME_RE.match(name) else f"{kind}-{links}"
+    return (name, [f"b{i}" for i in range(1, links + 1)],
+            [f"j{i}" for i in range(1, links + 1)])
 
 
 def _exact(x: float) -> str:
