@@ -161,6 +161,8 @@ HOSTILE = [
      "missing required key 'inertia' (add 'inertia: ...'"),
     ("inertia-unit", edit("0.2 kg*m^2", "0.2 kg"), 6, "bodies.plate.inertia",
      "'kg' is a unit of mass, not of inertia"),
+    ("joint-type-misspelt", edit("pivot: {type: hinge, ", "pivot: {tyoe: hinge, "), 8,
+     "joints.pivot.type", "'tyoe' is not a key here: did you mean 'type'?"),
     ("joint-without-type", edit("pivot: {type: hinge, ", "pivot: {"), 8,
      "joints.pivot.type", "missing required key 'type' (add 'type: ...': the joint type: 'hinge'"),
     ("rod-without-length", edit("elbow: {type: hinge", "elbow: {type: rod"), 9,

@@ -77,14 +77,23 @@ def _translate(error: jsonschema.ValidationError, source: Source) -> list[Proble
     if how == "required":
         props = node.get("properties", {})
         unknown = [k for k in value if k not in props] if isinstance(value, dict) else []
-        return [
-            source.problem(path + (key,), f"missing required key '{key}'",
-                           f"add '{key}: {_example(key, props)}': "
-                           f"{_lower(sch.resolve(props.get(key, {})))}", key=True)
-            for key in error.validator_value
-            # a misspelt key is reported as unknown, with 'did you mean': not twice
-            if key not in value and not any(suggest(u, [key]) for u in unknown)
-        ]
+        # a misspelt key is reported as unknown, with 'did you mean', where the node
+        # forbids other keys: not twice. Where it does not (an entry chosen by its `type`,
+        # whose fragments forbid them only once a type is chosen), say it here.
+        closed = node.get("additionalProperties") is False
+        out = []
+        for key in error.validator_value:
+            if key in value:
+                continue
+            misspelt = [u for u in unknown if suggest(u, [key])]
+            if misspelt and closed:
+                continue
+            hint = (f"'{misspelt[0]}' is not a key here: did you mean '{key}'? "
+                    if misspelt else "")
+            out.append(source.problem(path + (key,), f"missing required key '{key}'",
+                                      f"{hint}add '{key}: {_example(key, props)}': "
+                                      f"{_lower(sch.resolve(props.get(key, {})))}", key=True))
+        return out
     kind = sch.kind_of(node)
     if how in ("anyOf", "oneOf") and kind:
         return [source.problem(path, sch.describe_bad_quantity(value, kind))]
