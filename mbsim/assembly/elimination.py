@@ -101,7 +101,8 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
     return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
 
 
-def fewest_fill(g: Graph) -> tuple[np.ndarray, np.ndarray]:
+def fewest_fill(g: Graph, P: np.ndarray | None = None,
+                start: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The same pivots as :func:`order` (each coordinate's δρ on ξ and δξ on ρ, each
     constraint's f on λ and g on μ) in the order of least work: greedy Markowitz, the
     pivot whose elimination costs the fewest multiply-adds ((column count − 1) × (row count
@@ -109,15 +110,16 @@ def fewest_fill(g: Graph) -> tuple[np.ndarray, np.ndarray]:
     pivots sound: a constraint's pivot waits until every coordinate its row touches is
     eliminated, with its momentum, so that it is the Schur complement of whole bodies (the tree
     order's pivots too are such). Ties go to :func:`order`'s order. On a four-bar this
-    halves the work of a factorization (2,954 → 1,403 multiply-adds) and on a chain of 100
-    bars cuts it by 31 %; on a tree of point masses the tree order is already near the
-    least (the caller keeps the cheaper)."""
+    cuts the work of a factorization by 40 % (2,954 → 1,763 multiply-adds) and on a chain
+    of 100 bars by 22 %; on a tree of point masses the tree order is already near the
+    least (the caller keeps the cheaper). ``P`` (the :func:`pattern`) and ``start`` (the
+    :func:`order`) when the caller has them already."""
     import heapq
 
-    P = pattern(g)
+    P = pattern(g) if P is None else P
     n = g.nz
     xr = 2 * g.layout.n_xi  # the ξ and ρ slots come first (Layout)
-    prow, pcol = order(g)
+    prow, pcol = order(g) if start is None else start
     row_of, col_of = prow.tolist(), pcol.tolist()
     rows = [set(np.flatnonzero(P[i]).tolist()) for i in range(n)]  # alive columns
     cols = [set(np.flatnonzero(P[:, j]).tolist()) for j in range(n)]  # alive rows
@@ -176,26 +178,33 @@ def plan(g: Graph) -> Plan:
     (format 2: the cheaper of that and :func:`fewest_fill`); for an order whose pivots are
     structurally zero (a closed loop's closing constraints can be), the empty plan: every
     step then uses the pivoting dense LU."""
+    P = pattern(g)
+    start = order(g)
     try:
-        tree = symbolic(g, *order(g))
-        if g.model.format_version < 2:  # format 1 keeps its order: results bit for bit
-            return tree
-        least = symbolic(g, *fewest_fill(g))
-        return least if least.multiply_adds < tree.multiply_adds else tree
+        tree = symbolic(g, *start, P=P)
     except ValueError:
         if not loop_closures(g.model):
             raise  # a tree's order is always sound: this is a bug, not a loop
         empty = np.zeros(0, dtype=np.int64)
         return Plan(empty, empty, np.zeros(1, dtype=np.int64), empty,
                     np.zeros(1, dtype=np.int64), empty, empty, empty)
+    if g.model.format_version < 2:  # format 1 keeps its order: results bit for bit
+        return tree
+    try:
+        least = symbolic(g, *fewest_fill(g, P, start), P=P)
+    except ValueError:  # no order of least work here: the tree's is sound, keep it
+        return tree
+    return least if least.multiply_adds < tree.multiply_adds else tree
 
 
-def symbolic(g: Graph, prow: np.ndarray, pcol: np.ndarray) -> Plan:
-    """Symbolic LU of ``g``'s Jacobian pattern with pivots (prow[k], pcol[k]): the fill."""
+def symbolic(g: Graph, prow: np.ndarray, pcol: np.ndarray,
+             P: np.ndarray | None = None) -> Plan:
+    """Symbolic LU of ``g``'s Jacobian pattern (``P``, when the caller has it) with pivots
+    (prow[k], pcol[k]): the fill."""
     n = g.nz
     if sorted(prow.tolist()) != list(range(n)) or sorted(pcol.tolist()) != list(range(n)):
         raise ValueError("elimination order does not cover every row and column once")
-    A = pattern(g)[np.ix_(prow, pcol)]  # structure in pivot order
+    A = (pattern(g) if P is None else P)[np.ix_(prow, pcol)]  # structure in pivot order
     lptr, uptr = [0], [0]
     lrow: list[int] = []
     ucol: list[int] = []
