@@ -102,15 +102,6 @@ def test_a_format_1_layout_is_unchanged():
 
 
 # -- marching with the compiled kernel -----------------------------------------------------
-def tracked0(g):
-    """The tracked coordinates at t_start by tracked slot: the bodies' orientations and
-    spins, the hinges' relative angles and rates (each type's ``tracked_initial``)."""
-    theta, omega = np.zeros(g.n_tracked), np.zeros(g.n_tracked)
-    for mod in (rigid_body, revolute):
-        mod.tracked_initial(g.model, g.layout, g.elements[index(mod.NAME)], theta, omega)
-    return theta, omega
-
-
 def march(model, n, dt):
     """n steps of ``dt`` with :func:`mbsim.kernels.hwp.march` (every step stored): z (n+1,
     nz) with z0 first, the tracked angles and rates (n+1, n_tracked), the violations."""
@@ -120,7 +111,7 @@ def march(model, n, dt):
     nz, nt = g.nz, g.n_tracked
     hist = np.zeros((4, nz))
     hist[0] = g.z0
-    theta, omega = tracked0(g)
+    theta, omega = g.tracked0()
     out_z = np.empty((n, nz))
     out_th, out_w = np.empty((n, nt)), np.empty((n, nt))
     out_viol = np.empty(n)

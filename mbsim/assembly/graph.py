@@ -170,21 +170,21 @@ class Graph:
         return self.layout.n_tracked
 
     def tracked0(self) -> tuple[np.ndarray, np.ndarray]:
-        """The tracked coordinates and their rates at t_start (n_tracked,): each joint's
-        angle and rate, each body's orientation and spin (format 2), by their slots."""
+        """The tracked coordinates and their rates at t_start (n_tracked,), by their slots:
+        what each type's ``tracked_initial`` sets (a rigid body's orientation and spin, a
+        slider's displacement and angle, …), else a joint's angle and rate."""
         m, layout = self.model, self.layout
         theta = np.zeros(layout.n_tracked)
         omega = np.zeros(layout.n_tracked)
-        for j, jt in enumerate(m.joints):
-            for slot in layout.tracked(jt.name)[:1]:
-                theta[slot], omega[slot] = m.initial.angle[j], m.initial.rate[j]
-        for b, body in enumerate(m.bodies):
-            for slot in layout.tracked(body.name)[:1]:
-                theta[slot] = m.initial.orientation[b]
-                omega[slot] = m.initial.spin[b]
+        hooked = set()  # instances whose type sets its own (ElementType.tracked_initial)
         for t, s in zip(TYPES, self.elements):
             if t.tracked_initial is not None:
                 t.tracked_initial(m, layout, s, theta, omega)
+                hooked.update(layout.instances.get(t.name, ()))
+        for j, jt in enumerate(m.joints):  # the others: a joint's angle and rate
+            if jt.name not in hooked:
+                for slot in layout.tracked(jt.name)[:1]:
+                    theta[slot], omega[slot] = m.initial.angle[j], m.initial.rate[j]
         return theta, omega
 
     def tracked_slot(self, name: str) -> int:

@@ -385,7 +385,8 @@ OUTPUTS_OWN = (
 
 TYPE = ElementType(
     name=NAME, kind="joint", build=build, residual=residual, jacobian=jacobian,
-    pattern=pattern, rows=rows, kinematics=kinematics, slots=slots, scales=scales,
+    pattern=pattern, rows=rows, kinematics=kinematics,
+    tracked_initial=tracked_initial, slots=slots, scales=scales,
     violation=violation, outputs=OUTPUTS + OUTPUTS_OWN, derived={"reaction": reaction},
     schema=None, inline=False, noun="hinges at points",
     reference="the reference solver does not model hinges between rigid bodies yet",

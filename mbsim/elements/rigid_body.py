@@ -264,7 +264,7 @@ def initial(model, layout, s, z0):
 def tracked_initial(model, layout, s, theta, omega):
     """The bodies' tracked angle and rate at t_start, their orientation and spin, into
     ``theta``, ``omega`` (n_tracked,) at their tracked slots: what the marcher's tracked
-    arrays start from (the proposed hook beside ``initial``)."""
+    arrays start from (``ElementType.tracked_initial``)."""
     for b in instances(model):
         i = layout.body(b.name)
         (k,) = layout.tracked(b.name)
@@ -377,7 +377,8 @@ OUTPUTS_OWN = (
 
 TYPE = ElementType(
     name=NAME, kind="body", build=build, residual=residual, jacobian=jacobian,
-    pattern=pattern, rows=rows, kinematics=kinematics, slots=slots, initial=initial,
+    pattern=pattern, rows=rows, kinematics=kinematics,
+    tracked_initial=tracked_initial, slots=slots, initial=initial,
     scales=scales, state=state, kinetic=kinetic, kinetic_z=kinetic_z, violation=violation,
     outputs=OUTPUTS + OUTPUTS_OWN,
     reference="the reference solver does not model rigid bodies yet", schema=None,
