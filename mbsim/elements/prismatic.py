@@ -137,7 +137,7 @@ def slots(model):
     (the displacement, the relative angle)."""
     joints = instances(model)
     return Slots(tuple(jt.name for jt in joints),
-                 constraints=tuple(len(forms(jt)) for jt in joints), tracked=2)
+                 constraints=tuple(len(kinds(jt)) for jt in joints), tracked=2)
 
 
 def _block(a: float, b: float) -> np.ndarray:
@@ -175,18 +175,19 @@ def forms(jt) -> list:
         h[dp, dp] += cc + cc.T
         return h, np.zeros(8), 0.0
 
-    if jt.rod_length > 0.0:  # a rod: |P_c − P_p|² − L², P_c − P_p = B q, H = 2 BᵀB
-        bq = np.hstack([np.eye(2), a_c, -np.eye(2), -a_o])
-        return [(2.0 * bq.T @ bq, np.zeros(8), -jt.rod_length ** 2)]
-    rows = [on_line(_block(-ub, ua))]  # n = R u in the parent frame
-    if jt.locked:
+    def lock():  # (R R(φ₀) d_p)·d_c
         c0, s0 = math.cos(jt.angle), math.sin(jt.angle)
-        h2 = np.zeros((8, 8))
-        bilinear(h2, dp, dc, (ROT @ np.array([[c0, -s0], [s0, c0]])).T)
-        rows.append((h2, np.zeros(8), 0.0))
-    if jt.fixed:
-        rows.append(on_line(_block(ua, ub)))
-    return rows
+        h = np.zeros((8, 8))
+        bilinear(h, dp, dc, (ROT @ np.array([[c0, -s0], [s0, c0]])).T)
+        return h, np.zeros(8), 0.0
+
+    def rod():  # |P_c − P_p|² − L², P_c − P_p = B q, H = 2 BᵀB
+        bq = np.hstack([np.eye(2), a_c, -np.eye(2), -a_o])
+        return 2.0 * bq.T @ bq, np.zeros(8), -jt.rod_length ** 2
+
+    make = {ON_LINE: lambda: on_line(_block(-ub, ua)),  # n = R u in the parent frame
+            LOCK: lock, ALONG: lambda: on_line(_block(ua, ub)), ROD: rod}
+    return [make[kind]() for kind in kinds(jt)]
 
 
 def fold(h, b, c, idx, qv):
