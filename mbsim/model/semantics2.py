@@ -226,19 +226,28 @@ def _closure_gap(checker, name: str, state: InitialState, bodies: list,
     if joint["type"] == "rod":  # |e| − L, and its rate e·ė/|e|
         ln = math.hypot(dx, dy)
         return (ln - float(joint["length"]),), ((dx * dvx + dy * dvy) / ln,)
-    ux, uy = rotate(php, checker.axis(name))
-    nx, ny = -uy, ux
-    # d/dt n = ω_p R n = −ω_p u
-    pos = [nx * dx + ny * dy]
-    vel = [-wp * (ux * dx + uy * dy) + nx * dvx + ny * dvy]
+    (off, off_rate), (along, along_rate) = _on_line(checker, name, php, wp, (dx, dy),
+                                                    (dvx, dvy))
+    pos, vel = [off], [off_rate]
     if joint["type"] in ("slider", "weld"):
         err = phc - php - float(joint.get("angle", 0.0))
         pos.append(scale * math.sin(err))
         vel.append(scale * math.cos(err) * (wc - wp))
-    if joint["type"] == "weld":  # held along the line too: d/dt u = ω_p R u = ω_p n
-        pos.append(ux * dx + uy * dy)
-        vel.append(wp * (nx * dx + ny * dy) + ux * dvx + uy * dvy)
+    if joint["type"] == "weld":  # held along the line too
+        pos.append(along)
+        vel.append(along_rate)
     return tuple(pos), tuple(vel)
+
+
+def _on_line(checker, name: str, phi_p: float, omega_p: float, e: Vec, e_rate: Vec) -> tuple:
+    """For a joint along a line of its parent (turned by φ_p, turning at ω_p), with
+    e = P_child − O and its rate: (n·e, its rate) and (u·e, its rate), u the line's axis in
+    the scene and n = R u (d/dt u = ω_p n, d/dt n = −ω_p u)."""
+    ux, uy = rotate(phi_p, checker.axis(name))
+    nx, ny = -uy, ux
+    off, along = nx * e[0] + ny * e[1], ux * e[0] + uy * e[1]
+    return ((off, -omega_p * along + nx * e_rate[0] + ny * e_rate[1]),
+            (along, omega_p * off + ux * e_rate[0] + uy * e_rate[1]))
 
 
 def _with_closures(checker, order, theta, rate, bodies) -> InitialState:
@@ -264,12 +273,9 @@ def _with_closures(checker, order, theta, rate, bodies) -> InitialState:
             continue
         angle.append(math.remainder(phc - php, 2 * math.pi))
         w.append(wc - wp)
-        if joint["type"] != "hinge":
-            ux, uy = rotate(php, checker.axis(name))
-            dx, dy = pc[0] - pp[0], pc[1] - pp[1]
-            s = ux * dx + uy * dy
-            # d/dt u = ω_p R u
-            sd = wp * (-uy * dx + ux * dy) + ux * (vc[0] - vp[0]) + uy * (vc[1] - vp[1])
+        if joint["type"] != "hinge":  # the displacement along the line and its rate
+            _off, (s, sd) = _on_line(checker, name, php, wp, (dx, dy),
+                                     (vc[0] - vp[0], vc[1] - vp[1]))
         slide.append(s)
         slide_rate.append(sd)
     return dataclasses.replace(state, angle=tuple(angle), rate=tuple(w), slide=tuple(slide),
