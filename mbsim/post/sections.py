@@ -186,9 +186,8 @@ def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPo
     """
     t = results.time
     c = results.coordinate(spec.joint)
-    for name, coordinate in [(spec.joint, c)] + [(n, results.coordinate(n))
-                                                 for n in (record or ())]:
-        if coordinate.key != "angle":
+    for name in [spec.joint, *(record or ())]:  # the keys only: nothing read twice
+        if results.coordinate_keys(name)[1] != "angle":
             raise results._problem(
                 f"'{name}' is a slider: its coordinate is a displacement (m), and sections "
                 "cross and record angles", "name a hinge or a rigid body (its angle)",
