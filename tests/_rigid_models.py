@@ -58,7 +58,7 @@ def residual(g, z, zn, dt):
     R = np.zeros(g.nz)
     for t, s in zip(TYPES, g.elements):
         for e in range(len(s[0])):
-            t.residual(e, s, z, zn, dt, R)
+            t.residual(e, s, z, zn, 0.0, dt, R)
     return R
 
 
@@ -67,7 +67,7 @@ def jacobian(g, z, zn, dt):
     for t, s in zip(TYPES, g.elements):
         if t.jacobian is not None:
             for e in range(len(s[0])):
-                t.jacobian(e, s, z, zn, dt, J)
+                t.jacobian(e, s, z, zn, 0.0, dt, J)
     return J
 
 

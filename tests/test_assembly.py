@@ -15,13 +15,13 @@ from mbsim.model.tree import hanging_positions
 
 def _kernel_residual(g, z, zn, dt):
     R = np.empty(g.nz)
-    K.residual(z, zn, dt, g.elements, R)
+    K.residual(z, zn, 0.0, dt, g.elements, R)
     return R
 
 
 def _kernel_jacobian(g, z, zn, dt):
     J = np.empty((g.nz, g.nz))
-    K.jacobian(z, zn, dt, g.elements, J)
+    K.jacobian(z, zn, 0.0, dt, g.elements, J)
     return J
 
 

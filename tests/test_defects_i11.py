@@ -44,7 +44,7 @@ def test_graph_f_row_is_the_kernels_residual():
     zn = g.z0.copy()
     z = zn + 0.2 * rng.standard_normal(g.nz)  # |d⁺| ≠ L
     R = np.empty(g.nz)
-    K.residual(z, zn, 0.01, g.elements, R)
+    K.residual(z, zn, 0.0, 0.01, g.elements, R)
     np.testing.assert_allclose(compact.residual(g, z, zn, 0.01), R, rtol=1e-12, atol=1e-12)
     table = terms(g)
     for j, jt in enumerate(model.joints):

@@ -42,9 +42,9 @@ def test_element_terms_run_uncompiled():
     R = np.zeros(g.nz)
     for t, s in zip(TYPES, g.elements):
         for e in range(len(s[0])):
-            t.residual(e, s, z, zn, 0.01, R)
+            t.residual(e, s, z, zn, 0.0, 0.01, R)
     Rk = np.empty(g.nz)
-    K.residual(z, zn, 0.01, g.elements, Rk)
+    K.residual(z, zn, 0.0, 0.01, g.elements, Rk)
     np.testing.assert_array_equal(R, Rk)
 
 

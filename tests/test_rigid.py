@@ -81,10 +81,10 @@ def test_uncompiled_terms_equal_the_compiled_residual():
     g = build(skewed())
     z, zn = random_state(g, 11)
     R = np.empty(g.nz)
-    K.residual(z, zn, 0.01, g.elements, R)
+    K.residual(z, zn, 0.0, 0.01, g.elements, R)
     np.testing.assert_array_equal(R, residual(g, z, zn, 0.01))
     J = np.empty((g.nz, g.nz))
-    K.jacobian(z, zn, 0.01, g.elements, J)
+    K.jacobian(z, zn, 0.0, 0.01, g.elements, J)
     np.testing.assert_array_equal(J, jacobian(g, z, zn, 0.01))
 
 

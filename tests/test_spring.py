@@ -60,7 +60,7 @@ def test_jacobian_matches_finite_differences():
         z = zn + 0.05 * rng.standard_normal(g.nz)
         dt = 0.01
         J = np.empty((g.nz, g.nz))
-        K.jacobian(z, zn, dt, g.elements, J)
+        K.jacobian(z, zn, 0.0, dt, g.elements, J)
         Jfd = np.empty_like(J)
         R1, R2 = np.empty(g.nz), np.empty(g.nz)
         for i in range(g.nz):
@@ -68,8 +68,8 @@ def test_jacobian_matches_finite_differences():
             zp, zm = z.copy(), z.copy()
             zp[i] += h
             zm[i] -= h
-            K.residual(zp, zn, dt, g.elements, R1)
-            K.residual(zm, zn, dt, g.elements, R2)
+            K.residual(zp, zn, 0.0, dt, g.elements, R1)
+            K.residual(zm, zn, 0.0, dt, g.elements, R2)
             Jfd[:, i] = (R1 - R2) / (2 * h)
         np.testing.assert_allclose(J, Jfd, rtol=1e-6, atol=1e-8)
 
@@ -82,7 +82,7 @@ def test_the_kernels_write_only_the_declared_pattern():
     zn = g.z0 + 0.2 * rng.standard_normal(g.nz)
     z = zn + 0.05 * rng.standard_normal(g.nz)
     J = np.empty((g.nz, g.nz))
-    K.jacobian(z, zn, 0.01, g.elements, J)
+    K.jacobian(z, zn, 0.0, 0.01, g.elements, J)
     assert not np.any(J[~pattern(g)])
 
 

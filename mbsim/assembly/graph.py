@@ -334,14 +334,16 @@ DEPENDENT_RATIO = 1e-5
 DIAGNOSE_MAX_NZ = 3000  # above this, the dense diagnosis costs more than it tells
 
 
-def dependent_joints(graph: Graph, z: np.ndarray, ratio: float = DEPENDENT_RATIO) -> tuple:
+def dependent_joints(graph: Graph, z: np.ndarray, ratio: float = DEPENDENT_RATIO,
+                     time: float = 0.0) -> tuple:
     """The joints whose constraints are (nearly) dependent at the unknowns ``z``: at a
     singular position (a linkage's change point, two guides that line up) the rows of
     ∂f/∂ξ lose rank and a step's Jacobian becomes singular. From the scaled f rows'
     Jacobian (the element terms, uncompiled: this runs once, after a failure), the joints
     with a large share in the left singular vector of its smallest singular value, largest
     share first; empty when the rows are independent (the failure has another cause) or the
-    model is too large to diagnose densely."""
+    model is too large to diagnose densely. ``time``: the time ``z`` is at (a drive's row
+    depends on it)."""
     layout = graph.layout
     nz, nxi, nc = layout.nz, layout.n_xi, layout.n_constraints
     if nc == 0 or nz > DIAGNOSE_MAX_NZ:
@@ -350,7 +352,7 @@ def dependent_joints(graph: Graph, z: np.ndarray, ratio: float = DEPENDENT_RATIO
     for t, s in zip(TYPES, graph.elements):
         if t.jacobian is not None:
             for e in range(len(s[0])):
-                t.jacobian(e, s, z, z, 0.0, J)  # Δt = 0: the f rows are all it needs
+                t.jacobian(e, s, z, z, time, 0.0, J)  # Δt = 0: the f rows are all it needs
     rows = slice(2 * nxi, 2 * nxi + nc)
     G = J[rows, :nxi] * graph.zscale[:nxi][None, :] / graph.rscale[rows][:, None]
     u, sv, _vt = np.linalg.svd(G, full_matrices=False)

@@ -12,19 +12,24 @@ An element type is one :class:`ElementType` value, ``TYPE``, in its own module o
   one array per field measured 13 % slower on the seed case. A model without instances
   gets the same arrays with length zero, so every model has the same array types and one
   compiled signature serves all.
-* ``residual(e, s, z, zn, dt, R)`` and ``jacobian(e, s, z, zn, dt, J)``: plain Python on
+* ``residual(e, s, z, zn, t, dt, R)`` and ``jacobian(e, s, z, zn, t, dt, J)``: plain Python on
   scalars and arrays, instance ``e`` of struct ``s``, *adding* its rows of the step residual
-  R and its blocks of ∂R/∂z. They are compiled (inlined) by the generated
+  R and its blocks of ∂R/∂z over the step from t (= t_n) to t + dt (a time-dependent
+  element, a drive or a load, evaluates its functions of time there). They are compiled (inlined) by the generated
   :mod:`mbsim.kernels._assembled`; called from Python on NumPy arrays they are the same
   terms uncompiled (the twin the tests compare to the compact form of
   :mod:`mbsim.assembly.compact`).
 * ``pattern(s)``: the (row, column) entries its Jacobian block may write (the elimination
   plan's input; a test checks the kernels write nowhere else).
-* ``kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)`` (joints only): the
+* ``kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)`` (joints only): the
   joint's angle and rate after a step, into its angle slot; returns its constraint
   violation (m).
-* ``dissipation(e, s, z, zn, dt)`` (optional): work removed by the instance over the step
+* ``dissipation(e, s, z, zn, t, dt)`` (optional): work removed by the instance over the step
   (J, ≥ 0), summed into ``/energy/dissipated`` inside the compiled loop.
+* ``work(e, s, z, zn, t, dt)`` (optional): work the instance (a drive, a load) puts into the
+  system over the step (J, either sign), summed into ``/energy/input``. With its rows'
+  contributions r_ξ, r_ρ to R it is (Δρ·r_ρ − Δξ·r_ξ)/Δt, which makes the budget exact
+  (``docs/derivation.md`` §16).
 * ``rows(graph, s, e)``: its terms as ``mbsim graph`` prints them, ``(row name, text)``
   pairs, under the name ``label(graph, e)`` (default: the type's name).
 * ``schema``: its fragment of the mechanism schema: for a type of format 1 placed where
@@ -128,6 +133,7 @@ class ElementType:
     rows: Callable
     kinematics: Optional[Callable] = None
     dissipation: Optional[Callable] = None
+    work: Optional[Callable] = None  # (e, s, z, zn, t, dt) -> J put in over the step
     potential: Optional[Callable] = None
     reference: str = "native"
     reference_force: Optional[Callable] = None  # (s, x, v) -> (f, power); reference "force"

@@ -32,7 +32,7 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, dt, R):
+def residual(e, s, z, zn, t, dt, R):
     I, F = s
     for k in range(2):
         R[I[e, k]] -= dt * F[e, M] * F[e, G + k]

@@ -34,7 +34,7 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, dt, R):
+def residual(e, s, z, zn, t, dt, R):
     I, F = s
     m = F[e, M]
     for k in range(2):
@@ -44,7 +44,7 @@ def residual(e, s, z, zn, dt, R):
         R[ip] += z[ix] - zn[ix] - dt * 0.5 * (z[ip] + zn[ip]) / m
 
 
-def jacobian(e, s, z, zn, dt, J):
+def jacobian(e, s, z, zn, t, dt, J):
     I, F = s
     m = F[e, M]
     for k in range(2):

@@ -277,7 +277,7 @@ def build(model, layout):
 # 1/J for d). Written out inline below: the compiled terms may call no helper.
 
 
-def residual(e, s, z, zn, dt, R):
+def residual(e, s, z, zn, t, dt, R):
     """Rows of joint ``e``, per row k with its form (H, b, c) and multipliers λ, μ
     (docs/derivation.md §13): with q̄, ρ̄ the midpoint coordinates and momenta and
     v̄ = M⁻¹ρ̄, δξ −= Δt ((H q̄ + b) λ + H v̄ μ), δρ += Δt M⁻¹(H q̄ + b) μ;
@@ -318,7 +318,7 @@ def residual(e, s, z, zn, dt, R):
         R[I[e, IM + k]] += g
 
 
-def jacobian(e, s, z, zn, dt, J):
+def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂z of :func:`residual` (∂q̄/∂q⁺ = ∂ρ̄/∂ρ⁺ = ½): δξ_l on ξ_m −½Δt H_lm λ, on ρ_m
     −½Δt H_lm w_m μ, on λ −Δt (H q̄ + b)_l, on μ −Δt (H v̄)_l; δρ_l on ξ_m ½Δt w_l H_lm μ,
     on μ Δt w_l (H q̄ + b)_l; f on ξ_l (H q⁺ + b)_l; g on ξ_l (H M⁻¹ρ⁺)_l, on ρ_l
@@ -397,7 +397,7 @@ def pattern(s):
                     yield im_, pl
 
 
-def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
+def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):
     """The displacement s = u·(P_c − O) and its rate u̇·(P_c − O) + u·(Ṗ_c − Ȯ) into the
     first tracked slot; the relative angle φ_c − φ_p = atan2(d_p × d_c, d_p·d_c),
     continuous as a hinge's, and its rate into the second. Returns the distance of the

@@ -110,7 +110,7 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, dt, R):
+def residual(e, s, z, zn, t, dt, R):
     """Rows of hinge ``e`` (docs/derivation.md §11). With P = r + A d, A = [[a, −b], [b, a]]
     and sign σ = +1 for the child, −1 for the parent: δr −= σ Δt λ, δd −= σ Δt Aᵀλ,
     δp += σ Δt μ/m, δπ += σ Δt Aᵀμ/J; f = P_c⁺ − P_p⁺, g = Ṗ_c⁺ − Ṗ_p⁺ (Ṗ = p/m + A π/J)."""
@@ -159,7 +159,7 @@ def residual(e, s, z, zn, dt, R):
     R[I[e, IM + 1]] += gy
 
 
-def jacobian(e, s, z, zn, dt, J):
+def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂z of :func:`residual`: constant (f is linear in ξ, g in ρ, and f_ξ, g_ρ are
     constant, so the δξ, δρ rows are linear in the multipliers)."""
     I, F = s
@@ -237,7 +237,7 @@ def pattern(s):
                     yield im[k], ps[2 + q]
 
 
-def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
+def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):
     """The relative angle φ_c − φ_p = atan2(d_p × d_c, d_p · d_c) (φ_p = 0 for ground),
     continuous (the multiple of 2π nearest θ_prev + h (ω_prev + ω)/2), and its rate
     ω_c − ω_p (ω = d × π / (J |d|²)), into the hinge's tracked slot. Returns |P_c − P_p| (m)."""

@@ -123,7 +123,7 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, dt, R):
+def residual(e, s, z, zn, t, dt, R):
     """Rows of rigid body ``e``: the centre of mass as a point mass; the director
     δd: π⁺ − π − Δt (2λ d̄ + μ π̄/J), δπ: d⁺ − d − Δt (π̄ − μ d̄)/J; f = |d⁺|² − 1,
     g = d⁺·π⁺/J (docs/derivation.md §11)."""
@@ -152,7 +152,7 @@ def residual(e, s, z, zn, dt, R):
     R[I[e, IM]] += g / jc
 
 
-def jacobian(e, s, z, zn, dt, J):
+def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂z of :func:`residual` (∂ξ̄/∂ξ_{n+1} = ∂ρ̄/∂ρ_{n+1} = 1/2)."""
     I, F = s
     m = F[e, M]
@@ -206,7 +206,7 @@ def pattern(s):
             yield im, ip
 
 
-def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
+def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):
     """The body angle φ = atan2(d_y, d_x), continuous (the multiple of 2π nearest
     θ_prev + h (ω_prev + ω)/2, as a hinge's), and its rate ω = d × π / (J |d|²), into the
     body's tracked slot. Returns the director's error as a distance: ℓ | |d| − 1 | (m), ℓ

@@ -59,7 +59,7 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, dt, R):
+def residual(e, s, z, zn, t, dt, R):
     I, F = s
     lam = z[I[e, IL]]
     mu = z[I[e, IM]]
@@ -97,7 +97,7 @@ def residual(e, s, z, zn, dt, R):
     R[I[e, IM]] += g
 
 
-def jacobian(e, s, z, zn, dt, J):
+def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂z of :func:`residual` (ξ̄ = (ξ_n + ξ_{n+1})/2, so ∂ξ̄/∂ξ_{n+1} = 1/2)."""
     I, F = s
     il = I[e, IL]
@@ -151,7 +151,7 @@ def jacobian(e, s, z, zn, dt, J):
             J[im, pp] -= d1 / mp
 
 
-def kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega):
+def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):
     """Angle θ (continuous) and rate ω of hinge ``e`` from ``z``, a step ``h`` after θ_prev.
 
     The rate is unambiguous (ω = d × u / |d|²); the angle is atan2's value shifted by the

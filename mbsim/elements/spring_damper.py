@@ -65,7 +65,7 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, dt, R):
+def residual(e, s, z, zn, t, dt, R):
     I, F = s
     ground = I[e, XA] < 0
     d1x = z[I[e, XB]]
@@ -101,7 +101,7 @@ def residual(e, s, z, zn, dt, R):
         R[I[e, XA + 1]] -= fy
 
 
-def jacobian(e, s, z, zn, dt, J):
+def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂z of :func:`residual`: d₊ depends on ξ_b (+1) and ξ_a (−1); ∂d̄/∂d₊ = ½."""
     I, F = s
     ground = I[e, XA] < 0
@@ -170,7 +170,7 @@ def jacobian(e, s, z, zn, dt, J):
         J[ay, ay] += jyy
 
 
-def dissipation(e, s, z, zn, dt):
+def dissipation(e, s, z, zn, t, dt):
     """Work the damper removes over the step, c (d̄·Δd)² / (Δt |d̄|²) ≥ 0 (J)."""
     I, F = s
     if F[e, C] == 0.0:

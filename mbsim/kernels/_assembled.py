@@ -42,112 +42,119 @@ spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
 
 
 @njit(**_INLINE)
-def residual(z, zn, dt, E, R):
+def residual(z, zn, t, dt, E, R):
     """Residual ``R`` (nz,) of one step from ``zn`` to ``z``: the sum of all element terms."""
     for i in range(R.shape[0]):
         R[i] = 0.0
     s = E[0]  # point_mass
     for e in range(s[0].shape[0]):
-        point_mass_residual(e, s, z, zn, dt, R)
+        point_mass_residual(e, s, z, zn, t, dt, R)
     s = E[1]  # rigid_body
     for e in range(s[0].shape[0]):
-        rigid_body_residual(e, s, z, zn, dt, R)
+        rigid_body_residual(e, s, z, zn, t, dt, R)
     s = E[2]  # gravity
     for e in range(s[0].shape[0]):
-        gravity_residual(e, s, z, zn, dt, R)
+        gravity_residual(e, s, z, zn, t, dt, R)
     s = E[3]  # rod_hinge
     for e in range(s[0].shape[0]):
-        rod_hinge_residual(e, s, z, zn, dt, R)
+        rod_hinge_residual(e, s, z, zn, t, dt, R)
     s = E[4]  # revolute
     for e in range(s[0].shape[0]):
-        revolute_residual(e, s, z, zn, dt, R)
+        revolute_residual(e, s, z, zn, t, dt, R)
     s = E[5]  # prismatic
     for e in range(s[0].shape[0]):
-        prismatic_residual(e, s, z, zn, dt, R)
+        prismatic_residual(e, s, z, zn, t, dt, R)
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
-        spring_damper_residual(e, s, z, zn, dt, R)
+        spring_damper_residual(e, s, z, zn, t, dt, R)
 
 
 @njit(**_INLINE)
-def add_jacobian(z, zn, dt, E, J):
+def add_jacobian(z, zn, t, dt, E, J):
     """Add every element block of the step Jacobian to ``J`` (cleared by the caller)."""
     s = E[0]  # point_mass
     for e in range(s[0].shape[0]):
-        point_mass_jacobian(e, s, z, zn, dt, J)
+        point_mass_jacobian(e, s, z, zn, t, dt, J)
     s = E[1]  # rigid_body
     for e in range(s[0].shape[0]):
-        rigid_body_jacobian(e, s, z, zn, dt, J)
+        rigid_body_jacobian(e, s, z, zn, t, dt, J)
     s = E[3]  # rod_hinge
     for e in range(s[0].shape[0]):
-        rod_hinge_jacobian(e, s, z, zn, dt, J)
+        rod_hinge_jacobian(e, s, z, zn, t, dt, J)
     s = E[4]  # revolute
     for e in range(s[0].shape[0]):
-        revolute_jacobian(e, s, z, zn, dt, J)
+        revolute_jacobian(e, s, z, zn, t, dt, J)
     s = E[5]  # prismatic
     for e in range(s[0].shape[0]):
-        prismatic_jacobian(e, s, z, zn, dt, J)
+        prismatic_jacobian(e, s, z, zn, t, dt, J)
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
-        spring_damper_jacobian(e, s, z, zn, dt, J)
+        spring_damper_jacobian(e, s, z, zn, t, dt, J)
 
 
 @njit(**_INLINE)
-def jacobian(z, zn, dt, E, J):
+def jacobian(z, zn, t, dt, E, J):
     """Jacobian ``J`` (nz, nz) = ∂R/∂z of one step: the sum of all element blocks."""
     for i in range(J.shape[0]):
         for k in range(J.shape[1]):
             J[i, k] = 0.0
-    add_jacobian(z, zn, dt, E, J)
+    add_jacobian(z, zn, t, dt, E, J)
 
 
 @njit(**_INLINE)
-def dissipation(z, zn, dt, E):
+def dissipation(z, zn, t, dt, E):
     """Work removed over the step by every dissipative element (J, ≥ 0)."""
     w = 0.0
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
-        w += spring_damper_dissipation(e, s, z, zn, dt)
+        w += spring_damper_dissipation(e, s, z, zn, t, dt)
+    return w
+
+
+@njit(**_INLINE)
+def work(z, zn, t, dt, E):
+    """Work put in over the step by every drive and load (J, either sign)."""
+    w = 0.0
     return w
 
 
 @njit(**_NO_REFCOUNT)
-def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):
+def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):
     """After a step from ``zn`` to ``z``: every joint's angle and rate into ``theta``, ``omega``
-    (its angle slot), and the work dissipative elements removed added to ``budget[0]``;
+    (its angle slot), and the work dissipative elements removed added to ``budget[0]``, the work drives and loads put in to ``budget[1]``;
     returns the largest constraint violation (m). One call per step, not
     inlined: inlined into march, the seed case's step measured 32 % slower
     (1.22 → 1.61 µs, fresh caches)."""
-    w = dissipation(z, zn, h, E)
+    w = dissipation(z, zn, t, h, E)
     if w != 0.0:
         budget[0] += w
     viol = 0.0
     s = E[1]  # rigid_body
     for e in range(s[0].shape[0]):
-        v = rigid_body_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        v = rigid_body_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
     s = E[3]  # rod_hinge
     for e in range(s[0].shape[0]):
-        v = rod_hinge_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        v = rod_hinge_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
     s = E[4]  # revolute
     for e in range(s[0].shape[0]):
-        v = revolute_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        v = revolute_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
     s = E[5]  # prismatic
     for e in range(s[0].shape[0]):
-        v = prismatic_kinematics(e, s, z, h, theta_prev, omega_prev, theta, omega)
+        v = prismatic_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
     return viol
 
 
 @njit(**_INLINE)
-def n_dissipative(E):
-    """How many instances of dissipative element types the model has."""
+def n_budget(E):
+    """How many instances of element types that dissipate or put in work the model has."""
     n = 0
     n += E[6][0].shape[0]  # spring_damper
     return n

@@ -48,7 +48,7 @@ def source() -> str:
         mod = t.residual.__module__
         pkg, _, leaf = mod.rpartition(".")
         imports.append(f"from {pkg} import {leaf} as {_alias(t)}")
-        for part in ("residual", "jacobian", "kinematics", "dissipation"):
+        for part in ("residual", "jacobian", "kinematics", "dissipation", "work"):
             fn = getattr(t, part)
             if fn is not None:
                 opts = "_INLINE" if t.inline else "_CALLED"
@@ -61,58 +61,69 @@ def source() -> str:
                 f"    for e in range(s[0].shape[0]):",
                 f"        {call}"]
 
-    body = ["", "@njit(**_INLINE)", "def residual(z, zn, dt, E, R):",
+    body = ["", "@njit(**_INLINE)", "def residual(z, zn, t, dt, E, R):",
             '    """Residual ``R`` (nz,) of one step from ``zn`` to ``z``: the sum of all '
             'element terms."""',
             "    for i in range(R.shape[0]):", "        R[i] = 0.0"]
     for i, t in enumerate(TYPES):
-        body += loop(i, t, f"{t.name}_residual(e, s, z, zn, dt, R)")
-    body += ["", "", "@njit(**_INLINE)", "def add_jacobian(z, zn, dt, E, J):",
+        body += loop(i, t, f"{t.name}_residual(e, s, z, zn, t, dt, R)")
+    body += ["", "", "@njit(**_INLINE)", "def add_jacobian(z, zn, t, dt, E, J):",
              '    """Add every element block of the step Jacobian to ``J`` (cleared by the '
              'caller)."""']
     n = 0
     for i, t in enumerate(TYPES):
         if t.jacobian is not None:
-            body += loop(i, t, f"{t.name}_jacobian(e, s, z, zn, dt, J)")
+            body += loop(i, t, f"{t.name}_jacobian(e, s, z, zn, t, dt, J)")
             n += 1
     if not n:
         body.append("    return")
-    body += ["", "", "@njit(**_INLINE)", "def jacobian(z, zn, dt, E, J):",
+    body += ["", "", "@njit(**_INLINE)", "def jacobian(z, zn, t, dt, E, J):",
              '    """Jacobian ``J`` (nz, nz) = ∂R/∂z of one step: the sum of all element '
              'blocks."""',
              "    for i in range(J.shape[0]):", "        for k in range(J.shape[1]):",
-             "            J[i, k] = 0.0", "    add_jacobian(z, zn, dt, E, J)"]
-    body += ["", "", "@njit(**_INLINE)", "def dissipation(z, zn, dt, E):",
+             "            J[i, k] = 0.0", "    add_jacobian(z, zn, t, dt, E, J)"]
+    body += ["", "", "@njit(**_INLINE)", "def dissipation(z, zn, t, dt, E):",
              '    """Work removed over the step by every dissipative element (J, ≥ 0)."""',
              "    w = 0.0"]
     for i, t in enumerate(TYPES):
         if t.dissipation is not None:
-            body += loop(i, t, f"w += {t.name}_dissipation(e, s, z, zn, dt)")
+            body += loop(i, t, f"w += {t.name}_dissipation(e, s, z, zn, t, dt)")
+    body.append("    return w")
+    body += ["", "", "@njit(**_INLINE)", "def work(z, zn, t, dt, E):",
+             '    """Work put in over the step by every drive and load (J, either sign)."""',
+             "    w = 0.0"]
+    for i, t in enumerate(TYPES):
+        if t.work is not None:
+            body += loop(i, t, f"w += {t.name}_work(e, s, z, zn, t, dt)")
     body.append("    return w")
     body += ["", "", "@njit(**_NO_REFCOUNT)",
-             "def kinematics(z, zn, E, h, theta_prev, omega_prev, theta, omega, budget):",
+             "def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):",
              '    """After a step from ``zn`` to ``z``: every joint\'s angle and rate into '
              '``theta``, ``omega``',
              '    (its angle slot), and the work dissipative elements removed added to '
-             '``budget[0]``;',
+             '``budget[0]``, the work drives and loads put in to ``budget[1]``;',
              '    returns the largest constraint violation (m). One call per step, not',
              '    inlined: inlined into march, the seed case\'s step measured 32 % slower',
              '    (1.22 → 1.61 µs, fresh caches)."""']
     if any(t.dissipation is not None for t in TYPES):
-        body += ["    w = dissipation(z, zn, h, E)", "    if w != 0.0:",
+        body += ["    w = dissipation(z, zn, t, h, E)", "    if w != 0.0:",
                  "        budget[0] += w"]
+    if any(t.work is not None for t in TYPES):
+        body += ["    w = work(z, zn, t, h, E)", "    if w != 0.0:",
+                 "        budget[1] += w"]
     body.append("    viol = 0.0")
     for i, t in enumerate(TYPES):
         if t.kinematics is not None:
-            body += loop(i, t, f"v = {t.name}_kinematics(e, s, z, h, theta_prev, omega_prev, "
+            body += loop(i, t, f"v = {t.name}_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, "
                                "theta, omega)")
             body += ["        if v > viol:", "            viol = v"]
     body.append("    return viol")
-    body += ["", "", "@njit(**_INLINE)", "def n_dissipative(E):",
-             '    """How many instances of dissipative element types the model has."""',
+    body += ["", "", "@njit(**_INLINE)", "def n_budget(E):",
+             '    """How many instances of element types that dissipate or put in work the model '
+             'has."""',
              "    n = 0"]
     for i, t in enumerate(TYPES):
-        if t.dissipation is not None:
+        if t.dissipation is not None or t.work is not None:
             body.append(f"    n += E[{i}][0].shape[0]  # {t.name}")
     body.append("    return n")
     return "\n".join(out + body) + "\n"

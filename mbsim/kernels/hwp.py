@@ -39,8 +39,7 @@ from numba.extending import register_jitable
 
 from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
-from mbsim.kernels._assembled import (add_jacobian, jacobian, kinematics, n_dissipative,
-                                      residual)
+from mbsim.kernels._assembled import add_jacobian, jacobian, kinematics, n_budget, residual
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
@@ -218,12 +217,12 @@ def lu_solve(LU, perm, b):
 
 # -- one step ----------------------------------------------------------------------------
 @njit(**NO_REFCOUNT)
-def _dense_factor(z, zn, dt, E, zscale, rscale, J, perm):
+def _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm):
     """The pivoting LU of the Jacobian at ``z``, scaled by the natural sizes of rows and
     unknowns (partial pivoting compares entries); False if singular. Not inlined: only the
     fallback path calls it, and out of line it keeps the plan path's code small."""
     nz = z.shape[0]
-    jacobian(z, zn, dt, E, J)
+    jacobian(z, zn, t, dt, E, J)
     for i in range(nz):
         inv = 1.0 / rscale[i]
         for k in range(nz):
@@ -243,7 +242,7 @@ def _dense_update(J, perm, R, zscale, rscale, y):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _refresh_jacobian(z, zn, dt, E, zscale, rscale, J, perm,
+def _refresh_jacobian(z, zn, t, dt, E, zscale, rscale, J, perm,
                       plan, pivoting):
     """Evaluate and factor the Jacobian at ``z``; False if singular (or a plan pivot is zero).
 
@@ -252,10 +251,10 @@ def _refresh_jacobian(z, zn, dt, E, zscale, rscale, J, perm,
     """
     prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol = plan
     if pivoting:
-        return _dense_factor(z, zn, dt, E, zscale, rscale, J, perm)
+        return _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm)
     for a in range(zrow.shape[0]):
         J[zrow[a], zcol[a]] = 0.0
-    add_jacobian(z, zn, dt, E, J)
+    add_jacobian(z, zn, t, dt, E, J)
     return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
 
 
@@ -271,9 +270,10 @@ def _plan_covers(plan, z):
 
 
 @njit(**NO_REFCOUNT)
-def newton(z, zn, dt, E, zscale, rscale, tol,
+def newton(z, zn, t, dt, E, zscale, rscale, tol,
            maxit, R, J, perm, y, out, plan, pivoting):
-    """Solve one HWP step for ``z`` (in place) by Newton–Raphson, starting from ``z``.
+    """Solve one HWP step from ``zn`` at time ``t`` to ``z`` at ``t + dt`` (in place) by
+    Newton–Raphson, starting from ``z``.
 
     Norms are taken with rows and unknowns divided by ``rscale`` and ``zscale`` (the
     natural size of each residual row and unknown), so ``tol`` is relative. Converged when
@@ -304,7 +304,7 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
     fresh = False
     contraction = E[RIGID_BODY][0].shape[0] > 0
     for it in range(maxit + 1):
-        residual(z, zn, dt, E, R)
+        residual(z, zn, t, dt, E, R)
         res = 0.0
         for i in range(nz):
             v = abs(R[i] / rscale[i])
@@ -334,7 +334,7 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
         # one call site: _refresh_jacobian is inlined, and each copy costs compile time
         if it == 0 or (not fresh and upd > JAC_REFRESH_RATE * prev_upd):
             n_jac += 1
-            if not _refresh_jacobian(z, zn, dt, E, zscale,
+            if not _refresh_jacobian(z, zn, t, dt, E, zscale,
                                      rscale, J, perm, plan, pivoting):
                 return SINGULAR, it, n_jac, False
             fresh = True
@@ -359,7 +359,7 @@ def newton(z, zn, dt, E, zscale, rscale, tol,
 
 
 @njit(**NO_REFCOUNT)
-def _retry_pivoting(code, z, zp, zn, h, E,
+def _retry_pivoting(code, z, zp, zn, t, h, E,
                     zscale, rscale, tol, maxit, R, J, perm, y, nout, plan):
     """After :func:`newton` with the plan ended with ``code``: if the plan broke down (a zero
     pivot, a non-finite value), solve the step again from its start ``zp`` with the pivoting
@@ -372,29 +372,29 @@ def _retry_pivoting(code, z, zp, zn, h, E,
         return code, 0, 0, False, False
     for i in range(z.shape[0]):
         z[i] = zp[i]
-    code, its, njac, ro = newton(z, zn, h, E, zscale, rscale, tol, maxit, R, J, perm, y, nout,
-                                 plan, broke_down)
+    code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tol, maxit, R, J, perm, y,
+                                 nout, plan, broke_down)
     return code, its, njac, ro, True
 
 
 @njit(**NO_REFCOUNT)
-def _solve_substep(z, zn, h, E, zscale, rscale,
+def _solve_substep(z, zn, t, h, E, zscale, rscale,
                    tol, maxit, R, J, perm, y, nout, plan, zp):
     """One sub-step by :func:`newton` with the plan, then :func:`_retry_pivoting`. Returns
     ``(code, iterations, jacobians, roundoff, pivoted, most iterations of one solve)``."""
     for i in range(z.shape[0]):
         zp[i] = z[i]
-    code, its, njac, ro = newton(z, zn, h, E, zscale, rscale, tol, maxit, R, J, perm, y, nout,
-                                 plan, not _plan_covers(plan, z))
+    code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tol, maxit, R, J, perm, y,
+                                 nout, plan, not _plan_covers(plan, z))
     if code == OK:
         return code, its, njac, ro, False, its
-    code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, h, E, zscale, rscale,
+    code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, t, h, E, zscale, rscale,
                                                  tol, maxit, R, J, perm, y, nout, plan)
     return code, its + its2, njac + njac2, ro or ro2, pv, max(its, its2)
 
 
 @njit(**NO_REFCOUNT)
-def recover(code, zn, h, z, zp, E, zscale,
+def recover(code, zn, t, h, z, zp, E, zscale,
             rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan):
     """Retry a step that failed with the elimination plan (result ``code``).
 
@@ -407,7 +407,7 @@ def recover(code, zn, h, z, zp, E, zscale,
     the code of the last sub-step that failed.
     """
     nz = zn.shape[0]
-    code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, h, E,
+    code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, t, h, E,
                                                          zscale, rscale, tol, maxit, R, J,
                                                          perm, y, nout, plan)
     most = its
@@ -419,11 +419,12 @@ def recover(code, zn, h, z, zp, E, zscale,
         for i in range(nz):
             zs0[i] = zn[i]
         ok = True
-        for _k in range(n):
+        for k in range(n):
             for i in range(nz):
                 z[i] = zs0[i]
-            code, it, nj, ro, pv, mo = _solve_substep(z, zs0, hs, E, zscale, rscale, tol,
-                                                      maxit, R, J, perm, y, nout, plan, zs1)
+            code, it, nj, ro, pv, mo = _solve_substep(z, zs0, t + k * hs, hs, E, zscale,
+                                                      rscale, tol, maxit, R, J, perm, y, nout,
+                                                      plan, zs1)
             its += it
             most = max(most, mo)
             njac += nj
@@ -521,9 +522,10 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
     by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
     ``budget`` (2,) accumulates, every accepted step, the work removed by dissipative
-    elements (budget[0], J) and the work put in by drives and loads (budget[1], J; none
-    exists yet); ``out_e`` (n, 2) stores both at each sample (only when the model has
-    dissipative elements: otherwise the budget is constant and the caller fills ``out_e``).
+    elements (budget[0], J) and the work put in by drives and loads (budget[1], J); ``out_e``
+    (n, 2) stores both at each sample (only when the model has such elements: otherwise the
+    budget is constant and the caller fills ``out_e``). Step ``step`` runs from
+    t_start + step·dt.
 
     Returns ``(code, step, n_samples, n_crossings, n_hist)``.
     """
@@ -541,7 +543,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     th1 = np.empty(nj)
     w1 = np.empty(nj)
     nout = np.zeros(2)
-    dissipative = n_dissipative(E) > 0
+    budgeted = n_budget(E) > 0
     plan_ok = _plan_covers(plan, z)
     ns = 0
     nc = 0
@@ -567,15 +569,16 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         else:
             for i in range(nz):
                 z[i] = hist[0, i]
+        t0 = t_start + step * dt
         # _solve_substep's first half, written out: calling it here measured 10–20% slower
         for i in range(nz):
             zp[i] = z[i]
-        code, its, njac, roundoff = newton(z, zn, h, E, zscale, rscale, tol, maxit, R, J, perm, y,
-                                           nout, plan, not plan_ok)
+        code, its, njac, roundoff = newton(z, zn, t0, h, E, zscale, rscale, tol, maxit, R, J,
+                                           perm, y, nout, plan, not plan_ok)
         counters[C_JAC] += njac
         most = its  # the step's iterations are summed over retries; the max is per solve
         if code != OK:
-            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, h, z, zp, E,
+            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, t0, h, z, zp, E,
                                                            zscale, rscale, tol, maxit, R, J,
                                                            perm, y, nout, zs0, zs1, plan)
             its += its2
@@ -591,13 +594,14 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         counters[C_LAST_UPD] = nout[1]
         if code != OK:
             return code, step, ns, nc, n_hist
-        b0 = budget[0]  # kinematics adds the step's dissipated work; undone if not accepted
-        viol = kinematics(z, zn, E, h, theta, omega, th1, w1, budget)
-        t0 = t_start + step * dt
+        b0 = budget[0]  # kinematics adds the step's budget; undone if not accepted
+        b1 = budget[1]
+        viol = kinematics(z, zn, t0, E, h, theta, omega, th1, w1, budget)
         nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
                              c_sec, c_t, c_th, c_w, nc)
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
             budget[0] = b0
+            budget[1] = b1
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
@@ -637,7 +641,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
                 out_w[ns, q] = w1[q]
             out_it[ns] = its
             out_viol[ns] = viol
-            if dissipative:  # else the caller filled out_e with the (constant) budget
+            if budgeted:  # else the caller filled out_e with the (constant) budget
                 out_e[ns, 0] = budget[0]
                 out_e[ns, 1] = budget[1]
             ns += 1

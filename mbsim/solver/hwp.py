@@ -192,7 +192,7 @@ class HWPMarcher(Marcher):
         res, upd = self._counters[K.C_LAST_RES], self._counters[K.C_LAST_UPD]
         at = f"in the step from t = {t:.6g} s (step {self.step + 1} of {self.n_total})"
         where = f"{at}, even split into {2 ** K.MAX_HALVINGS} sub-steps"
-        joints = dependent_joints(self.graph, self.hist[0])
+        joints = dependent_joints(self.graph, self.hist[0], time=t)
         if joints:  # whatever the code: the constraints themselves lost rank
             return Status(FAILED, "singular-position",
                           f"the constraints of joints {', '.join(joints)} are dependent "
