@@ -15,7 +15,7 @@ from mbsim.assembly.graph import Graph
 from mbsim.elements.registry import TYPES
 
 BODY, JOINT, FORCE = "Body", "Joint", "Force"
-COLUMN = {"body": BODY, "joint": JOINT, "force": FORCE}
+COLUMN = {"body": BODY, "joint": JOINT, "force": FORCE, "drive": JOINT}
 
 
 def terms(graph: Graph) -> "OrderedDict[str, list[tuple[str, str, str]]]":

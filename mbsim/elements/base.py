@@ -77,7 +77,8 @@ What it owns of the unknown vector z and how the scene starts and is scaled:
   (every scheme reports positions and velocities of bodies and angles, rates and
   multipliers of joints).
 
-``kind`` is ``"body"``, ``"joint"`` or ``"force"`` (the paper's Table 1 columns).
+``kind`` is ``"body"``, ``"joint"`` or ``"force"`` (the paper's Table 1 columns), or
+``"drive"`` (a rheonomic joint: its own group of outputs, ``drives/<name>``).
 """
 from __future__ import annotations
 
@@ -149,6 +150,9 @@ class ElementType:
     # time on a first run) or as functions of their own, compiled once and called per instance
     # (a type most models do not use: its zero-length loops cost nothing, its code little).
     inline: bool = True
+    # plain functions its terms call (and the functions those call), compiled for them by
+    # numba's register_jitable in the generated kernels: terms may call only these
+    helpers: tuple = ()
     doc: str = ""
     slots: Optional[Callable] = None  # (model) -> Slots; None: owns no slot (a force)
     initial: Optional[Callable] = None  # (model, layout, s, z0) -> None

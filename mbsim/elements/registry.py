@@ -18,6 +18,7 @@ MODULES = (
     "revolute",
     "prismatic",
     "spring_damper",
+    "drive",
 )
 
 TYPES = tuple(import_module(f"mbsim.elements.{name}").TYPE for name in MODULES)

@@ -2,12 +2,13 @@
 do not edit (a test regenerates it and compares).
 
 The step residual and Jacobian of any model as a sum of element terms: ``E`` is the tuple
-of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper); each loop runs over
+of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper, drive); each loop runs over
 one type's instances (none when the model has none of it).
 """
 from __future__ import annotations
 
 from numba import njit
+from numba.extending import register_jitable
 
 from mbsim.elements import point_mass as _point_mass
 from mbsim.elements import rigid_body as _rigid_body
@@ -16,6 +17,8 @@ from mbsim.elements import rod_hinge as _rod_hinge
 from mbsim.elements import revolute as _revolute
 from mbsim.elements import prismatic as _prismatic
 from mbsim.elements import spring_damper as _spring_damper
+from mbsim.elements import drive as _drive
+from mbsim.elements import timefn as _timefn
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
 _NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)  # see mbsim.kernels.hwp
@@ -39,6 +42,12 @@ prismatic_kinematics = njit(**_CALLED)(_prismatic.kinematics)
 spring_damper_residual = njit(**_CALLED)(_spring_damper.residual)
 spring_damper_jacobian = njit(**_CALLED)(_spring_damper.jacobian)
 spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
+register_jitable(error_model="numpy")(_timefn.evaluate)
+register_jitable(error_model="numpy")(_drive.weights)
+drive_residual = njit(**_CALLED)(_drive.residual)
+drive_jacobian = njit(**_CALLED)(_drive.jacobian)
+drive_kinematics = njit(**_CALLED)(_drive.kinematics)
+drive_work = njit(**_CALLED)(_drive.work)
 
 
 @njit(**_INLINE)
@@ -67,6 +76,9 @@ def residual(z, zn, t, dt, E, R):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_residual(e, s, z, zn, t, dt, R)
+    s = E[7]  # drive
+    for e in range(s[0].shape[0]):
+        drive_residual(e, s, z, zn, t, dt, R)
 
 
 @njit(**_INLINE)
@@ -90,6 +102,9 @@ def add_jacobian(z, zn, t, dt, E, J):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_jacobian(e, s, z, zn, t, dt, J)
+    s = E[7]  # drive
+    for e in range(s[0].shape[0]):
+        drive_jacobian(e, s, z, zn, t, dt, J)
 
 
 @njit(**_INLINE)
@@ -112,10 +127,19 @@ def dissipation(z, zn, t, dt, E):
 
 
 @njit(**_INLINE)
-def work(z, zn, t, dt, E):
-    """Work put in over the step by every drive and load (J, either sign)."""
-    w = 0.0
-    return w
+def work(z, zn, t, dt, E, budget):
+    """Add the work every drive and load put in over the step (J, either sign) to ``budget[1]``,
+    and per instance, in registry order, to ``budget[2 + 2k]`` (its cumulative work; ``budget[3 + 2k]``
+    its mean power over the step, W/dt)."""
+    k = 2
+    s = E[7]  # drive
+    for e in range(s[0].shape[0]):
+        w = drive_work(e, s, z, zn, t, dt)
+        budget[1] += w
+        budget[k] += w
+        budget[k + 1] = w / dt
+        k += 2
+    return k
 
 
 @njit(**_NO_REFCOUNT)
@@ -128,6 +152,7 @@ def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):
     w = dissipation(z, zn, t, h, E)
     if w != 0.0:
         budget[0] += w
+    work(z, zn, t, h, E, budget)
     viol = 0.0
     s = E[1]  # rigid_body
     for e in range(s[0].shape[0]):
@@ -149,6 +174,11 @@ def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):
         v = prismatic_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
+    s = E[7]  # drive
+    for e in range(s[0].shape[0]):
+        v = drive_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
+        if v > viol:
+            viol = v
     return viol
 
 
@@ -157,4 +187,5 @@ def n_budget(E):
     """How many instances of element types that dissipate or put in work the model has."""
     n = 0
     n += E[6][0].shape[0]  # spring_damper
+    n += E[7][0].shape[0]  # drive
     return n

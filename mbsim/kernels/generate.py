@@ -27,6 +27,7 @@ one type's instances (none when the model has none of it).
 from __future__ import annotations
 
 from numba import njit
+from numba.extending import register_jitable
 
 {imports}
 
@@ -43,11 +44,24 @@ def _alias(t) -> str:
 
 
 def source() -> str:
-    imports, wrapped = [], []
+    imports, wrapped, helpers = [], [], []
     for t in TYPES:
         mod = t.residual.__module__
         pkg, _, leaf = mod.rpartition(".")
         imports.append(f"from {pkg} import {leaf} as {_alias(t)}")
+        for fn in t.helpers:  # before the terms that call them
+            if fn.__module__ == mod:
+                alias = _alias(t)
+            else:
+                hpkg, _, hleaf = fn.__module__.rpartition(".")
+                alias = "_" + hleaf
+                line = f"from {hpkg} import {hleaf} as {alias}"
+                if line not in imports:
+                    imports.append(line)
+            line = f'register_jitable(error_model="numpy")({alias}.{fn.__name__})'
+            if line not in helpers:
+                helpers.append(line)
+                wrapped.append(line)
         for part in ("residual", "jacobian", "kinematics", "dissipation", "work"):
             fn = getattr(t, part)
             if fn is not None:
@@ -89,13 +103,19 @@ def source() -> str:
         if t.dissipation is not None:
             body += loop(i, t, f"w += {t.name}_dissipation(e, s, z, zn, t, dt)")
     body.append("    return w")
-    body += ["", "", "@njit(**_INLINE)", "def work(z, zn, t, dt, E):",
-             '    """Work put in over the step by every drive and load (J, either sign)."""',
-             "    w = 0.0"]
+    body += ["", "", "@njit(**_INLINE)", "def work(z, zn, t, dt, E, budget):",
+             '    """Add the work every drive and load put in over the step (J, either sign) to '
+             '``budget[1]``,',
+             "    and per instance, in registry order, to ``budget[2 + 2k]`` (its cumulative "
+             "work; ``budget[3 + 2k]``",
+             '    its mean power over the step, W/dt)."""',
+             "    k = 2"]
     for i, t in enumerate(TYPES):
         if t.work is not None:
-            body += loop(i, t, f"w += {t.name}_work(e, s, z, zn, t, dt)")
-    body.append("    return w")
+            body += loop(i, t, f"w = {t.name}_work(e, s, z, zn, t, dt)")
+            body += ["        budget[1] += w", "        budget[k] += w",
+                     "        budget[k + 1] = w / dt", "        k += 2"]
+    body.append("    return k")
     body += ["", "", "@njit(**_NO_REFCOUNT)",
              "def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):",
              '    """After a step from ``zn`` to ``z``: every joint\'s angle and rate into '
@@ -109,8 +129,7 @@ def source() -> str:
         body += ["    w = dissipation(z, zn, t, h, E)", "    if w != 0.0:",
                  "        budget[0] += w"]
     if any(t.work is not None for t in TYPES):
-        body += ["    w = work(z, zn, t, h, E)", "    if w != 0.0:",
-                 "        budget[1] += w"]
+        body += ["    work(z, zn, t, h, E, budget)"]
     body.append("    viol = 0.0")
     for i, t in enumerate(TYPES):
         if t.kinematics is not None:

@@ -521,9 +521,11 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     Each step's linear solves use the elimination ``plan`` (the arrays of
     :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
     by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
-    ``budget`` (2,) accumulates, every accepted step, the work removed by dissipative
-    elements (budget[0], J) and the work put in by drives and loads (budget[1], J); ``out_e``
-    (n, 2) stores both at each sample (only when the model has such elements: otherwise the
+    ``budget`` (2 + 2 n_w,) accumulates, every accepted step, the work removed by dissipative
+    elements (budget[0], J) and the work put in by drives and loads (budget[1], J; and per
+    each of the n_w instances that put work in, its own and its mean power over the last
+    step, see :func:`mbsim.kernels._assembled.work`); ``out_e`` (n, 2 + 2 n_w) stores it
+    at each sample (only when the model has such elements: otherwise the
     budget is constant and the caller fills ``out_e``). Step ``step`` runs from
     t_start + step·dt.
 
@@ -543,6 +545,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     th1 = np.empty(nj)
     w1 = np.empty(nj)
     nout = np.zeros(2)
+    saved = np.empty(budget.shape[0])
     budgeted = n_budget(E) > 0
     plan_ok = _plan_covers(plan, z)
     ns = 0
@@ -594,14 +597,14 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         counters[C_LAST_UPD] = nout[1]
         if code != OK:
             return code, step, ns, nc, n_hist
-        b0 = budget[0]  # kinematics adds the step's budget; undone if not accepted
-        b1 = budget[1]
+        for i in range(budget.shape[0]):  # kinematics adds the step's budget; undone if
+            saved[i] = budget[i]  # the step is not accepted
         viol = kinematics(z, zn, t0, E, h, theta, omega, th1, w1, budget)
         nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
                              c_sec, c_t, c_th, c_w, nc)
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
-            budget[0] = b0
-            budget[1] = b1
+            for i in range(budget.shape[0]):
+                budget[i] = saved[i]
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
@@ -642,7 +645,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
             out_it[ns] = its
             out_viol[ns] = viol
             if budgeted:  # else the caller filled out_e with the (constant) budget
-                out_e[ns, 0] = budget[0]
-                out_e[ns, 1] = budget[1]
+                for i in range(budget.shape[0]):
+                    out_e[ns, i] = budget[i]
             ns += 1
     return OK, step, ns, nc, n_hist

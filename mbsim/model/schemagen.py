@@ -34,6 +34,8 @@ TARGET = os.path.join(os.path.dirname(os.path.dirname(HERE)), "schemas",
                       "mechanism.schema.json")
 
 COLLECTIONS = {
+    "drives": "Drives (format 2), by name (default none): prescribed motion of a joint's "
+              "coordinate or of a free body's point, as functions of time.",
     "forces": "Forces between bodies or between a body and a fixed point, by name "
               "(default none). Each entry names its `type`.",
 }
@@ -111,6 +113,10 @@ def generate() -> dict:
 
     schema = walk(base)
     schema["$defs"].update(extra)
+    from mbsim.elements import timefn
+
+    for kind in ("angle", "length", "angular_rate", "velocity"):  # PLACEHOLDER
+        schema["$defs"][f"function_{kind}"] = timefn.schema(kind)
     return schema
 
 

@@ -68,6 +68,8 @@ class _Checker:
         for name, joint in self.joints.items():
             self._check_joint(name, joint)
         self._check_forces()
+        if self.source.data.get("mbsim") == 1:
+            self._check_drives()
         order = self._tree()
         self._check_initial()
         self._check_sections()
@@ -79,6 +81,13 @@ class _Checker:
             if name in self.bodies:
                 self.add(("joints", name), f"'{name}' is already the name of a body",
                          "names must be unique across bodies and joints", key=True)
+
+    def _check_drives(self) -> None:
+        """Format 1 has no drives (they are format 2's: :mod:`mbsim.model.semantics2`)."""
+        if self.raw.get("drives"):
+            self.add(("drives",), "drives (prescribed motion) need format 2", "write "
+                     "'mbsim: 2' and the mechanism in format 2 (rigid bodies or point masses "
+                     "joined by hinges at points; see docs/format.md)", key=True)
 
     def _check_forces(self) -> None:
         """Each force entry by its element type's own checks (:mod:`mbsim.elements`)."""

@@ -72,8 +72,9 @@ def close_loops(checker, order: list[str], initial: InitialState) -> InitialStat
     entries = checker.data.get("initial", {})
     raw = checker.raw.get("initial", {}) or {}
     theta, rate = checker.tree_coordinates(order, initial)
-    free = [c for c in theta
-            if c[0] not in raw or entries.get(c[0], {}).get("solve", False)]
+    driven = getattr(checker, "driven", {})
+    free = [c for c in theta if c not in driven
+            and (c[0] not in raw or entries.get(c[0], {}).get("solve", False))]
     bodies = list(checker.bodies)
     scale = max([1.0] + [math.hypot(*checker._point(b, p)) for b in bodies
                          for p in checker.points(b).values()
@@ -318,6 +319,199 @@ class _Checker2(_Checker):
                                  "it): a bar's ends are its points 'a' and 'b'",
                                  "give this point another name", key=True)
 
+    def check(self) -> list[str]:
+        """:meth:`_Checker.check`, then the drives (:meth:`_check_drives`)."""
+        order = super().check()
+        self._check_drives()
+        return order
+
+    # the keys of a drive entry that give its motion, the coordinate each drives, the joint
+    # types that have it, and whether it is a rate (a motor in speed mode)
+    DRIVE_KEYS = {"angle": ("angle", False), "rate": ("angle", True),
+                  "displacement": ("displacement", False),
+                  "displacement_rate": ("displacement", True)}
+
+    def _check_drives(self) -> None:
+        """Each drive names a joint coordinate (a hinge's angle, a slider's or pin-slot's
+        displacement) or a free body's point, and its time function; no coordinate has two
+        drives, a drive does not hold a loop-closing joint, and what the file gives of the
+        initial state agrees with the drives at t_start. The drives' values at t_start are
+        then the initial coordinates (:meth:`drive_initial`)."""
+        from mbsim.elements import timefn
+
+        self.driven: dict = {}  # (joint, coordinate key) or body -> drive name
+        self.drive_models: list = []
+        t0 = float(self.data["simulation"]["t_start"])
+        raw_initial = self.raw.get("initial", {}) or {}
+        for name, d in (self.data.get("drives", {}) or {}).items():
+            path = ("drives", name)
+            if name in self.bodies or name in self.joints or name in self.forces:
+                self.add(path, f"'{name}' is already the name of a "
+                         f"{'body' if name in self.bodies else 'joint' if name in self.joints else 'force'}",
+                         "names must be unique across bodies, joints, forces and drives",
+                         key=True)
+            motion = [k for k in (*self.DRIVE_KEYS, "x", "y") if k in d]
+            if "joint" in d and "body" in d:
+                self.add(path + ("body",), f"drive '{name}' names both a joint and a body",
+                         "a drive moves one joint's coordinate ('joint' with 'angle', "
+                         "'rate', 'displacement' or 'displacement_rate') or one body's "
+                         "point ('body', 'point', 'x', 'y')", key=True)
+                continue
+            problems = []
+            for key in motion:
+                problems += timefn.check(d[key], path + (key,))
+            for where, message, hint in problems:
+                self.add(where, message, hint)
+            if problems:
+                continue
+            if "joint" in d:
+                self._check_joint_drive(name, d, path, motion, t0, raw_initial)
+            elif "body" in d:
+                self._check_path_drive(name, d, path, motion, t0, raw_initial)
+            else:
+                self.add(path, f"drive '{name}' names neither a joint nor a body",
+                         "give 'joint: NAME' with its 'angle' (or 'rate', 'displacement', "
+                         "'displacement_rate'), or 'body: NAME' with 'x' and 'y'", key=True)
+
+    def _check_joint_drive(self, name, d, path, motion, t0, raw_initial) -> None:
+        from mbsim.elements import timefn
+        from mbsim.model.types import Drive
+
+        joint = d["joint"]
+        if joint not in self.joints:
+            self.add(path + ("joint",), f"drive '{name}' names joint '{joint}', which does "
+                     "not exist", suggest(joint, list(self.joints)) or
+                     "name one of the joints in 'joints'")
+            return
+        wrong = [k for k in motion if k in ("x", "y")]
+        if wrong:
+            self.add(path + (wrong[0],), f"drive '{name}' drives joint '{joint}': '{wrong[0]}' "
+                     "is for a body's path", "remove it (a joint drive gives 'angle', "
+                     "'rate', 'displacement' or 'displacement_rate')", key=True)
+            return
+        if len(motion) != 1:
+            self.add(path, f"drive '{name}' gives {' and '.join(motion) or 'no motion'}: a "
+                     "drive prescribes one coordinate, by its value or its rate",
+                     "give exactly one of 'angle', 'rate' (a hinge), 'displacement', "
+                     "'displacement_rate' (a slider or pin-slot)", key=True)
+            return
+        key = motion[0]
+        coord, is_rate = self.DRIVE_KEYS[key]
+        kind = self.joints[joint]["type"]
+        if coord not in self.coordinates(joint) or (coord == "angle" and kind != "hinge"):
+            have = self.coordinates(joint)
+            if kind == "hinge" and not have:
+                why = (f"it holds point mass '{self.joints[joint]['child']}' at its "
+                       "centre, and a point mass has no angle")
+                todo = "drive a hinge between rigid bodies or bars"
+            else:
+                why = f"a {kind} has " + (" and ".join(have) if have else "no coordinate")
+                todo = ("give " + " or ".join(
+                    k for k, (c, _r) in self.DRIVE_KEYS.items() if c in have and
+                    (c != "angle" or kind == "hinge")) if have and kind in
+                    ("hinge", "slider", "pin-slot") else "drive a hinge, a slider or a pin-slot")
+            self.add(path + (key,), f"drive '{name}' gives the {coord} of joint '{joint}': "
+                     f"{why}", todo, key=True)
+            return
+        if (joint, coord) in self.driven:
+            self.add(path + ("joint",), f"the {coord} of joint '{joint}' is already driven by "
+                     f"drive '{self.driven[joint, coord]}': two drives on one coordinate "
+                     "over-constrain it", "remove one of them, or add their motions in one "
+                     "drive (a list of functions is their sum)")
+            return
+        if joint in getattr(self, "closures", []):
+            self.add(path + ("joint",), f"joint '{joint}' closes a loop: its {coord} is not a "
+                     "coordinate of the tree mbsim hangs the mechanism from",
+                     "drive another joint of the loop (one whose child the loop reaches "
+                     "first from ground)")
+            return
+        self.driven[joint, coord] = name
+        entry = raw_initial.get(joint, {}) if isinstance(raw_initial.get(joint), dict) else {}
+        given = self.data.get("initial", {}).get(joint, {})
+        rate_key = self.RATE_OF[coord]
+        if entry.get("solve"):
+            self.add(("initial", joint, "solve"), f"joint '{joint}' is driven by drive "
+                     f"'{name}': its {coord} is not free to solve", "remove 'solve: true'",
+                     key=True)
+        program = timefn.compile(d[key])
+        if is_rate:
+            start = float(given.get(coord, 0.0))
+            rate_program = program
+            program = timefn.integrate(rate_program, t0, start)
+        v0, dv0, _ = timefn.evaluate(program, 0, t0)
+        unit = "rad" if coord == "angle" else "m"
+        for k, value in ((coord, v0), (rate_key, dv0)):
+            if k in entry and (not is_rate or k == rate_key):
+                have = float(given[k])
+                if abs(have - value) > 1e-9 * max(1.0, abs(value)):
+                    self.add(("initial", joint, k), f"initial {k} {have:.9g} {unit}"
+                             f"{'/s' if k == rate_key else ''} of joint '{joint}' contradicts "
+                             f"drive '{name}', which gives {value:.9g} at t = {t0:g} s",
+                             f"remove 'initial.{joint}.{k}' (the drive sets it), or make the "
+                             "drive start there (an offset, or a phase)")
+        self.data.setdefault("initial", {}).setdefault(joint, {}).update(
+            {coord: v0, rate_key: dv0})
+        self.drive_models.append(Drive(name=name, kind=coord, programs=(program,),
+                                       joint=joint, mode="rate" if is_rate else "position",
+                                       spec={key: d[key]}))
+
+    def _check_path_drive(self, name, d, path, motion, t0, raw_initial) -> None:
+        from mbsim.elements import timefn
+        from mbsim.model.types import Drive
+
+        body = d["body"]
+        if body not in self.bodies:
+            self.add(path + ("body",), f"drive '{name}' names body '{body}', which does not "
+                     "exist", suggest(body, list(self.bodies)) or
+                     "name one of the bodies in 'bodies'")
+            return
+        holders = [n for n, j in self.joints.items() if j["child"] == body]
+        if holders:
+            self.add(path + ("body",), f"body '{body}' is held by joint '{holders[0]}': a "
+                     "path drive moves a free body (its point follows x(t), y(t))",
+                     f"drive joint '{holders[0]}' instead, or hang the body from the driven "
+                     "one (a carrier)")
+            return
+        wrong = [k for k in motion if k not in ("x", "y")]
+        if wrong or not {"x", "y"} <= set(motion):
+            what = (f"'{wrong[0]}' is for a joint's coordinate" if wrong else
+                    "a path needs both 'x' and 'y'")
+            self.add(path + ((wrong[0],) if wrong else ()), f"drive '{name}' moves body "
+                     f"'{body}' along a path: {what}", "give 'x' and 'y' (functions of "
+                     "time, m; a constant holds that coordinate)", key=True)
+            return
+        if body in self.driven:
+            self.add(path + ("body",), f"body '{body}' is already driven by drive "
+                     f"'{self.driven[body]}'", "drive each body by one path")
+            return
+        self.driven[body] = name
+        point = self._point(body, d.get("point")) if not self.is_point_mass(body) \
+            else (0.0, 0.0)
+        programs = (timefn.compile(d["x"]), timefn.compile(d["y"]))
+        (x0, vx, _), (y0, vy, _) = (timefn.evaluate(p, 0, t0) for p in programs)
+        given = dict(self.data.get("initial", {}).get(body, {}))
+        entry = raw_initial.get(body, {}) if isinstance(raw_initial.get(body), dict) else {}
+        phi, omega = float(given.get("angle", 0.0)), float(given.get("rate", 0.0))
+        arm = rotate(phi, point)
+        turn = cross(omega, arm)
+        pos = (x0 - arm[0], y0 - arm[1])
+        vel = (vx - turn[0], vy - turn[1])
+        for k, value in (("position", pos), ("velocity", vel)):
+            if k in entry:
+                have = [float(v) for v in given[k]]
+                if max(abs(have[i] - value[i]) for i in range(2)) > 1e-9 * max(
+                        1.0, abs(value[0]), abs(value[1])):
+                    self.add(("initial", body, k), f"initial {k} [{have[0]:.9g}, "
+                             f"{have[1]:.9g}] of body '{body}' contradicts drive '{name}', "
+                             f"which puts it at [{value[0]:.9g}, {value[1]:.9g}] at t = "
+                             f"{t0:g} s", f"remove 'initial.{body}.{k}' (the drive sets "
+                             "it), or make the path start there")
+        self.data.setdefault("initial", {}).setdefault(body, {}).update(
+            position=list(pos), velocity=list(vel))
+        self.drive_models.append(Drive(name=name, kind="path", programs=programs,
+                                       body=body, point=tuple(point),
+                                       spec={"x": d["x"], "y": d["y"]}))
+
     def _check_forces(self) -> None:
         """No forces in format 2 yet; every body no joint holds is free."""
         if self.raw.get("forces"):
@@ -536,8 +730,10 @@ class _Checker2(_Checker):
                          key=True)
         # a joint naming an unknown child (reported) was likely meant to hold a free body
         lost = any(j["child"] not in self.bodies for j in self.joints.values())
+        driven = {d["body"] for d in (self.data.get("drives", {}) or {}).values()
+                  if isinstance(d, dict) and "body" in d}
         for body in self.free:
-            if body not in raw and not lost:
+            if body not in raw and not lost and body not in driven:
                 pose = "position: [x, y], angle: ..." if self.bodies[body]["type"] in RIGID \
                     else "position: [x, y]"
                 self.add(("bodies", body), f"body '{body}' is free (no joint has it as its "
@@ -773,5 +969,6 @@ def _build(checker, source: Source, data: dict, order: list[str],
                               t_start=sim["t_start"]),
         output=Output(every=int(data["output"]["every"])), sections=sections,
         description=data["description"], space=data["space"], forces=(),
+        drives=tuple(getattr(checker, "drive_models", ())),
         assembled=tuple(getattr(checker, "assembled", ())),
         format_version=2, source_path=source.file, source_text=source.text)

@@ -164,6 +164,30 @@ class InitialState:
 
 
 @dataclass(frozen=True)
+class Drive:
+    """A prescribed motion of format 2 (a rheonomic constraint; ``docs/derivation.md`` §16).
+
+    ``kind`` ``"angle"``: hinge ``joint``'s angle φ_child − φ_parent follows θ(t) (rad);
+    ``"displacement"``: slider or pin-slot ``joint``'s displacement follows s(t) (m);
+    ``"path"``: the point ``point`` (body frame, m) of ``body`` follows (x(t), y(t)) (m).
+    ``programs``: the time functions of the coordinate(s) as compiled by
+    :func:`mbsim.elements.timefn.compile` (one, or x and y for a path); a motor in speed
+    mode (``mode`` ``"rate"``) is held by the integral of its rate from t_start plus the
+    initial coordinate, so its program is that integral's. ``spec``: the functions as the
+    file gives them (SI), by key, for descriptions.
+    """
+
+    name: str
+    kind: str  # "angle" | "displacement" | "path"
+    programs: tuple = field(hash=False, compare=False)  # of float64 arrays
+    joint: str = ""
+    body: str = ""
+    point: tuple[float, float] = (0.0, 0.0)
+    mode: str = "position"  # "position" | "rate"
+    spec: dict = field(default_factory=dict, hash=False, compare=False)
+
+
+@dataclass(frozen=True)
 class Element:
     """One entry of an element collection (``forces``): its name, its element type (the
     registry name, :mod:`mbsim.elements.registry`) and its parameters in SI, defaulted, as
@@ -188,6 +212,7 @@ class Model:
     sections: tuple[Section, ...] = ()
     description: str = ""
     forces: tuple = ()  # Element, file order
+    drives: tuple = ()  # Drive, file order (format 2)
     space: str = "planar"
     format_version: int = 1
     source_path: Optional[str] = None

@@ -125,7 +125,7 @@ ENERGY = {
     "dissipated": Quantity("J", "work removed by dampers since the start (cumulative, >= 0)",
                            SAMPLE),
     "input": Quantity("J", "work done on the system by drives and loads since the start "
-                           "(cumulative; zero until such elements exist)", SAMPLE),
+                           "(cumulative)", SAMPLE),
 }
 # Datasets a file written before they existed lacks (mbsim before the energy budget): read
 # as zeros, and a resume of such a file writes zeros for its samples (nothing dissipated).
@@ -149,16 +149,37 @@ def tail(q: Quantity) -> tuple[int, ...]:
     return tuple(SIZES[d] for d in q.dims[1:])
 
 
-def series_shapes(bodies, joints, types: Optional[dict] = None) -> dict:
+# a drive's datasets (drives/<name>/…), by what it drives (mbsim.model.types.Drive.kind)
+_DRIVE_WORK = {
+    "work": Quantity("J", "work {name} has put in since the start (cumulative)", SAMPLE),
+    "power": Quantity("W", "mean power {name} put in over the step ending at the sample",
+                      SAMPLE),
+}
+DRIVE = {
+    "angle": {"torque": Quantity("N m", "torque {name} applies to the hinge's child (its "
+                                 "parent gets the opposite; the step's multiplier)", SAMPLE),
+              **_DRIVE_WORK},
+    "displacement": {"force": Quantity("N", "force {name} applies to the slider's child "
+                                       "along the axis (the step's multiplier)", SAMPLE),
+                     **_DRIVE_WORK},
+    "path": {"force": Quantity("N", "force {name} applies to the body at its point (the "
+                               "step's multipliers)", ("time", "component")), **_DRIVE_WORK},
+}
+
+
+def series_shapes(bodies, joints, types: Optional[dict] = None, drives=()) -> dict:
     """Every time series of a file with these body and joint names: path -> its shape
     after the sample axis. ``types``: instance name -> element type name (default: format
-    1's)."""
+    1's); ``drives``: (name, kind) of each drive."""
     types = types or {}
     out = {"time": tail(TIME)}
     for kind, group, names in (("body", "bodies", bodies), ("joint", "joints", joints)):
         for name in names:
             for k, (q, _source) in outputs(kind, types.get(name, "")).items():
                 out[f"{group}/{name}/{k}"] = tail(q)
+    for name, kind in drives:
+        for k, q in DRIVE[kind].items():
+            out[f"drives/{name}/{k}"] = tail(q)
     out.update({f"energy/{k}": tail(q) for k, q in ENERGY.items()})
     out.update({f"solver/{k}": tail(q) for k, q in SOLVER.items()})
     return out

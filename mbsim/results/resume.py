@@ -273,7 +273,8 @@ class Resumable:
         from mbsim.assembly.graph import Layout
 
         return L.series_shapes([b.name for b in self.model.bodies],
-                               [j.name for j in self.model.joints], Layout(self.model).types())
+                               [j.name for j in self.model.joints], Layout(self.model).types(),
+                               [(d.name, d.kind) for d in self.model.drives])
 
     def series(self) -> Iterator[tuple[str, np.ndarray]]:
         """(path, rows) blocks of every time series, up to the checkpoint's sample count."""

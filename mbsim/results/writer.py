@@ -235,6 +235,14 @@ class ResultsWriter:
                     self._groups.append((self._dataset(f, f"{group}/{x.name}/{k}", q,
                                                        name=x.name), source,
                                          self._column(kind, i, x.name, source), x.name))
+        # per drive: what it applies (from its multipliers) and its work and power
+        self._drives = []
+        working = [n for t in TYPES if t.work is not None
+                   for n in self._layout.instances.get(t.name, ())]
+        for d in m.drives:
+            for k, q in L.DRIVE[d.kind].items():
+                self._drives.append((self._dataset(f, f"drives/{d.name}/{k}", q, name=d.name),
+                                     k, self._place[d.name], working.index(d.name), d.name))
         self._energy = {k: self._dataset(f, f"energy/{k}", q) for k, q in L.ENERGY.items()}
         self._solver = {k: self._dataset(f, f"solver/{k}", q,
                                          dtype=np.int64 if k == "iterations" else np.float64)
@@ -365,6 +373,12 @@ class ResultsWriter:
             derived: dict = {}
             for ds, source, column, name in self._groups:
                 self._extend(ds, self._values(chunk, source, name, derived)[:, column])
+            for ds, key, place, k, name in self._drives:
+                if key in ("work", "power"):
+                    self._extend(ds, chunk.work[:, k, 0 if key == "work" else 1])
+                else:  # the multipliers: a path's two, a coordinate's one
+                    force = self._values(chunk, "force", name, derived)[:, place]
+                    self._extend(ds, force if ds.ndim > 1 else force[:, 0])
             for key, values in zip(L.ENERGY, energy):
                 self._extend(self._energy[key], values)
             self._extend(self._solver["iterations"], chunk.iterations)

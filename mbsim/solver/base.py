@@ -179,6 +179,9 @@ class Chunk:
     z: Optional[np.ndarray] = None
     tracked: Optional[np.ndarray] = None
     tracked_rate: Optional[np.ndarray] = None
+    # per drive or load (the types with a ``work`` hook, registry order): the work it has put
+    # in since t_start and its mean power over the step ending at the sample (n, n_w, 2)
+    work: Optional[np.ndarray] = None
 
     def __len__(self) -> int:
         return int(self.time.shape[0])

@@ -9,6 +9,7 @@ import numpy as np
 
 from mbsim.assembly.elimination import plan
 from mbsim.assembly.graph import Graph, build, dependent_joints
+from mbsim.elements.registry import TYPES
 from mbsim.kernels import hwp as K
 from mbsim.kernels.crossing import DIRECTION
 from mbsim.model.types import Model
@@ -51,7 +52,9 @@ class HWPMarcher(Marcher):
         self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
         self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
         self._counters = np.zeros(K.N_COUNTERS)
-        self._budget = np.zeros(2)  # J: dissipated, input (see K.march)
+        # J: dissipated, input, then per drive or load its work and mean power (K.march)
+        self.n_work = sum(len(s[0]) for t, s in zip(TYPES, g.elements) if t.work is not None)
+        self._budget = np.zeros(2 + 2 * self.n_work)
 
     # -- checkpoints (resume) -------------------------------------------------------------
     def checkpoint(self) -> tuple[np.ndarray, np.ndarray]:
@@ -74,9 +77,10 @@ class HWPMarcher(Marcher):
             floats = np.concatenate([floats[:short], np.zeros(nh - short), floats[short:]])
         if floats.size == nh + 2 * nj + K.C_MAXTURN:  # written before C_MAXTURN existed
             floats = np.concatenate([floats, np.zeros(K.N_COUNTERS - K.C_MAXTURN)])
+        nb = self._budget.size
         if floats.size == nh + 2 * nj + K.N_COUNTERS:  # written before the energy budget
             floats = np.concatenate([floats, np.zeros(2)])
-        if floats.size != nh + 2 * nj + K.N_COUNTERS + 2 or len(ints) != 2:
+        if floats.size != nh + 2 * nj + K.N_COUNTERS + nb or len(ints) != 2:
             raise ValueError("checkpoint does not match this model")
         self.hist[:] = floats[:nh].reshape(self.hist.shape)
         self.theta[:] = floats[nh:nh + nj]
@@ -110,8 +114,8 @@ class HWPMarcher(Marcher):
         return Chunk(np.array([self.model.simulation.t_start]), pos, vel,
                      th if cols is None else th[:, cols], w if cols is None else w[:, cols],
                      nan, nan.copy(), np.zeros(1, np.int64),
-                     np.array([viol]), self._budget[:1].copy(), self._budget[1:].copy(),
-                     z=z, tracked=th, tracked_rate=w)
+                     np.array([viol]), self._budget[:1].copy(), self._budget[1:2].copy(),
+                     z=z, tracked=th, tracked_rate=w, work=self._work(self._budget[None, :]))
 
     def advance(self, n_samples: int, _n_total: int | None = None
                 ) -> tuple[Chunk, Crossings, Status]:
@@ -126,7 +130,7 @@ class HWPMarcher(Marcher):
         out_w = np.empty((n_samples, nt))
         out_it = np.empty(n_samples, dtype=np.int64)
         out_viol = np.empty(n_samples)
-        out_e = np.empty((n_samples, 2))
+        out_e = np.empty((n_samples, self._budget.size))
         out_e[:] = self._budget  # the kernel writes it only when something dissipates
         c_sec = np.empty(CROSSING_BUFFER, dtype=np.int64)
         c_t = np.empty(CROSSING_BUFFER)
@@ -161,7 +165,8 @@ class HWPMarcher(Marcher):
         chunk = Chunk(out_t[:ns], pos, vel, th if cols is None else th[:, cols],
                       w if cols is None else w[:, cols],
                       lam, mu, out_it[:ns], out_viol[:ns], out_e[:ns, 0].copy(),
-                      out_e[:ns, 1].copy(), z=out_z[:ns], tracked=th, tracked_rate=w)
+                      out_e[:ns, 1].copy(), z=out_z[:ns], tracked=th, tracked_rate=w,
+                      work=self._work(out_e[:ns]))
         if crossings:
             cr = Crossings(*(np.concatenate(parts) for parts in zip(*crossings)))
             if cols is not None:
@@ -171,6 +176,11 @@ class HWPMarcher(Marcher):
         return chunk, cr, self._status(code)
 
     # -- helpers ---------------------------------------------------------------------------
+    def _work(self, budget: np.ndarray) -> np.ndarray:
+        """Per drive or load (registry order): its cumulative work and mean power over the
+        last step (n, n_w, 2), from budget rows (n, 2 + 2 n_w)."""
+        return budget[:, 2:].reshape(len(budget), self.n_work, 2).copy()
+
     def _publish_counters(self) -> None:
         c = self._counters
         self.counters.update(steps=int(c[K.C_STEPS]), iterations=int(c[K.C_ITER]),
