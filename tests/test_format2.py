@@ -189,8 +189,8 @@ HOSTILE = [
      "missing 'angle' for free rigid body 'plate'"),
     ("held-body-in-body-form", BASE + "  plate: {position: [1, 2]}\n", 12, "initial.plate",
      "'plate' is held by joint 'elbow'"),
-    ("forces", BASE + "forces:\n  s: {type: spring-damper, between: [bar, ground], "
-     "stiffness: 1, rest_length: 1}\n", 12, "forces", "not supported in format 2 yet"),
+    ("load-missing-body", BASE + "forces:\n  s: {type: load, body: barr, x: 1}\n", 13,
+     "forces.s.body", "load 's' acts on body 'barr', which does not exist"),
 ]
 
 

@@ -287,8 +287,9 @@ def _summary_lines(summary, model, out: str, sections: dict) -> list[str]:
     lines.append(f"wall time {summary.wall_time:.3g} s ({pace}), after "
                  f"{summary.prepare_time:.2g} s loading the kernels")
     worked = summary.dissipated != 0.0 or summary.input != 0.0
-    what = ("energy balance drift (total − input + dissipated; dissipated "
-            f"{summary.dissipated:.6g} J, input {summary.input:.6g} J)" if worked else
+    what = ("energy balance drift (total − input + dissipated, over the larger of |E(0)| "
+            f"and the work in or out; dissipated {summary.dissipated:.6g} J, input "
+            f"{summary.input:.6g} J)" if worked else
             "energy change")
     change = (f"fractional {what} {summary.energy_change:.3g}"
               if summary.energy_reference > 0 else

@@ -19,6 +19,7 @@ MODULES = (
     "prismatic",
     "spring_damper",
     "drive",
+    "load",
 )
 
 TYPES = tuple(import_module(f"mbsim.elements.{name}").TYPE for name in MODULES)

@@ -2,7 +2,7 @@
 do not edit (a test regenerates it and compares).
 
 The step residual and Jacobian of any model as a sum of element terms: ``E`` is the tuple
-of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper, drive); each loop runs over
+of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper, drive, load); each loop runs over
 one type's instances (none when the model has none of it).
 """
 from __future__ import annotations
@@ -19,6 +19,7 @@ from mbsim.elements import prismatic as _prismatic
 from mbsim.elements import spring_damper as _spring_damper
 from mbsim.elements import drive as _drive
 from mbsim.elements import timefn as _timefn
+from mbsim.elements import load as _load
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
 _NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)  # see mbsim.kernels.hwp
@@ -48,6 +49,10 @@ drive_residual = njit(**_CALLED)(_drive.residual)
 drive_jacobian = njit(**_CALLED)(_drive.jacobian)
 drive_kinematics = njit(**_CALLED)(_drive.kinematics)
 drive_work = njit(**_CALLED)(_drive.work)
+register_jitable(error_model="numpy")(_load.generalised)
+load_residual = njit(**_CALLED)(_load.residual)
+load_jacobian = njit(**_CALLED)(_load.jacobian)
+load_work = njit(**_CALLED)(_load.work)
 
 
 @njit(**_INLINE)
@@ -79,6 +84,9 @@ def residual(z, zn, t, dt, E, R):
     s = E[7]  # drive
     for e in range(s[0].shape[0]):
         drive_residual(e, s, z, zn, t, dt, R)
+    s = E[8]  # load
+    for e in range(s[0].shape[0]):
+        load_residual(e, s, z, zn, t, dt, R)
 
 
 @njit(**_INLINE)
@@ -105,6 +113,9 @@ def add_jacobian(z, zn, t, dt, E, J):
     s = E[7]  # drive
     for e in range(s[0].shape[0]):
         drive_jacobian(e, s, z, zn, t, dt, J)
+    s = E[8]  # load
+    for e in range(s[0].shape[0]):
+        load_jacobian(e, s, z, zn, t, dt, J)
 
 
 @njit(**_INLINE)
@@ -135,6 +146,13 @@ def work(z, zn, t, dt, E, budget):
     s = E[7]  # drive
     for e in range(s[0].shape[0]):
         w = drive_work(e, s, z, zn, t, dt)
+        budget[1] += w
+        budget[k] += w
+        budget[k + 1] = w / dt
+        k += 2
+    s = E[8]  # load
+    for e in range(s[0].shape[0]):
+        w = load_work(e, s, z, zn, t, dt)
         budget[1] += w
         budget[k] += w
         budget[k + 1] = w / dt
@@ -188,4 +206,5 @@ def n_budget(E):
     n = 0
     n += E[6][0].shape[0]  # spring_damper
     n += E[7][0].shape[0]  # drive
+    n += E[8][0].shape[0]  # load
     return n

@@ -47,11 +47,16 @@ def _collection(key: str, defs: dict):
         return None
     for t in types:
         defs[t.name] = copy.deepcopy(t.schema)
-    refs = [{"$ref": f"#/$defs/{t.name}"} for t in types]
+    if len(types) == 1:
+        entry = {"$ref": f"#/$defs/{types[0].name}"}
+    else:  # chosen by its `type:`, so that errors (and defaults) are the chosen type's
+        names = ", ".join(f"'{t.type_name}'" for t in types)
+        entry = _by_type({"key": "type", "types": {t.type_name: t.name for t in types},
+                          "description": f"The {key[:-1]} type: one of {names}.",
+                          "x-error": f"the {key} types are {names}"})
     return OrderedDict([("type", "object"), ("default", {}),
                         ("propertyNames", {"$ref": "#/$defs/new_name"}),
-                        ("additionalProperties", refs[0] if len(refs) == 1 else
-                         {"oneOf": refs}),
+                        ("additionalProperties", entry),
                         ("description", COLLECTIONS[key])])
 
 
@@ -115,7 +120,7 @@ def generate() -> dict:
     schema["$defs"].update(extra)
     from mbsim.elements import timefn
 
-    for kind in ("angle", "length", "angular_rate", "velocity"):  # PLACEHOLDER
+    for kind in ("angle", "length", "angular_rate", "velocity", "force", "torque"):  # PLACEHOLDER
         schema["$defs"][f"function_{kind}"] = timefn.schema(kind)
     return schema
 

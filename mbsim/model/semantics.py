@@ -99,6 +99,10 @@ class _Checker:
                          f"{'body' if name in self.bodies else 'joint'}",
                          "names must be unique across bodies, joints and forces", key=True)
             t = by_type[entry["type"]]
+            if t.name == "load":
+                self.add(("forces", name, "type"), "loads (forces and torques in time) need "
+                         "format 2", "write 'mbsim: 2' and the mechanism in format 2")
+                continue
             t.check(self, name, entry)
             for body in t.bodies(entry):
                 if body in self.bodies and body not in held:

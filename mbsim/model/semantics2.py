@@ -512,12 +512,28 @@ class _Checker2(_Checker):
                                        body=body, point=tuple(point),
                                        spec={"x": d["x"], "y": d["y"]}))
 
+    # the force types of format 2 (their ``type:``)
+    FORCES_2 = ("load",)
+
     def _check_forces(self) -> None:
-        """No forces in format 2 yet; every body no joint holds is free."""
-        if self.raw.get("forces"):
-            self.add(("forces",), "forces are not supported in format 2 yet (the element "
-                     "terms of format 2 are bodies and hinges)", "remove 'forces', or use "
-                     "format 1 ('mbsim: 1') for springs between point masses", key=True)
+        """Each force entry of a format-2 type by its element type's own checks; every body
+        no joint holds is free."""
+        from mbsim.elements.registry import TYPES
+
+        by_type = {t.type_name: t for t in TYPES if t.collection == "forces"}
+        for name, entry in self.forces.items():
+            path = ("forces", name)
+            if name in self.bodies or name in self.joints:
+                self.add(path, f"'{name}' is already the name of a "
+                         f"{'body' if name in self.bodies else 'joint'}",
+                         "names must be unique across bodies, joints and forces", key=True)
+            if entry["type"] not in self.FORCES_2:
+                self.add(path + ("type",), f"force type '{entry['type']}' is format 1's: "
+                         "format 2 has " + ", ".join(f"'{k}'" for k in self.FORCES_2),
+                         "use one of those, or format 1 ('mbsim: 1') for springs between "
+                         "point masses")
+                continue
+            by_type[entry["type"]].check(self, name, entry)
         held = {j["child"] for j in self.joints.values()}
         self.free = {b for b in self.bodies if b not in held}
 
@@ -951,6 +967,15 @@ def _body(name: str, body: dict):
                      points=tuple(body_points(body).items()), type=body["type"])
 
 
+def _forces(data: dict) -> tuple:
+    from mbsim.elements.registry import TYPES
+    from mbsim.model.types import Element
+
+    element = {t.type_name: t.name for t in TYPES if t.collection == "forces"}
+    return tuple(Element(n, element[f["type"]], dict(f))
+                 for n, f in (data.get("forces", {}) or {}).items())
+
+
 def _build(checker, source: Source, data: dict, order: list[str],
            initial: InitialState) -> Model:
     sections = tuple(
@@ -968,7 +993,7 @@ def _build(checker, source: Source, data: dict, order: list[str],
                               max_iterations=int(sim["max_iterations"]),
                               t_start=sim["t_start"]),
         output=Output(every=int(data["output"]["every"])), sections=sections,
-        description=data["description"], space=data["space"], forces=(),
+        description=data["description"], space=data["space"], forces=_forces(data),
         drives=tuple(getattr(checker, "drive_models", ())),
         assembled=tuple(getattr(checker, "assembled", ())),
         format_version=2, source_path=source.file, source_text=source.text)

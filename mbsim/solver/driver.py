@@ -42,7 +42,9 @@ class RunSummary:
     # the drift of the energy balance, which is that of E when nothing does work
     energy_change: float
     max_violation: float  # m
-    energy_reference: float = 0.0  # |E(0)|, J (potential zero hanging along gravity)
+    # |E(0)| (J; potential zero hanging along gravity), or the work put in or dissipated
+    # when larger: what energy_change is relative to
+    energy_reference: float = 0.0
     dissipated: float = 0.0  # J, work removed by dampers over the run (to t_reached)
     input: float = 0.0  # J, work done by drives and loads over the run
 
@@ -170,9 +172,11 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
             break
     wall = time.perf_counter() - t_wall
     counters = dict(marcher.counters)
+    # relative to the energy that flowed too: a scene driven from rest has E(0) = 0
+    scale = max(e_ref, abs(budget[0]), abs(budget[1]))
     return RunSummary(status, marcher.method, counters, samples, model.simulation.t_start,
-                      t_reached, wall, prepare_time, worst / e_ref if e_ref > 0 else worst,
-                      float(counters.get("max_violation", 0.0)), e_ref, *budget)
+                      t_reached, wall, prepare_time, worst / scale if scale > 0 else worst,
+                      float(counters.get("max_violation", 0.0)), scale, *budget)
 
 
 __all__ = ["simulate", "make_marcher", "RunSummary", "FINISHED", "FAILED", "INTERRUPTED"]
