@@ -16,6 +16,9 @@ EXPECTED_UNITS = {
     "angular_rate": {"rad/s", "deg/s", "°/s", "rpm", "rev/s"}, "time": {"s", "ms", "min", "h"},
     "velocity": {"m/s", "km/h"}, "acceleration": {"m/s^2"},
     "stiffness": {"N/m", "N/mm", "N/cm", "kN/m"}, "damping": {"N*s/m", "N*s/mm", "kg/s"},
+    "force": {"N", "kN", "mN"}, "torque": {"N m", "N*m", "kN m", "kN*m", "N mm", "N*mm"},
+    "frequency": {"Hz"}, "angular_acceleration": {"rad/s^2", "deg/s^2"},
+    "force_rate": {"N/s", "kN/s"}, "torque_rate": {"N m/s", "N*m/s"},
 }
 
 
@@ -54,6 +57,10 @@ def test_pattern_agrees_with_table(kind):
     ("100 N/m", "stiffness", 100.0), ("2 N/mm", "stiffness", 2000.0),
     ("1.5 kN/m", "stiffness", 1500.0), ("0.5 N*s/m", "damping", 0.5),
     ("3 kg/s", "damping", 3.0), ("0.2 N*s/mm", "damping", 200.0),
+    ("5 kN", "force", 5000.0), ("20 mN", "force", 0.02), ("2 N m", "torque", 2.0),
+    ("3 kN*m", "torque", 3000.0), ("500 N mm", "torque", 0.5), ("1.5 Hz", "frequency", 1.5),
+    ("90 deg/s^2", "angular_acceleration", math.pi / 2), ("2 kN/s", "force_rate", 2000.0),
+    ("4 N m/s", "torque_rate", 4.0),
 ])
 def test_to_si(text, kind, si):
     assert sch.parse_quantity(text, kind) == pytest.approx(si, rel=1e-15)
