@@ -17,6 +17,10 @@ one of the T (T0 when not given; required without a default), validated by ``if`
 against ``#/$defs/DEF`` of its T, so that errors are the chosen fragment's own (jsonschema's
 ``oneOf`` reports every alternative). It keeps ``x-by-type`` (``key``, ``default``,
 ``refs``: T → ``$ref``), which :func:`mbsim.model.schema.walk` follows.
+
+The time functions of each value kind (:data:`mbsim.elements.timefn.VALUE_KINDS`) are added
+as ``#/$defs/function_<kind>`` (:func:`mbsim.elements.timefn.schema`), for element fragments
+to ``$ref``.
 """
 from __future__ import annotations
 
@@ -111,6 +115,10 @@ def generate() -> dict:
 
     schema = walk(base)
     schema["$defs"].update(extra)
+    from mbsim.elements import timefn
+
+    for kind in timefn.VALUE_KINDS:
+        schema["$defs"][f"function_{kind}"] = timefn.schema(kind)
     return schema
 
 
