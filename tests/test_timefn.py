@@ -511,3 +511,13 @@ def test_the_function_definitions_are_in_the_schema():
         assert tf.RATE_KIND[kind] in sch.quantity_kinds()
     with pytest.raises(ValueError, match="no time functions of 'mass'"):
         tf.schema("mass")
+
+
+def test_a_property_that_refers_to_a_function_renders_in_the_format_reference():
+    from mbsim.model import docs
+
+    node = {"properties": {"angle": {"$ref": "#/$defs/function_angle",
+                                     "description": "The prescribed angle."}}}
+    row = docs._table(node, "joints.<name>")[-1]
+    assert row == ("| `joints.<name>.angle` | time function (angle) | — | rad |  "
+                   "| The prescribed angle. |")

@@ -76,10 +76,15 @@ pass per polynomial or piece term.
 
 Guarantees
 ----------
+* At a breakpoint the piece on its right is used (right-continuous): at a table's t_last the
+  hold has begun, at the start of a ramp without blend the rate is already ``rate``.
+* :func:`mbsim.model.schema.to_si` leaves a plain number as written (an int stays an int);
+  :func:`compile` converts.
 * :func:`evaluate` returns f, f', f'' in closed form (no differencing), for every float t;
   it is plain Python on scalars that numba compiles in nopython mode: no Python objects,
   no exceptions, no allocation. Compiled and interpreted, it gives the same floats (the
-  same operations in the same order; the tests allow 1 ulp).
+  same operations in the same order: bit for bit on the tests' 200,000 values, which
+  allow 1 ulp).
 * :func:`values` is its NumPy twin on arrays (the same formulas, vectorised; equal to it to
   rounding), for the reference solver and post-processing.
 * :func:`integrate` gives the program of F(t) = ∫_{t0}^t f ds (F(t0) = 0 to rounding), in
@@ -93,8 +98,6 @@ import difflib
 import json
 import math
 import os
-from typing import Any
-
 import numpy as np
 
 # -- the kinds of the file ------------------------------------------------------------------
@@ -105,7 +108,7 @@ RATE_KIND = {"angle": "angular_rate", "length": "velocity", "force": "force_rate
              "torque": "torque_rate", "angular_rate": "angular_acceleration",
              "velocity": "acceleration"}
 FREQUENCY_KEYS = ("frequency", "period", "angular_frequency")
-# every key of each kind, and its default (None: required)
+# every key of each kind and its default (None: required; (): optional, no default)
 _KEYS = {
     "sine": {"amplitude": None, "frequency": (), "period": (), "angular_frequency": (),
              "phase": 0.0, "offset": 0.0},
@@ -829,6 +832,7 @@ def schema(kind: str) -> dict:
     kinds = ", ".join(KINDS)
     return {
         "title": f"time function ({title})",
+        "x-unit": unit,
         "description": f"A time function of {title} ({unit}): a constant (a number in "
                        f"{unit} or a string such as '{example}'), a mapping with one key "
                        f"naming its kind ({kinds}), or a list of these: their sum.",

@@ -121,6 +121,8 @@ def _branch_defaults(node: dict) -> dict[str, str]:
 def _type(node: dict) -> str:
     if "x-units" in node:
         return f"{node['title']}"
+    if isinstance(node.get("type"), list):  # e.g. a time function: its title
+        return node.get("title", " or ".join(_JSON_WORDS.get(t, t) for t in node["type"]))
     if node.get("type") == "array":
         items = sch.resolve(node["items"])
         what = items.get("title", items.get("type", ""))
@@ -147,6 +149,9 @@ def _range(node: dict) -> str:
     if "pattern" in node and "x-units" not in node:
         parts.append(f"`{node['pattern']}`")
     return ", ".join(parts)
+
+
+_JSON_WORDS = {"object": "mapping", "array": "list"}
 
 
 def _json(value: Any) -> str:
