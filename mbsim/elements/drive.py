@@ -490,7 +490,7 @@ TYPE = ElementType(
     pattern=pattern, rows=rows, kinematics=kinematics, work=work, slots=slots,
     scales=scales, derived={"force": force}, schema=SCHEMA, collection="drives",
     inline=False, noun="drives",
-    helpers=timefn.JITABLE + (weights,), label=_name,
+    helpers=(weights,), label=_name,
     reference="dae",
     doc="drive of format 2: a hinge angle, slider displacement or body point prescribed "
     "in time (a rheonomic constraint)")

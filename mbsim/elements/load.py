@@ -262,7 +262,7 @@ TYPE = ElementType(
     name=NAME, kind="force", build=build, residual=residual, jacobian=jacobian,
     pattern=pattern, rows=rows, work=work, check=check, bodies=bodies, schema=SCHEMA,
     collection="forces", type_name="load", inline=False,
-    helpers=timefn.JITABLE + (generalised,),
+    helpers=(generalised,),
     label=lambda graph, e: _entries(graph.model)[e].name,
     reference="dae",
     doc="load of format 2: a force at a body point and a torque, functions of time")

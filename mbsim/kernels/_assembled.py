@@ -10,6 +10,7 @@ from __future__ import annotations
 from numba import njit
 from numba.extending import register_jitable
 
+import mbsim.kernels.timefn  # noqa: F401  (registers the time functions' evaluator)
 from mbsim.elements import point_mass as _point_mass
 from mbsim.elements import rigid_body as _rigid_body
 from mbsim.elements import gravity as _gravity
@@ -18,7 +19,6 @@ from mbsim.elements import revolute as _revolute
 from mbsim.elements import prismatic as _prismatic
 from mbsim.elements import spring_damper as _spring_damper
 from mbsim.elements import drive as _drive
-from mbsim.elements import timefn as _timefn
 from mbsim.elements import load as _load
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
@@ -43,7 +43,6 @@ prismatic_kinematics = njit(**_CALLED)(_prismatic.kinematics)
 spring_damper_residual = njit(**_CALLED)(_spring_damper.residual)
 spring_damper_jacobian = njit(**_CALLED)(_spring_damper.jacobian)
 spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
-register_jitable(error_model="numpy")(_timefn.evaluate)
 register_jitable(error_model="numpy")(_drive.weights)
 drive_residual = njit(**_CALLED)(_drive.residual)
 drive_jacobian = njit(**_CALLED)(_drive.jacobian)

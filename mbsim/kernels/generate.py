@@ -29,6 +29,7 @@ from __future__ import annotations
 from numba import njit
 from numba.extending import register_jitable
 
+import mbsim.kernels.timefn  # noqa: F401  (registers the time functions' evaluator)
 {imports}
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")

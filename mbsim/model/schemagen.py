@@ -17,6 +17,10 @@ one of the T (T0 when not given; required without a default), validated by ``if`
 against ``#/$defs/DEF`` of its T, so that errors are the chosen fragment's own (jsonschema's
 ``oneOf`` reports every alternative). It keeps ``x-by-type`` (``key``, ``default``,
 ``refs``: T → ``$ref``), which :func:`mbsim.model.schema.walk` follows.
+
+The time functions of each value kind (:data:`mbsim.elements.timefn.VALUE_KINDS`) are added
+as ``#/$defs/function_<kind>`` (:func:`mbsim.elements.timefn.schema`), for element fragments
+to ``$ref``.
 """
 from __future__ import annotations
 
@@ -120,7 +124,7 @@ def generate() -> dict:
     schema["$defs"].update(extra)
     from mbsim.elements import timefn
 
-    for kind in ("angle", "length", "angular_rate", "velocity", "force", "torque"):  # PLACEHOLDER
+    for kind in timefn.VALUE_KINDS:
         schema["$defs"][f"function_{kind}"] = timefn.schema(kind)
     return schema
 

@@ -437,7 +437,7 @@ class _Checker2(_Checker):
         if is_rate:
             start = float(given.get(coord, 0.0))
             rate_program = program
-            program = timefn.integrate(rate_program, t0, start)
+            program = timefn.plus(timefn.integrate(rate_program, t0), start)
         v0, dv0, _ = timefn.evaluate(program, 0, t0)
         unit = "rad" if coord == "angle" else "m"
         for k, value in ((coord, v0), (rate_key, dv0)):
