@@ -100,7 +100,8 @@ def _table(node: dict, prefix: str) -> list[str]:
 
 
 def _branch_defaults(node: dict) -> dict[str, str]:
-    """Defaults declared in ``then``/``else``, labelled with the ``if`` condition."""
+    """Defaults (and required keys) declared in ``then``/``else``, labelled with the ``if``
+    condition."""
     if "if" not in node:
         return {}
     cond = node["if"]
@@ -112,6 +113,8 @@ def _branch_defaults(node: dict) -> dict[str, str]:
         when, otherwise = f"when {key} is {test['const']}", f"when {key} is not {test['const']}"
     out = {}
     for branch, label in (("then", when), ("else", otherwise)):
+        for key in node.get(branch, {}).get("required", []):
+            out[key] = f"*required* ({label})"
         for key, sub in node.get(branch, {}).get("properties", {}).items():
             if "default" in sub:
                 out[key] = f"{_json(sub['default'])} ({label})"

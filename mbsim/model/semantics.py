@@ -17,7 +17,7 @@ from mbsim.model.types import (GROUND, Body, Element, InitialState, Joint, Model
                                Section, Simulation)
 from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
-from mbsim.solver.base import time_axis_problems
+from mbsim.solver.base import MAX_STEPS, TIME_RESOLUTION, time_axis_problems
 
 JOINT_FORM = ("angle", "rate")
 TIME = "time"  # the name of a section's crossing-time dataset (mbsim.results.layout)
@@ -238,7 +238,13 @@ class _Checker:
     def _check_sections(self) -> None:
         for name, section in self.data.get("sections", {}).items():
             path = ("sections", name)
-            if section["joint"] not in self.joints:
+            if "every" in section:
+                self._check_time_section(name, section)
+            elif "phase" in section:
+                self.add(path + ("phase",), f"section '{name}' has a 'phase' but no 'every': "
+                         "a phase is for time sections", f"add 'every: T' (the period) to "
+                         f"make '{name}' a time section, or remove 'phase'", key=True)
+            if "every" not in section and section["joint"] not in self.joints:
                 self.add(path + ("joint",), f"unknown joint '{section['joint']}'",
                          suggest(section["joint"], self.joints)
                          or f"use a joint: {', '.join(self.joints)}")
@@ -258,6 +264,33 @@ class _Checker:
                          + ("leave it out of 'record'" if "record" in section else
                             f"give section '{name}' a 'record' list without it"),
                          key="record" not in section)
+
+    def _check_time_section(self, name: str, section: dict) -> None:
+        """A time section (``every``): no angle section's keys, and times the run resolves."""
+        path = ("sections", name)
+        raw = (self.raw.get("sections") or {}).get(name) or {}
+        for key in ("joint", "angle", "direction"):
+            if key in raw:
+                what = ("'joint' and 'every' together" if key == "joint" else
+                        f"'{key}' with 'every'")
+                self.add(path + (key,), f"section '{name}' has {what}: 'every' makes it a time "
+                         f"section (a point every {section['every']:g} s), which has no "
+                         f"{key}", "remove 'every' (and 'phase') for an angle section, or "
+                         f"remove '{key}'" + (", 'angle' and 'direction'" if key == "joint"
+                                              else "") + " for a time section", key=True)
+        sim = self.data["simulation"]
+        every, phase = section["every"], section["phase"]
+        scale = max(abs(sim["t_start"]), abs(sim["t_end"]), abs(phase))
+        if not (math.isfinite(every) and math.isfinite(phase) and every > 0):
+            return  # reported by the schema
+        if math.ulp(scale) > TIME_RESOLUTION * every:
+            self.add(path + ("every",), f"every = {every:g} s is too short for times near "
+                     f"{scale:g} s (float64 numbers {math.ulp(scale):.3g} s apart, more than "
+                     f"{TIME_RESOLUTION:g} x every): the section times cannot be resolved",
+                     "give a longer period, or a phase and times nearer 0")
+        elif (sim["t_end"] - sim["t_start"]) / every > MAX_STEPS:
+            self.add(path + ("every",), f"every = {every:g} s gives more than {MAX_STEPS:.0e} "
+                     "section points over the run", "give a longer period")
 
     def _check_time(self) -> None:
         sim = self.data["simulation"]
@@ -347,6 +380,15 @@ class _Checker:
         return math.atan2(dx, -dy), (dx * wy - dy * wx) / length**2
 
 
+def section(name: str, s: dict, record: tuple) -> Section:
+    """The :class:`Section` of a checked, defaulted SI ``sections`` entry (both formats)."""
+    if "every" in s:
+        return Section(name=name, joint="", angle=0.0, direction="both", record=record,
+                       every=float(s["every"]), phase=float(s["phase"]))
+    return Section(name=name, joint=s["joint"], angle=s["angle"], direction=s["direction"],
+                   record=record)
+
+
 def _build(source: Source, data: dict, order: list[str], initial: InitialState) -> Model:
     bodies = tuple(Body(name=n, mass=b["mass"], type=b["type"])
                    for n, b in data["bodies"].items())
@@ -358,9 +400,9 @@ def _build(source: Source, data: dict, order: list[str], initial: InitialState) 
                             length=j["length"], at=at, type=j["type"]))
     everyone = tuple(order)
     sections = tuple(
-        Section(name=n, joint=s["joint"], angle=s["angle"], direction=s["direction"],
+        section(n, s,
                 # x-default "all joints": no record list means every joint, in model order
-                record=tuple(s["record"]) if "record" in s else everyone)
+                tuple(s["record"]) if "record" in s else everyone)
         for n, s in data["sections"].items())
     sim = data["simulation"]
     return Model(

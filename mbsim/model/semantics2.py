@@ -21,9 +21,9 @@ from typing import Any
 import numpy as np
 
 from mbsim.errors import MbsimError
-from mbsim.model.semantics import BODY_FORM, JOINT_FORM, _Checker
+from mbsim.model.semantics import BODY_FORM, JOINT_FORM, _Checker, section
 from mbsim.model.types import (GROUND, Body, InitialState, Model, Output, Prismatic,
-                               Revolute, RigidBody, Section, Simulation)
+                               Revolute, RigidBody, Simulation)
 from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
 
@@ -578,7 +578,7 @@ class _Checker2(_Checker):
         super()._check_sections()
         for name, section in self.data.get("sections", {}).items():
             path = ("sections", name)
-            named = [(path + ("joint",), section["joint"])] + [
+            named = [(path + ("joint",), section["joint"])] * ("every" not in section) + [
                 (path + ("record", i), j) for i, j in enumerate(section.get("record", []))]
             for where, joint in named:
                 if (self.joints.get(joint, {}).get("type") == "hinge"
@@ -758,8 +758,7 @@ def _body(name: str, body: dict):
 def _build(checker, source: Source, data: dict, order: list[str],
            initial: InitialState) -> Model:
     sections = tuple(
-        Section(name=n, joint=s["joint"], angle=s["angle"], direction=s["direction"],
-                record=tuple(s["record"]) if "record" in s else
+        section(n, s, tuple(s["record"]) if "record" in s else
                 tuple(n for n in order if data["joints"][n]["type"] == "hinge"
                       and checker.coordinates(n)))
         for n, s in data["sections"].items())

@@ -118,13 +118,21 @@ class Prismatic:
 
 @dataclass(frozen=True)
 class Section:
-    """A Poincaré section: ``joint``'s angle crosses ``angle`` (mod 2π) in ``direction``."""
+    """A Poincaré section: ``joint``'s angle crosses ``angle`` (mod 2π) in ``direction``
+    (an angle section), or, with ``every`` > 0, the instants t_k = ``phase`` + k·``every``
+    of the run, t_start ≤ t_k ≤ t_end (a time section, stroboscopic; ``joint`` is "")."""
 
     name: str
     joint: str
     angle: float  # rad
     direction: str  # "decreasing" | "increasing" | "both"
     record: tuple[str, ...]  # joint names whose angle and rate are recorded
+    every: float = 0.0  # s: the period of a time section (0: an angle section)
+    phase: float = 0.0  # s: a time section's times are phase + k·every
+
+    @property
+    def is_time(self) -> bool:
+        return self.every > 0.0
 
 
 @dataclass(frozen=True)
