@@ -35,10 +35,10 @@ def test_the_three_callers_use_the_one_rule_and_locator():
 def by_kernel(th0, th1, w0, w1, h, angle, direction):
     c_sec, c_t = np.zeros(16, dtype=np.int64), np.zeros(16)
     c_th, c_w = np.zeros((16, 1)), np.zeros((16, 1))
-    n = K.find_crossings(0.0, h, np.array([th0]), np.array([th1]), np.array([w0]),
+    n = K.find_crossings(0.0, h, h, np.array([th0]), np.array([th1]), np.array([w0]),
                          np.array([w1]), np.array([0], dtype=np.int64), np.array([angle]),
                          np.array([crossing.DIRECTION[direction]], dtype=np.int64),
-                         c_sec, c_t, c_th, c_w, 0)
+                         np.zeros(1), c_sec, c_t, c_th, c_w, 0)
     return np.sort(c_t[:n])
 
 

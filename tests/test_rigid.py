@@ -120,7 +120,7 @@ def march(model, n, dt):
     th0, w0 = theta.copy(), omega.copy()
     code, step, got, _nc, _nh = K.march(
         hist, 1, theta, omega, 0, n, dt, dt, 0.0, n * dt, 1, g.elements, g.zscale, g.rscale,
-        1e-13, 20, plan(g).arrays(), ei, ef, ei, np.empty(n), out_z, out_th, out_w,
+        1e-13, 20, plan(g).arrays(), ei, ef, ei, ef, np.empty(n), out_z, out_th, out_w,
         np.empty(n, np.int64), out_viol, np.zeros((n, 2)), np.empty(8, np.int64),
         np.empty(8), np.empty((8, nt)), np.empty((8, nt)), counters, np.zeros(2))
     assert code == K.OK and got == n, code

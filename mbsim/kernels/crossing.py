@@ -1,7 +1,10 @@
 """Poincaré sections inside one interval: which levels it crosses, and where. Written once.
 
 A section is "joint j's continuous angle θ passes ``angle + 2πk``" for any integer k, in a
-direction (``DIRECTION``: −1 decreasing, +1 increasing, 0 both). For an interval from θ0
+direction (``DIRECTION``: −1 decreasing, +1 increasing, 0 both), or a *time* section: the
+instants ``t_k = phase + k·period`` (a stroboscopic map of a driven scene), for which
+:func:`time_slack` and :func:`time_first` are the one rule of which interval holds which
+t_k. For an interval from θ0
 to θ1 (a step of the marcher, a pair of stored samples, a piece of the reference's step)
 :func:`level_index` and :func:`levels_crossed` are the one rule for which levels it crosses,
 :func:`section_level` the one value of a level, and :func:`locate` the one root finder that
@@ -52,6 +55,35 @@ def levels_crossed(k0, k1, direction):
 def section_level(angle, k):
     """The angle of level ``k`` of a section at ``angle``: ``angle + 2πk``."""
     return angle + TWO_PI * k
+
+
+# A section time within TIME_ULPS float64 spacings (2.2e-16 |t|) of an interval's end is at
+# that end: phase + k·period and t_start + n·dt reach the same instant by different roundings.
+TIME_ULPS = 8.0
+EPS = 2.220446049250313e-16
+
+
+def time_slack(t):
+    """How close (s) a section time must be to ``t`` to count as ``t`` (a few ulps of t)."""
+    return TIME_ULPS * EPS * abs(t)
+
+
+def time_first(t0, phase, period):
+    """The least k (a float) with ``phase + k·period > t0 + time_slack(t0)``.
+
+    The rule of time sections: interval (t0, t1] holds the section times t_k with
+    ``t0 + slack(t0) < t_k ≤ t1 + slack(t1)``, so consecutive intervals that share their end
+    (computed by the same arithmetic) hold every t_k exactly once, however a run is cut
+    into chunks; a t_k within the slack of t1 is taken at t1 itself. Scalars (compiled in
+    the marcher) or plain floats.
+    """
+    b = t0 + TIME_ULPS * EPS * abs(t0)  # time_slack(t0), written out: compiled inline
+    k = np.floor((b - phase) / period)
+    while phase + k * period > b:
+        k -= 1.0
+    while phase + k * period <= b:
+        k += 1.0
+    return k
 
 
 def hermite_at(s, args):

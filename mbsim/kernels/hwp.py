@@ -453,6 +453,8 @@ _level_index = _inline(crossing.level_index)
 _levels_crossed = _inline(crossing.levels_crossed)
 _section_level = _inline(crossing.section_level)
 _locate = _inline(crossing.locate)
+_time_slack = _inline(crossing.time_slack)
+_time_first = _inline(crossing.time_first)
 
 
 @njit(**NO_REFCOUNT)
@@ -468,19 +470,49 @@ def _locate_hermite(y0, y1, w0, w1, h, level):
 
 
 @njit(**NO_REFCOUNT)
-def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
+def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, sec_period,
                    c_sec, c_t, c_th, c_w, nc):
-    """Append the section crossings inside the step [t0, t0+h] to the crossing buffers.
+    """Append the section points inside the step [t0, t1] (length h) to the crossing buffers.
 
-    Section s is crossed when joint ``sec_joint[s]``'s angle passes ``sec_angle[s] + 2πk``;
-    ``sec_dir`` is its :data:`mbsim.kernels.crossing.DIRECTION` code (−1 decreasing, +1
-    increasing, 0 both), and :func:`mbsim.kernels.crossing.levels_crossed` says which levels
-    count. Each crossing is located (:func:`mbsim.kernels.crossing.locate`) on the cubic
-    Hermite interpolant of the angle built from the step's end angles and rates (4th order,
-    beyond the scheme's 2nd), and every joint's angle and rate are recorded there.
-    Returns the new count, or −1 when the buffer is full.
+    Section s with ``sec_period[s] = 0`` is an angle section: crossed when joint
+    ``sec_joint[s]``'s angle passes ``sec_angle[s] + 2πk``; ``sec_dir`` is its
+    :data:`mbsim.kernels.crossing.DIRECTION` code (−1 decreasing, +1 increasing, 0 both), and
+    :func:`mbsim.kernels.crossing.levels_crossed` says which levels count. Each crossing is
+    located (:func:`mbsim.kernels.crossing.locate`) on the cubic Hermite interpolant of the
+    angle built from the step's end angles and rates (4th order, beyond the scheme's 2nd).
+    Section s with ``sec_period[s] = T > 0`` is a time section (``sec_joint[s]`` −1): its
+    times t_k = ``sec_angle[s]`` (the phase) + k·T that the step holds
+    (:func:`mbsim.kernels.crossing.time_first`: t0 < t_k ≤ t1 to a few ulps, ``t1`` the
+    step's end by the arithmetic of the next step's start) are taken at s* = t_k − t0, or, for
+    a t_k at t1, as the step-end values themselves. At every point, every joint's angle
+    and rate are recorded from the same Hermite. Returns the new count, or −1 when the buffer
+    is full.
     """
     for s in range(sec_joint.shape[0]):
+        period = sec_period[s]
+        if period > 0.0:  # a time section
+            phase = sec_angle[s]
+            k = _time_first(t0, phase, period)
+            slack1 = _time_slack(t1)
+            tk = phase + k * period
+            while tk <= t1 + slack1:
+                if nc >= c_t.shape[0]:
+                    return -1
+                at_end = abs(tk - t1) <= slack1
+                c_sec[nc] = s
+                c_t[nc] = tk
+                for q in range(th0.shape[0]):
+                    if at_end:  # the step-end values themselves (the slope's h·w/h rounds)
+                        c_th[nc, q] = th1[q]
+                        c_w[nc, q] = w1[q]
+                    else:
+                        v, d = _hermite(th0[q], th1[q], w0[q], w1[q], h, tk - t0)
+                        c_th[nc, q] = v
+                        c_w[nc, q] = d
+                nc += 1
+                k += 1.0
+                tk = phase + k * period
+            continue
         j = sec_joint[s]
         a = sec_angle[s]
         first, count = _levels_crossed(_level_index(th0[j], a), _level_index(th1[j], a),
@@ -504,7 +536,7 @@ def find_crossings(t0, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir,
 @njit(cache=True, error_model="numpy")
 def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end, every,
           E, zscale, rscale, tol, maxit, plan,
-          sec_joint, sec_angle, sec_dir,
+          sec_joint, sec_angle, sec_dir, sec_period,
           out_t, out_z, out_th, out_w, out_it, out_viol, out_e,
           c_sec, c_t, c_th, c_w, counters, budget):
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
@@ -519,7 +551,9 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     a five-row ``hist`` holds).
     Each step's linear solves use the elimination ``plan`` (the arrays of
     :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
-    by :func:`recover`. A sample is stored every ``every`` steps and at the last step.
+    by :func:`recover`. A sample is stored every ``every`` steps and at the last step; the
+    sections' points (``sec_*``: angle crossings and section times, :func:`find_crossings`)
+    are found in every step, stored or not.
     ``budget`` (2,) accumulates, every accepted step, the work removed by dissipative
     elements (budget[0], J) and the work put in by drives and loads (budget[1], J; none
     exists yet); ``out_e`` (n, 2) stores both at each sample (only when the model has
@@ -594,8 +628,10 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
         b0 = budget[0]  # kinematics adds the step's dissipated work; undone if not accepted
         viol = kinematics(z, zn, E, h, theta, omega, th1, w1, budget)
         t0 = t_start + step * dt
-        nc2 = find_crossings(t0, h, theta, th1, omega, w1, sec_joint, sec_angle, sec_dir,
-                             c_sec, c_t, c_th, c_w, nc)
+        # the step's end as the next step's start (or a sample's time) computes it
+        t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
+        nc2 = find_crossings(t0, t1, h, theta, th1, omega, w1, sec_joint, sec_angle,
+                             sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc)
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
             budget[0] = b0
             return INTERRUPT_BUFFER, step, ns, nc, n_hist

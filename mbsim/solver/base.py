@@ -209,6 +209,31 @@ class Crossings:
                    np.zeros((0, n_joints)))
 
 
+def initial_points(model, first: "Chunk") -> Crossings:
+    """The time sections' points at t_start, from the initial state ``first`` (one row).
+
+    A time section whose times t_k = phase + k·every include t_start (to the slack of
+    :func:`mbsim.kernels.crossing.time_first`) records the initial state there, as a
+    stroboscopic map starts with the initial point; the marchers find the times after it,
+    t_start < t_k ≤ t_end, inside their steps. Every joint's column of ``first``.
+    """
+    from mbsim.kernels.crossing import time_first, time_slack
+
+    t0 = float(first.time[0])
+    rows = []
+    for i, s in enumerate(model.sections):
+        if s.is_time:
+            tk = s.phase + (time_first(t0, s.phase, s.every) - 1.0) * s.every
+            if abs(tk - t0) <= time_slack(t0):
+                rows.append((i, float(tk)))
+    if not rows:
+        return Crossings.empty(first.angle.shape[1])
+    n = len(rows)
+    return Crossings(np.array([r[0] for r in rows], dtype=np.int64),
+                     np.array([r[1] for r in rows]), np.repeat(first.angle[:1], n, axis=0),
+                     np.repeat(first.rate[:1], n, axis=0))
+
+
 @dataclass
 class Marcher:
     """Base class; see the module docstring for the contract."""

@@ -16,7 +16,7 @@ import numpy as np
 
 from mbsim.assembly.graph import build
 from mbsim.model.types import Model
-from mbsim.solver.base import FAILED, FINISHED, Crossings, Marcher, Status
+from mbsim.solver.base import FAILED, FINISHED, Marcher, Status, initial_points
 
 # Stored samples per chunk handed back by the compiled loop: the larger of a sample bound
 # (memory) and a step budget (so progress and interruption are checked about every 0.1 s).
@@ -143,7 +143,7 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
         samples = len(first)
         t_reached = float(first.time[-1])
         if sink is not None:
-            sink.append(first, e0, Crossings.empty(len(model.joints)),
+            sink.append(first, e0, initial_points(model, first),
                         checkpoint(marcher, samples, worst, t_reached))
     else:
         marcher.restore(resume["floats"], resume["ints"])

@@ -46,10 +46,17 @@ class HWPMarcher(Marcher):
         for name in [jt.name for jt in model.joints] + [b.name for b in model.bodies]:
             for slot in g.layout.tracked(name):
                 self._tracked_names[slot] = name
-        self.sec_joint = np.array([g.tracked_slot(s.joint) for s in model.sections],
+        # the sections (mbsim.kernels.hwp.find_crossings): an angle section by its joint's
+        # tracked slot, level and direction code, period 0; a time section by joint −1, its
+        # phase in sec_angle, its period in sec_period
+        secs = model.sections
+        self.sec_joint = np.array([-1 if s.is_time else g.tracked_slot(s.joint) for s in secs],
                                   dtype=np.int64)
-        self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
-        self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
+        self.sec_angle = np.array([s.phase if s.is_time else s.angle for s in secs],
+                                  dtype=np.float64)
+        self.sec_dir = np.array([0 if s.is_time else DIRECTION[s.direction] for s in secs],
+                                dtype=np.int64)
+        self.sec_period = np.array([s.every for s in secs], dtype=np.float64)
         self._counters = np.zeros(K.N_COUNTERS)
         self._budget = np.zeros(2)  # J: dissipated, input (see K.march)
 
@@ -140,7 +147,7 @@ class HWPMarcher(Marcher):
                 self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
                 sim.dt, self.dt_last, sim.t_start, sim.t_end, self.model.output.every,
                 g.elements, g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
-                self.sec_joint, self.sec_angle, self.sec_dir,
+                self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period,
                 out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
                 out_e[ns:], c_sec, c_t, c_th, c_w, self._counters, self._budget)
             ns += got
