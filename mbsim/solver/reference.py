@@ -43,7 +43,7 @@ import scipy.integrate
 
 from mbsim.errors import MbsimError, Problem
 from mbsim.kernels.crossing import (DIRECTION, level_index, levels_crossed, locate,
-                                    section_level)
+                                    section_level, time_first, time_slack)
 from mbsim.kernels.dae_rigid import needs_dae, rigid_dae
 from mbsim.kernels.tree_ode import tree_rhs, tree_samples
 from mbsim.kernels.tree_rigid import is_rigid, rigid_tree
@@ -220,8 +220,13 @@ class ReferenceMarcher(Marcher):
         n_steps, _ = step_count(self.t_start, self.t_end, self.dt)
         self.last_index = -(-n_steps // self.every)  # index of the sample at t_end
         self.max_work = max(MAX_WORK, WORK_PER_STEP * n_steps)  # integrator steps
-        self._sections = [(model.joint_index(s.joint), float(s.angle), DIRECTION[s.direction])
+        # angle sections by their joint, level and direction (None: a time section, which
+        # is in _times by its index, phase and period)
+        self._sections = [None if s.is_time else
+                          (model.joint_index(s.joint), float(s.angle), DIRECTION[s.direction])
                           for s in model.sections]
+        self._times = [(i, float(s.phase), float(s.every)) for i, s in enumerate(model.sections)
+                       if s.is_time]
         ini = model.initial
         if self.dae is not None:
             self.y0 = self.dae.y0.copy()
@@ -233,7 +238,7 @@ class ReferenceMarcher(Marcher):
         self._scipy = None  # the scipy solver, made by prepare() (its setup calls tree_rhs)
         # interior points of a step where crossings are looked for too (none without sections)
         self._fractions = np.arange(1, SECTION_SUBPOINTS + 1) / (SECTION_SUBPOINTS + 1) \
-            if self._sections else np.zeros(0)
+            if any(self._sections) else np.zeros(0)
         self._dense = None  # dense output of the last step
         self._y_old = self.y0.copy()  # state at the start of the last step
         self._next = 1  # index of the next sample to return
@@ -340,7 +345,9 @@ class ReferenceMarcher(Marcher):
             times.append(t_samples)
             states.append(values[len(t_grid):])
             self._next = hi
-        if self._sections:
+        if self._times:
+            self._find_times(dense, t_old, t_new)
+        if any(self._sections):
             grid_t = np.concatenate([[t_old], t_grid, [t_new]])
             grid_y = np.concatenate([self._y_old[None], values[:len(t_grid)], solver.y[None]])
             self._find_crossings(dense, grid_t, grid_y,
@@ -386,7 +393,10 @@ class ReferenceMarcher(Marcher):
         coordinate = (lambda t, q: dense(t)[q]) if joint_states is None else \
             (lambda t, q: joint_states(dense(t)[None])[0][0, q])
         angles = grid_y if joint_states is None else joint_states(grid_y)[0]
-        for s, (j, angle, direction) in enumerate(self._sections):
+        for s, section in enumerate(self._sections):
+            if section is None:  # a time section: _find_times
+                continue
+            j, angle, direction = section
             k = level_index(angles[:, j], angle)
             first, count = levels_crossed(k[:-1], k[1:], direction)
             for i in np.flatnonzero(count):
@@ -395,6 +405,20 @@ class ReferenceMarcher(Marcher):
                 for nth in range(int(count[i])):
                     tc = locate(coordinate, j, a, b, section_level(angle, first[i] + nth), tol)
                     self._pending.append((s, tc, dense(tc)))
+
+    def _find_times(self, dense, t_old: float, t_new: float) -> None:
+        """The time sections' points of the step (t_old, t_new]: the dense output at each
+        t_k = phase + k·every the step holds, by the marcher's rule
+        (:func:`mbsim.kernels.crossing.time_first`; t_start itself is the driver's, from the
+        initial state)."""
+        slack = time_slack(t_new)
+        for s, phase, every in self._times:
+            k = time_first(t_old, phase, every)
+            tk = phase + k * every
+            while tk <= t_new + slack:
+                self._pending.append((s, tk, dense(min(tk, t_new))))
+                k += 1.0
+                tk = phase + k * every
 
     def _take_crossings(self, until: float) -> Crossings:
         """Pop the pending crossings at or before ``until``, sorted by time."""
