@@ -47,8 +47,9 @@ def command(files, as_json):
         click.echo(f"  bodies   {_names(facts['bodies'])}")
         click.echo(f"  joints   {_names(facts['joints'])}")
         for name, sec in facts["sections"].items():
-            click.echo(f"  section  {name}: {sec['joint']} = {sec['angle']:g} rad "
-                       f"({sec['direction']}), records {_names(sec['record'])}: "
+            what = (f"every {sec['every']:g} s (phase {sec['phase']:g} s)" if "every" in sec
+                    else f"{sec['joint']} = {sec['angle']:g} rad ({sec['direction']})")
+            click.echo(f"  section  {name}: {what}, records {_names(sec['record'])}: "
                        f"{sec['points']} points")
         if not facts["sections"]:
             click.echo("  sections none")
@@ -73,8 +74,9 @@ def describe(res) -> dict:
     sections = {}
     for name in res.sections:
         sec = res.section(name)
-        sections[name] = dict(joint=sec.joint, angle=sec.angle, direction=sec.direction,
-                              record=list(sec.record), points=len(sec))
+        how = (dict(every=sec.every, phase=sec.phase) if sec.every > 0 else  # a time section
+               dict(joint=sec.joint, angle=sec.angle, direction=sec.direction))
+        sections[name] = dict(how, record=list(sec.record), points=len(sec))
     import os
 
     from mbsim.schemes import registry

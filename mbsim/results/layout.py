@@ -25,7 +25,9 @@ tree (dims in brackets)::
     /solver/constraint_violation   (N,)   m, max over joints of | |child − pivot| − length |
     (every other time series: [time])
     /sections/<name>/time          (K,)   s     [time]  the section's own dimension scale
-                                   (crossing times)   @joint @angle @direction @record
+                                   (crossing times)   @joint @angle @direction @record; a
+                                   time section's (its times phase + k·every) @every @phase
+                                   @record
     /sections/<name>/<joint>/angle, /rate  (K,)   [time] (the section's crossing times)
     <group>/time, <group>/component  the scales above, hard-linked (same object, no copy)
                                    into every group whose datasets use them, when the

@@ -89,7 +89,7 @@ class SectionData:
     Attributes
     ----------
     name, joint : str
-        The section's name and the joint whose angle defines it.
+        The section's name and the joint whose angle defines it ("" for a time section).
     angle : float
         The section's level (rad, mod 2π).
     direction : str
@@ -98,6 +98,9 @@ class SectionData:
         Crossing times (s).
     angle_of, rate_of : dict of str to (K,) ndarray
         Per recorded joint, its continuous angle (rad) and rate (rad/s) at the crossings.
+    every, phase : float
+        A time section's period and phase (s): its points are at phase + k·every (``every``
+        0: an angle section).
     """
 
     name: str
@@ -107,6 +110,8 @@ class SectionData:
     time: np.ndarray
     angle_of: dict
     rate_of: dict
+    every: float = 0.0
+    phase: float = 0.0
 
     @property
     def record(self) -> tuple[str, ...]:
@@ -381,14 +386,19 @@ class Results:
         record = _names(g.attrs.get("record"))
         joint = _text(g.attrs.get("joint", ""))
         direction = _text(g.attrs.get("direction", "both"))
+        timed = "every" in g.attrs  # a time section
         try:
             angle = float(g.attrs.get("angle", 0.0))
+            every, phase = float(g.attrs.get("every", 0.0)), float(g.attrs.get("phase", 0.0))
         except (TypeError, ValueError):
-            raise self._problem(f"/{where} @angle is not a number", DAMAGED) from None
+            raise self._problem(f"/{where} @angle, @every or @phase is not a number",
+                                DAMAGED) from None
         if direction not in DIRECTION or not np.isfinite(angle):
             raise self._problem(f"/{where} has @direction {direction!r} and @angle {angle}",
                                 DAMAGED)
-        for j in (joint,) + record:
+        if timed and not (every > 0 and np.isfinite(every) and np.isfinite(phase)):
+            raise self._problem(f"/{where} has @every {every} and @phase {phase}", DAMAGED)
+        for j in ((joint,) if not timed else ()) + record:
             if j not in self.joints:
                 raise self._problem(f"/{where} names joint '{j}', which the file does not "
                                     f"have (joints: {_listing(self.joints)})", DAMAGED)
@@ -400,7 +410,7 @@ class Results:
         return SectionData(
             name=name, joint=joint, angle=angle, direction=direction, time=ds["time"][:k],
             angle_of={j: ds[j, "angle"][:k] for j in record},
-            rate_of={j: ds[j, "rate"][:k] for j in record})
+            rate_of={j: ds[j, "rate"][:k] for j in record}, every=every, phase=phase)
 
     def dataset_paths(self) -> list[str]:
         """Every time series (first axis the samples), as HDF5 paths without the slash; not

@@ -242,7 +242,10 @@ class ResultsWriter:
         self._sections = []
         for s in m.sections:
             g = f.create_group(f"sections/{s.name}")
-            g.attrs.update(joint=s.joint, angle=s.angle, direction=s.direction)
+            if s.is_time:  # a time section: its period and phase
+                g.attrs.update(every=s.every, phase=s.phase)
+            else:
+                g.attrs.update(joint=s.joint, angle=s.angle, direction=s.direction)
             g.attrs["record"] = np.array(s.record, dtype=h5py.string_dtype())
             rows = self._section_rows
             sec = {"time": self._dataset(f, f"sections/{s.name}/time", L.SECTION_TIME,
