@@ -27,11 +27,14 @@ def _spec(ctx, param, value):
 @options.results_files
 @click.option("--section", help="Section recorded during the run, by name. Default: the "
                                 "file's first section.")
-@click.option("--when", callback=_spec, metavar="NAME=ANGLE[:DIRECTION]",
+@click.option("--when", callback=_spec, metavar="NAME=ANGLE[:DIRECTION] | 'every T [phase P]'",
               help="Define the section after the fact from the stored samples instead: "
                    "the angle of NAME, a joint or a rigid body (its angle from the scene's "
                    "x axis), crosses ANGLE (rad, or e.g. 30deg; mod 2π) in DIRECTION "
-                   "(decreasing | increasing | both; default both).")
+                   "(decreasing | increasing | both; default both); or a time section, "
+                   "one point at each t = P + kT ('every 3 s phase 0.5 s'; s by default, "
+                   "P default 0), refused when the file stores samples further apart than "
+                   "T and not every step.")
 @click.option("--record", multiple=True, metavar="NAME",
               help="With --when: joints or rigid bodies whose angle and rate are taken at "
                    "each crossing (repeatable). Default: every joint.")
@@ -57,8 +60,10 @@ def command(files, section, when, record, joint, body, degrees, output, csv_path
       mbsim poincare dp.h5 --degrees --csv points.csv
       mbsim poincare dp.h5 --when shoulder=0:decreasing --record elbow
       mbsim poincare fb.h5 --when crank=90deg:increasing --record rocker --body rocker
+      mbsim poincare driven.h5 --when "every 3.0 s phase 0.5 s" --record elbow
 
-    By default the section is one recorded during the run (located inside each step).
+    By default the section is one recorded during the run (located inside each step): an
+    angle section or a time section (one point per period, `every:` in the model).
     --when defines one after the fact: each crossing is located between stored samples on
     the cubic Hermite interpolant of the stored angle and rate, and every recorded joint is
     interpolated there; it is as accurate as the samples are dense (store every step,
@@ -84,7 +89,7 @@ def command(files, section, when, record, joint, body, degrees, output, csv_path
     points = []
     for res in runs:
         if when is not None:
-            for name in (when.joint,) + record:  # a clear error listing what there is
+            for name in (when.joint,) * (not when.is_time) + record:  # a clear error
                 options.coordinate_kind(res, name)
             pts = section_after_the_fact(res, when, list(record) or None)
         else:

@@ -1,13 +1,16 @@
 """Poincaré sections after the fact, and angle wrapping.
 
 A section is the set of instants at which a joint's angle θ crosses a level ``a + 2πk``
-in a given direction. During a run the marcher locates them inside each step; here the same
+in a given direction, or (a time section, a stroboscopic map) the instants
+``phase + k·every``. During a run the marcher locates them inside each step; here the same
 is done from the stored samples: the crossing of level L between samples i and i+1 is the
 root of the cubic Hermite interpolant built from the stored angles *and* rates at both ends,
 and every recorded joint's angle and rate are interpolated there. Which levels an interval
 crosses, the interpolant and the root finder are the HWP marcher's own
 (:mod:`mbsim.kernels.crossing`, :mod:`mbsim.kernels.hermite`), so on a file stored every
-step the two agree to round-off.
+step the two agree to round-off. A time section's points are taken on the same Hermite at
+its times, by the marcher's rule of which interval holds which time
+(:func:`mbsim.kernels.crossing.time_first`); a time at a stored sample takes the sample.
 """
 from __future__ import annotations
 
@@ -17,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from mbsim.kernels.crossing import (DIRECTION, HERMITE_RTOL, hermite_at, level_index,
-                                    levels_crossed, locate, section_level)
+                                    levels_crossed, locate, section_level, time_first,
+                                    time_slack)
 from mbsim.kernels.hermite import hermite  # noqa: F401  (part of this module's API)
 
 DIRECTIONS = tuple(DIRECTION)
@@ -31,32 +35,67 @@ def wrap_angle(theta: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class SectionSpec:
     """A section defined after the fact: ``joint`` (a joint's or a rigid body's name)
-    crosses ``angle`` (rad, mod 2π)."""
+    crosses ``angle`` (rad, mod 2π); or, with ``every`` > 0 (s), a time section: the
+    instants ``phase + k·every`` (``joint`` "")."""
 
     joint: str
     angle: float = 0.0
     direction: str = "both"
+    every: float = 0.0
+    phase: float = 0.0
+
+    @property
+    def is_time(self) -> bool:
+        return self.every > 0.0
 
     def describe(self, degrees: bool = False) -> str:
+        if self.is_time:
+            return f"every {self.every:g} s (phase {self.phase:g} s)"
         level = f"{np.degrees(self.angle):g}°" if degrees else f"{self.angle:g} rad"
         return f"{self.joint} = {level} ({self.direction})"
 
 
 _SPEC = re.compile(r"^\s*([^=:\s]+)\s*(?:=\s*([^:]+?))?\s*(?::\s*(\w+))?\s*$")
+_TIME_SPEC = re.compile(r"^\s*every\s+(.+?)(?:\s+phase\s+(.+?))?\s*$")
+
+
+def _time(text: str, what: str) -> float:
+    """A time (s) from ``3``, ``3.0 s``, ``500ms``: a number in s or with a time unit."""
+    from mbsim.model.schema import parse_quantity
+
+    try:
+        value = float(text)
+    except ValueError:
+        try:
+            value = parse_quantity(text.strip(), "time")
+        except ValueError as exc:
+            raise ValueError(f"{what} '{text.strip()}': {exc}") from None
+    if not np.isfinite(value):
+        raise ValueError(f"{what} '{text.strip()}' is not a finite time")
+    return value
 
 
 def parse_spec(text: str) -> SectionSpec:
-    """Parse ``NAME[=ANGLE][:DIRECTION]`` (NAME a joint or a rigid body); ANGLE in rad, or
-    with a ``deg`` suffix.
+    """Parse ``NAME[=ANGLE][:DIRECTION]`` (NAME a joint or a rigid body; ANGLE in rad, or
+    with a ``deg`` suffix), or a time section ``every T [phase P]`` (T > 0 and P times: a
+    number in s, or with a unit: ``every 3.0 s phase 0.5 s``).
 
     Raises
     ------
     ValueError
         With a message saying what is wrong.
     """
+    m = _TIME_SPEC.match(text)
+    if m:
+        every = _time(m.group(1), "period")
+        if not every > 0:
+            raise ValueError(f"the period of '{text}' must be > 0 s, e.g. 'every 3 s'")
+        phase = _time(m.group(2), "phase") if m.group(2) is not None else 0.0
+        return SectionSpec("", every=every, phase=phase)
     m = _SPEC.match(text)
     if not m:
-        raise ValueError(f"'{text}' is not NAME=ANGLE[:DIRECTION], e.g. shoulder=0:decreasing")
+        raise ValueError(f"'{text}' is not NAME=ANGLE[:DIRECTION], e.g. shoulder=0:decreasing, "
+                         "nor 'every T [phase P]', e.g. 'every 3 s phase 0.5 s'")
     joint, angle_text, direction = m.group(1), m.group(2) or "0", m.group(3) or "both"
     a = angle_text.strip().lower()
     scale = 1.0
@@ -117,6 +156,42 @@ def find_crossings(time: np.ndarray, angle: np.ndarray, rate: np.ndarray,
     return i[order], s[order]
 
 
+def find_times(time: np.ndarray, spec: SectionSpec
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The times of a time section in sampled data, and where each falls.
+
+    The times are t_k = phase + k·every with time[0] ≤ t_k ≤ time[-1] (to the slack of
+    :func:`mbsim.kernels.crossing.time_first`); interval i holds those with
+    time[i] + slack < t_k ≤ time[i+1] + slack, the marcher's rule.
+
+    Returns
+    -------
+    t : (K,) ndarray
+        The section times (s).
+    interval, s : (K,) ndarray
+        The sample interval of each, and the time after its start (s).
+    at : (K,) int ndarray
+        The index of the sample a time falls on (within the slack), else −1.
+    """
+    ph, T = spec.phase, spec.every
+    t_lo, t_hi = float(time[0]), float(time[-1])
+    k0 = time_first(t_lo, ph, T) - 1.0  # the last k at or before t_lo (+ slack)
+    if ph + k0 * T < t_lo - time_slack(t_lo):
+        k0 += 1.0
+    k1 = time_first(t_hi, ph, T) - 1.0  # the last k at or before t_hi (+ slack)
+    t = ph + np.arange(k0, k1 + 1.0) * T if k1 >= k0 else np.zeros(0)
+    ends = time + TIME_SLACK_FACTOR * np.abs(time)
+    interval = np.clip(np.searchsorted(ends, t, side="left") - 1, 0, len(time) - 2)
+    at = np.full(len(t), -1, dtype=np.int64)
+    for j in (interval, interval + 1):  # a time on a sample: the sample itself
+        on = np.abs(t - time[j]) <= TIME_SLACK_FACTOR * np.abs(time[j])
+        at[on] = j[on]
+    return t, interval, t - time[interval], at
+
+
+TIME_SLACK_FACTOR = time_slack(1.0)  # crossing.time_slack(t) = this · |t|
+
+
 def interpolate_at(time: np.ndarray, values: np.ndarray, rates: np.ndarray,
                    interval: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Cubic Hermite value and slope of a sampled series at ``time[interval] + s``."""
@@ -168,7 +243,8 @@ def recorded_section(results, name=None) -> SectionPoints:
     """The points of a section recorded in a results file (``None``: the first one)."""
     sec = results.section(name)
     return SectionPoints(sec.time, sec.angle_of, sec.rate_of,
-                         SectionSpec(sec.joint, sec.angle, sec.direction), "recorded", sec.name)
+                         SectionSpec(sec.joint, sec.angle, sec.direction, sec.every, sec.phase),
+                         "recorded", sec.name)
 
 
 def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPoints:
@@ -179,23 +255,56 @@ def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPo
     results : mbsim.results.reader.Results
         The open file.
     spec
-        The section's joint (or rigid body: its angle), level and direction.
+        The section's joint (or rigid body: its angle), level and direction; or a time
+        section's period and phase (:func:`find_times`). A time section is refused when
+        the file stores samples further apart than the period and not every step: its
+        points would come from a cubic between samples more than a period apart. (With
+        every step stored the interpolant is the run's own, at any period.)
     record : sequence of str, optional
         Joints or rigid bodies whose angle and rate are interpolated at each crossing.
         Default: every joint.
     """
     t = results.time
-    c = results.coordinate(spec.joint)
-    for name in [spec.joint, *(record or ())]:  # the keys only: nothing read twice
+    # the keys only: nothing read twice
+    for name in [spec.joint] * (not spec.is_time) + [*(record or ())]:
         if results.coordinate_keys(name)[1] != "angle":
             raise results._problem(
                 f"'{name}' is a slider: its coordinate is a displacement (m), and sections "
                 "cross and record angles", "name a hinge or a rigid body (its angle)",
                 path=f"joints/{name}")
+    default = [n for n in results.joints if results.coordinate_keys(n)[1] == "angle"]
+    if spec.is_time:
+        return _times_after_the_fact(results, t, spec, record or default)
+    c = results.coordinate(spec.joint)
     angle_of, rate_of = {}, {}
     interval, s = find_crossings(t, c.values, c.rate, spec)
-    default = [n for n in results.joints if results.coordinate_keys(n)[1] == "angle"]
     for name in (record or default):
         r = results.coordinate(name)
         angle_of[name], rate_of[name] = interpolate_at(t, r.values, r.rate, interval, s)
     return SectionPoints(t[interval] + s, angle_of, rate_of, spec, "after the fact")
+
+
+def _times_after_the_fact(results, t: np.ndarray, spec: SectionSpec, record) -> SectionPoints:
+    """A time section from the stored samples (:func:`find_times`); refused when the file
+    stores fewer than one sample per period and not every step (see
+    :func:`section_after_the_fact`)."""
+    gaps = np.diff(t)
+    widest = float(gaps.max()) if len(gaps) else 0.0
+    if results.every > 1 and widest > spec.every * (1 + 1e-9):
+        raise results._problem(
+            f"the stored samples are up to {widest:.6g} s apart (every {results.every} steps "
+            f"of {results.dt:g} s), more than the period {spec.every:g} s: a section point "
+            "would come from a cubic between samples more than a period apart, not from "
+            "the motion", f"run again storing at least one sample per period (--every "
+            f"{max(1, int(spec.every / results.dt))} or less), or give the section in the "
+            "model's 'sections:' (every: T), which the run takes inside its steps at any "
+            "--every")
+    tk, interval, s, at = find_times(t, spec)
+    angle_of, rate_of = {}, {}
+    for name in record:
+        r = results.coordinate(name)
+        a, w = interpolate_at(t, r.values, r.rate, interval, s)
+        on = at >= 0
+        a[on], w[on] = r.values[at[on]], r.rate[at[on]]
+        angle_of[name], rate_of[name] = a, w
+    return SectionPoints(tk, angle_of, rate_of, spec, "after the fact")
