@@ -578,7 +578,7 @@ class _Checker2(_Checker):
         super()._check_sections()
         for name, section in self.data.get("sections", {}).items():
             path = ("sections", name)
-            named = [(path + ("joint",), section["joint"])] * ("every" not in section) + [
+            named = ([] if "every" in section else [(path + ("joint",), section["joint"])]) + [
                 (path + ("record", i), j) for i, j in enumerate(section.get("record", []))]
             for where, joint in named:
                 if (self.joints.get(joint, {}).get("type") == "hinge"

@@ -295,10 +295,10 @@ def _times_after_the_fact(results, t: np.ndarray, spec: SectionSpec, record) -> 
             f"the stored samples are up to {widest:.6g} s apart (every {results.every} steps "
             f"of {results.dt:g} s), more than the period {spec.every:g} s: a section point "
             "would come from a cubic between samples more than a period apart, not from "
-            "the motion", f"run again storing at least one sample per period (--every "
-            f"{max(1, int(spec.every / results.dt))} or less), or give the section in the "
-            "model's 'sections:' (every: T), which the run takes inside its steps at any "
-            "--every")
+            "the motion", "run again storing at least one sample per period (--every "
+            f"{max(1, int(spec.every / results.dt + 1e-9))} or less), or give the section "
+            "in the model's 'sections:' (every: T), which the run takes inside its steps at "
+            "any --every")
     tk, interval, s, at = find_times(t, spec)
     angle_of, rate_of = {}, {}
     for name in record:
