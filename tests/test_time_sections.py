@@ -262,3 +262,15 @@ def test_after_the_fact_refuses_samples_further_apart_than_the_period(tmp_path):
     assert not (tmp_path / "x.png").exists()
     ok("poincare", out, "--when", "every 0.6 s", "-o", tmp_path / "y.png")  # one per period
     ok("poincare", out, "-o", tmp_path / "z.png")  # the recorded one: exact at any stride
+
+
+def test_a_period_under_dt_warns_and_one_of_too_many_points_a_step_is_refused(tmp_path):
+    m = load_model("m.yaml", text=model_text("  s: {every: 0.004 s}"))
+    (w,) = [p.format() for p in m.warnings]
+    assert w.startswith("m.yaml:11:14: sections.s.every: warning: every = 0.004 s is "
+                        "shorter than dt = 0.01 s"), w
+    from mbsim.solver.hwp import HWPMarcher
+
+    with pytest.raises(MbsimError, match=r"sections.s.every: section 's' \(every 1e-08 s\) "
+                                         r"would put about 1,000,001 points in each step"):
+        HWPMarcher(load_model("m.yaml", text=model_text("  s: {every: 1e-8 s}")))

@@ -46,8 +46,21 @@ def load_model(path: str | os.PathLike, *, text: Optional[str] = None) -> Model:
     if problems:
         raise MbsimError(problems)
     model = resolve_model(source, data)
-    notes = plain_angle_warnings(source) + gravity_warnings(source)
+    notes = plain_angle_warnings(source) + gravity_warnings(source) + \
+        time_section_warnings(source, model)
     return replace(model, warnings=tuple(notes)) if notes else model
+
+
+def time_section_warnings(source, model) -> list:
+    """Time sections whose period is shorter than dt: several points in each step, all
+    interpolated from the step's cubic Hermite."""
+    dt = model.simulation.dt
+    return [source.problem(("sections", s.name, "every"),
+                           f"warning: every = {s.every:g} s is shorter than dt = {dt:g} s: "
+                           "the section takes several points inside each step, all from the "
+                           "step's cubic interpolant", "give a period of at least dt, or a "
+                           "smaller dt")
+            for s in model.sections if s.is_time and s.every < dt]
 
 
 def gravity_warnings(source) -> list:

@@ -5,6 +5,8 @@ for a chunk of stored samples at a time; see :mod:`mbsim.solver.base` for the co
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mbsim.assembly.elimination import plan
@@ -18,6 +20,9 @@ from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marc
 # Crossings are buffered per call of the compiled loop; when the buffer fills, the loop
 # returns early and is called again, so this only bounds memory, never the count.
 CROSSING_BUFFER = 4096
+# A time section shorter than dt puts several points in a step (each from the step's cubic);
+# more than this many in one step is refused (the buffer must hold one step's points).
+MAX_POINTS_PER_STEP = 100_000
 
 
 class HWPMarcher(Marcher):
@@ -57,6 +62,20 @@ class HWPMarcher(Marcher):
         self.sec_dir = np.array([0 if s.is_time else DIRECTION[s.direction] for s in secs],
                                 dtype=np.int64)
         self.sec_period = np.array([s.every for s in secs], dtype=np.float64)
+        # a time section shorter than dt puts several points in one step: the buffer holds
+        # at least one step's worth (and room to spare), so a chunk always advances
+        per_step = sum(math.ceil(sim.dt / s.every) + 1 for s in secs if s.is_time)
+        if per_step > MAX_POINTS_PER_STEP:
+            from mbsim.errors import MbsimError, Problem
+
+            short = min((s for s in secs if s.is_time), key=lambda s: s.every)
+            raise MbsimError(Problem(
+                f"section '{short.name}' (every {short.every:g} s) would put about "
+                f"{per_step:,} points in each step of dt = {sim.dt:g} s, more than "
+                f"{MAX_POINTS_PER_STEP:,}", "give a longer period (the points inside a step "
+                "all come from the step's cubic), or a smaller dt",
+                file=model.source_path or None, path=f"sections.{short.name}.every"))
+        self.crossing_buffer = max(CROSSING_BUFFER, per_step + 16)
         self._counters = np.zeros(K.N_COUNTERS)
         self._budget = np.zeros(2)  # J: dissipated, input (see K.march)
 
@@ -135,10 +154,11 @@ class HWPMarcher(Marcher):
         out_viol = np.empty(n_samples)
         out_e = np.empty((n_samples, 2))
         out_e[:] = self._budget  # the kernel writes it only when something dissipates
-        c_sec = np.empty(CROSSING_BUFFER, dtype=np.int64)
-        c_t = np.empty(CROSSING_BUFFER)
-        c_th = np.empty((CROSSING_BUFFER, nt))
-        c_w = np.empty((CROSSING_BUFFER, nt))
+        rows = self.crossing_buffer
+        c_sec = np.empty(rows, dtype=np.int64)
+        c_t = np.empty(rows)
+        c_th = np.empty((rows, nt))
+        c_w = np.empty((rows, nt))
         crossings = []
         ns = 0
         code = K.OK
