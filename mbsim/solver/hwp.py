@@ -5,6 +5,8 @@ for a chunk of stored samples at a time; see :mod:`mbsim.solver.base` for the co
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from mbsim.assembly.elimination import plan
@@ -19,6 +21,9 @@ from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marc
 # Crossings are buffered per call of the compiled loop; when the buffer fills, the loop
 # returns early and is called again, so this only bounds memory, never the count.
 CROSSING_BUFFER = 4096
+# A time section shorter than dt puts several points in a step (each from the step's cubic);
+# more than this many in one step is refused (the buffer must hold one step's points).
+MAX_POINTS_PER_STEP = 100_000
 
 
 class HWPMarcher(Marcher):
@@ -47,10 +52,31 @@ class HWPMarcher(Marcher):
         for name in [jt.name for jt in model.joints] + [b.name for b in model.bodies]:
             for slot in g.layout.tracked(name):
                 self._tracked_names[slot] = name
-        self.sec_joint = np.array([g.tracked_slot(s.joint) for s in model.sections],
+        # the sections (mbsim.kernels.hwp.find_crossings): an angle section by its joint's
+        # tracked slot, level and direction code, period 0; a time section by joint −1, its
+        # phase in sec_angle, its period in sec_period
+        secs = model.sections
+        self.sec_joint = np.array([-1 if s.is_time else g.tracked_slot(s.joint) for s in secs],
                                   dtype=np.int64)
-        self.sec_angle = np.array([s.angle for s in model.sections], dtype=np.float64)
-        self.sec_dir = np.array([DIRECTION[s.direction] for s in model.sections], dtype=np.int64)
+        self.sec_angle = np.array([s.phase if s.is_time else s.angle for s in secs],
+                                  dtype=np.float64)
+        self.sec_dir = np.array([0 if s.is_time else DIRECTION[s.direction] for s in secs],
+                                dtype=np.int64)
+        self.sec_period = np.array([s.every for s in secs], dtype=np.float64)
+        # a time section shorter than dt puts several points in one step: the buffer holds
+        # at least one step's worth (and room to spare), so a chunk always advances
+        per_step = sum(math.ceil(sim.dt / s.every) + 1 for s in secs if s.is_time)
+        if per_step > MAX_POINTS_PER_STEP:
+            from mbsim.errors import MbsimError, Problem
+
+            short = min((s for s in secs if s.is_time), key=lambda s: s.every)
+            raise MbsimError(Problem(
+                f"section '{short.name}' (every {short.every:g} s) would put about "
+                f"{per_step:,} points in each step of dt = {sim.dt:g} s, more than "
+                f"{MAX_POINTS_PER_STEP:,}", "give a longer period (the points inside a step "
+                "all come from the step's cubic), or a smaller dt",
+                file=model.source_path or None, path=f"sections.{short.name}.every"))
+        self.crossing_buffer = max(CROSSING_BUFFER, per_step + 16)
         self._counters = np.zeros(K.N_COUNTERS)
         # J: dissipated, input, then per drive or load its work and mean power (K.march)
         self.n_work = sum(len(s[0]) for t, s in zip(TYPES, g.elements) if t.work is not None)
@@ -132,10 +158,11 @@ class HWPMarcher(Marcher):
         out_viol = np.empty(n_samples)
         out_e = np.empty((n_samples, self._budget.size))
         out_e[:] = self._budget  # the kernel writes it only when something dissipates
-        c_sec = np.empty(CROSSING_BUFFER, dtype=np.int64)
-        c_t = np.empty(CROSSING_BUFFER)
-        c_th = np.empty((CROSSING_BUFFER, nt))
-        c_w = np.empty((CROSSING_BUFFER, nt))
+        rows = self.crossing_buffer
+        c_sec = np.empty(rows, dtype=np.int64)
+        c_t = np.empty(rows)
+        c_th = np.empty((rows, nt))
+        c_w = np.empty((rows, nt))
         crossings = []
         ns = 0
         code = K.OK
@@ -144,7 +171,7 @@ class HWPMarcher(Marcher):
                 self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
                 sim.dt, self.dt_last, sim.t_start, sim.t_end, self.model.output.every,
                 g.elements, g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
-                self.sec_joint, self.sec_angle, self.sec_dir,
+                self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period,
                 out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
                 out_e[ns:], c_sec, c_t, c_th, c_w, self._counters, self._budget)
             ns += got
