@@ -53,6 +53,12 @@ def command(files, as_json):
                        f"{sec['points']} points")
         if not facts["sections"]:
             click.echo("  sections none")
+        for name, d in facts["drives"].items():
+            click.echo(f"  drive    {name}: work {d['work']:.6g} J put in by t = "
+                       f"{facts['t_last']:.6g} s")
+        if facts["input"] or facts["dissipated"]:
+            click.echo(f"  energy   input {facts['input']:.6g} J, dissipated "
+                       f"{facts['dissipated']:.6g} J by the last sample")
 
 
 # Longer lists of names are summarised in the text (--json keeps them whole).
@@ -99,4 +105,25 @@ def describe(res) -> dict:
                 options=options, order=order, dt=res.dt, every=res.every,
                 samples=int(res.n), t_first=float(t[0]) if res.n else None,
                 t_last=float(t[-1]) if res.n else None, bodies=list(res.bodies),
-                joints=list(res.joints), sections=sections)
+                joints=list(res.joints), sections=sections, drives=_drives(res),
+                **_budget(res))
+
+
+def _last(ds) -> float:
+    return float(ds[-1]) if ds.shape[0] else 0.0
+
+
+def _drives(res) -> dict:
+    """Per drive of the file: the work it has put in by the last sample (J)."""
+    group = res._f.get("drives")
+    if group is None:
+        return {}
+    return {name: dict(work=_last(group[name]["work"])) for name in group
+            if "work" in group[name]}
+
+
+def _budget(res) -> dict:
+    """The energy budget at the last sample: work put in and dissipated (J)."""
+    f = res._f
+    return {key: _last(f[f"energy/{key}"]) if f"energy/{key}" in f else 0.0
+            for key in ("input", "dissipated")}

@@ -25,6 +25,7 @@ def command(files: tuple[str, ...]) -> None:
     from mbsim.model.loader import load_model
     from mbsim.model.timescale import dt_warnings
     from mbsim.model.semantics2 import describe_assembly
+    from mbsim.model.semantics2 import describe_drives
     from mbsim.model.tree import loop_closures
 
     failed = False
@@ -42,7 +43,12 @@ def command(files: tuple[str, ...]) -> None:
                  f"{'s' if len(closing) > 1 else ''} {', '.join(closing)}" if closing else "")
         click.echo(f"{file}: ok ({_count(model.bodies, 'body', 'bodies')}, "
                    f"{_count(model.joints, 'joint', 'joints')}{loops}, "
-                   f"{_count(model.sections, 'section', 'sections')})")
+                   f"{_count(model.sections, 'section', 'sections')}"
+                   + (f", {_count(model.drives, 'drive', 'drives')}" if model.drives else "")
+                   + (f", {_count(model.forces, 'force', 'forces')}" if model.forces else "")
+                   + ")")
+        for line in describe_drives(model):
+            click.echo(f"  drive {line}")
         for line in describe_assembly(model):
             click.echo(f"  closing the loop: {line}")
     if failed:

@@ -466,10 +466,15 @@ def rows(graph, s, e):
     keys = ("x", "y") if d.kind == "path" else (d.kind,)
     tag = [""] if len(keys) == 1 else ["1", "2"]
     for k, key in enumerate(keys):
-        fn = timefn.describe(d.spec.get(key, d.spec.get("rate")))
+        if d.mode == "rate":
+            (rate_key, spec), = d.spec.items()
+            fn = f"its start + ∫ ({timefn.describe(spec)}) dt"
+        else:
+            fn = timefn.describe(d.spec[key])
         lhs = {"angle": "sin(φc − φp − θ(t))", "displacement": "u·(Pc − O) − s(t)",
                "path": f"P{key} − {key}(t)"}[d.kind]
-        yield f"f{tag[k]}[{d.name}]", f"{lhs}⁺ with {key}(t) = {fn} ({what})"
+        sym = {"angle": "θ", "displacement": "s"}.get(d.kind, key)
+        yield f"f{tag[k]}[{d.name}]", f"{lhs}⁺ with {sym}(t) = {fn} ({what})"
         yield f"g{tag[k]}[{d.name}]", f"d/dt of f{tag[k]}: f_q M⁻¹ρ⁺ + f_t"
 
 

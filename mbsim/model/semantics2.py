@@ -159,6 +159,31 @@ def describe_assembly(model) -> list[str]:
     return out
 
 
+def describe_drives(model) -> list[str]:
+    """What each drive of ``model`` holds, and the coordinate and rate it starts from, e.g.
+    "motor: angle of crank_pin = 0° + ∫ rate (rate 20 rad/s at t = 0 s)"."""
+    from mbsim.elements import timefn
+
+    t0 = model.simulation.t_start
+    out = []
+    for d in model.drives:
+        v = [timefn.evaluate(p, 0, t0)[:2] for p in d.programs]
+        if d.kind == "path":
+            out.append(f"{d.name}: point ({d.point[0]:g}, {d.point[1]:g}) of {d.body} on "
+                       f"x(t) = {timefn.describe(d.spec['x'], 'm')}, y(t) = "
+                       f"{timefn.describe(d.spec['y'], 'm')}; at t = {t0:g} s at "
+                       f"({v[0][0]:.6g}, {v[1][0]:.6g}) m, moving ({v[0][1]:.6g}, "
+                       f"{v[1][1]:.6g}) m/s")
+            continue
+        unit, rate_unit = ("rad", "rad/s") if d.kind == "angle" else ("m", "m/s")
+        (key, spec), = d.spec.items()
+        how = (f"= its start + ∫ {timefn.describe(spec, rate_unit)} dt" if d.mode == "rate"
+               else f"= {timefn.describe(spec, unit)}")
+        out.append(f"{d.name}: {d.kind} of {d.joint} {how}; at t = {t0:g} s {v[0][0]:.6g} "
+                   f"{unit}, rate {v[0][1]:.6g} {rate_unit}")
+    return out
+
+
 def _gap_jacobian(gaps, theta, rate, names) -> np.ndarray:
     """∂(closing gaps)/∂θ for the coordinates ``names``, by central differences."""
     h = 1e-6
