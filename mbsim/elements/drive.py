@@ -26,15 +26,17 @@ The work a drive puts in over a step is what its rows add to the momentum balanc
 along the step: W = Δq·(f_q λ + g_q μ) + Δρ·(g_ρ μ) (its ``work``), which makes the energy
 budget total − input + dissipated = E(0) exact to round-off (§16).
 
-Struct of arrays ``(I, F, P)`` (n drives): ``I`` (n, 23) int64: per end (side 0 the child or
+Struct of arrays ``(I, F)`` (n drives): ``I`` (n, 23) int64: per end (side 0 the child or
 the path's body, side 1 the parent; columns 8·side + …) the body's ξ slots (X..X+3) and ρ
 slots (P..P+3), −1 for ground or a point mass's director; the λ and μ slots of its rows
 (IL, IL+1, IM, IM+1), its number of rows (NR), each row's kind (KIND, KIND+1: ANGLE or
-LINEAR) and the offset of each row's time function in ``P`` (FN, FN+1). ``F``
-(n, ROW + 2·ROWLEN): the masses and inertias of the ends (MC, JCC, MP, JP; 1 where there
+LINEAR) and the column of ``F`` where each row's time function starts (FN, FN+1). ``F``
+(n, PROG + the longest programs): the masses and inertias of the ends (MC, JCC, MP, JP; 1 where there
 is none), a length (ELL, m) and a speed (SPEED, m/s) for the scales, then per row k at
-ROW + ROWLEN·k the forms F₁ and F₂: H (8 × 8), b (8), c each. ``P``: the drives' time
-functions (:mod:`mbsim.elements.timefn` programs), concatenated.
+ROW + ROWLEN·k the forms F₁ and F₂: H (8 × 8), b (8), c each, then from PROG the rows'
+time functions (:mod:`mbsim.elements.timefn` programs). Two arrays, as every type's: a third
+measured 4 % slower on the four-bar, which has no drive (numba passes every array of every
+type to the step's Newton solve).
 """
 from __future__ import annotations
 
@@ -56,6 +58,7 @@ ANGLE, LINEAR = 0, 1  # row kinds
 MC, JCC, MP, JP, ELL, SPEED, ROW = 0, 1, 2, 3, 4, 5, 6  # columns of F
 H, B, C, FORM = 0, 64, 72, 73  # offsets inside one form's block
 ROWLEN = 2 * FORM
+PROG = ROW + 2 * ROWLEN  # where its rows' time functions start
 
 
 from mbsim.elements.revolute import POINT_REF  # noqa: E402  (one definition of a point)
@@ -157,10 +160,10 @@ def build(model, layout):
     drives = instances(model)
     n = len(drives)
     I = np.full((n, NI), -1, dtype=np.int64)
-    F = np.zeros((n, ROW + 2 * ROWLEN))
-    programs = []
-    offset = 0
+    width = max([sum(np.size(p) for p in d.programs) for d in drives], default=0)
+    F = np.zeros((n, PROG + width))
     for j, d in enumerate(drives):
+        offset = PROG
         rows, ends, ground = _rows(model, d)
         F[j, MC:JP + 1] = 1.0
         points = []
@@ -187,7 +190,7 @@ def build(model, layout):
             I[j, KIND + k] = kind
             I[j, FN + k] = offset
             prog = np.asarray(d.programs[k], dtype=np.float64)
-            programs.append(prog)
+            F[j, offset:offset + prog.shape[0]] = prog
             offset += prog.shape[0]
             for m, (h, b, c) in enumerate(pair):
                 if points:
@@ -198,8 +201,7 @@ def build(model, layout):
                 F[j, base + H:base + B] = h.ravel()
                 F[j, base + B:base + C] = b
                 F[j, base + C] = c
-    Pa = np.concatenate(programs) if programs else np.zeros(0)
-    return I, F, Pa
+    return I, F
 
 
 # The weights of a row at time t: (w₁, w₂, w₀) and their rates.
@@ -217,7 +219,8 @@ def residual(e, s, z, zn, t, dt, R):
     ∇̄ = H̄q̄ + w̄₁b₁ + w̄₂b₂, ∇'̄ = ẇ̄₁(H₁q̄ + b₁) + ẇ̄₂(H₂q̄ + b₂): δξ −= Δt (∇̄ λ + (H̄ v̄ + ∇'̄) μ),
     δρ += Δt M⁻¹∇̄ μ; at t⁺ = t + Δt: f = w₁F₁(q⁺) + w₂F₂(q⁺) + w₀,
     g = ∇⁺·M⁻¹ρ⁺ + ẇ₁F₁(q⁺) + ẇ₂F₂(q⁺) + ẇ₀."""
-    I, F, Pr = s
+    I, F = s
+    Pr = F[e]  # its time functions' programs, at the end of its row
     nl = 8 if I[e, 8 + X] >= 0 else 4
     tm = t + 0.5 * dt
     tp = t + dt
@@ -272,7 +275,8 @@ def jacobian(e, s, z, zn, t, dt, J):
     (ẇ̄₁H₁ + ẇ̄₂H₂)_lm μ), on ρ_m −½Δt H̄_lm w_m μ, on λ −Δt ∇̄_l, on μ −Δt (H̄v̄ + ∇'̄)_l; δρ_l on
     ξ_m ½Δt w_l H̄_lm μ, on μ Δt w_l ∇̄_l; f on ξ_l ∇⁺_l; g on ξ_l (H⁺M⁻¹ρ⁺ + ∇'⁺)_l, on ρ_l
     w_l ∇⁺_l."""
-    I, F, Pr = s
+    I, F = s
+    Pr = F[e]  # its time functions' programs, at the end of its row
     nl = 8 if I[e, 8 + X] >= 0 else 4
     tm = t + 0.5 * dt
     tp = t + dt
@@ -330,7 +334,8 @@ def jacobian(e, s, z, zn, t, dt, J):
 def work(e, s, z, zn, t, dt):
     """The work drive ``e`` puts in over the step (J): Δq·(∇̄ λ + (H̄v̄ + ∇'̄) μ) + Δρ·M⁻¹∇̄ μ,
     i.e. (Δρ·r_ρ − Δq·r_ξ)/Δt of what its rows r add to R (§16)."""
-    I, F, Pr = s
+    I, F = s
+    Pr = F[e]  # its time functions' programs, at the end of its row
     nl = 8 if I[e, 8 + X] >= 0 else 4
     tm = t + 0.5 * dt
     out = 0.0
@@ -409,7 +414,8 @@ def pattern(s):
 def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):
     """A drive tracks nothing; returns how far its rows are from holding at t + h (m: an
     angle row's |f| = |sin(θ − θ(t))| times the drive's length)."""
-    I, F, Pr = s
+    I, F = s
+    Pr = F[e]  # its time functions' programs, at the end of its row
     nl = 8 if I[e, 8 + X] >= 0 else 4
     worst = 0.0
     for k in range(I[e, NR]):

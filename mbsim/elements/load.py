@@ -12,11 +12,11 @@ to the momentum balance, along the step), summed into ``/energy/input``, so the 
 total − input + dissipated = E(0) stays exact to round-off (``docs/derivation.md`` §16);
 the load itself is integrated to second order (the midpoint rule in time).
 
-Struct of arrays ``(I, F, P)`` (n loads): ``I`` (n, 8) int64: the body's ξ slots (X..X+3;
-−1 for a point mass's director), the offsets in ``P`` of the x, y and torque functions
-(FX, FY, FT; −1 where none is given) and the frame (FRAME: 0 scene, 1 body); ``F`` (n, 2)
-the point (A, B: body frame, m); ``P`` the time functions
-(:mod:`mbsim.elements.timefn` programs), concatenated.
+Struct of arrays ``(I, F)`` (n loads): ``I`` (n, 8) int64: the body's ξ slots (X..X+3;
+−1 for a point mass's director), the columns of ``F`` where the x, y and torque functions
+start (FX, FY, FT; −1 where none is given) and the frame (FRAME: 0 scene, 1 body); ``F``
+the point (A, B: body frame, m), then the time functions (:mod:`mbsim.elements.timefn`
+programs).
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from mbsim.model.types import RigidBody
 NAME = "load"
 
 X, FX, FY, FT, FRAME = 0, 4, 5, 6, 7  # columns of I
-A, B = 0, 1  # columns of F
+A, B, PROG = 0, 1, 2  # columns of F (from PROG: its time functions' programs)
 
 SCHEMA = {
     "type": "object",
@@ -67,29 +67,32 @@ def build(model, layout):
     entries = _entries(model)
     n = len(entries)
     I = np.full((n, 8), -1, dtype=np.int64)
-    F = np.zeros((n, 2))
-    programs = []
-    offset = 0
+    programs = [[timefn.compile(f.params[key]) for key in ("x", "y", "torque")
+                 if key in f.params] for f in entries]
+    F = np.zeros((n, PROG + max([sum(p.size for p in ps) for ps in programs], default=0)))
     for i, f in enumerate(entries):
+        offset = PROG
         p = f.params
         b = model.bodies[layout.body(p["body"])]
         xi = layout.coordinates(b.name)[0]
         I[i, X:X + len(xi)] = xi
         I[i, FRAME] = 1 if p.get("frame") == "body" else 0
         F[i, A:B + 1] = p.get("point_xy", (0.0, 0.0))
+        given = iter(programs[i])
         for col, key in ((FX, "x"), (FY, "y"), (FT, "torque")):
             if key in p:
-                prog = np.asarray(timefn.compile(p[key]), dtype=np.float64)
+                prog = next(given)
                 I[i, col] = offset
-                programs.append(prog)
-                offset += prog.shape[0]
-    return I, F, np.concatenate(programs) if programs else np.zeros(0)
+                F[i, offset:offset + prog.size] = prog
+                offset += prog.size
+    return I, F
 
 
 def generalised(e, s, z, zn, t, dt):
     """The load's generalised forces at the step's midpoint: on r (Q_x, Q_y) and on d
     (Q_dx, Q_dy); no allocation (the terms run without numba's reference counting)."""
-    I, F, Pr = s
+    I, F = s
+    Pr = F[e]
     tm = t + 0.5 * dt
     fx = 0.0
     fy = 0.0
@@ -135,7 +138,8 @@ def residual(e, s, z, zn, t, dt, R):
 def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂d⁺ of the midpoint Q_d (∂d̄/∂d⁺ = ½): a body-frame force is linear in d̄; a torque's
     τ R d̄/|d̄|² has ∂/∂d̄ = τ (R − 2 R d̄ d̄ᵀ/|d̄|²)/|d̄|²."""
-    I, F, Pr = s
+    I, F = s
+    Pr = F[e]
     if I[e, X + 2] < 0 or (I[e, FRAME] != 1 and I[e, FT] < 0):
         return  # a scene-frame force: constant in q
     tm = t + 0.5 * dt
