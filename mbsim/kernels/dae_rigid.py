@@ -34,6 +34,18 @@ Rows per joint (P = r + R(φ)(a, b) a body point; ground: r = 0, φ = 0)
   inertia whose φ no row touches (its points are its centre): it stays at 0
   (``docs/derivation.md`` §15).
 
+Drives (``docs/derivation.md`` §14a): rheonomic rows c(q, t) = 0, the time functions
+evaluated through the drives' programs (:func:`mbsim.elements.timefn.evaluate`):
+
+* an angle: c = φ_c − φ_p − θ(t) (plus the initial whole turns), λ the torque on the child;
+* a displacement: c = u·(P_c − O) − s(t), λ the force on the child along the axis;
+* a path: c = P(q) − (x(t), y(t)) (2 rows), λ the force on the body at its point.
+
+G = ∂c/∂q, and γ = −(dG/dt) q̇ − c_tq q̇ − c_tt (so G q̈ = γ); none of the three has a
+c_tq, so γ is the scleronomic part plus θ̈, s̈ or (ẍ, ÿ). The state carries one more
+variable per drive, its work W = ∫ λ·(G q̇) dt (the power its multipliers put into the
+bodies), integrated with the motion at the integrator's accuracy.
+
 Plain NumPy, vectorised over the joints of each type (index arrays built once) and over any
 leading sample axes; no numba (the scenes are small; one function serves the right-hand
 side and the stored samples).
@@ -41,7 +53,7 @@ side and the stored samples).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -66,9 +78,11 @@ def is_pin(jt) -> bool:
 
 
 def needs_dae(model: Model) -> bool:
-    """True when a format-2 model has a joint that closes a loop or a prismatic joint: the
-    open-tree reference (:mod:`mbsim.kernels.tree_rigid`) cannot integrate it, the DAE can."""
-    return bool(loop_closures(model)) or any(isinstance(j, Prismatic) for j in model.joints)
+    """True when a format-2 model has a joint that closes a loop, a prismatic joint or a
+    drive: the open-tree reference (:mod:`mbsim.kernels.tree_rigid`) cannot integrate it,
+    the DAE can."""
+    return (bool(loop_closures(model)) or any(isinstance(j, Prismatic) for j in model.joints)
+            or bool(getattr(model, "drives", ())))
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -102,10 +116,48 @@ class _Joints:
         return arm_c, arm_p, e, edot
 
 
+def _timefn(program: np.ndarray, t) -> np.ndarray:
+    """(value, d/dt, d²/dt²) of a compiled time function at times t (scalar or any shape):
+    (…, 3)."""
+    from mbsim.elements.timefn import evaluate
+
+    t = np.asarray(t, dtype=float)
+    out = np.array([evaluate(program, 0, float(x)) for x in t.ravel()], dtype=float)
+    return out.reshape(t.shape + (3,))
+
+
+@dataclass(frozen=True)
+class _Drives:
+    """The drives as DAE rows (``docs/derivation.md`` §14a), model order: kind, first row,
+    the child body (a path's body) and the parent (n_b for ground or none), their points as
+    complex numbers (a path's point on its body), a displacement's unit axis (parent frame),
+    an angle's whole turns at t_start (rad), the child's reach (the violation of an angle
+    row in m) and the compiled time functions (one per row)."""
+
+    kind: tuple = ()  # "angle" | "displacement" | "path"
+    row: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    child: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    parent: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    child_point: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    parent_point: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    axis: np.ndarray = field(default_factory=lambda: np.zeros(0, complex))
+    turns: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    reach: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    programs: tuple = ()  # per drive: its programs (float64 arrays), one per row
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+    def rows(self, k: int) -> list[int]:
+        r = int(self.row[k])
+        return [r, r + 1] if self.kind[k] == "path" else [r]
+
+
 @dataclass(frozen=True)
 class RigidDae:
     """The DAE of a format-2 scene (see the module docstring). The state is
-    y = [q (3 n_b), q̇ (3 n_b)], q_b = (x, y, φ) in the model's body order. Plane vectors
+    y = [q (3 n_b), q̇ (3 n_b), W (n_d)], q_b = (x, y, φ) in the model's body order, W the
+    drives' work since t_start (none without drives). Plane vectors
     are complex numbers x + i y inside (R(φ) a = e^{iφ} a, a⊥ = i a: one NumPy operation
     where components would take two, which is most of a right-hand side's cost)."""
 
@@ -132,6 +184,8 @@ class RigidDae:
     entries: tuple  # (rows, cols) of G's other entries, in the order _parts gives them
     saddle: np.ndarray  # (3 n_b + n_rows,)²: the saddle matrix with M = diag(m, m, J) only
     load: np.ndarray  # (3 n_b + n_rows,): [F; 0], F = (m g_x, m g_y, 0) per body
+    drives: _Drives = field(default_factory=_Drives)  # rheonomic rows, after the joints'
+    t0: float = 0.0  # s: t_start (where the initial state is checked)
 
     @property
     def nq(self) -> int:
@@ -155,20 +209,23 @@ class RigidDae:
         phantom (index n_b, at rest at the origin), (…, n_b + 1)."""
         nb = self.n_bodies
         q = y[..., :3 * nb].reshape(y.shape[:-1] + (nb, 3))
-        v = y[..., 3 * nb:].reshape(y.shape[:-1] + (nb, 3))
+        v = y[..., 3 * nb:6 * nb].reshape(y.shape[:-1] + (nb, 3))
         r, rdot = (np.zeros(y.shape[:-1] + (nb + 1,), complex) for _ in range(2))
         phi, omega = (np.zeros(y.shape[:-1] + (nb + 1,)) for _ in range(2))
         r.real[..., :nb], r.imag[..., :nb], phi[..., :nb] = q[..., 0], q[..., 1], q[..., 2]
         rdot.real[..., :nb], rdot.imag[..., :nb], omega[..., :nb] = v[..., 0], v[..., 1], v[..., 2]
         return r, phi, omega, rdot
 
-    def _parts(self, y: np.ndarray):
-        """Φ (…, n_rows), G's varying entries (…, n_entries) and γ (…, n_rows) at y."""
+    def _parts(self, y: np.ndarray, t=None):
+        """Φ (…, n_rows), G's varying entries (…, n_entries), γ (…, n_rows) and the rows'
+        explicit rates ∂Φ/∂t (…, n_rows; zero but a drive's) at states y and times t
+        (scalar or (…); needed when there are drives)."""
         r, phi, omega, rdot = self._bodies(y)
         turn = np.exp(1j * phi)
         lead = y.shape[:-1]
         res = np.zeros(lead + (self.n_rows,))
         gamma = np.zeros_like(res)
+        rate = np.zeros_like(res)
         vals = []
         h = self.hinges
         if len(h.index):
@@ -218,22 +275,81 @@ class RigidDae:
             el = e / ell
             vals += [el.real, el.imag, _dot(el, 1j * arm_c), -el.real, -el.imag,
                      -_dot(el, 1j * arm_p)]
+        if len(self.drives):
+            self._drive_parts(r, phi, omega, rdot, turn, t, lead, res, gamma, rate, vals)
         flat = np.concatenate(vals, axis=-1) if vals else np.zeros(lead + (0,))
-        return res, flat, gamma
+        return res, flat, gamma, rate
 
-    def constraints(self, y: np.ndarray):
-        """Φ (…, n_rows), G = ∂Φ/∂q (…, n_rows, 3 n_b) and γ = −Ġ q̇ (…, n_rows) at y."""
-        res, vals, gamma = self._parts(y)
+    def _drive_parts(self, r, phi, omega, rdot, turn, t, lead, res, gamma, rate, vals):
+        """The drives' rows (§14a) into res, γ and ∂Φ/∂t, their G entries appended to vals
+        (as :func:`_entries` lists them): an angle c = φ_c − φ_p + turns − θ(t), G = ±1 on
+        the φ columns (constant), γ = θ̈; a displacement c = u·(P_c − O) − s(t), G and γ a
+        weld's along-row's (§14) plus s̈; a path c = r + R a − (x, y)(t), G = [I, (R a)⊥],
+        γ = R a ω² + (ẍ, ÿ)."""
+        if t is None:
+            raise ValueError("the DAE has drives: its rows need the time t")
+        d = self.drives
+        t = np.broadcast_to(np.asarray(t, dtype=float), lead)
+        for k, kind in enumerate(d.kind):
+            row, c, p = int(d.row[k]), int(d.child[k]), int(d.parent[k])
+            fns = [_timefn(prog, t) for prog in d.programs[k]]
+            if kind == "angle":
+                th = fns[0]
+                res[..., row] = phi[..., c] - phi[..., p] + d.turns[k] - th[..., 0]
+                rate[..., row] = -th[..., 1]
+                gamma[..., row] = th[..., 2]
+                continue
+            arm_c = turn[..., c] * d.child_point[k]
+            wc = omega[..., c]
+            if kind == "path":
+                pos = r[..., c] + arm_c
+                g = arm_c * wc ** 2
+                for i, (part, fn) in enumerate(((pos.real, fns[0]), (pos.imag, fns[1]))):
+                    res[..., row + i] = part - fn[..., 0]
+                    rate[..., row + i] = -fn[..., 1]
+                    gamma[..., row + i] = (g.real, g.imag)[i] + fn[..., 2]
+                vals += [(-arm_c.imag)[..., None], arm_c.real[..., None]]
+                continue
+            s = fns[0]  # a displacement: the weld's third row of §14 minus s(t)
+            arm_p = turn[..., p] * d.parent_point[k]
+            e = r[..., c] + arm_c - r[..., p] - arm_p
+            edot = rdot[..., c] + 1j * wc * arm_c - rdot[..., p] - 1j * omega[..., p] * arm_p
+            u = turn[..., p] * d.axis[k]
+            n = 1j * u
+            wp = omega[..., p]
+            res[..., row] = _dot(u, e) - s[..., 0]
+            rate[..., row] = -s[..., 1]
+            gamma[..., row] = (wp ** 2 * (_dot(u, e) - _dot(u, arm_p)) - 2 * wp * _dot(n, edot)
+                               + wc ** 2 * _dot(u, arm_c) + s[..., 2])
+            vals += [x[..., None] for x in (u.real, u.imag, -_dot(n, arm_c), -u.real,
+                                            -u.imag, _dot(n, e + arm_p))]
+
+    def constraints(self, y: np.ndarray, t=None):
+        """Φ (…, n_rows), G = ∂Φ/∂q (…, n_rows, 3 n_b) and γ (…, n_rows) at states y and
+        times t (needed with drives): G q̈ = γ is Φ̈ = 0, γ = −(dG/dt) q̇ − Φ_tq q̇ − Φ_tt
+        (−Ġ q̇ for a joint's row)."""
+        res, G, gamma, _rate = self._constraints(y, t)
+        return res, G, gamma
+
+    def _constraints(self, y: np.ndarray, t=None):
+        """:meth:`constraints` and the rows' explicit rates ∂Φ/∂t (…, n_rows)."""
+        res, vals, gamma, rate = self._parts(y, t)
         rows, cols = self.entries
         G = np.broadcast_to(self.fixed, y.shape[:-1] + self.fixed.shape).copy()
         G[..., rows, cols] = vals  # within a row the columns differ: no sums needed
-        return res, G[..., :3 * self.n_bodies], gamma
+        return res, G[..., :3 * self.n_bodies], gamma, rate
 
-    def solve(self, y: np.ndarray):
-        """q̈ (…, 3 n_b) and λ (…, n_rows) from the saddle system at states y, with the sign
-        convention M q̈ = F + Gᵀλ (so λ is the force on the child): the system solved is
+    def solve(self, y: np.ndarray, t=None):
+        """q̈ (…, 3 n_b) and λ (…, n_rows) from the saddle system at states y (and times
+        t, with drives), with the sign convention M q̈ = F + Gᵀλ (so λ is the force on the
+        child; a drive's, the torque or force it applies): the system solved is
         [[M, Gᵀ], [G, 0]] [q̈; −λ] = [F; γ]."""
-        _res, G, gamma = self.constraints(y)
+        qddot, lam, _G = self._solve(y, t)
+        return qddot, lam
+
+    def _solve(self, y: np.ndarray, t=None):
+        """:meth:`solve` and G."""
+        _res, G, gamma = self.constraints(y, t)
         nq = self.nq
         lead = y.shape[:-1]
         A = np.broadcast_to(self.saddle, lead + self.saddle.shape).copy()
@@ -242,21 +358,42 @@ class RigidDae:
         b = np.broadcast_to(self.load, lead + self.load.shape).copy()
         b[..., nq:] = gamma
         x = np.linalg.solve(A, b[..., None])[..., 0]
-        return x[..., :nq], -x[..., nq:]
+        return x[..., :nq], -x[..., nq:], G
 
-    def rhs(self, y: np.ndarray) -> np.ndarray:
-        """dy/dt = [q̇, q̈] at a state y (6 n_b,)."""
-        qddot, _lam = self.solve(y)
-        return np.concatenate([y[self.nq:], qddot])
+    def power(self, y: np.ndarray, lam: np.ndarray, G: np.ndarray) -> np.ndarray:
+        """Each drive's power (…, n_d) (W): λ·(G q̇) over its rows, the work rate of the
+        force or torque it applies on the bodies' motion (= λ θ̇(t), λ ṡ(t), λ·(ẋ, ẏ)(t) on
+        the constraint)."""
+        nq = self.nq
+        rates = np.einsum("...rq,...q->...r", G, y[..., nq:2 * nq])
+        d = self.drives
+        out = np.zeros(y.shape[:-1] + (len(d),))
+        for k in range(len(d)):
+            rows = d.rows(k)
+            out[..., k] = np.sum(lam[..., rows] * rates[..., rows], axis=-1)
+        return out
 
-    def violation(self, Y: np.ndarray) -> np.ndarray:
-        """The largest constraint violation (m) at states Y (…): |Φ| of the position rows,
-        and a slider's |sin(φ_c − φ_p − angle)| times its child's reach (how far its
-        farthest point is off)."""
-        res, _v, _g = self._parts(Y)
+    def rhs(self, y: np.ndarray, t=None) -> np.ndarray:
+        """dy/dt = [q̇, q̈, Ẇ] at a state y (6 n_b + n_d,) and time t (needed with drives)."""
+        qddot, lam, G = self._solve(y, t)
+        nq = self.nq
+        if not len(self.drives):
+            return np.concatenate([y[nq:2 * nq], qddot])
+        return np.concatenate([y[nq:2 * nq], qddot, self.power(y, lam, G)])
+
+    def violation(self, Y: np.ndarray, t=None) -> np.ndarray:
+        """The largest constraint violation (m) at states Y (…) and times t (needed with
+        drives): |Φ| of the position rows, a slider's |sin(φ_c − φ_p − angle)| and a driven
+        angle's |φ_c − φ_p − θ(t)| times its child's reach (how far its farthest point is
+        off)."""
+        res, _v, _g, _r = self._parts(Y, t)
         gap = np.abs(res)
         locked = self.row2 >= 0
         gap[..., self.row2[locked]] *= self.reach[locked]
+        d = self.drives
+        for k, kind in enumerate(d.kind):
+            if kind == "angle":
+                gap[..., int(d.row[k])] *= d.reach[k]
         return gap.max(axis=-1, initial=0.0)
 
     # -- outputs ------------------------------------------------------------------------
@@ -314,7 +451,7 @@ class RigidDae:
         as :func:`mbsim.kernels.tree_rigid.fill_bodies` (their own multipliers NaN); a joint's
         λ slots its rows' λ (a pin-slot's second slot, if it has one, 0), its μ slots 0; a
         hinge's tracked slot its relative angle, a prismatic joint's two [s, relative
-        angle]."""
+        angle]; a drive's λ slots its rows' λ (the torque or force it applies), μ 0."""
         m = len(Y)
         z = np.full((m, layout.nz), np.nan)
         tracked = np.zeros((m, layout.n_tracked))
@@ -338,6 +475,11 @@ class RigidDae:
                 z[:, lslots[0]], z[:, lslots[1]] = -s * fx + c * fy, c * fx + s * fy
             for k, slot in enumerate(layout.tracked(joint.name)[:2]):
                 tracked[:, slot], rate[:, slot] = coord[:, j, k], crate[:, j, k]
+        for k, drive in enumerate(getattr(model, "drives", ())[:len(self.drives)]):
+            # HWP's λ of a drive is the same torque or force (§14a), its μ ≈ 0
+            lslots, mslots = layout.constraint_slots(drive.name)
+            z[:, list(lslots)] = lam[:, self.drives.rows(k)]
+            z[:, list(mslots)] = 0.0
         return z, tracked, rate
 
     def joint_rows(self) -> list[list[int]]:
@@ -353,9 +495,10 @@ class RigidDae:
 
 
 def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, row3: np.ndarray,
-             n_rows: int, n_bodies: int, rods: _Joints) -> tuple:
+             n_rows: int, n_bodies: int, rods: _Joints, drives: _Drives = _Drives()) -> tuple:
     """G's constant entries (n_rows, 3 n_b + 3) and the (rows, columns) of the others, in
-    the order :meth:`RigidDae._parts` gives them (each quantity for all joints of a type)."""
+    the order :meth:`RigidDae._parts` gives them (each quantity for all joints of a type,
+    then drive by drive)."""
     fixed = np.zeros((n_rows, 3 * n_bodies + 3))
     h, s = hinges, slides
     for k in range(2):  # a hinge's rows on the centres: +I for the child, −I for the parent
@@ -372,7 +515,79 @@ def _entries(hinges: _Joints, slides: _Joints, row2: np.ndarray, row3: np.ndarra
             3 * s.child[held], 3 * s.child[held] + 1, 3 * s.child[held] + 2,
             3 * s.parent[held], 3 * s.parent[held] + 1, 3 * s.parent[held] + 2,
             *[3 * rods.child + k for k in range(3)], *[3 * rods.parent + k for k in range(3)]]
+    for k, kind in enumerate(drives.kind):  # §14a
+        r, c, p = int(drives.row[k]), int(drives.child[k]), int(drives.parent[k])
+        if kind == "angle":  # ±1 on the φ columns
+            fixed[r, 3 * c + 2] = 1.0
+            fixed[r, 3 * p + 2] = -1.0
+        elif kind == "path":  # I on the centre, (R a)⊥ on φ
+            fixed[r, 3 * c], fixed[r + 1, 3 * c + 1] = 1.0, 1.0
+            rows += [np.array([r]), np.array([r + 1])]
+            cols += [np.array([3 * c + 2]), np.array([3 * c + 2])]
+        else:  # a displacement: the weld's along-row
+            rows += [np.array([r])] * 6
+            cols += [np.array([3 * c + i]) for i in range(3)] + \
+                [np.array([3 * p + i]) for i in range(3)]
     return fixed, (np.concatenate(rows).astype(np.int64), np.concatenate(cols).astype(np.int64))
+
+
+def _drive_table(model: Model, index: dict, first_row: int, q0: np.ndarray) -> tuple:
+    """The drives as DAE rows from ``first_row`` on (:class:`_Drives`), the problems the DAE
+    has with them, and the number of rows; ``q0`` (n_b, 3) the initial (x, y, φ)."""
+    from mbsim.elements.timefn import evaluate
+
+    nb = len(model.bodies)
+    cols: dict = {k: [] for k in ("kind", "row", "child", "parent", "child_point",
+                                  "parent_point", "axis", "turns", "reach", "programs")}
+    problems = []
+    row = first_row
+    t0 = float(model.simulation.t_start)
+    for d in getattr(model, "drives", ()):
+        where = f"drives.{d.name}"
+        axis, turns, cp, pp = 1.0 + 0j, 0.0, 0j, 0j
+        if d.kind == "path":
+            c, p = index[d.body], nb
+            cp = complex(*d.point)
+            reach = 1.0
+        else:
+            jt = model.joints[model.joint_index(d.joint)]
+            c = index[jt.child]
+            p = nb if jt.parent == GROUND else index[jt.parent]
+            reach = _farthest(model.bodies[c])
+            if d.kind == "angle":
+                if not isinstance(jt, Revolute):
+                    problems.append(Problem(
+                        f"drive {d.name!r} drives the angle of joint {jt.name!r}, which is "
+                        "not a hinge between rigid bodies", "drive a hinge's angle, or a "
+                        "slider's displacement", path=where))
+                    continue
+                rel = q0[c, 2] - (0.0 if p == nb else q0[p, 2])
+                theta0 = evaluate(np.asarray(d.programs[0], float), 0, t0)[0]
+                turns = 2 * math.pi * round((theta0 - rel) / (2 * math.pi))
+            else:
+                if not isinstance(jt, Prismatic) or jt.fixed or jt.rod_length > 0:
+                    problems.append(Problem(
+                        f"drive {d.name!r} drives the displacement of joint {jt.name!r}, "
+                        "which is not a slider or a pin-slot", "drive a slider's or "
+                        "pin-slot's displacement", path=where))
+                    continue
+                cp, pp = complex(*jt.child_point), complex(*jt.parent_point)
+                axis = complex(*jt.axis) / abs(complex(*jt.axis))
+        for key, value in (("kind", d.kind), ("row", row), ("child", c), ("parent", p),
+                           ("child_point", cp), ("parent_point", pp), ("axis", axis),
+                           ("turns", turns), ("reach", reach),
+                           ("programs", tuple(np.asarray(x, float) for x in d.programs))):
+            cols[key].append(value)
+        row += 2 if d.kind == "path" else 1
+    table = _Drives(
+        kind=tuple(cols["kind"]), row=np.array(cols["row"], dtype=np.int64),
+        child=np.array(cols["child"], dtype=np.int64),
+        parent=np.array(cols["parent"], dtype=np.int64),
+        child_point=np.array(cols["child_point"], complex),
+        parent_point=np.array(cols["parent_point"], complex),
+        axis=np.array(cols["axis"], complex), turns=np.array(cols["turns"], float),
+        reach=np.array(cols["reach"], float), programs=tuple(cols["programs"]))
+    return table, problems, row - first_row
 
 
 def _complex(points) -> np.ndarray:
@@ -471,6 +686,10 @@ def rigid_dae(model: Model) -> RigidDae:
     v0[:, :2] = np.asarray(ini.velocity, float).reshape(nb, 2)
     q0[:, 2] = np.asarray(ini.orientation, float).reshape(nb)
     v0[:, 2] = np.asarray(ini.spin, float).reshape(nb)
+    drives, problems, n_drive_rows = _drive_table(model, index, n_rows, q0)
+    if problems:
+        raise MbsimError(in_file(model, problems))
+    n_rows += n_drive_rows
     mass = np.array([b.mass for b in model.bodies], float)
     # a point mass: φ decoupled (no row has its φ column: its points are its centre), at
     # rest at 0, with a placeholder inertia (its ½ J ω² stays 0)
@@ -490,21 +709,24 @@ def rigid_dae(model: Model) -> RigidDae:
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
         pins=np.array([is_pin(jt) for _j, jt, _r in kinds[Revolute]], dtype=bool),
-        y0=np.concatenate([q0.ravel(), v0.ravel()]),
-        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb, rods))))
+        y0=np.concatenate([q0.ravel(), v0.ravel(), np.zeros(len(drives))]),
+        drives=drives, t0=float(model.simulation.t_start),
+        **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb, rods,
+                                                  drives))))
     return _checked(dae, model)
 
 
 def _checked(dae: RigidDae, model: Model) -> RigidDae:
     """Check the initial state against the constraints (Φ = 0, G q̇ = 0, a slider's
     relative rotation at its angle, not half a turn off) and G's rank; keep the hinges'
-    whole turns (the model's relative angle minus φ_c − φ_p) as ``offset``."""
+    whole turns (the model's relative angle minus φ_c − φ_p) as ``offset``; the drives'
+    rows at t_start (Φ = 0, G q̇ + ∂Φ/∂t = 0) too."""
     y0 = dae.y0
-    res, G, _g = dae.constraints(y0)
+    res, G, _g, explicit = dae._constraints(y0, dae.t0)
     pos, vel, phi, spin = dae.bodies(y0)
     scale = 1 + float(np.abs(pos).max(initial=0.0))
     vscale = 1 + float(np.abs(vel).max(initial=0.0)) + float(np.abs(spin).max(initial=0.0))
-    rates = G @ y0[dae.nq:]
+    rates = G @ y0[dae.nq:2 * dae.nq] + explicit
     rows = dae.joint_rows()
     ini = model.initial
     problems = []
@@ -537,15 +759,28 @@ def _checked(dae: RigidDae, model: Model) -> RigidDae:
                 f"slider {jt.name!r}: the child's rotation relative to the parent is "
                 f"{pc - pp!r} rad, half a turn from its angle {jt.angle!r} rad",
                 "give a consistent initial state (φ_child = φ_parent + angle)", path=where))
+    d = dae.drives
+    for k, drive in enumerate(getattr(model, "drives", ())[:len(d)]):
+        rows_k = d.rows(k)
+        gap, slip = np.abs(res[rows_k]).max(), np.abs(rates[rows_k]).max()
+        if d.kind[k] == "angle":
+            gap, slip = gap * d.reach[k], slip * d.reach[k]
+        if gap > CONSISTENT * scale or slip > CONSISTENT * vscale:
+            problems.append(Problem(
+                f"the initial state does not follow drive {drive.name!r} at t = {dae.t0:g} s "
+                f"(position gap {gap:.3g}, rate {slip:.3g})",
+                "give a consistent initial state (the loader makes one from a model file: "
+                "run it from its YAML)", path=f"drives.{drive.name}"))
     if problems:
         raise MbsimError(in_file(model, problems))
     if dae.n_rows:
         w = np.sqrt(dae.diagonal())
         sv = np.linalg.svd(G / np.where(w > 0, w, 1.0), compute_uv=False)
         if dae.n_rows > dae.nq or sv[-1] <= SINGULAR * sv[0]:
+            whose, what = ("joints' and drives'", " or drive") if len(d) else ("joints'", "")
             raise MbsimError(in_file(model, [Problem(
-                f"the joints' {dae.n_rows} constraints are dependent at the initial state "
-                "(a redundant joint, or a linkage at a dead point): the DAE's saddle system "
-                "is singular", "remove the redundant joint or start away from the dead point",
-                path="joints")]))
+                f"the {whose} {dae.n_rows} constraints are dependent at the initial state "
+                f"(a redundant joint{what}, or a linkage at a dead point): the DAE's saddle "
+                f"system is singular", f"remove the redundant joint{what} or start away "
+                "from the dead point", path="joints")]))
     return RigidDae(**{**dae.__dict__, "offset": offset})

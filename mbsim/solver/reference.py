@@ -254,9 +254,10 @@ class ReferenceMarcher(Marcher):
     @property
     def _solver(self):
         if self._scipy is None:
-            if self.dae is not None or self.rigid is not None:
-                f = (self.dae or self.rigid).rhs
-                rhs = (lambda t, y, f=f: f(y))
+            if self.dae is not None:  # drives make it depend on t
+                rhs = (lambda t, y, f=self.dae.rhs: f(y, t))
+            elif self.rigid is not None:
+                rhs = (lambda t, y, f=self.rigid.rhs: f(y))
             elif self.forced is None:
                 args = self.tree.rhs_args()
                 rhs = (lambda t, y: tree_rhs(y, *args))
@@ -482,20 +483,46 @@ class ReferenceMarcher(Marcher):
         dae = self.dae
         position, velocity, _phi, _spin = dae.bodies(y)
         angle, rate = self._joint_states(y)
-        lam = dae.solve(y)[1] if m else np.zeros((0, dae.n_rows))
+        if m:
+            _qddot, lam, G = dae._solve(y, t)
+        else:
+            lam, G = np.zeros((0, dae.n_rows)), np.zeros((0, dae.n_rows, dae.nq))
         first = [rows[0] for rows in dae.joint_rows()]
-        violation = dae.violation(y)
+        violation = dae.violation(y, t)
         self.counters["max_violation"] = max(self.counters["max_violation"],
                                              float(violation.max(initial=0.0)))
         z = tracked = tracked_rate = None
         if self._layout is not None:
             z, tracked, tracked_rate = dae.unknowns(y, lam, self.model, self._layout)
             self._unwrap_rods(tracked)
+        work, total = self._drive_work(y, lam, G)
         return Chunk(time=t, position=position, velocity=velocity, angle=angle.copy(),
                      rate=rate.copy(), lam=lam[:, first], mu=np.zeros((m, self.n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=violation,
-                     dissipated=np.zeros(m), input=np.zeros(m), z=z, tracked=tracked,
-                     tracked_rate=tracked_rate)
+                     dissipated=np.zeros(m), input=total, z=z, tracked=tracked,
+                     tracked_rate=tracked_rate, work=work)
+
+    def _drive_work(self, y: np.ndarray, lam: np.ndarray, G: np.ndarray):
+        """Per drive (the types with a ``work`` hook, registry order, as HWP's Chunk.work:
+        (m, n_w, 2)) its work since t_start, integrated by the solver with the motion (the
+        DAE's extra states), and its power at the sample (instantaneous: HWP's is the mean
+        over the step ending there); and their sum, the input (m,). None and zeros without
+        drives."""
+        dae = self.dae
+        m = len(y)
+        if not len(dae.drives) or self._layout is None:
+            return None, np.zeros(m)
+        from mbsim.elements.registry import TYPES
+
+        working = [n for tp in TYPES if tp.work is not None
+                   for n in self._layout.instances.get(tp.name, ())]
+        work = np.full((m, len(working), 2), np.nan)
+        nq = dae.nq
+        power = dae.power(y, lam, G) if m else np.zeros((0, len(dae.drives)))
+        for k, d in enumerate(self.model.drives):
+            work[:, working.index(d.name), 0] = y[:, 2 * nq + k]
+            work[:, working.index(d.name), 1] = power[:, k]
+        return work, y[:, 2 * nq:].sum(axis=1)
 
 
     def _unwrap_rods(self, tracked: np.ndarray) -> None:
