@@ -11,7 +11,8 @@ declares where its Jacobian block has entries (:func:`pattern`, mirroring the ke
 order is chosen (:func:`order`), and the fill is worked out symbolically (:func:`plan`).
 The compiled kernels (:func:`mbsim.kernels.hwp.plan_factor`) then replay it on the numbers.
 
-Order: the bodies from the leaves to the root, each followed by the hinge that carries it.
+Order: the bodies from the leaves to the root, each followed by the hinge that carries it
+(then the bodies no joint holds, the drives' rows, a loop's closing rows).
 For body b the pivots are its kinematic rows δρ_b on its displacements ξ_b (entry 1) and
 its momentum rows δξ_b on its momenta ρ_b (entry 1), then hinge j's f_j on λ_j and g_j on μ_j,
 whose pivots come from eliminating the body (the saddle-point block of the multipliers
@@ -96,6 +97,8 @@ def order(g: Graph) -> tuple[np.ndarray, np.ndarray]:
     for b in free_bodies(g.model):  # bodies held by forces only come last
         coordinates(g.model.bodies[b].name)
         constraints(g.model.bodies[b].name)
+    for d in getattr(g.model, "drives", ()):  # a drive's rows once all coordinates are gone
+        constraints(d.name)
     for name in closing:  # a loop's closing constraints last (the pivots may need exchanges)
         constraints(name)
     return np.array(rows, dtype=np.int64), np.array(cols, dtype=np.int64)
