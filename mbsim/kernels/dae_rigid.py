@@ -121,6 +121,8 @@ def _timefn(program: np.ndarray, t) -> np.ndarray:
     (…, 3)."""
     from mbsim.elements.timefn import evaluate
 
+    if np.ndim(t) == 0:  # a right-hand side's
+        return np.array(evaluate(program, 0, float(t)))
     t = np.asarray(t, dtype=float)
     out = np.array([evaluate(program, 0, float(x)) for x in t.ravel()], dtype=float)
     return out.reshape(t.shape + (3,))
@@ -289,7 +291,8 @@ class RigidDae:
         if t is None:
             raise ValueError("the DAE has drives: its rows need the time t")
         d = self.drives
-        t = np.broadcast_to(np.asarray(t, dtype=float), lead)
+        if np.ndim(t) or lead:
+            t = np.broadcast_to(np.asarray(t, dtype=float), lead)
         for k, kind in enumerate(d.kind):
             row, c, p = int(d.row[k]), int(d.child[k]), int(d.parent[k])
             fns = [_timefn(prog, t) for prog in d.programs[k]]
