@@ -207,7 +207,7 @@ def test_timescale_names_no_element_type():
         text = f.read().lower()
     for t in TYPES:
         if t.collection is not None:  # the tree's own (bodies, hinges, gravity) are native
-            assert t.name not in text and t.type_name not in text
+            assert t.name not in text and not (t.type_name and t.type_name in text)
     assert "spring" not in text and "damper" not in text
 
 

@@ -698,6 +698,9 @@ class _Checker2(_Checker):
     def _check_initial(self) -> None:
         raw = self.raw.get("initial", {}) or {}
         child_of = {j["child"]: n for n, j in self.joints.items()}
+        # bodies a path drive moves: the drive gives their position and velocity
+        driven = {d["body"] for d in (self.data.get("drives", {}) or {}).values()
+                  if isinstance(d, dict) and "body" in d}
         for key, path, given in self._initial_entries():
             if key in self.joints:
                 self._not_body_form(key, given)
@@ -715,7 +718,7 @@ class _Checker2(_Checker):
                     self.add(path + (wrong[0],), f"'{key}' is a point mass: it has no "
                              f"orientation, so no {' and '.join(wrong)}", "give its position "
                              "and velocity only", key=True)
-                if "position" not in given:
+                if "position" not in given and key not in driven:
                     self.add(path, f"missing 'position' for free body '{key}'",
                              "body form needs 'position: [x, y]' (of its centre of mass)",
                              key=True)
@@ -730,8 +733,6 @@ class _Checker2(_Checker):
                          key=True)
         # a joint naming an unknown child (reported) was likely meant to hold a free body
         lost = any(j["child"] not in self.bodies for j in self.joints.values())
-        driven = {d["body"] for d in (self.data.get("drives", {}) or {}).values()
-                  if isinstance(d, dict) and "body" in d}
         for body in self.free:
             if body not in raw and not lost and body not in driven:
                 pose = "position: [x, y], angle: ..." if self.bodies[body]["type"] in RIGID \
