@@ -404,6 +404,11 @@ class _Checker2(_Checker):
                 why = (f"it holds point mass '{self.joints[joint]['child']}' at its "
                        "centre, and a point mass has no angle")
                 todo = "drive a hinge between rigid bodies or bars"
+            elif coord in have:  # a pin-slot's or a rod's angle: free, not drivable
+                why = (f"a {kind}'s {coord} is free (drives move a hinge's angle and a "
+                       "slider's or pin-slot's displacement)")
+                todo = ("give 'displacement' or 'displacement_rate' (along the line)"
+                        if "displacement" in have else "drive a hinge's angle instead")
             else:
                 why = f"a {kind} has " + (" and ".join(have) if have else "no coordinate")
                 todo = ("give " + " or ".join(
@@ -412,6 +417,14 @@ class _Checker2(_Checker):
                     ("hinge", "slider", "pin-slot") else "drive a hinge, a slider or a pin-slot")
             self.add(path + (key,), f"drive '{name}' gives the {coord} of joint '{joint}': "
                      f"{why}", todo, key=True)
+            return
+        parent = self.joints[joint]["parent"]
+        if coord == "angle" and self.is_point_mass(parent):
+            self.add(path + (key,), f"drive '{name}' turns joint '{joint}', whose parent "
+                     f"'{parent}' is a point mass: it has no orientation to measure the "
+                     "angle from, nor to take the motor's reaction torque",
+                     f"make '{parent}' a rigid body (a motor needs a body to push "
+                     "against), or drive a hinge between rigid bodies or bars", key=True)
             return
         if (joint, coord) in self.driven:
             self.add(path + ("joint",), f"the {coord} of joint '{joint}' is already driven by "
@@ -444,9 +457,10 @@ class _Checker2(_Checker):
             if k in entry and (not is_rate or k == rate_key):
                 have = float(given[k])
                 if abs(have - value) > 1e-9 * max(1.0, abs(value)):
-                    self.add(("initial", joint, k), f"initial {k} {have:.9g} {unit}"
-                             f"{'/s' if k == rate_key else ''} of joint '{joint}' contradicts "
-                             f"drive '{name}', which gives {value:.9g} at t = {t0:g} s",
+                    u = unit + ("/s" if k == rate_key else "")
+                    self.add(("initial", joint, k), f"initial {k} {have:.9g} {u} of joint "
+                             f"'{joint}' contradicts drive '{name}', which gives "
+                             f"{value:.9g} {u} at t = {t0:g} s",
                              f"remove 'initial.{joint}.{k}' (the drive sets it), or make the "
                              "drive start there (an offset, or a phase)")
         self.data.setdefault("initial", {}).setdefault(joint, {}).update(
@@ -483,6 +497,14 @@ class _Checker2(_Checker):
         if body in self.driven:
             self.add(path + ("body",), f"body '{body}' is already driven by drive "
                      f"'{self.driven[body]}'", "drive each body by one path")
+            return
+        given_point = d.get("point")
+        if self.is_point_mass(body) and given_point is not None and (
+                isinstance(given_point, str)
+                or tuple(float(v) for v in given_point) != (0.0, 0.0)):
+            self.add(path + ("point",), f"body '{body}' is a point mass: its point is its "
+                     "centre", "remove 'point' (or make the body a rigid body with that "
+                     "point)", key=True)
             return
         self.driven[body] = name
         point = self._point(body, d.get("point")) if not self.is_point_mass(body) \
