@@ -203,10 +203,11 @@ def test_the_compiled_terms_equal_the_uncompiled_with_drives(every):
 
 def test_every_drive_agrees_with_the_reference(every):
     """HWP and the DAE on the every-drive scene over 0.5 s (dt 1e-3): the driven bodies
-    follow their drives in both (positions to 1e-12 m), the free ones (the pin-slot's ring,
-    the plate's rotation, the carrier's arm) agree to 1e-4 m; the drives' work to 1e-4 of
-    its scale (the same signs: torque and force on the child, power = λ·rate); both
-    budgets total − input = E(0): HWP's to 1e-13, the reference's to 1e-11 relative."""
+    follow their drives in both (positions to 1e-12 m; measured 8e-15 m), the free ones
+    (the pin-slot's ring, the plate's rotation, the carrier's arm) agree to 1e-4 m (2.5e-5
+    m); the drives' work to 1e-4 of its scale (1.9e-5: the same signs, torque and force on
+    the child, power = λ·rate); both budgets total − input = E(0): HWP's to 1e-13 (2.8e-15),
+    the reference's to 1e-11 (4.1e-13) relative."""
     hwp = _run(every)
     ref = _run(every, "reference")
     held = [every.body_index(b) for b in ("upper", "lower", "block", "bead", "carrier")]
@@ -332,7 +333,7 @@ def test_kapitza_pendulum_stays_up_for_a_minute():
     """models/kapitza.yaml (a²ω² = 81 m²/s² > 2gL = 19.6 m²/s², L = 2l/3, §14a): from 0.1 rad
     off upright it stays within 0.2 rad of upright for 60 s (measured: within 0.1 rad, the
     start), and the energy balance total − input = E(0) (input the shaker's work) holds to
-    1e-12 relative (measured 8.4e-13 over 300,000 steps)."""
+    1e-12 relative (measured 8.4e-13 over 300,000 steps, the shaker's work up to 59 J)."""
     m = load_model(KAPITZA)
     assert m.simulation.t_end == 60.0
     c = _run(m.with_output(every=50))
@@ -345,7 +346,7 @@ def test_kapitza_pendulum_stays_up_for_a_minute():
 def test_kapitza_pendulum_shaken_too_slowly_falls():
     """models/kapitza_slow.yaml (a²ω² = 9 < 2gL = 19.6 m²/s²): the top is a maximum of the
     effective potential; the bar leaves 0.5 rad off upright within 2 s (measured at
-    t = 1.00 s) and swings through hanging (π/2 away); energy balance ≤ 1e-12."""
+    t = 1.006 s) and swings through hanging (π/2 away); energy balance ≤ 1e-12 (3.2e-14)."""
     m = load_model(KAPITZA_SLOW)
     c = _run(m.with_output(every=10))
     off = np.abs(_bar_angle(m, c) - math.pi / 2)
@@ -357,10 +358,13 @@ def test_kapitza_pendulum_shaken_too_slowly_falls():
 @pytest.mark.parametrize("path, tol", [(KAPITZA, 1e-4), (KAPITZA_SLOW, 1e-3)],
                          ids=["stable", "falling"])
 def test_kapitza_pendulum_matches_the_reference(path, tol):
-    """The first 5 s, HWP at Δt = 2e-4 against the reference (the DAE, DOP853 at rtol 1e-10)
-    sampled every 2 ms: the bar's centre agrees to 3.6e-5 m (stable) and 2.8e-4 m (falling;
-    its swing after the fall amplifies differences), second order (1.4e-4 and 1.1e-3 m at
-    Δt = 4e-4); the angles to the same order; the shaker's work to 1e-3 of its scale."""
+    """The first 5 s, HWP at Δt = 2e-4 against the reference (the DAE, DOP853 at rtol 1e-10;
+    its own error, against rtol 1e-12: 1.2e-11 m stable, 1.3e-9 m falling) sampled every
+    2 ms: the bar's centre agrees to 3.56e-5 m (stable) and 2.76e-4 m (falling: the swing
+    after the fall amplifies differences), second order (1.42e-4, 3.56e-5, 8.9e-6 m and
+    1.10e-3, 2.76e-4, 6.9e-5 m at Δt = 4e-4, 2e-4, 1e-4); the bar's angle 4.7e-5 and
+    4.2e-4 rad; the carrier (the drive's) to round-off; the shaker's work to 1e-3 of its
+    scale (1.5e-6, 2.3e-4); the reference's own budget to its accuracy (1.1e-9, 7.8e-11)."""
     m = load_model(path).with_simulation(t_end=5.0)
     ref = _run(m.with_output(every=10), "reference", rtol=1e-10)
     c = _run(m.with_output(every=10))
@@ -368,11 +372,12 @@ def test_kapitza_pendulum_matches_the_reference(path, tol):
     np.testing.assert_allclose(ref.time[k], c.time, atol=1e-12)
     bar = m.body_index("bar")
     assert np.abs(c.position[:, bar] - ref.position[k, bar]).max() < tol
-    assert np.abs(_bar_angle(m, c) - _bar_angle(m, ref)[k]).max() < 2 * tol / 0.75
+    assert np.abs(_bar_angle(m, c) - _bar_angle(m, ref)[k]).max() < 2 * tol
     np.testing.assert_allclose(c.position[:, m.body_index("carrier")],
                                ref.position[k, m.body_index("carrier")], atol=1e-9)
     w, wr = c.work[:, 0, 0], ref.work[k, 0, 0]
     assert np.abs(w - wr).max() < 1e-3 * np.abs(wr).max()
+    assert _balance(m, ref) < 1e-8 and _balance(m, c) <= 1e-12
 
 
 # -- hostile drive entries ------------------------------------------------------------------

@@ -54,12 +54,14 @@ CONSISTENT = 1e-9  # relative tolerance of the initial state's consistency check
 
 
 def is_rigid(model: Model) -> bool:
-    """True when the model has a rigid body, or a format-2 joint (a point mass on a pin or
-    a pin-slot, which the DAE models): the reference integrates it here."""
+    """True when the model has a rigid body, a format-2 joint (a point mass on a pin or
+    a pin-slot, which the DAE models) or a drive (format 2's: point masses on paths too):
+    the reference integrates it here."""
     from mbsim.model.types import Prismatic
 
     return (any(isinstance(b, RigidBody) for b in model.bodies)
-            or any(isinstance(j, (Revolute, Prismatic)) for j in model.joints))
+            or any(isinstance(j, (Revolute, Prismatic)) for j in model.joints)
+            or bool(getattr(model, "drives", ())))
 
 
 def rot90(a: np.ndarray) -> np.ndarray:

@@ -15,7 +15,10 @@ A model with rigid bodies (format 2: :class:`~mbsim.model.types.RigidBody` on
 joint angles by :mod:`mbsim.kernels.tree_rigid` (NumPy; ``docs/derivation.md`` §12); one with
 a joint that closes a loop or a :class:`~mbsim.model.types.Prismatic` joint (slider, pin-slot)
 as the index-1 DAE of :mod:`mbsim.kernels.dae_rigid` in absolute coordinates (x, y, φ) per
-body (NumPy; §14). Their chunks also carry HWP's unknowns ``z`` and the tracked coordinates.
+body (NumPy; §14), as is every model with drives (their rheonomic rows, §14a: the chunks
+carry each drive's torque or force in HWP's λ slots, its work, integrated with the motion,
+and its power, and their sum as the input). Their chunks also carry HWP's unknowns ``z``
+and the tracked coordinates.
 
 Design notes
 
