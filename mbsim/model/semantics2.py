@@ -429,6 +429,11 @@ class _Checker2(_Checker):
                 why = (f"it holds point mass '{self.joints[joint]['child']}' at its "
                        "centre, and a point mass has no angle")
                 todo = "drive a hinge between rigid bodies or bars"
+            elif coord in have:  # a pin-slot's or a rod's angle: free, not drivable
+                why = (f"a {kind}'s {coord} is free (drives move a hinge's angle and a "
+                       "slider's or pin-slot's displacement)")
+                todo = ("give 'displacement' or 'displacement_rate' (along the line)"
+                        if "displacement" in have else "drive a hinge's angle instead")
             else:
                 why = f"a {kind} has " + (" and ".join(have) if have else "no coordinate")
                 todo = ("give " + " or ".join(
@@ -437,6 +442,14 @@ class _Checker2(_Checker):
                     ("hinge", "slider", "pin-slot") else "drive a hinge, a slider or a pin-slot")
             self.add(path + (key,), f"drive '{name}' gives the {coord} of joint '{joint}': "
                      f"{why}", todo, key=True)
+            return
+        parent = self.joints[joint]["parent"]
+        if coord == "angle" and self.is_point_mass(parent):
+            self.add(path + (key,), f"drive '{name}' turns joint '{joint}', whose parent "
+                     f"'{parent}' is a point mass: it has no orientation to measure the "
+                     "angle from, nor to take the motor's reaction torque",
+                     f"make '{parent}' a rigid body (a motor needs a body to push "
+                     "against), or drive a hinge between rigid bodies or bars", key=True)
             return
         if (joint, coord) in self.driven:
             self.add(path + ("joint",), f"the {coord} of joint '{joint}' is already driven by "
@@ -469,9 +482,10 @@ class _Checker2(_Checker):
             if k in entry and (not is_rate or k == rate_key):
                 have = float(given[k])
                 if abs(have - value) > 1e-9 * max(1.0, abs(value)):
-                    self.add(("initial", joint, k), f"initial {k} {have:.9g} {unit}"
-                             f"{'/s' if k == rate_key else ''} of joint '{joint}' contradicts "
-                             f"drive '{name}', which gives {value:.9g} at t = {t0:g} s",
+                    u = unit + ("/s" if k == rate_key else "")
+                    self.add(("initial", joint, k), f"initial {k} {have:.9g} {u} of joint "
+                             f"'{joint}' contradicts drive '{name}', which gives "
+                             f"{value:.9g} {u} at t = {t0:g} s",
                              f"remove 'initial.{joint}.{k}' (the drive sets it), or make the "
                              "drive start there (an offset, or a phase)")
         self.data.setdefault("initial", {}).setdefault(joint, {}).update(
@@ -508,6 +522,14 @@ class _Checker2(_Checker):
         if body in self.driven:
             self.add(path + ("body",), f"body '{body}' is already driven by drive "
                      f"'{self.driven[body]}'", "drive each body by one path")
+            return
+        given_point = d.get("point")
+        if self.is_point_mass(body) and given_point is not None and (
+                isinstance(given_point, str)
+                or tuple(float(v) for v in given_point) != (0.0, 0.0)):
+            self.add(path + ("point",), f"body '{body}' is a point mass: its point is its "
+                     "centre", "remove 'point' (or make the body a rigid body with that "
+                     "point)", key=True)
             return
         self.driven[body] = name
         point = self._point(body, d.get("point")) if not self.is_point_mass(body) \
@@ -739,6 +761,9 @@ class _Checker2(_Checker):
     def _check_initial(self) -> None:
         raw = self.raw.get("initial", {}) or {}
         child_of = {j["child"]: n for n, j in self.joints.items()}
+        # bodies a path drive moves: the drive gives their position and velocity
+        driven = {d["body"] for d in (self.data.get("drives", {}) or {}).values()
+                  if isinstance(d, dict) and "body" in d}
         for key, path, given in self._initial_entries():
             if key in self.joints:
                 self._not_body_form(key, given)
@@ -756,7 +781,7 @@ class _Checker2(_Checker):
                     self.add(path + (wrong[0],), f"'{key}' is a point mass: it has no "
                              f"orientation, so no {' and '.join(wrong)}", "give its position "
                              "and velocity only", key=True)
-                if "position" not in given:
+                if "position" not in given and key not in driven:
                     self.add(path, f"missing 'position' for free body '{key}'",
                              "body form needs 'position: [x, y]' (of its centre of mass)",
                              key=True)
@@ -771,8 +796,6 @@ class _Checker2(_Checker):
                          key=True)
         # a joint naming an unknown child (reported) was likely meant to hold a free body
         lost = any(j["child"] not in self.bodies for j in self.joints.values())
-        driven = {d["body"] for d in (self.data.get("drives", {}) or {}).values()
-                  if isinstance(d, dict) and "body" in d}
         for body in self.free:
             if body not in raw and not lost and body not in driven:
                 pose = "position: [x, y], angle: ..." if self.bodies[body]["type"] in RIGID \
