@@ -29,7 +29,7 @@ drives:
   shaker:
     body: carrier
     x: 0
-    y: {sine: {amplitude: 0.1, angular_frequency: 30, phase: 1.5707963267948966}}
+    y: {sine: {amplitude: 0.1 m, angular_frequency: 30 rad/s, phase: 90 deg}}
 
 initial:
   pivot: {angle: 1.6707963267948966, rate: 0}     # rad: upright (π/2) + 0.1 rad

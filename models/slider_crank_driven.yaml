@@ -33,7 +33,7 @@ joints:
 # the motor: the crank's angle is 60° + 20 rad/s · t (its rate integrated from the
 # initial angle)
 drives:
-  motor: {joint: crank_pin, rate: 20}     # rad/s
+  motor: {joint: crank_pin, rate: 20 rad/s}
 
 # The crank's angle is given (its rate is the motor's); the rod's angle and the piston's
 # place are guesses that mbsim corrects so that the wrist pin closes.
