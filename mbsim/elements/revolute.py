@@ -388,6 +388,9 @@ TYPE = ElementType(
     pattern=pattern, rows=rows, kinematics=kinematics,
     tracked_initial=tracked_initial, slots=slots, scales=scales,
     violation=violation, outputs=OUTPUTS + OUTPUTS_OWN, derived={"reaction": reaction},
-    schema=None, inline=False, noun="hinges at points",
+    schema=None, inline=True,  # inlined: drives' and loads' arrays and the time
+    # argument made the four-bar 8-10 % slower called (0.0601 s vs 0.0545 s a 10 s run,
+    # CPU best of 20); inlined 0.0558 s, for 2.5 s more of a cold compile (29.7 → 32.2 s)
+    noun="hinges at points",
     reference="the reference solver does not model hinges between rigid bodies yet",
     label=_name, doc="hinge of format 2: a child point held at a parent point")

@@ -382,5 +382,8 @@ TYPE = ElementType(
     scales=scales, state=state, kinetic=kinetic, kinetic_z=kinetic_z, violation=violation,
     outputs=OUTPUTS + OUTPUTS_OWN,
     reference="the reference solver does not model rigid bodies yet", schema=None,
-    inline=False, noun="rigid bodies", label=_name,
+    inline=True,  # inlined: drives' and loads' arrays and the time
+    # argument made the four-bar 8-10 % slower called (0.0601 s vs 0.0545 s a 10 s run,
+    # CPU best of 20); inlined 0.0558 s, for 2.5 s more of a cold compile (29.7 → 32.2 s)
+    noun="rigid bodies", label=_name,
     doc="planar rigid body in natural coordinates: x, y, d_x, d_y, p, q, π_x, π_y")
