@@ -22,6 +22,7 @@ ROOT = os.path.dirname(HERE)
 FIGURES = os.path.join(HERE, "figures")
 NONLINEAR = os.path.join(ROOT, "models", "double_pendulum.yaml")
 CHAOTIC = os.path.join(ROOT, "models", "double_pendulum_chaotic.yaml")
+DRIVEN = os.path.join(ROOT, "models", "driven_pendulum.yaml")
 PERIOD = 4.86  # s, the longer natural period: the seed's window for the L2 norm (Fig. 11)
 
 
@@ -48,6 +49,8 @@ def main() -> None:
                              "the seed's Fig. 12. Default: 50,000")
     parser.add_argument("--reuse", action="store_true",
                         help="reuse results files already in --runs")
+    parser.add_argument("--only", choices=["seed", "driven"], default=None,
+                        help="only the seed paper's figures, or only the driven pendulum's")
     args = parser.parse_args()
     os.makedirs(args.runs, exist_ok=True)
     os.makedirs(FIGURES, exist_ok=True)
@@ -60,6 +63,29 @@ def main() -> None:
             print(f"  ({time.perf_counter() - start:.0f} s)", flush=True)
         return out
 
+    def fig(name: str) -> str:
+        return os.path.join(FIGURES, name)
+
+    captions = {}
+    if args.only in (None, "driven"):
+        # the damped driven pendulum's strange attractor, once per drive period: HWP and
+        # the reference (the DAE) side by side, 5,000 periods each
+        driven_hwp = run("driven-hwp", DRIVEN, "--t-end", 12286.478, "--every", 1000)
+        driven_ref = run("driven-ref", DRIVEN, "--t-end", 12286.478, "--method", "reference",
+                         "--rtol", "1e-10", "--every", 400)
+        mbsim("poincare", "--force", driven_hwp, "--size", "5,5", "-o",
+              fig("driven-attractor-hwp.png"))
+        mbsim("poincare", "--force", driven_ref, "--size", "5,5", "-o",
+              fig("driven-attractor-reference.png"))
+        captions.update({
+            "driven-attractor-hwp.png": "Damped driven pendulum (q = 2, g = 1.5, ω_D = 2/3), "
+                                        "its angle and rate once per drive period over "
+                                        "5,000 periods: HWP at Δt = T/983.",
+            "driven-attractor-reference.png": "The same by the reference (the DAE, DOP853 at "
+                                              "rtol 1e-10)."})
+    if args.only == "driven":
+        _print_captions(captions, fig)
+        return
     t_chaos = f"{args.chaotic_t_end:g}"
     # The seed's runs: 500 s stored every step; the long runs keep only the sections exact
     # (they are located inside the steps) and a sample every 1,000 steps.
@@ -71,9 +97,6 @@ def main() -> None:
     chaos_ode = run("chaotic-ode-500", CHAOTIC, "--t-end", 500, "--method", "reference")
     chaos_long = run(f"chaotic-hwp-{t_chaos}", CHAOTIC, "--t-end", t_chaos, "--every", 1000)
 
-    def fig(name: str) -> str:
-        return os.path.join(FIGURES, name)
-
     mbsim("poincare", "--force", ode_long, hwp, "--degrees", "-o", fig("nonlinear-poincare.png"))
     mbsim("phase", "--force", ode, hwp, "--joint", "shoulder", "-o",
           fig("nonlinear-phase-upper.png"))
@@ -83,7 +106,7 @@ def main() -> None:
     mbsim("energy", "--force", chaos_ode, chaos_hwp, "-o", fig("chaotic-energy.png"))
     mbsim("compare", "--force", hwp, ode, "--window", PERIOD, "-o", fig("nonlinear-l2-norm.png"))
 
-    captions = {
+    captions.update({
         "nonlinear-poincare.png": "Nonlinear case (30°, 30°), Poincaré map of the elbow as "
                                   "the upper rod swings right to left through the vertical: "
                                   "ODE over 10,000 s and HWP over 500 s overlaid (seed Fig. 9).",
@@ -99,7 +122,11 @@ def main() -> None:
                               "500 s (seed Fig. 13).",
         "nonlinear-l2-norm.png": "Nonlinear case, RMS over each 4.86 s window of the distance "
                                  "between the HWP and ODE positions of each bob (seed Fig. 11).",
-    }
+    })
+    _print_captions(captions, fig)
+
+
+def _print_captions(captions: dict, fig) -> None:
     print("\nFigures:")
     for name, caption in captions.items():
         size = os.path.getsize(fig(name)) / 1024

@@ -388,7 +388,7 @@ def _edit(path, old, new):
     return text.replace(old, new)
 
 
-MOTOR = "motor: {joint: crank_pin, rate: 20}"
+MOTOR = "motor: {joint: crank_pin, rate: 20 rad/s}"
 HOSTILE = [
     ("missing-joint", CRANK, MOTOR, "motor: {joint: crank_pn, rate: 20}",
      "drives.motor.joint", ("does not exist", "did you mean 'crank_pin'")),
