@@ -214,6 +214,35 @@ def weights(kind, P, o, t):
     return 1.0, 0.0, -v, 0.0, 0.0, -dv
 
 
+def gradients(I, F, e, b1, l, nl, z, zn, a1, a2):
+    """For the row whose forms start at column ``b1`` and local coordinate ``l``: the
+    gradients (H₁q̄ + b₁)_l, (H₂q̄ + b₂)_l at the midpoint, (H₁q⁺ + b₁)_l, (H₂q⁺ + b₂)_l at
+    the end, and (H̄ v̄)_l with H̄ = a₁H₁ + a₂H₂, v̄ = M⁻¹ρ̄ (what residual, work and kinematics
+    share; the Jacobian needs each m on its own)."""
+    b2 = b1 + FORM
+    g1_bar = F[e, b1 + B + l]
+    g2_bar = F[e, b2 + B + l]
+    g1 = F[e, b1 + B + l]
+    g2 = F[e, b2 + B + l]
+    hv_bar = 0.0
+    for m in range(nl):
+        h1 = F[e, b1 + H + 8 * l + m]
+        h2 = F[e, b2 + H + 8 * l + m]
+        if h1 != 0.0 or h2 != 0.0:
+            xm = I[e, 8 * (m // 4) + m % 4]
+            if xm < 0:
+                continue
+            pm = I[e, 8 * (m // 4) + 4 + m % 4]
+            wm = 1.0 / F[e, 2 * (m // 4) + (m % 4) // 2]
+            qb = 0.5 * (z[xm] + zn[xm])
+            g1_bar += h1 * qb
+            g2_bar += h2 * qb
+            g1 += h1 * z[xm]
+            g2 += h2 * z[xm]
+            hv_bar += (a1 * h1 + a2 * h2) * wm * 0.5 * (z[pm] + zn[pm])
+    return g1_bar, g2_bar, g1, g2, hv_bar
+
+
 def residual(e, s, z, zn, t, dt, R):
     """Rows of drive ``e`` (§16): with the weights at t̄ = t + Δt/2 and H̄ = w̄₁H₁ + w̄₂H₂,
     ∇̄ = H̄q̄ + w̄₁b₁ + w̄₂b₂, ∇'̄ = ẇ̄₁(H₁q̄ + b₁) + ẇ̄₂(H₂q̄ + b₂): δξ −= Δt (∇̄ λ + (H̄ v̄ + ∇'̄) μ),
@@ -242,24 +271,7 @@ def residual(e, s, z, zn, t, dt, R):
                 continue
             ip = I[e, 8 * (l // 4) + 4 + l % 4]
             w = 1.0 / F[e, 2 * (l // 4) + (l % 4) // 2]
-            g1_bar = F[e, b1 + B + l]  # (H₁q̄ + b₁)_l
-            g2_bar = F[e, b2 + B + l]
-            g1 = F[e, b1 + B + l]  # (H₁q⁺ + b₁)_l
-            g2 = F[e, b2 + B + l]
-            hv_bar = 0.0  # (H̄ v̄)_l
-            for m in range(nl):
-                h1 = F[e, b1 + H + 8 * l + m]
-                h2 = F[e, b2 + H + 8 * l + m]
-                if h1 != 0.0 or h2 != 0.0:
-                    xm = I[e, 8 * (m // 4) + m % 4]
-                    pm = I[e, 8 * (m // 4) + 4 + m % 4]
-                    wm = 1.0 / F[e, 2 * (m // 4) + (m % 4) // 2]
-                    qb = 0.5 * (z[xm] + zn[xm])
-                    g1_bar += h1 * qb
-                    g2_bar += h2 * qb
-                    g1 += h1 * z[xm]
-                    g2 += h2 * z[xm]
-                    hv_bar += (a1 * h1 + a2 * h2) * wm * 0.5 * (z[pm] + zn[pm])
+            g1_bar, g2_bar, g1, g2, hv_bar = gradients(I, F, e, b1, l, nl, z, zn, a1, a2)
             grad_bar = a1 * g1_bar + a2 * g2_bar
             R[il] -= dt * (grad_bar * lam + (hv_bar + da1 * g1_bar + da2 * g2_bar) * mu)
             R[ip] += dt * w * grad_bar * mu
@@ -344,7 +356,6 @@ def work(e, s, z, zn, t, dt):
         o = I[e, FN + k]
         a1, a2, a0, da1, da2, da0 = weights(kind, Pr, o, tm)
         b1 = ROW + ROWLEN * k
-        b2 = b1 + FORM
         lam = z[I[e, IL + k]]
         mu = z[I[e, IM + k]]
         for l in range(nl):
@@ -353,20 +364,7 @@ def work(e, s, z, zn, t, dt):
                 continue
             ip = I[e, 8 * (l // 4) + 4 + l % 4]
             w = 1.0 / F[e, 2 * (l // 4) + (l % 4) // 2]
-            g1_bar = F[e, b1 + B + l]
-            g2_bar = F[e, b2 + B + l]
-            hv_bar = 0.0
-            for m in range(nl):
-                h1 = F[e, b1 + H + 8 * l + m]
-                h2 = F[e, b2 + H + 8 * l + m]
-                if h1 != 0.0 or h2 != 0.0:
-                    xm = I[e, 8 * (m // 4) + m % 4]
-                    pm = I[e, 8 * (m // 4) + 4 + m % 4]
-                    wm = 1.0 / F[e, 2 * (m // 4) + (m % 4) // 2]
-                    qb = 0.5 * (z[xm] + zn[xm])
-                    g1_bar += h1 * qb
-                    g2_bar += h2 * qb
-                    hv_bar += (a1 * h1 + a2 * h2) * wm * 0.5 * (z[pm] + zn[pm])
+            g1_bar, g2_bar, _g1, _g2, hv_bar = gradients(I, F, e, b1, l, nl, z, zn, a1, a2)
             grad_bar = a1 * g1_bar + a2 * g2_bar
             out += (z[il] - zn[il]) * (grad_bar * lam
                                        + (hv_bar + da1 * g1_bar + da2 * g2_bar) * mu)
@@ -427,13 +425,9 @@ def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):
             xl = I[e, 8 * (l // 4) + l % 4]
             if xl < 0:
                 continue
-            q1 = F[e, b1 + B + l]
-            q2 = F[e, b2 + B + l]
-            for m in range(nl):
-                xm = I[e, 8 * (m // 4) + m % 4]
-                if xm >= 0:
-                    q1 += 0.5 * F[e, b1 + H + 8 * l + m] * z[xm]
-                    q2 += 0.5 * F[e, b2 + H + 8 * l + m] * z[xm]
+            _a, _b, g1, g2, _hv = gradients(I, F, e, b1, l, nl, z, z, c1, c2)
+            q1 = 0.5 * (g1 + F[e, b1 + B + l])  # (½H₁q⁺ + b₁)_l
+            q2 = 0.5 * (g2 + F[e, b2 + B + l])
             f += (c1 * q1 + c2 * q2) * z[xl]
         v = abs(f) * (F[e, ELL] if I[e, KIND + k] == ANGLE else 1.0)
         if v > worst:
@@ -501,7 +495,7 @@ TYPE = ElementType(
     pattern=pattern, rows=rows, kinematics=kinematics, work=work, slots=slots,
     scales=scales, derived={"force": force}, schema=SCHEMA, collection="drives",
     inline=False, noun="drives",
-    helpers=(weights,), label=_name,
+    helpers=(weights, gradients), label=_name,
     reference="dae",
     doc="drive of format 2: a hinge angle, slider displacement or body point prescribed "
     "in time (a rheonomic constraint)")
