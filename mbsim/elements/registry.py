@@ -18,6 +18,9 @@ MODULES = (
     "revolute",
     "prismatic",
     "spring_damper",
+    "torsional_spring",
+    "axial_spring",
+    "drag",
 )
 
 TYPES = tuple(import_module(f"mbsim.elements.{name}").TYPE for name in MODULES)

@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from mbsim.elements.base import ElementType, Scale
-from mbsim.model.types import GROUND
+from mbsim.model.types import GROUND, RigidBody
 
 NAME = "spring_damper"
 
@@ -42,15 +42,15 @@ def _entries(model):
     return [f for f in model.forces if f.element == NAME]
 
 
-XB, XA = 0, 2  # columns of I
-A, K, L0, C = 0, 2, 3, 4  # columns of F
+XB, XA, DB, DA = 0, 2, 4, 6  # columns of I (DB, DA: directors of rigid ends, format 2)
+A, K, L0, C, PB, PA = 0, 2, 3, 4, 5, 7  # columns of F (PB, PA: body points, format 2)
 
 
 def build(model, layout):
     entries = _entries(model)
     n = len(entries)
-    I = np.full((n, 4), -1, dtype=np.int64)
-    F = np.zeros((n, 5))
+    I = np.full((n, 8), -1, dtype=np.int64)
+    F = np.zeros((n, 9))
     for i, f in enumerate(entries):
         p = f.params
         a, b = p["between"]
@@ -61,8 +61,21 @@ def build(model, layout):
             F[i, A:A + 2] = p["at"]
         else:
             I[i, XA:XA + 2] = layout.xi(layout.body(a))[:2]
+        for end, d, pt in ((b, DB, PB), (a, DA, PA)):  # format 2: a rigid end's point
+            if end == GROUND or not isinstance(model.bodies[layout.body(end)], RigidBody):
+                continue
+            I[i, d:d + 2] = layout.xi(layout.body(end))[2:4]
+            F[i, pt:pt + 2] = body_point(model.bodies[layout.body(end)],
+                                         (p.get("points") or {}).get(end, [0.0, 0.0]))
         F[i, K], F[i, L0], F[i, C] = p["stiffness"], p["rest_length"], p["damping"]
     return I, F
+
+
+def body_point(body, point):
+    """A point of a rigid body in its frame: a name, or [a, b] (m)."""
+    if isinstance(point, str):
+        return body.point(point)
+    return (float(point[0]), float(point[1]))
 
 
 def residual(e, s, z, zn, t, dt, R):
@@ -82,6 +95,20 @@ def residual(e, s, z, zn, t, dt, R):
         d1y -= z[I[e, XA + 1]]
         d0x -= zn[I[e, XA]]
         d0y -= zn[I[e, XA + 1]]
+    if I[e, DB] >= 0:  # a rigid end b (format 2): its point r + A d, A = [[a, −b], [b, a]]
+        pa = F[e, PB]
+        pb = F[e, PB + 1]
+        d1x += pa * z[I[e, DB]] - pb * z[I[e, DB + 1]]
+        d1y += pb * z[I[e, DB]] + pa * z[I[e, DB + 1]]
+        d0x += pa * zn[I[e, DB]] - pb * zn[I[e, DB + 1]]
+        d0y += pb * zn[I[e, DB]] + pa * zn[I[e, DB + 1]]
+    if I[e, DA] >= 0:
+        pa = F[e, PA]
+        pb = F[e, PA + 1]
+        d1x -= pa * z[I[e, DA]] - pb * z[I[e, DA + 1]]
+        d1y -= pb * z[I[e, DA]] + pa * z[I[e, DA + 1]]
+        d0x -= pa * zn[I[e, DA]] - pb * zn[I[e, DA + 1]]
+        d0y -= pb * zn[I[e, DA]] + pa * zn[I[e, DA + 1]]
     s1 = math.sqrt(d1x * d1x + d1y * d1y)
     s0 = math.sqrt(d0x * d0x + d0y * d0y)
     dbx = 0.5 * (d1x + d0x)
@@ -99,6 +126,12 @@ def residual(e, s, z, zn, t, dt, R):
     if not ground:
         R[I[e, XA]] -= fx
         R[I[e, XA + 1]] -= fy
+    if I[e, DB] >= 0:  # the director rows: Aᵀ of the point's force
+        R[I[e, DB]] += F[e, PB] * fx + F[e, PB + 1] * fy
+        R[I[e, DB + 1]] += F[e, PB] * fy - F[e, PB + 1] * fx
+    if I[e, DA] >= 0:
+        R[I[e, DA]] -= F[e, PA] * fx + F[e, PA + 1] * fy
+        R[I[e, DA + 1]] -= F[e, PA] * fy - F[e, PA + 1] * fx
 
 
 def jacobian(e, s, z, zn, t, dt, J):
@@ -119,6 +152,20 @@ def jacobian(e, s, z, zn, t, dt, J):
         d1y -= z[I[e, XA + 1]]
         d0x -= zn[I[e, XA]]
         d0y -= zn[I[e, XA + 1]]
+    if I[e, DB] >= 0:  # a rigid end b (format 2): its point r + A d, A = [[a, −b], [b, a]]
+        pa = F[e, PB]
+        pb = F[e, PB + 1]
+        d1x += pa * z[I[e, DB]] - pb * z[I[e, DB + 1]]
+        d1y += pb * z[I[e, DB]] + pa * z[I[e, DB + 1]]
+        d0x += pa * zn[I[e, DB]] - pb * zn[I[e, DB + 1]]
+        d0y += pb * zn[I[e, DB]] + pa * zn[I[e, DB + 1]]
+    if I[e, DA] >= 0:
+        pa = F[e, PA]
+        pb = F[e, PA + 1]
+        d1x -= pa * z[I[e, DA]] - pb * z[I[e, DA + 1]]
+        d1y -= pb * z[I[e, DA]] + pa * z[I[e, DA + 1]]
+        d0x -= pa * zn[I[e, DA]] - pb * zn[I[e, DA + 1]]
+        d0y -= pb * zn[I[e, DA]] + pa * zn[I[e, DA + 1]]
     s1 = math.sqrt(d1x * d1x + d1y * d1y)
     s0 = math.sqrt(d0x * d0x + d0y * d0y)
     dbx = 0.5 * (d1x + d0x)
@@ -168,6 +215,36 @@ def jacobian(e, s, z, zn, t, dt, J):
         J[ax, ay] += jxy
         J[ay, ax] += jyx
         J[ay, ay] += jyy
+    if I[e, DB] >= 0 or I[e, DA] >= 0:
+        # format 2, a rigid end: with K the 2 × 2 block above and ∂d₊/∂q = E = [I, A_b, −I,
+        # −A_a] over the local coordinates q = (r_b, d_b, r_a, d_a), the blocks E_lᵀ K E_m
+        # not yet added (those with a director row or column). Column l of E: a unit
+        # column for r, A's columns (a, b) and (−b, a) for d, negated for end a.
+        for lx in range(8):
+            side = lx // 4
+            kx = lx % 4
+            ri = I[e, 2 * side + kx] if kx < 2 else I[e, DB + 2 * side + kx - 2]
+            if ri < 0:
+                continue
+            sx = 1.0 - 2.0 * side
+            px_ = F[e, PB + 2 * side]
+            pxb = F[e, PB + 2 * side + 1]
+            ex0 = sx if kx == 0 else 0.0 if kx == 1 else sx * px_ if kx == 2 else -sx * pxb
+            ex1 = 0.0 if kx == 0 else sx if kx == 1 else sx * pxb if kx == 2 else sx * px_
+            for ly in range(8):
+                sd = ly // 4
+                ky = ly % 4
+                if kx < 2 and ky < 2:
+                    continue  # a position block: added above
+                ci = I[e, 2 * sd + ky] if ky < 2 else I[e, DB + 2 * sd + ky - 2]
+                if ci < 0:
+                    continue
+                sy = 1.0 - 2.0 * sd
+                py_ = F[e, PB + 2 * sd]
+                pyb = F[e, PB + 2 * sd + 1]
+                ey0 = sy if ky == 0 else 0.0 if ky == 1 else sy * py_ if ky == 2 else -sy * pyb
+                ey1 = 0.0 if ky == 0 else sy if ky == 1 else sy * pyb if ky == 2 else sy * py_
+                J[ri, ci] += ex0 * (jxx * ey0 + jxy * ey1) + ex1 * (jyx * ey0 + jyy * ey1)
 
 
 def dissipation(e, s, z, zn, t, dt):
@@ -187,6 +264,21 @@ def dissipation(e, s, z, zn, t, dt):
         dby -= 0.5 * (z[I[e, XA + 1]] + zn[I[e, XA + 1]])
         ddx -= z[I[e, XA]] - zn[I[e, XA]]
         ddy -= z[I[e, XA + 1]] - zn[I[e, XA + 1]]
+    for side in range(2):  # format 2: a rigid end's arm A d (b: +, a: −)
+        d = DB + 2 * side
+        if I[e, d] < 0:
+            continue
+        sg = 1.0 - 2.0 * side
+        pa = F[e, PB + 2 * side]
+        pb = F[e, PB + 2 * side + 1]
+        mx = 0.5 * (z[I[e, d]] + zn[I[e, d]])
+        my = 0.5 * (z[I[e, d + 1]] + zn[I[e, d + 1]])
+        qx = z[I[e, d]] - zn[I[e, d]]
+        qy = z[I[e, d + 1]] - zn[I[e, d + 1]]
+        dbx += sg * (pa * mx - pb * my)
+        dby += sg * (pb * mx + pa * my)
+        ddx += sg * (pa * qx - pb * qy)
+        ddy += sg * (pb * qx + pa * qy)
     nn = dbx * dbx + dby * dby
     if not nn > 0.0:
         return 0.0
@@ -201,8 +293,18 @@ def potential(s, xi):
     xb, xa = I[:, XB:XB + 2], I[:, XA:XA + 2]
     rb = xi[..., xb]
     ra = np.where(xa >= 0, xi[..., np.maximum(xa, 0)], F[:, A:A + 2])
+    if np.any(I[:, DB:DA + 2] >= 0):  # format 2: the rigid ends' points r + A d
+        rb = rb + _arm(xi, I[:, DB:DB + 2], F[:, PB:PB + 2])
+        ra = ra + _arm(xi, I[:, DA:DA + 2], F[:, PA:PA + 2])
     length = np.hypot(*np.moveaxis(rb - ra, -1, 0))
     return np.sum(0.5 * F[:, K] * (length - F[:, L0]) ** 2, axis=-1)
+
+
+def _arm(xi, dslots, point):
+    """A d (…, n, 2) of each end (zero where it has no director): A = [[a, −b], [b, a]]."""
+    d = np.where(dslots >= 0, xi[..., np.maximum(dslots, 0)], 0.0)
+    a, b = point[:, 0], point[:, 1]
+    return np.stack([a * d[..., 0] - b * d[..., 1], b * d[..., 0] + a * d[..., 1]], axis=-1)
 
 
 def reference_force(s, x, v):
@@ -236,7 +338,8 @@ def pattern(s):
     I = s[0]
     for e in range(I.shape[0]):
         ends = [int(v) for v in I[e, XB:XB + 2]] + \
-            ([] if I[e, XA] < 0 else [int(v) for v in I[e, XA:XA + 2]])
+            ([] if I[e, XA] < 0 else [int(v) for v in I[e, XA:XA + 2]]) + \
+            [int(v) for v in I[e, DB:DA + 2] if v >= 0]  # format 2: rigid ends' directors
         for r in ends:
             for col in ends:
                 yield r, col
@@ -277,6 +380,31 @@ def check(checker, name, entry):
     if GROUND not in ends and "at" in checker.raw["forces"][name]:
         checker.add(path + ("at",), "'at' is only for a spring with a ground end",
                     "remove it, or make one end 'ground'", key=True)
+    points = entry.get("points")
+    if points is None:
+        return
+    if checker.data.get("mbsim") != 2:
+        checker.add(path + ("points",), "'points' are for rigid bodies (format 2)",
+                    "remove it: a point mass is held at its centre", key=True)
+        return
+    for body, point in points.items():
+        if body not in ends or body == GROUND:
+            checker.add(path + ("points", body), f"'{body}' is not an end of the spring",
+                        f"give points of its ends: {', '.join(e for e in ends if e != GROUND)}"
+                        " (a ground end is 'at')", key=True)
+        elif body not in checker.bodies:
+            continue  # reported above
+        elif checker.is_point_mass(body):
+            if isinstance(point, str) or any(float(v) != 0.0 for v in point):
+                checker.add(path + ("points", body), f"'{body}' is a point mass: the spring "
+                            "holds it at its centre", f"remove 'points.{body}', or make "
+                            f"'{body}' 'type: rigid' with that point")
+        elif isinstance(point, str) and point not in checker.points(body):
+            from mbsim.model.validation import suggest
+
+            checker.add(path + ("points", body), f"'{point}' is not a point of '{body}'",
+                        suggest(point, checker.points(body)) or checker._points_of(body)
+                        + f"; or give [a, b] (m, in the frame of '{body}')")
 
 
 def bodies(entry):
@@ -330,6 +458,13 @@ SCHEMA = {
                         "description": "The rest length L0 (>= 0)."},
         "damping": {"$ref": "#/$defs/damping", "minimum": 0, "default": 0,
                     "description": "The damping coefficient c (>= 0, finite)."},
+        "points": {"type": "object", "description": "Format 2: where the spring is attached "
+                   "on its rigid ends, by body name: a point name or [a, b] in the body's "
+                   "frame (default: the centre of mass).",
+                   "additionalProperties": {"anyOf": [
+                       {"type": "string"},
+                       {"type": "array", "x-unit": "m", "items": {"$ref": "#/$defs/length"},
+                        "minItems": 2, "maxItems": 2}]}},
     },
 }
 

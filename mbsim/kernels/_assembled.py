@@ -2,7 +2,7 @@
 do not edit (a test regenerates it and compares).
 
 The step residual and Jacobian of any model as a sum of element terms: ``E`` is the tuple
-of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper); each loop runs over
+of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper, torsional_spring, axial_spring, drag); each loop runs over
 one type's instances (none when the model has none of it).
 """
 from __future__ import annotations
@@ -16,6 +16,9 @@ from mbsim.elements import rod_hinge as _rod_hinge
 from mbsim.elements import revolute as _revolute
 from mbsim.elements import prismatic as _prismatic
 from mbsim.elements import spring_damper as _spring_damper
+from mbsim.elements import torsional_spring as _torsional_spring
+from mbsim.elements import axial_spring as _axial_spring
+from mbsim.elements import drag as _drag
 
 _INLINE = dict(cache=True, inline="always", error_model="numpy")
 _NO_REFCOUNT = dict(cache=True, error_model="numpy", _nrt=False)  # see mbsim.kernels.hwp
@@ -39,6 +42,15 @@ prismatic_kinematics = njit(**_CALLED)(_prismatic.kinematics)
 spring_damper_residual = njit(**_CALLED)(_spring_damper.residual)
 spring_damper_jacobian = njit(**_CALLED)(_spring_damper.jacobian)
 spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
+torsional_spring_residual = njit(**_CALLED)(_torsional_spring.residual)
+torsional_spring_jacobian = njit(**_CALLED)(_torsional_spring.jacobian)
+torsional_spring_dissipation = njit(**_CALLED)(_torsional_spring.dissipation)
+axial_spring_residual = njit(**_CALLED)(_axial_spring.residual)
+axial_spring_jacobian = njit(**_CALLED)(_axial_spring.jacobian)
+axial_spring_dissipation = njit(**_CALLED)(_axial_spring.dissipation)
+drag_residual = njit(**_CALLED)(_drag.residual)
+drag_jacobian = njit(**_CALLED)(_drag.jacobian)
+drag_dissipation = njit(**_CALLED)(_drag.dissipation)
 
 
 @njit(**_INLINE)
@@ -67,6 +79,15 @@ def residual(z, zn, t, dt, E, R):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_residual(e, s, z, zn, t, dt, R)
+    s = E[7]  # torsional_spring
+    for e in range(s[0].shape[0]):
+        torsional_spring_residual(e, s, z, zn, t, dt, R)
+    s = E[8]  # axial_spring
+    for e in range(s[0].shape[0]):
+        axial_spring_residual(e, s, z, zn, t, dt, R)
+    s = E[9]  # drag
+    for e in range(s[0].shape[0]):
+        drag_residual(e, s, z, zn, t, dt, R)
 
 
 @njit(**_INLINE)
@@ -90,6 +111,15 @@ def add_jacobian(z, zn, t, dt, E, J):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_jacobian(e, s, z, zn, t, dt, J)
+    s = E[7]  # torsional_spring
+    for e in range(s[0].shape[0]):
+        torsional_spring_jacobian(e, s, z, zn, t, dt, J)
+    s = E[8]  # axial_spring
+    for e in range(s[0].shape[0]):
+        axial_spring_jacobian(e, s, z, zn, t, dt, J)
+    s = E[9]  # drag
+    for e in range(s[0].shape[0]):
+        drag_jacobian(e, s, z, zn, t, dt, J)
 
 
 @njit(**_INLINE)
@@ -108,6 +138,15 @@ def dissipation(z, zn, t, dt, E):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         w += spring_damper_dissipation(e, s, z, zn, t, dt)
+    s = E[7]  # torsional_spring
+    for e in range(s[0].shape[0]):
+        w += torsional_spring_dissipation(e, s, z, zn, t, dt)
+    s = E[8]  # axial_spring
+    for e in range(s[0].shape[0]):
+        w += axial_spring_dissipation(e, s, z, zn, t, dt)
+    s = E[9]  # drag
+    for e in range(s[0].shape[0]):
+        w += drag_dissipation(e, s, z, zn, t, dt)
     return w
 
 
@@ -157,4 +196,7 @@ def n_budget(E):
     """How many instances of element types that dissipate or put in work the model has."""
     n = 0
     n += E[6][0].shape[0]  # spring_damper
+    n += E[7][0].shape[0]  # torsional_spring
+    n += E[8][0].shape[0]  # axial_spring
+    n += E[9][0].shape[0]  # drag
     return n

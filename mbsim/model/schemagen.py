@@ -45,11 +45,16 @@ def _collection(key: str, defs: dict):
         return None
     for t in types:
         defs[t.name] = copy.deepcopy(t.schema)
-    refs = [{"$ref": f"#/$defs/{t.name}"} for t in types]
+    if len(types) == 1:
+        entry = {"$ref": f"#/$defs/{types[0].name}"}
+    else:  # chosen by its `type` (as a format-2 body): errors are the chosen type's own
+        names = ", ".join(f"'{t.type_name}'" for t in types)
+        entry = _by_type({"key": "type", "types": {t.type_name: t.name for t in types},
+                          "description": f"The {key[:-1]} type: {names}.",
+                          "x-error": f"the {key} types are {names}"})
     return OrderedDict([("type", "object"), ("default", {}),
                         ("propertyNames", {"$ref": "#/$defs/new_name"}),
-                        ("additionalProperties", refs[0] if len(refs) == 1 else
-                         {"oneOf": refs}),
+                        ("additionalProperties", entry),
                         ("description", COLLECTIONS[key])])
 
 

@@ -22,7 +22,8 @@ import numpy as np
 
 from mbsim.errors import MbsimError
 from mbsim.model.semantics import BODY_FORM, JOINT_FORM, _Checker
-from mbsim.model.types import (GROUND, Body, InitialState, Model, Output, Prismatic,
+from mbsim.elements.registry import TYPES
+from mbsim.model.types import (GROUND, Body, Element, InitialState, Model, Output, Prismatic,
                                Revolute, RigidBody, Section, Simulation)
 from mbsim.model.validation import suggest
 from mbsim.model.yamlsource import Source
@@ -319,11 +320,9 @@ class _Checker2(_Checker):
                                  "give this point another name", key=True)
 
     def _check_forces(self) -> None:
-        """No forces in format 2 yet; every body no joint holds is free."""
-        if self.raw.get("forces"):
-            self.add(("forces",), "forces are not supported in format 2 yet (the element "
-                     "terms of format 2 are bodies and hinges)", "remove 'forces', or use "
-                     "format 1 ('mbsim: 1') for springs between point masses", key=True)
+        """Each force entry by its element type's own checks (as format 1); every body no
+        joint holds is free."""
+        super()._check_forces()
         held = {j["child"] for j in self.joints.values()}
         self.free = {b for b in self.bodies if b not in held}
 
@@ -772,6 +771,8 @@ def _build(checker, source: Source, data: dict, order: list[str],
                               max_iterations=int(sim["max_iterations"]),
                               t_start=sim["t_start"]),
         output=Output(every=int(data["output"]["every"])), sections=sections,
-        description=data["description"], space=data["space"], forces=(),
+        description=data["description"], space=data["space"],
+        forces=tuple(Element(n, {t.type_name: t.name for t in TYPES}[f["type"]], dict(f))
+                     for n, f in data.get("forces", {}).items()),
         assembled=tuple(getattr(checker, "assembled", ())),
         format_version=2, source_path=source.file, source_text=source.text)
