@@ -318,6 +318,11 @@ def _scene(model: Model, layout: Layout, E: tuple) -> Scene:
     vref = math.sqrt(float(np.hypot(*gravity)) * lref) + float(np.abs(vel0).max(initial=0.0))
     if vref == 0.0:  # no gravity and at rest: nothing moves; any positive scale will do
         vref = lref / max(model.simulation.t_end - model.simulation.t_start, 1e-300)
+        if model.format_version == 2 and model.forces:  # unless a force element moves it:
+            from mbsim.model.timescale import element_scales  # the length at its rate
+
+            rates = [sc.rate for sc, _path in element_scales(model)]
+            vref = max(vref, lref * max(rates, default=0.0))
     carried = mass.copy()  # mass hanging from each body, itself included
     for jt in reversed(model.joints):
         if jt.parent != GROUND:

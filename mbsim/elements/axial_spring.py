@@ -114,6 +114,8 @@ def residual(e, s, z, zn, t, dt, R):
 
 def jacobian(e, s, z, zn, t, dt, J):
     """Δt [(H q̄ + b)_l (k/2 + c/Δt) (H q₊ + b)_m + ½ σ H_lm]."""
+    if dt == 0.0:  # (the constraint rows' Jacobian alone: a diagnosis) no rows of its own
+        return
     I, F = s
     s1 = F[e, CC]
     s0 = F[e, CC]

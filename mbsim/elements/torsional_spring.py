@@ -117,6 +117,8 @@ def jacobian(e, s, z, zn, t, dt, J):
     block d_t: Δt σ_s [G_s (∂τ/∂d_t)ᵀ + δ_st τ ∂G_s/∂d_s], ∂τ/∂d_t = (k/2 + c/Δt) σ_t ∇φ_t,
     ∇φ = (b ∇a − a ∇b)/(a² + b²), ∇a = R d (= (−d_y, d_x)), ∇b = d;
     ∂G/∂d₊ = d̄⊥ (f_a ∇a + f_b ∇b)ᵀ + ½ f R, f_b = −1/(a² + b²)."""
+    if dt == 0.0:  # (the constraint rows' Jacobian alone: a diagnosis) no rows of its own
+        return
     I, F = s
     cx = zn[I[e, DC]]
     cy = zn[I[e, DC + 1]]

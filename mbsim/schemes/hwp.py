@@ -93,6 +93,11 @@ class HWP(Scheme):
                           f"({100 * retried / steps:.2g}%) did not converge at dt = {dt:g} s "
                           f"and were retried in {each:.3g} sub-steps each on average: the "
                           f"motion is faster than dt resolves", dt / each))
+        if c.get("wound_spring"):  # the terms take θ − θ₀ in [−π, π) (derivation §17)
+            found.append((f"warning: torsional spring '{c['wound_spring']}' was wound "
+                          f"{c['wound_turn']:.3g} rad from its rest angle, more than half a "
+                          f"turn: not supported (its torque and energy jump to the other "
+                          f"branch there); the results after that are wrong", dt))
         if not found:
             return []
         # one suggestion for all: the shortest dt any of them asks for

@@ -103,6 +103,31 @@ def checkpoint(marcher: Marcher, samples: int, worst: float, t_reached: float):
             "driver": np.array([samples, worst, t_reached], dtype=np.float64)}
 
 
+class _Wound:
+    """The torsional springs wound more than half a turn from rest (their terms take
+    θ − θ₀ in [−π, π): docs/derivation.md §17), from the samples' tracked hinge angles."""
+
+    def __init__(self, model, graph):
+        from mbsim.elements import torsional_spring as ts
+
+        self.on = any(f.element == ts.NAME for f in model.forces)
+        self.model, self.graph, self.worst = model, graph, {}
+
+    def see(self, chunk) -> None:
+        if not self.on or chunk.tracked is None or not len(chunk):
+            return
+        from mbsim.elements import torsional_spring as ts
+
+        for name, turn in ts.wound(self.model, chunk.tracked, self.graph.layout):
+            self.worst[name] = max(turn, self.worst.get(name, 0.0))
+
+    def counters(self) -> dict:
+        if not self.worst:
+            return {}
+        name = max(self.worst, key=self.worst.get)
+        return {"wound_spring": name, "wound_turn": self.worst[name]}
+
+
 def simulate(model: Model, sink=None, *, method: Optional[str] = None,
              marcher: Optional[Marcher] = None,
              progress: Optional[Callable[[float], None]] = None,
@@ -150,9 +175,11 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
         samples, worst, t_reached = resume["driver"]
         samples = int(samples)
     n = chunk_samples(model.output.every)
+    wound = _Wound(model, graph)
     while True:
         chunk, crossings, status = marcher.advance(n)
         en = _energy(graph, chunk)
+        wound.see(chunk)
         if len(chunk):
             worst = max(worst, float(np.max(np.abs(_balance(en) - e0[2][0]))))
             t_reached = float(chunk.time[-1])
@@ -170,6 +197,7 @@ def simulate(model: Model, sink=None, *, method: Optional[str] = None,
             break
     wall = time.perf_counter() - t_wall
     counters = dict(marcher.counters)
+    counters.update(wound.counters())
     return RunSummary(status, marcher.method, counters, samples, model.simulation.t_start,
                       t_reached, wall, prepare_time, worst / e_ref if e_ref > 0 else worst,
                       float(counters.get("max_violation", 0.0)), e_ref, *budget)
