@@ -364,3 +364,70 @@ forces:
         load_model("p.yaml", text=text)
     (p,) = info.value.problems
     assert "format 2" in p.format() and p.line == 9
+
+
+# -- against the references -------------------------------------------------------------
+class Positions:
+    def __init__(self):
+        self.t, self.pos, self.dissipated = [], [], []
+
+    def append(self, chunk, energy, crossings, checkpoint):
+        self.t.append(chunk.time)
+        self.pos.append(chunk.position)
+        self.dissipated.append(chunk.dissipated)
+
+    def get(self, key):
+        return np.concatenate(getattr(self, key))
+
+
+def _against_reference(model, dts, rtol=1e-12):
+    """RMS distance of every body's centre, HWP at each dt against the reference (the
+    samples of the coarsest dt: output.every makes them the same times), and the last
+    dissipated work of both."""
+    ref = Positions()
+    coarse = dts[0]
+    simulate(dataclasses.replace(model, simulation=dataclasses.replace(
+        model.simulation, dt=coarse)), ref, method="reference", rtol=rtol)
+    errors = []
+    for dt in dts:
+        every = int(round(coarse / dt))
+        m = dataclasses.replace(model, simulation=dataclasses.replace(model.simulation, dt=dt),
+                                output=dataclasses.replace(model.output, every=every))
+        got = Positions()
+        simulate(m, got)
+        np.testing.assert_allclose(got.get("t"), ref.get("t"), rtol=0, atol=1e-12)
+        d = got.get("pos") - ref.get("pos")
+        errors.append(float(np.sqrt(np.mean(np.sum(d * d, axis=-1)))))
+    return errors, float(got.get("dissipated")[-1]), float(ref.get("dissipated")[-1])
+
+
+def test_damped_torsional_pendulum_agrees_with_the_tree_reference_at_order_two():
+    """The tree ODE of §12 with the torsional spring-damper as the generalised force
+    −k(θ − θ₀) − c θ̇ on its joint coordinate (it never sees the discrete gradient)."""
+    m = _file("torsional_pendulum.yaml", t_end=3.0)
+    errors, w_hwp, w_ref = _against_reference(m, (4e-3, 2e-3, 1e-3))
+    order = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    print("torsional pendulum, HWP against the tree reference (RMS, m):", errors, order)
+    assert all(abs(p - 2.0) < 0.05 for p in order), (errors, order)
+    assert errors[-1] < 1e-5
+    assert w_hwp == pytest.approx(w_ref, rel=1e-5)
+
+
+def test_every_new_force_agrees_with_the_dae_reference_at_order_two():
+    """The scene with every new force (a slider on a moving bar: the DAE of §14) against
+    the DAE with the forces as applied forces and torques."""
+    m = _model(EVERY, t_end=1.0)
+    errors, w_hwp, w_ref = _against_reference(m, (4e-3, 2e-3, 1e-3))
+    order = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    print("every force, HWP against the DAE reference (RMS, m):", errors, order)
+    assert all(abs(p - 2.0) < 0.1 for p in order), (errors, order)
+    assert w_hwp == pytest.approx(w_ref, rel=1e-4)
+
+
+def test_the_tree_reference_keeps_its_energy_balance_with_forces():
+    from mbsim.solver.reference import ReferenceMarcher
+
+    m = _file("torsional_pendulum.yaml", t_end=3.0)
+    s = simulate(m, method="reference")
+    assert s.energy_change < 1e-9, s.energy_change
+    assert ReferenceMarcher(m).rigid is not None  # the tree, not the DAE

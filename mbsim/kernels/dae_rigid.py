@@ -132,6 +132,9 @@ class RigidDae:
     entries: tuple  # (rows, cols) of G's other entries, in the order _parts gives them
     saddle: np.ndarray  # (3 n_b + n_rows,)²: the saddle matrix with M = diag(m, m, J) only
     load: np.ndarray  # (3 n_b + n_rows,): [F; 0], F = (m g_x, m g_y, 0) per body
+    # the force elements (mbsim.kernels.rigid_forces.Applied), or None; with them the state
+    # is [q, q̇, W], W the work they dissipated (derivation §17)
+    applied: object = None
 
     @property
     def nq(self) -> int:
@@ -155,7 +158,7 @@ class RigidDae:
         phantom (index n_b, at rest at the origin), (…, n_b + 1)."""
         nb = self.n_bodies
         q = y[..., :3 * nb].reshape(y.shape[:-1] + (nb, 3))
-        v = y[..., 3 * nb:].reshape(y.shape[:-1] + (nb, 3))
+        v = y[..., 3 * nb:6 * nb].reshape(y.shape[:-1] + (nb, 3))
         r, rdot = (np.zeros(y.shape[:-1] + (nb + 1,), complex) for _ in range(2))
         phi, omega = (np.zeros(y.shape[:-1] + (nb + 1,)) for _ in range(2))
         r.real[..., :nb], r.imag[..., :nb], phi[..., :nb] = q[..., 0], q[..., 1], q[..., 2]
@@ -241,13 +244,33 @@ class RigidDae:
         A[..., nq:, :nq] = G
         b = np.broadcast_to(self.load, lead + self.load.shape).copy()
         b[..., nq:] = gamma
+        if self.applied is not None:  # the force elements' generalised forces
+            b[..., :nq] += self.applied_forces(y)[0].reshape(lead + (nq,))
         x = np.linalg.solve(A, b[..., None])[..., 0]
         return x[..., :nq], -x[..., nq:]
 
     def rhs(self, y: np.ndarray) -> np.ndarray:
         """dy/dt = [q̇, q̈] at a state y (6 n_b,)."""
         qddot, _lam = self.solve(y)
-        return np.concatenate([y[self.nq:], qddot])
+        if self.applied is None:
+            return np.concatenate([y[self.nq:], qddot])
+        return np.concatenate([y[self.nq:2 * self.nq], qddot, [self.applied_forces(y)[1]]])
+
+    def applied_forces(self, y: np.ndarray):
+        """The force elements' (Q_x, Q_y, Q_φ) per body (…, n_b, 3) and their power (…)
+        at states y (:mod:`mbsim.kernels.rigid_forces`), a hinge's θ = φ_c − φ_p + its
+        initial whole turns."""
+        r, phi, omega, rdot = self._bodies(y)
+        nb = self.n_bodies
+        plane = lambda c: np.stack([c.real, c.imag], axis=-1)[..., :nb, :]  # noqa: E731
+        theta = np.zeros(y.shape[:-1] + (self.n_joints,))
+        rate = np.zeros_like(theta)
+        h = self.hinges
+        if len(h.index):
+            theta[..., h.index] = phi[..., h.child] - phi[..., h.parent] + self.offset[h.index]
+            rate[..., h.index] = omega[..., h.child] - omega[..., h.parent]
+        return self.applied.forces(plane(r), phi[..., :nb], plane(rdot), omega[..., :nb],
+                                   theta, rate)
 
     def violation(self, Y: np.ndarray) -> np.ndarray:
         """The largest constraint violation (m) at states Y (…): |Φ| of the position rows,
@@ -476,6 +499,9 @@ def rigid_dae(model: Model) -> RigidDae:
     # rest at 0, with a placeholder inertia (its ½ J ω² stays 0)
     inertia = np.array([getattr(b, "inertia", PLACEHOLDER) for b in model.bodies], float)
     gravity = np.asarray(model.gravity, float)
+    from mbsim.kernels.rigid_forces import applied
+
+    forces = applied(model)
     saddle = np.zeros((3 * nb + n_rows,) * 2)
     saddle[:3 * nb, :3 * nb] = np.diag(np.stack([mass, mass, inertia], axis=-1).ravel())
     load = np.zeros(3 * nb + n_rows)
@@ -490,7 +516,8 @@ def rigid_dae(model: Model) -> RigidDae:
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
         pins=np.array([is_pin(jt) for _j, jt, _r in kinds[Revolute]], dtype=bool),
-        y0=np.concatenate([q0.ravel(), v0.ravel()]),
+        y0=np.concatenate([q0.ravel(), v0.ravel()] + ([np.zeros(1)] if forces else [])),
+        applied=forces,
         **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb, rods))))
     return _checked(dae, model)
 
@@ -504,7 +531,7 @@ def _checked(dae: RigidDae, model: Model) -> RigidDae:
     pos, vel, phi, spin = dae.bodies(y0)
     scale = 1 + float(np.abs(pos).max(initial=0.0))
     vscale = 1 + float(np.abs(vel).max(initial=0.0)) + float(np.abs(spin).max(initial=0.0))
-    rates = G @ y0[dae.nq:]
+    rates = G @ y0[dae.nq:2 * dae.nq]
     rows = dae.joint_rows()
     ini = model.initial
     problems = []

@@ -87,6 +87,9 @@ class RigidTree:
     gravity: np.ndarray  # (2,) m/s²
     offset: np.ndarray  # (n,) rad, φ_k − (path θ)_k at the start (multiples of 2π)
     n_bodies: int
+    # the force elements (mbsim.kernels.rigid_forces.Applied), or None; with them the state
+    # is [θ, θ̇, W], W the work they dissipated (derivation §17)
+    applied: object = None
 
     @property
     def n(self) -> int:
@@ -119,22 +122,48 @@ class RigidTree:
         rdot = np.einsum("...kix,...i->...kx", w, phidot)
         return r, rdot, u, w
 
-    def accelerations(self, phi: np.ndarray, phidot: np.ndarray) -> np.ndarray:
-        """φ̈ (…, n) from M(φ) φ̈ = Q(φ, φ̇) (§12)."""
+    def accelerations(self, phi: np.ndarray, phidot: np.ndarray, extra=None) -> np.ndarray:
+        """φ̈ (…, n) from M(φ) φ̈ = Q(φ, φ̇) (§12), plus the generalised forces ``extra``
+        (…, n) of force elements on φ."""
         _r, _rd, u, w = self.kinematics(phi, phidot)
         mw = self.mass[:, None, None] * w
         mass = np.einsum("...kix,...kjx->...ij", mw, w) + np.diag(self.inertia)
         # the accelerations at φ̈ = 0: −Σ_j φ̇_j² u_kj; gravity g
         pull = self.gravity + np.einsum("...kjx,...j->...kx", u, phidot ** 2)
         q = np.einsum("...kix,...kx->...i", mw, pull)
+        if extra is not None:
+            q = q + extra
         return np.linalg.solve(mass, q[..., None])[..., 0]
 
     def rhs(self, y: np.ndarray) -> np.ndarray:
-        """dy/dt at states y = [θ, θ̇] (…, 2n)."""
+        """dy/dt at states y = [θ, θ̇] (…, 2n) (with force elements [θ, θ̇, W]: Ẇ the power
+        they dissipate)."""
         n = self.n
-        phi, phidot = self.absolute(y[..., :n], y[..., n:])
-        return np.concatenate([y[..., n:], self.relative(self.accelerations(phi, phidot))],
-                              axis=-1)
+        phi, phidot = self.absolute(y[..., :n], y[..., n:2 * n])
+        if self.applied is None:
+            return np.concatenate([y[..., n:], self.relative(self.accelerations(phi, phidot))],
+                                  axis=-1)
+        extra, power = self.generalised(y, phi, phidot)
+        return np.concatenate([y[..., n:2 * n],
+                               self.relative(self.accelerations(phi, phidot, extra)),
+                               power[..., None]], axis=-1)
+
+    def generalised(self, y, phi, phidot):
+        """The force elements' generalised forces on φ (…, n) and their power (…): with the
+        bodies' (F_k, τ_k) (:mod:`mbsim.kernels.rigid_forces`), Q_i = Σ_k w_ki·F_k + τ_i
+        (virtual work, ∂r_k/∂φ_i = w_ki); the torsional springs read θ, θ̇ from y."""
+        n = self.n
+        r, rdot, _u, w = self.kinematics(phi, phidot)
+        lead = y.shape[:-1]
+        cb = self.child_body
+        pos = np.zeros(lead + (self.n_bodies, 2))
+        vel = np.zeros_like(pos)
+        ang = np.zeros(lead + (self.n_bodies,))
+        spin = np.zeros_like(ang)
+        pos[..., cb, :], vel[..., cb, :], ang[..., cb], spin[..., cb] = r, rdot, phi, phidot
+        Qb, power = self.applied.forces(pos, ang, vel, spin, y[..., :n], y[..., n:2 * n])
+        F, tau = Qb[..., cb, :2], Qb[..., cb, 2]
+        return np.einsum("...kix,...kx->...i", w, F) + tau, power
 
     def hinge_forces(self, Y: np.ndarray) -> np.ndarray:
         """The force (…, n, 2) each hinge exerts on its child at states Y (N, scene frame):
@@ -232,11 +261,7 @@ def format2_problems(model: Model, joints: tuple, noun: str, point_masses=False)
                 f"joint {jt.name!r} is a {jt.type} in a model with rigid bodies",
                 f"the reference models {noun} only: run this model with --method hwp",
                 path=f"joints.{jt.name}"))
-    if model.forces:
-        problems.append(Problem(
-            "the reference does not model force elements on rigid bodies yet",
-            "run this model with --method hwp", path="forces"))
-    return problems
+    return problems  # force elements: mbsim.kernels.rigid_forces
 
 
 def rigid_tree(model: Model) -> RigidTree:
@@ -279,11 +304,13 @@ def rigid_tree(model: Model) -> RigidTree:
                        - np.asarray(model.joints[i].child_point, float))
             below, i = i, parent[i]
     bodies = [model.bodies[b] for b in child_body]
+    from mbsim.kernels.rigid_forces import applied
+
     tree = RigidTree(parent=parent, child_body=child_body, path=path, v=v, base=base,
                      mass=np.array([b.mass for b in bodies], float),
                      inertia=np.array([b.inertia for b in bodies], float),
                      gravity=np.asarray(model.gravity, float), offset=np.zeros(n),
-                     n_bodies=len(model.bodies))
+                     n_bodies=len(model.bodies), applied=applied(model))
     return _with_offset(tree, model)
 
 

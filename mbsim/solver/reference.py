@@ -227,7 +227,9 @@ class ReferenceMarcher(Marcher):
             self.y0 = self.dae.y0.copy()
         elif self.forced is None:
             self.y0 = np.concatenate([np.asarray(ini.angle, dtype=float),
-                                      np.asarray(ini.rate, dtype=float)])
+                                      np.asarray(ini.rate, dtype=float)]
+                                     + ([np.zeros(1)] if self.rigid is not None
+                                        and self.rigid.applied is not None else []))
         else:
             self.y0 = self.forced.initial(ini.angle, ini.rate, ini.position, ini.velocity)
         self._scipy = None  # the scipy solver, made by prepare() (its setup calls tree_rhs)
@@ -469,7 +471,9 @@ class ReferenceMarcher(Marcher):
         return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
                      rate=y[:, n:2 * n].copy(), lam=np.full((m, n), np.nan),
                      mu=np.zeros((m, n)), iterations=np.zeros(m, dtype=np.int64),
-                     violation=np.zeros(m), dissipated=np.zeros(m), input=np.zeros(m),
+                     violation=np.zeros(m), input=np.zeros(m),
+                     dissipated=(y[:, 2 * n].copy() if self.rigid.applied is not None
+                                 else np.zeros(m)),  # the force elements' work, integrated
                      z=z, tracked=tracked, tracked_rate=rate)
 
 
@@ -494,7 +498,8 @@ class ReferenceMarcher(Marcher):
         return Chunk(time=t, position=position, velocity=velocity, angle=angle.copy(),
                      rate=rate.copy(), lam=lam[:, first], mu=np.zeros((m, self.n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=violation,
-                     dissipated=np.zeros(m), input=np.zeros(m), z=z, tracked=tracked,
+                     dissipated=(y[:, 2 * dae.nq].copy() if dae.applied is not None
+                                 else np.zeros(m)), input=np.zeros(m), z=z, tracked=tracked,
                      tracked_rate=tracked_rate)
 
 
