@@ -190,7 +190,8 @@ HOSTILE = [
     ("held-body-in-body-form", BASE + "  plate: {position: [1, 2]}\n", 12, "initial.plate",
      "'plate' is held by joint 'elbow'"),
     ("forces", BASE + "forces:\n  s: {type: spring-damper, between: [bar, ground], "
-     "stiffness: 1, rest_length: 1}\n", 12, "forces", "not supported in format 2 yet"),
+     "points: {plate: [0, 0]}, stiffness: 1, rest_length: 1}\n", 13, "forces.s.points.plate",
+     "'plate' is not an end of the spring"),
 ]
 
 

@@ -444,5 +444,8 @@ def test_refusals_name_what_and_say_what_to_do():
         ReferenceMarcher(Model(**{**m.__dict__, "initial": moved}))
     from mbsim.model.types import Element
 
-    with pytest.raises(MbsimError, match="force elements on rigid bodies"):
-        ReferenceMarcher(Model(**{**m.__dict__, "forces": (Element("k", "spring_damper", {}),)}))
+    # force elements of format 2 are modelled (mbsim/kernels/rigid_forces.py): a drag on
+    # the cart makes the state one longer (the dissipated work)
+    dragged = ReferenceMarcher(Model(**{**m.__dict__, "forces": (Element(
+        "k", "drag", {"body": "cart", "damping": 0.1, "angular_damping": 0.0}),)}))
+    assert dragged.dae.applied is not None and len(dragged.y0) == 6 * len(m.bodies) + 1
