@@ -431,3 +431,12 @@ def test_the_tree_reference_keeps_its_energy_balance_with_forces():
     s = simulate(m, method="reference")
     assert s.energy_change < 1e-9, s.energy_change
     assert ReferenceMarcher(m).rigid is not None  # the tree, not the DAE
+
+
+def test_graph_prints_every_new_force():
+    from mbsim.assembly.table import render
+
+    text = render(build(_model(EVERY)))
+    for name in ("t1", "t2", "ax", "d1", "d2", "s1", "s2"):
+        assert f" {name} " in text, name
+    assert "G·Δd = Δφ exactly" in text and "midpoint gradient is exact" in text

@@ -207,14 +207,24 @@ def pattern(s):
 
 
 def rows(graph, s, e):
+    I, F = s
     f = _entries(graph.model)[e]
     p = f.params
     jt = _joint(graph.model, p["joint"])
     sig = f"σ[{f.name}]"
-    yield f"δq[{jt.child}, {jt.parent}]", f"+ Δt {sig} ∇s(q̄)"
-    yield f"δq[{jt.child}, {jt.parent}]", (
-        f"  where {sig} = {p['stiffness']:.6g} ((s + s⁺)/2 − {p['rest']:.6g}) + "
-        f"{p['damping']:.6g} (s⁺ − s)/Δt, s = displacement of '{jt.name}' (quadratic in q)")
+    h = F[e, H:B].reshape(8, 8)
+    first = None
+    for l in range(8):
+        if I[e, l] < 0 or (F[e, B + l] == 0.0 and not np.any(h[l] != 0.0)):
+            continue
+        body = jt.child if l < 4 else jt.parent
+        row = f"δ{('x', 'y', 'dx', 'dy')[l % 4]}[{body}]"
+        first = first or row
+        yield row, f"+ Δt {sig} ∂s/∂{('x', 'y', 'dx', 'dy')[l % 4]}[{body}](q̄)"
+    if first:
+        yield first, (f"  where {sig} = {p['stiffness']:.6g} ((s + s⁺)/2 − {p['rest']:.6g}) + "
+                      f"{p['damping']:.6g} (s⁺ − s)/Δt, s = displacement of '{jt.name}' "
+                      "(quadratic in q: the midpoint gradient is exact)")
 
 
 def check(checker, name, entry):

@@ -80,9 +80,11 @@ def pattern(s):
 def rows(graph, s, e):
     f = _entries(graph.model)[e]
     b, p = f.params["body"], f.params
-    yield f"δr[{b}]", f"+ {p['damping']:.6g} (r⁺ − r)[{b}]"
-    if p["angular_damping"]:
-        yield f"δd[{b}]", f"+ {p['angular_damping']:.6g} (d⁺ − d)[{b}]"
+    for c in ("x", "y"):
+        yield f"δ{c}[{b}]", f"+ {p['damping']:.6g} ({c}⁺ − {c})[{b}]"
+    if s[0][e, D0] >= 0:
+        for c in ("dx", "dy"):
+            yield f"δ{c}[{b}]", f"+ {p['angular_damping']:.6g} ({c}⁺ − {c})[{b}]"
 
 
 def check(checker, name, entry):

@@ -362,6 +362,11 @@ def rows(graph, s, e):
         yield f"δ{coord}[{b}]", f"+ Δt {sigma} ({d})"
         if a != GROUND:
             yield f"δ{coord}[{a}]", f"− Δt {sigma} ({d})"
+    I = s[0]
+    for name, d, sign in ((b, DB, "+"), (a, DA, "−")):  # format 2: a rigid end's point
+        if I[e, d] >= 0:
+            yield f"δdx[{name}]", f"{sign} Δt {sigma} (Aᵀ (P[{b}] − P[{a}])̄)x"
+            yield f"δdy[{name}]", f"{sign} Δt {sigma} (Aᵀ (P[{b}] − P[{a}])̄)y"
     yield f"δx[{b}]", (f"  where {sigma} = {k} (1 − 2·{L0}/(|d⁺| + |d|)) + {c} (d̄·(d⁺ − d))"
                        f"/(Δt |d̄|²), d = r[{b}] − r[{a if a != GROUND else 'at'}]")
 

@@ -277,10 +277,11 @@ def rows(graph, s, e):
     p = f.params
     jt = _joint(graph.model, p["joint"])
     tau = f"τ[{f.name}]"
-    yield f"δd[{jt.child}]", f"+ Δt {tau} G[{jt.child}]"
-    if jt.parent != GROUND:
-        yield f"δd[{jt.parent}]", f"− Δt {tau} G[{jt.parent}]"
-    yield f"δd[{jt.child}]", (
+    ends = [("+", jt.child)] + ([] if jt.parent == GROUND else [("−", jt.parent)])
+    for sign, b in ends:
+        yield f"δdx[{b}]", f"{sign} Δt {tau} Gx[{b}]"
+        yield f"δdy[{b}]", f"{sign} Δt {tau} Gy[{b}]"
+    yield f"δdx[{jt.child}]", (
         f"  where {tau} = {p['stiffness']:.6g} (θ̄ − {p['rest_angle']:.6g}) + "
         f"{p['damping']:.6g} Δθ/Δt, θ = angle of hinge '{jt.name}', Δθ = Δφ[{jt.child}]"
         + ("" if jt.parent == GROUND else f" − Δφ[{jt.parent}]")
