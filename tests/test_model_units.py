@@ -16,6 +16,8 @@ EXPECTED_UNITS = {
     "angular_rate": {"rad/s", "deg/s", "°/s", "rpm", "rev/s"}, "time": {"s", "ms", "min", "h"},
     "velocity": {"m/s", "km/h"}, "acceleration": {"m/s^2"},
     "stiffness": {"N/m", "N/mm", "N/cm", "kN/m"}, "damping": {"N*s/m", "N*s/mm", "kg/s"},
+    "torsional_stiffness": {"N*m/rad", "N*mm/rad", "N*m/deg"},
+    "torsional_damping": {"N*m*s/rad", "N*mm*s/rad"},
 }
 
 
