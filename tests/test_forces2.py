@@ -440,3 +440,21 @@ def test_graph_prints_every_new_force():
     for name in ("t1", "t2", "ax", "d1", "d2", "s1", "s2"):
         assert f" {name} " in text, name
     assert "G·Δd = Δφ exactly" in text and "midpoint gradient is exact" in text
+
+
+def test_the_dt_check_knows_the_new_forces():
+    """Each type's time scales (§17): the torsional spring's √(k/J_h) with J_h about the
+    hinge, the axial spring's √(k/m), drag's c/m."""
+    from mbsim.model.timescale import dt_warnings, element_scales
+
+    m = _model(NOGRAV % ("-30 deg", 0.1))
+    (w,) = [p for p in dt_warnings(m) if "torsional spring 'coil'" in p.message]
+    assert w.path == "forces.coil.stiffness" and w.line is not None
+    (scale,) = [s for s, _p in element_scales(m)]
+    assert scale.rate == pytest.approx(OMEGA, rel=1e-12)
+    smd = _file("spring_mass_damper.yaml")
+    rates = sorted(s.rate for s, _p in element_scales(smd))
+    assert rates == pytest.approx([0.4, 10.0], rel=1e-12)  # c/m, √(k/m)
+    d = _model(HOST % "{type: drag, body: bar, damping: 2, angular_damping: 0.06}")
+    rates = sorted(s.rate for s, _p in element_scales(d))
+    assert rates == pytest.approx([2.0, 0.06 / (0.6 ** 2 / 12)], rel=1e-12)
