@@ -242,9 +242,12 @@ def check(checker, name, entry):
                                                                         "pin-slot"):
         kind = checker.joints[joint]["type"]
         checker.add(path + ("joint",), f"'{joint}' is a {kind}: an axial spring acts on a "
-                    "slider's or pin-slot's displacement", "name a slider or a pin-slot "
-                    + ("(for a hinge's angle use 'type: torsional-spring')" if kind == "hinge"
-                       else "(or use a 'spring-damper' between the two bodies' points)"))
+                    "slider's or pin-slot's displacement", "name a slider or a pin-slot"
+                    + ("; for a hinge's angle use 'type: torsional-spring'" if kind == "hinge"
+                       and not any(checker.is_point_mass(b) for b in
+                                   (checker.joints[joint]["child"],
+                                    checker.joints[joint]["parent"]))
+                       else "; or use a 'spring-damper' between the two bodies' points"))
         return
     if joint not in checker.joints:
         _check_joint(checker, path, entry, "slider pin-slot", "axial spring", "")
