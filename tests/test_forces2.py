@@ -137,7 +137,7 @@ def test_torsional_jacobian_near_a_zero_turn_uses_the_series():
 def test_every_force_keeps_the_energy_balance():
     """total + dissipated = E(0) to round-off for the scene with every new force."""
     s = simulate(_model(EVERY, t_end=3.0, dt=0.002))
-    assert s.status.ok if hasattr(s.status, "ok") else True
+    assert s.status.state == "finished", s.status
     assert s.energy_change < 1e-12, s.energy_change
     assert s.dissipated > 0.01
 
@@ -458,3 +458,20 @@ def test_the_dt_check_knows_the_new_forces():
     d = _model(HOST % "{type: drag, body: bar, damping: 2, angular_damping: 0.06}")
     rates = sorted(s.rate for s, _p in element_scales(d))
     assert rates == pytest.approx([2.0, 0.06 / (0.6 ** 2 / 12)], rel=1e-12)
+
+
+def test_format_1_refuses_points_on_a_spring():
+    text = """mbsim: 1
+name: p
+gravity: [0, -9.807]
+bodies:
+  a: {mass: 1}
+joints:
+  j: {parent: ground, child: a, length: 1}
+forces:
+  s: {type: spring-damper, between: [ground, a], points: {a: [0, 0]}, stiffness: 1}
+"""
+    with pytest.raises(MbsimError) as info:
+        load_model("p.yaml", text=text)
+    (p,) = info.value.problems
+    assert "format 2" in p.format() and p.line == 9 and p.path == "forces.s.points"
