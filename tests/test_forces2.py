@@ -475,3 +475,53 @@ forces:
         load_model("p.yaml", text=text)
     (p,) = info.value.problems
     assert "format 2" in p.format() and p.line == 9 and p.path == "forces.s.points"
+
+
+TWO_BARS = """
+mbsim: 2
+name: two-bars
+gravity: [0, -9.807]
+bodies:
+  upper: {type: bar, mass: 1.2, length: 0.7}
+  lower: {type: bar, mass: 0.8, length: 0.5}
+joints:
+  top: {type: hinge, parent: ground, at: [0, 0], child: upper, child_point: a}
+  knee: {type: hinge, parent: upper, parent_point: b, child: lower, child_point: a}
+forces:
+  t1: {type: torsional-spring, joint: top, stiffness: 4, rest_angle: -70 deg, damping: 0.05}
+  t2: {type: torsional-spring, joint: knee, stiffness: 2, rest_angle: 20 deg, damping: 0.03}
+  d1: {type: drag, body: lower, damping: 0.3, angular_damping: 0.01}
+  s1: {type: spring-damper, between: [ground, lower], at: [0.6, -0.9], points: {lower: b},
+       stiffness: 6, rest_length: 0.4, damping: 0.1}
+initial:
+  top: {angle: -30 deg, rate: 1.0}
+  knee: {angle: 40 deg, rate: -2.0}
+simulation: {t_end: 2, dt: 0.01}
+"""
+
+
+def test_a_tree_with_every_force_but_the_axial_agrees_with_the_tree_reference():
+    """Torsional springs at a hinge to ground and between two bars, drag, a spring at a
+    bar's end: the tree ODE (Q = Σ w·F + τ) against HWP, order 2."""
+    from mbsim.solver.reference import ReferenceMarcher
+
+    m = _model(TWO_BARS)
+    assert ReferenceMarcher(m).rigid is not None  # the tree, not the DAE
+    errors, w_hwp, w_ref = _against_reference(m, (4e-3, 2e-3, 1e-3))
+    order = [math.log2(errors[i] / errors[i + 1]) for i in range(2)]
+    print("two bars, HWP against the tree reference (RMS, m):", errors, order)
+    assert all(abs(p - 2.0) < 0.1 for p in order), (errors, order)
+    assert w_hwp == pytest.approx(w_ref, rel=1e-4)
+
+
+def test_the_two_references_agree_on_the_forces():
+    """The same forces through the tree ODE (joint coordinates) and the DAE (absolute
+    coordinates, forced with dae=True): positions and dissipated work to ~1e-9."""
+    from mbsim.solver.reference import ReferenceMarcher
+
+    m = _model(TWO_BARS, t_end=1.0, dt=0.01)
+    tree, dae = Positions(), Positions()
+    simulate(m, tree, marcher=ReferenceMarcher(m))
+    simulate(m, dae, marcher=ReferenceMarcher(m, dae=True))
+    assert np.max(np.abs(tree.get("pos") - dae.get("pos"))) < 1e-9
+    assert tree.get("dissipated")[-1] == pytest.approx(dae.get("dissipated")[-1], rel=1e-8)
