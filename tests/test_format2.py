@@ -191,6 +191,9 @@ HOSTILE = [
      "'plate' is held by joint 'elbow'"),
     ("load-missing-body", BASE + "forces:\n  s: {type: load, body: barr, x: 1}\n", 13,
      "forces.s.body", "load 's' acts on body 'barr', which does not exist"),
+    ("forces", BASE + "forces:\n  s: {type: spring-damper, between: [bar, ground], "
+     "points: {plate: [0, 0]}, stiffness: 1, rest_length: 1}\n", 13, "forces.s.points.plate",
+     "'plate' is not an end of the spring"),
 ]
 
 

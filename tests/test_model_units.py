@@ -19,6 +19,8 @@ EXPECTED_UNITS = {
     "force": {"N", "kN", "mN"}, "torque": {"N m", "N*m", "kN m", "kN*m", "N mm", "N*mm"},
     "frequency": {"Hz"}, "angular_acceleration": {"rad/s^2", "deg/s^2"},
     "force_rate": {"N/s", "kN/s"}, "torque_rate": {"N m/s", "N*m/s"},
+    "torsional_stiffness": {"N*m/rad", "N*mm/rad", "N*m/deg"},
+    "torsional_damping": {"N*m*s/rad", "N*mm*s/rad"},
 }
 
 

@@ -496,6 +496,6 @@ TYPE = ElementType(
     scales=scales, derived={"force": force}, schema=SCHEMA, collection="drives",
     inline=False, noun="drives",
     helpers=(weights, gradients), label=_name,
-    reference="dae",
+    reference="native",  # the DAE of the reference models it (dae_rigid, rigid_forces)
     doc="drive of format 2: a hinge angle, slider displacement or body point prescribed "
     "in time (a rheonomic constraint)")

@@ -223,6 +223,10 @@ def check(checker, name, entry):
     """The body exists; a torque only on a rigid body; something is given; the functions
     are valid."""
     path = ("forces", name)
+    if checker.data.get("mbsim") != 2:
+        checker.add(path + ("type",), "loads (forces and torques in time) need format 2",
+                    "write 'mbsim: 2' and the mechanism in format 2")
+        return
     body = entry["body"]
     if body not in checker.bodies:
         from mbsim.model.validation import suggest
@@ -258,15 +262,11 @@ def bodies(entry):
     return [entry["body"]]
 
 
-def reference_force(s, x, v):  # pragma: no cover - loads go to the DAE reference
-    raise NotImplementedError
-
-
 TYPE = ElementType(
     name=NAME, kind="force", build=build, residual=residual, jacobian=jacobian,
     pattern=pattern, rows=rows, work=work, check=check, bodies=bodies, schema=SCHEMA,
     collection="forces", type_name="load", inline=False,
     helpers=(generalised,),
     label=lambda graph, e: _entries(graph.model)[e].name,
-    reference="dae",
+    reference="native",  # the DAE of the reference models it (dae_rigid, rigid_forces)
     doc="load of format 2: a force at a body point and a torque, functions of time")

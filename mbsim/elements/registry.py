@@ -18,6 +18,9 @@ MODULES = (
     "revolute",
     "prismatic",
     "spring_damper",
+    "torsional_spring",
+    "axial_spring",
+    "drag",
     "drive",
     "load",
 )

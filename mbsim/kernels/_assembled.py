@@ -2,7 +2,7 @@
 do not edit (a test regenerates it and compares).
 
 The step residual and Jacobian of any model as a sum of element terms: ``E`` is the tuple
-of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper, drive, load); each loop runs over
+of the element types' structs of arrays, in registry order (point_mass, rigid_body, gravity, rod_hinge, revolute, prismatic, spring_damper, torsional_spring, axial_spring, drag, drive, load); each loop runs over
 one type's instances (none when the model has none of it).
 """
 from __future__ import annotations
@@ -18,6 +18,9 @@ from mbsim.elements import rod_hinge as _rod_hinge
 from mbsim.elements import revolute as _revolute
 from mbsim.elements import prismatic as _prismatic
 from mbsim.elements import spring_damper as _spring_damper
+from mbsim.elements import torsional_spring as _torsional_spring
+from mbsim.elements import axial_spring as _axial_spring
+from mbsim.elements import drag as _drag
 from mbsim.elements import drive as _drive
 from mbsim.elements import load as _load
 
@@ -43,6 +46,15 @@ prismatic_kinematics = njit(**_CALLED)(_prismatic.kinematics)
 spring_damper_residual = njit(**_CALLED)(_spring_damper.residual)
 spring_damper_jacobian = njit(**_CALLED)(_spring_damper.jacobian)
 spring_damper_dissipation = njit(**_CALLED)(_spring_damper.dissipation)
+torsional_spring_residual = njit(**_CALLED)(_torsional_spring.residual)
+torsional_spring_jacobian = njit(**_CALLED)(_torsional_spring.jacobian)
+torsional_spring_dissipation = njit(**_CALLED)(_torsional_spring.dissipation)
+axial_spring_residual = njit(**_CALLED)(_axial_spring.residual)
+axial_spring_jacobian = njit(**_CALLED)(_axial_spring.jacobian)
+axial_spring_dissipation = njit(**_CALLED)(_axial_spring.dissipation)
+drag_residual = njit(**_CALLED)(_drag.residual)
+drag_jacobian = njit(**_CALLED)(_drag.jacobian)
+drag_dissipation = njit(**_CALLED)(_drag.dissipation)
 register_jitable(error_model="numpy")(_drive.weights)
 register_jitable(error_model="numpy")(_drive.gradients)
 drive_residual = njit(**_CALLED)(_drive.residual)
@@ -81,10 +93,19 @@ def residual(z, zn, t, dt, E, R):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_residual(e, s, z, zn, t, dt, R)
-    s = E[7]  # drive
+    s = E[7]  # torsional_spring
+    for e in range(s[0].shape[0]):
+        torsional_spring_residual(e, s, z, zn, t, dt, R)
+    s = E[8]  # axial_spring
+    for e in range(s[0].shape[0]):
+        axial_spring_residual(e, s, z, zn, t, dt, R)
+    s = E[9]  # drag
+    for e in range(s[0].shape[0]):
+        drag_residual(e, s, z, zn, t, dt, R)
+    s = E[10]  # drive
     for e in range(s[0].shape[0]):
         drive_residual(e, s, z, zn, t, dt, R)
-    s = E[8]  # load
+    s = E[11]  # load
     for e in range(s[0].shape[0]):
         load_residual(e, s, z, zn, t, dt, R)
 
@@ -110,10 +131,19 @@ def add_jacobian(z, zn, t, dt, E, J):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         spring_damper_jacobian(e, s, z, zn, t, dt, J)
-    s = E[7]  # drive
+    s = E[7]  # torsional_spring
+    for e in range(s[0].shape[0]):
+        torsional_spring_jacobian(e, s, z, zn, t, dt, J)
+    s = E[8]  # axial_spring
+    for e in range(s[0].shape[0]):
+        axial_spring_jacobian(e, s, z, zn, t, dt, J)
+    s = E[9]  # drag
+    for e in range(s[0].shape[0]):
+        drag_jacobian(e, s, z, zn, t, dt, J)
+    s = E[10]  # drive
     for e in range(s[0].shape[0]):
         drive_jacobian(e, s, z, zn, t, dt, J)
-    s = E[8]  # load
+    s = E[11]  # load
     for e in range(s[0].shape[0]):
         load_jacobian(e, s, z, zn, t, dt, J)
 
@@ -134,6 +164,15 @@ def dissipation(z, zn, t, dt, E):
     s = E[6]  # spring_damper
     for e in range(s[0].shape[0]):
         w += spring_damper_dissipation(e, s, z, zn, t, dt)
+    s = E[7]  # torsional_spring
+    for e in range(s[0].shape[0]):
+        w += torsional_spring_dissipation(e, s, z, zn, t, dt)
+    s = E[8]  # axial_spring
+    for e in range(s[0].shape[0]):
+        w += axial_spring_dissipation(e, s, z, zn, t, dt)
+    s = E[9]  # drag
+    for e in range(s[0].shape[0]):
+        w += drag_dissipation(e, s, z, zn, t, dt)
     return w
 
 
@@ -143,14 +182,14 @@ def work(z, zn, t, dt, E, budget):
     and per instance, in registry order, to ``budget[2 + 2k]`` (its cumulative work; ``budget[3 + 2k]``
     its mean power over the step, W/dt)."""
     k = 2
-    s = E[7]  # drive
+    s = E[10]  # drive
     for e in range(s[0].shape[0]):
         w = drive_work(e, s, z, zn, t, dt)
         budget[1] += w
         budget[k] += w
         budget[k + 1] = w / dt
         k += 2
-    s = E[8]  # load
+    s = E[11]  # load
     for e in range(s[0].shape[0]):
         w = load_work(e, s, z, zn, t, dt)
         budget[1] += w
@@ -192,7 +231,7 @@ def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):
         v = prismatic_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
             viol = v
-    s = E[7]  # drive
+    s = E[10]  # drive
     for e in range(s[0].shape[0]):
         v = drive_kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega)
         if v > viol:
@@ -205,6 +244,9 @@ def n_budget(E):
     """How many instances of element types that dissipate or put in work the model has."""
     n = 0
     n += E[6][0].shape[0]  # spring_damper
-    n += E[7][0].shape[0]  # drive
-    n += E[8][0].shape[0]  # load
+    n += E[7][0].shape[0]  # torsional_spring
+    n += E[8][0].shape[0]  # axial_spring
+    n += E[9][0].shape[0]  # drag
+    n += E[10][0].shape[0]  # drive
+    n += E[11][0].shape[0]  # load
     return n

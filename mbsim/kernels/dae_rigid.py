@@ -78,11 +78,12 @@ def is_pin(jt) -> bool:
 
 
 def needs_dae(model: Model) -> bool:
-    """True when a format-2 model has a joint that closes a loop, a prismatic joint or a
-    drive: the open-tree reference (:mod:`mbsim.kernels.tree_rigid`) cannot integrate it,
+    """True when a format-2 model has a joint that closes a loop, a prismatic joint, a
+    drive or a load (a function of time): the open-tree reference (:mod:`mbsim.kernels.tree_rigid`) cannot integrate it,
     the DAE can."""
     return (bool(loop_closures(model)) or any(isinstance(j, Prismatic) for j in model.joints)
-            or bool(getattr(model, "drives", ())))
+            or bool(getattr(model, "drives", ()))
+            or any(f.element == "load" for f in model.forces))
 
 
 def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -188,6 +189,23 @@ class RigidDae:
     load: np.ndarray  # (3 n_b + n_rows,): [F; 0], F = (m g_x, m g_y, 0) per body
     drives: _Drives = field(default_factory=_Drives)  # rheonomic rows, after the joints'
     t0: float = 0.0  # s: t_start (where the initial state is checked)
+    # the force elements (mbsim.kernels.rigid_forces.Applied), or None; with them the state
+    # is [q, q̇, W_drives…, W], W the work they dissipated (derivation §17)
+    applied: object = None
+
+    @property
+    def has_loads(self) -> bool:
+        return self.applied is not None and bool(self.applied.loads)
+
+    @property
+    def input_state(self) -> int:
+        """The state holding the loads' work (after the drives' works)."""
+        return 2 * self.nq + len(self.drives)
+
+    @property
+    def dissipated_state(self) -> int:
+        """The state holding the work the force elements dissipated (the last)."""
+        return self.input_state + (1 if self.has_loads else 0)
 
     @property
     def nq(self) -> int:
@@ -360,6 +378,8 @@ class RigidDae:
         A[..., nq:, :nq] = G
         b = np.broadcast_to(self.load, lead + self.load.shape).copy()
         b[..., nq:] = gamma
+        if self.applied is not None:  # the force elements' generalised forces
+            b[..., :nq] += self.applied_forces(y, t)[0].reshape(lead + (nq,))
         x = np.linalg.solve(A, b[..., None])[..., 0]
         return x[..., :nq], -x[..., nq:], G
 
@@ -376,13 +396,37 @@ class RigidDae:
             out[..., k] = np.sum(lam[..., rows] * rates[..., rows], axis=-1)
         return out
 
+    def applied_forces(self, y: np.ndarray, t=None):
+        """The force elements' (Q_x, Q_y, Q_φ) per body (…, n_b, 3), the power they
+        dissipate and the power the loads put in (…) at states y and time t
+        (:mod:`mbsim.kernels.rigid_forces`), a hinge's θ = φ_c − φ_p + its initial whole
+        turns."""
+        r, phi, omega, rdot = self._bodies(y)
+        nb = self.n_bodies
+        plane = lambda c: np.stack([c.real, c.imag], axis=-1)[..., :nb, :]  # noqa: E731
+        theta = np.zeros(y.shape[:-1] + (self.n_joints,))
+        rate = np.zeros_like(theta)
+        h = self.hinges
+        if len(h.index):
+            theta[..., h.index] = phi[..., h.child] - phi[..., h.parent] + self.offset[h.index]
+            rate[..., h.index] = omega[..., h.child] - omega[..., h.parent]
+        return self.applied.forces(plane(r), phi[..., :nb], plane(rdot), omega[..., :nb],
+                                   theta, rate, t)
+
     def rhs(self, y: np.ndarray, t=None) -> np.ndarray:
-        """dy/dt = [q̇, q̈, Ẇ] at a state y (6 n_b + n_d,) and time t (needed with drives)."""
+        """dy/dt = [q̇, q̈, Ẇ_drives, Ẇ_dissipated] at a state y (6 n_b + n_d (+ 1 with
+        force elements),) and time t (needed with drives and loads)."""
         qddot, lam, G = self._solve(y, t)
         nq = self.nq
-        if not len(self.drives):
-            return np.concatenate([y[nq:2 * nq], qddot])
-        return np.concatenate([y[nq:2 * nq], qddot, self.power(y, lam, G)])
+        parts = [y[nq:2 * nq], qddot]
+        if len(self.drives):
+            parts.append(self.power(y, lam, G))
+        if self.applied is not None:
+            _q, dissipated, put_in = self.applied_forces(y, t)
+            if self.has_loads:
+                parts.append([put_in])
+            parts.append([dissipated])
+        return np.concatenate(parts)
 
     def violation(self, Y: np.ndarray, t=None) -> np.ndarray:
         """The largest constraint violation (m) at states Y (…) and times t (needed with
@@ -698,6 +742,9 @@ def rigid_dae(model: Model) -> RigidDae:
     # rest at 0, with a placeholder inertia (its ½ J ω² stays 0)
     inertia = np.array([getattr(b, "inertia", PLACEHOLDER) for b in model.bodies], float)
     gravity = np.asarray(model.gravity, float)
+    from mbsim.kernels.rigid_forces import applied
+
+    forces = applied(model)
     saddle = np.zeros((3 * nb + n_rows,) * 2)
     saddle[:3 * nb, :3 * nb] = np.diag(np.stack([mass, mass, inertia], axis=-1).ravel())
     load = np.zeros(3 * nb + n_rows)
@@ -712,7 +759,10 @@ def rigid_dae(model: Model) -> RigidDae:
         reach=np.array([_farthest(model.bodies[index[jt.child]]) for jt in prism], float),
         offset=np.zeros(len(model.joints)),
         pins=np.array([is_pin(jt) for _j, jt, _r in kinds[Revolute]], dtype=bool),
-        y0=np.concatenate([q0.ravel(), v0.ravel(), np.zeros(len(drives))]),
+        y0=np.concatenate([q0.ravel(), v0.ravel(), np.zeros(len(drives))]
+                      + ([np.zeros(1)] if forces is not None and forces.loads else [])
+                      + ([np.zeros(1)] if forces else [])),
+        applied=forces,
         drives=drives, t0=float(model.simulation.t_start),
         **dict(zip(("fixed", "entries"), _entries(hinges, slides, row2, row3, n_rows, nb, rods,
                                                   drives))))

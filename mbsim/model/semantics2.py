@@ -559,28 +559,10 @@ class _Checker2(_Checker):
                                        body=body, point=tuple(point),
                                        spec={"x": d["x"], "y": d["y"]}))
 
-    # the force types of format 2 (their ``type:``)
-    FORCES_2 = ("load",)
-
     def _check_forces(self) -> None:
-        """Each force entry of a format-2 type by its element type's own checks; every body
-        no joint holds is free."""
-        from mbsim.elements.registry import TYPES
-
-        by_type = {t.type_name: t for t in TYPES if t.collection == "forces"}
-        for name, entry in self.forces.items():
-            path = ("forces", name)
-            if name in self.bodies or name in self.joints:
-                self.add(path, f"'{name}' is already the name of a "
-                         f"{'body' if name in self.bodies else 'joint'}",
-                         "names must be unique across bodies, joints and forces", key=True)
-            if entry["type"] not in self.FORCES_2:
-                self.add(path + ("type",), f"force type '{entry['type']}' is format 1's: "
-                         "format 2 has " + ", ".join(f"'{k}'" for k in self.FORCES_2),
-                         "use one of those, or format 1 ('mbsim: 1') for springs between "
-                         "point masses")
-                continue
-            by_type[entry["type"]].check(self, name, entry)
+        """Each force entry by its element type's own checks (as format 1); every body no
+        joint holds is free."""
+        super()._check_forces()
         held = {j["child"] for j in self.joints.values()}
         self.free = {b for b in self.bodies if b not in held}
 

@@ -93,11 +93,20 @@ class HWP(Scheme):
                           f"({100 * retried / steps:.2g}%) did not converge at dt = {dt:g} s "
                           f"and were retried in {each:.3g} sub-steps each on average: the "
                           f"motion is faster than dt resolves", dt / each))
+        wound = []
+        if c.get("wound_spring"):  # the terms take θ − θ₀ in [−π, π) (derivation §17)
+            wound.append(Problem(
+                f"warning: torsional spring '{c['wound_spring']}' was wound "
+                f"{c['wound_turn']:.3g} rad from its rest angle, more than half a turn: not "
+                "supported (its torque and energy jump to the other branch there); the "
+                "results after that are wrong", "keep the hinge within half a turn of the "
+                "spring's rest_angle (a stiffer spring, a rest angle nearer the motion)",
+                file=file))
         if not found:
-            return []
+            return wound
         # one suggestion for all: the shortest dt any of them asks for
         hint = f"run again with --dt {nice_dt(min(d for _m, d in found)):g} or shorter"
-        return [Problem(message, hint, file=file) for message, _d in found]
+        return [Problem(message, hint, file=file) for message, _d in found] + wound
 
 
 SCHEME = HWP()

@@ -235,7 +235,9 @@ class ReferenceMarcher(Marcher):
             self.y0 = self.dae.y0.copy()
         elif self.forced is None:
             self.y0 = np.concatenate([np.asarray(ini.angle, dtype=float),
-                                      np.asarray(ini.rate, dtype=float)])
+                                      np.asarray(ini.rate, dtype=float)]
+                                     + ([np.zeros(1)] if self.rigid is not None
+                                        and self.rigid.applied is not None else []))
         else:
             self.y0 = self.forced.initial(ini.angle, ini.rate, ini.position, ini.velocity)
         self._scipy = None  # the scipy solver, made by prepare() (its setup calls tree_rhs)
@@ -497,7 +499,9 @@ class ReferenceMarcher(Marcher):
         return Chunk(time=t, position=position, velocity=velocity, angle=y[:, :n].copy(),
                      rate=y[:, n:2 * n].copy(), lam=np.full((m, n), np.nan),
                      mu=np.zeros((m, n)), iterations=np.zeros(m, dtype=np.int64),
-                     violation=np.zeros(m), dissipated=np.zeros(m), input=np.zeros(m),
+                     violation=np.zeros(m), input=np.zeros(m),
+                     dissipated=(y[:, 2 * n].copy() if self.rigid.applied is not None
+                                 else np.zeros(m)),  # the force elements' work, integrated
                      z=z, tracked=tracked, tracked_rate=rate)
 
 
@@ -526,7 +530,8 @@ class ReferenceMarcher(Marcher):
         return Chunk(time=t, position=position, velocity=velocity, angle=angle.copy(),
                      rate=rate.copy(), lam=lam[:, first], mu=np.zeros((m, self.n)),
                      iterations=np.zeros(m, dtype=np.int64), violation=violation,
-                     dissipated=np.zeros(m), input=total, z=z, tracked=tracked,
+                     dissipated=(y[:, dae.dissipated_state].copy() if dae.applied is not None
+                                 else np.zeros(m)), input=total, z=z, tracked=tracked,
                      tracked_rate=tracked_rate, work=work)
 
     def _drive_work(self, y: np.ndarray, lam: np.ndarray, G: np.ndarray):
@@ -538,7 +543,8 @@ class ReferenceMarcher(Marcher):
         dae = self.dae
         m = len(y)
         if not len(dae.drives) or self._layout is None:
-            return None, np.zeros(m)
+            return None, (y[:, dae.input_state].copy() if dae.has_loads
+                          else np.zeros(m))
         from mbsim.elements.registry import TYPES
 
         working = [n for tp in TYPES if tp.work is not None
@@ -549,7 +555,8 @@ class ReferenceMarcher(Marcher):
         for k, d in enumerate(self.model.drives):
             work[:, working.index(d.name), 0] = y[:, 2 * nq + k]
             work[:, working.index(d.name), 1] = power[:, k]
-        return work, y[:, 2 * nq:].sum(axis=1)
+        loads = y[:, dae.input_state] if dae.has_loads else np.zeros(m)
+        return work, y[:, 2 * nq:2 * nq + len(dae.drives)].sum(axis=1) + loads
 
 
     def _unwrap_rods(self, tracked: np.ndarray) -> None:
