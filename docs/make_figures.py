@@ -69,20 +69,21 @@ def main() -> None:
     captions = {}
     if args.only in (None, "driven"):
         # the damped driven pendulum's strange attractor, once per drive period: HWP and
-        # the reference (the DAE) side by side, 5,000 periods each
-        driven_hwp = run("driven-hwp", DRIVEN, "--t-end", 12286.478, "--every", 1000)
-        driven_ref = run("driven-ref", DRIVEN, "--t-end", 12286.478, "--method", "reference",
-                         "--rtol", "1e-10", "--every", 400)
-        mbsim("poincare", "--force", driven_hwp, "--size", "5,5", "-o",
+        # the reference (the DAE) side by side, 1,500 periods each (the reference's Python
+        # steps take minutes)
+        driven_hwp = run("driven-hwp", DRIVEN, "--t-end", 3685.9434, "--every", 1000)
+        driven_ref = run("driven-ref", DRIVEN, "--t-end", 3685.9434, "--method", "reference",
+                         "--rtol", "1e-9", "--every", 400)
+        mbsim("poincare", "--force", driven_hwp, "--size", "square", "-o",
               fig("driven-attractor-hwp.png"))
-        mbsim("poincare", "--force", driven_ref, "--size", "5,5", "-o",
+        mbsim("poincare", "--force", driven_ref, "--size", "square", "-o",
               fig("driven-attractor-reference.png"))
         captions.update({
             "driven-attractor-hwp.png": "Damped driven pendulum (q = 2, g = 1.5, ω_D = 2/3), "
                                         "its angle and rate once per drive period over "
-                                        "5,000 periods: HWP at Δt = T/983.",
+                                        "1,500 periods: HWP at Δt = T/983.",
             "driven-attractor-reference.png": "The same by the reference (the DAE, DOP853 at "
-                                              "rtol 1e-10)."})
+                                              "rtol 1e-9)."})
     if args.only == "driven":
         _print_captions(captions, fig)
         return
