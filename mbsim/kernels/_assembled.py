@@ -203,9 +203,9 @@ def work(z, zn, t, dt, E, budget):
 def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):
     """After a step from ``zn`` to ``z``: every joint's angle and rate into ``theta``, ``omega``
     (its angle slot), and the work dissipative elements removed added to ``budget[0]``, the work drives and loads put in to ``budget[1]``;
-    returns the largest constraint violation (m). One call per step, not
-    inlined: inlined into march, the seed case's step measured 32 % slower
-    (1.22 → 1.61 µs, fresh caches)."""
+    returns the largest constraint violation (m). Inlined into the step loop (mbsim.kernels.hwp._run),
+    which counts no references: inlined into march (which does), the seed case's
+    step measured 32 % slower."""
     w = dissipation(z, zn, t, h, E)
     if w != 0.0:
         budget[0] += w

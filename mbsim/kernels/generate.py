@@ -123,9 +123,10 @@ def source() -> str:
              '``theta``, ``omega``',
              '    (its angle slot), and the work dissipative elements removed added to '
              '``budget[0]``, the work drives and loads put in to ``budget[1]``;',
-             '    returns the largest constraint violation (m). One call per step, not',
-             '    inlined: inlined into march, the seed case\'s step measured 32 % slower',
-             '    (1.22 → 1.61 µs, fresh caches)."""']
+             '    returns the largest constraint violation (m). Inlined into the step loop '
+             '(mbsim.kernels.hwp._run),',
+             '    which counts no references: inlined into march (which does), the seed case\'s',
+             '    step measured 32 % slower."""']
     if any(t.dissipation is not None for t in TYPES):
         body += ["    w = dissipation(z, zn, t, h, E)", "    if w != 0.0:",
                  "        budget[0] += w"]

@@ -40,6 +40,11 @@ from numba.extending import register_jitable
 from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
 from mbsim.kernels._assembled import add_jacobian, jacobian, kinematics, n_budget, residual
+# the after-step kinematics inlined into the step loop (_run, which counts no references):
+# called there, it was passed every element type's arrays each step, ~20 ns a type (the
+# seed case 7 % slower with five more types); inlined, 2.7 %
+_kinematics_step = njit(cache=True, inline="always", error_model="numpy")(
+    getattr(kinematics, "py_func", kinematics))  # (no py_func with NUMBA_DISABLE_JIT)
 from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
@@ -358,6 +363,8 @@ def newton(z, zn, t, dt, E, zscale, rscale, tol,
     return NEWTON_MAXITER, maxit, n_jac, False
 
 
+
+
 @njit(**NO_REFCOUNT)
 def _retry_pivoting(code, z, zp, zn, t, h, E,
                     zscale, rscale, tol, maxit, R, J, perm, y, nout, plan):
@@ -585,6 +592,22 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     ns = 0
     nc = 0
     cap = out_t.shape[0]
+    return _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
+                every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
+                sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
+                c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
+                saved, budgeted, plan_ok, ns, nc, cap, nz, nj)
+
+
+@njit(**NO_REFCOUNT)
+def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
+         every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
+         sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
+         c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
+         saved, budgeted, plan_ok, ns, nc, cap, nz, nj):
+    """:func:`march`'s step loop, which allocates nothing and so runs without numba's
+    reference counting; the element types' arrays ``E`` reach it once a chunk, and the
+    kinematics after each step are inlined (a call per step passed all of them)."""
     while step < n_total and ns < cap:
         h = dt_last if step == n_total - 1 else dt
         for i in range(nz):
@@ -633,7 +656,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
             return code, step, ns, nc, n_hist
         for i in range(budget.shape[0]):  # kinematics adds the step's budget; undone if
             saved[i] = budget[i]  # the step is not accepted
-        viol = kinematics(z, zn, t0, E, h, theta, omega, th1, w1, budget)
+        viol = _kinematics_step(z, zn, t0, E, h, theta, omega, th1, w1, budget)
         # the step's end as the next step's start (or a sample's time) computes it
         t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
         nc2 = find_crossings(t0, t1, h, theta, th1, omega, w1, sec_joint, sec_angle,
