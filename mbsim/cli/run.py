@@ -120,7 +120,7 @@ def _method_help() -> str:
 # on-disk cache in well under a second. Said only when loading has taken NOTICE_AFTER s.
 NOTICE_AFTER = 1.0
 COMPILING_NOTICE = ("compiling the numerical kernels to machine code (numba): once after an "
-                    "install or upgrade, about 10-20 s; later runs load them from the cache")
+                    "install or upgrade, about 20-60 s; later runs load them from the cache")
 
 
 class _Progress:
