@@ -64,62 +64,10 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, t, dt, R):
-    """δd_c += Δt τ G_c, δd_p −= Δt τ G_p (see the module docstring)."""
-    I, F = s
-    # the relative angle at the step's start, wrapped about the rest angle; the turns
-    cx = zn[I[e, DC]]
-    cy = zn[I[e, DC + 1]]
-    px = 1.0
-    py = 0.0
-    if I[e, DP] >= 0:
-        px = zn[I[e, DP]]
-        py = zn[I[e, DP + 1]]
-    w = math.atan2(px * cy - py * cx, px * cx + py * cy) - F[e, THETA0]
-    w -= 2.0 * math.pi * math.floor(w / (2.0 * math.pi) + 0.5)
-    turn = 0.0  # Δθ = Δφ_c − Δφ_p
-    for side in range(2):
-        c = DC + 2 * side
-        if I[e, c] < 0:
-            continue
-        nx = zn[I[e, c]]
-        ny = zn[I[e, c + 1]]
-        qx = z[I[e, c]]
-        qy = z[I[e, c + 1]]
-        phi = math.atan2(nx * qy - ny * qx, nx * qx + ny * qy)
-        turn += phi if side == 0 else -phi
-    tau = F[e, K] * (w + 0.5 * turn) + F[e, C] * turn / dt
-    for side in range(2):
-        c = DC + 2 * side
-        if I[e, c] < 0:
-            continue
-        nx = zn[I[e, c]]
-        ny = zn[I[e, c + 1]]
-        qx = z[I[e, c]]
-        qy = z[I[e, c + 1]]
-        a = nx * qy - ny * qx
-        b = nx * qx + ny * qy
-        if b > 0.0 and abs(a) < SERIES * b:
-            x2 = (a / b) * (a / b)
-            f = (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 / 9.0)))) / b
-        elif a != 0.0:
-            f = math.atan2(a, b) / a
-        else:  # a half turn in one step: no direction (not a step the scheme can take)
-            f = 0.0
-        h = dt * tau * f if side == 0 else -dt * tau * f
-        # G = f d̄⊥, d̄⊥ = (−d̄_y, d̄_x)
-        R[I[e, c]] -= h * 0.5 * (ny + qy)
-        R[I[e, c + 1]] += h * 0.5 * (nx + qx)
-
-
-def jacobian(e, s, z, zn, t, dt, J):
-    """∂/∂d₊ of :func:`residual`: with σ = ±1 (child, parent), row block δd_s on column
-    block d_t: Δt σ_s [G_s (∂τ/∂d_t)ᵀ + δ_st τ ∂G_s/∂d_s], ∂τ/∂d_t = (k/2 + c/Δt) σ_t ∇φ_t,
-    ∇φ = (b ∇a − a ∇b)/(a² + b²), ∇a = R d (= (−d_y, d_x)), ∇b = d;
-    ∂G/∂d₊ = d̄⊥ (f_a ∇a + f_b ∇b)ᵀ + ½ f R, f_b = −1/(a² + b²)."""
-    if dt == 0.0:  # (the constraint rows' Jacobian alone: a diagnosis) no rows of its own
-        return
-    I, F = s
+def start_and_turn(I, F, e, z, zn):
+    """The relative angle at the step's start less the rest angle, wrapped into [−π, π)
+    (the turns are not seen: the module docstring), and the step's exact turn
+    Δθ = Δφ_c − Δφ_p (each Δφ = atan2(d_n × d₊, d_n · d₊))."""
     cx = zn[I[e, DC]]
     cy = zn[I[e, DC + 1]]
     px = 1.0
@@ -140,6 +88,52 @@ def jacobian(e, s, z, zn, t, dt, J):
         qy = z[I[e, c + 1]]
         phi = math.atan2(nx * qy - ny * qx, nx * qx + ny * qy)
         turn += phi if side == 0 else -phi
+    return w, turn
+
+
+def factor(a, b):
+    """f = atan2(a, b)/a (a series where a is small against b: no 0/0) and ∂f/∂a."""
+    if b > 0.0 and abs(a) < SERIES * b:
+        x = a / b
+        x2 = x * x
+        f = (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 / 9.0)))) / b
+        fa = x * (-2.0 / 3.0 + x2 * (4.0 / 5.0 - x2 * (6.0 / 7.0 - x2 * 8.0 / 9.0))) / (b * b)
+        return f, fa
+    if a != 0.0:
+        phi = math.atan2(a, b)
+        return phi / a, (a * b / (a * a + b * b) - phi) / (a * a)
+    return 0.0, 0.0  # a half turn in one step: no direction (not a step the scheme can take)
+
+
+def residual(e, s, z, zn, t, dt, R):
+    """δd_c += Δt τ G_c, δd_p −= Δt τ G_p (see the module docstring)."""
+    I, F = s
+    w, turn = start_and_turn(I, F, e, z, zn)
+    tau = F[e, K] * (w + 0.5 * turn) + F[e, C] * turn / dt
+    for side in range(2):
+        c = DC + 2 * side
+        if I[e, c] < 0:
+            continue
+        nx = zn[I[e, c]]
+        ny = zn[I[e, c + 1]]
+        qx = z[I[e, c]]
+        qy = z[I[e, c + 1]]
+        f, _fa = factor(nx * qy - ny * qx, nx * qx + ny * qy)
+        h = dt * tau * f if side == 0 else -dt * tau * f
+        # G = f d̄⊥, d̄⊥ = (−d̄_y, d̄_x)
+        R[I[e, c]] -= h * 0.5 * (ny + qy)
+        R[I[e, c + 1]] += h * 0.5 * (nx + qx)
+
+
+def jacobian(e, s, z, zn, t, dt, J):
+    """∂/∂d₊ of :func:`residual`: with σ = ±1 (child, parent), row block δd_s on column
+    block d_t: Δt σ_s [G_s (∂τ/∂d_t)ᵀ + δ_st τ ∂G_s/∂d_s], ∂τ/∂d_t = (k/2 + c/Δt) σ_t ∇φ_t,
+    ∇φ = (b ∇a − a ∇b)/(a² + b²), ∇a = R d (= (−d_y, d_x)), ∇b = d;
+    ∂G/∂d₊ = d̄⊥ (f_a ∇a + f_b ∇b)ᵀ + ½ f R, f_b = −1/(a² + b²)."""
+    if dt == 0.0:  # (the constraint rows' Jacobian alone: a diagnosis) no rows of its own
+        return
+    I, F = s
+    w, turn = start_and_turn(I, F, e, z, zn)
     tau = F[e, K] * (w + 0.5 * turn) + F[e, C] * turn / dt
     kc = 0.5 * F[e, K] + F[e, C] / dt
     for rs in range(2):
@@ -153,19 +147,7 @@ def jacobian(e, s, z, zn, t, dt, J):
         a = nx * qy - ny * qx
         b = nx * qx + ny * qy
         rr = a * a + b * b
-        if b > 0.0 and abs(a) < SERIES * b:
-            x = a / b
-            x2 = x * x
-            f = (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 / 9.0)))) / b
-            fa = x * (-2.0 / 3.0 + x2 * (4.0 / 5.0 - x2 * (6.0 / 7.0 - x2 * 8.0 / 9.0))) \
-                / (b * b)
-        elif a != 0.0:
-            phi = math.atan2(a, b)
-            f = phi / a
-            fa = (a * b / rr - phi) / (a * a)
-        else:
-            f = 0.0
-            fa = 0.0
+        f, fa = factor(a, b)
         fb = -1.0 / rr
         gx = -0.5 * (ny + qy) * f  # G_s
         gy = 0.5 * (nx + qx) * f
@@ -210,17 +192,7 @@ def dissipation(e, s, z, zn, t, dt):
     I, F = s
     if F[e, C] == 0.0:
         return 0.0
-    turn = 0.0
-    for side in range(2):
-        c = DC + 2 * side
-        if I[e, c] < 0:
-            continue
-        nx = zn[I[e, c]]
-        ny = zn[I[e, c + 1]]
-        qx = z[I[e, c]]
-        qy = z[I[e, c + 1]]
-        phi = math.atan2(nx * qy - ny * qx, nx * qx + ny * qy)
-        turn += phi if side == 0 else -phi
+    _w, turn = start_and_turn(I, F, e, z, zn)
     return F[e, C] * turn * turn / dt
 
 
@@ -398,6 +370,7 @@ TYPE = ElementType(schema=SCHEMA, collection="forces", type_name=TYPE_NAME, name
                    kind="force", build=build, residual=residual, jacobian=jacobian,
                    pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
                    check=check, bodies=bodies, timescales=timescales, inline=False,
+                   helpers=(start_and_turn, factor),
                    label=lambda graph, e: _entries(graph.model)[e].name,
                    reference="native",
                    doc="torsional spring-damper at a hinge (discrete gradient of the "
