@@ -81,9 +81,8 @@ def build(model, layout):
     return I, F
 
 
-def residual(e, s, z, zn, t, dt, R):
-    """δq_l += Δt σ (H q̄ + b)_l, σ = k (s̄ − s₀) + c Δs/Δt."""
-    I, F = s
+def ends(I, F, e, z, zn):
+    """The displacement at the step's end and start, s = Σ_l q_l (b_l + ½ (H q)_l) + c."""
     s1 = F[e, CC]
     s0 = F[e, CC]
     for l in range(8):
@@ -97,18 +96,31 @@ def residual(e, s, z, zn, t, dt, R):
             if hlm != 0.0:
                 g1 += 0.5 * hlm * z[I[e, m]]
                 g0 += 0.5 * hlm * zn[I[e, m]]
-        s1 += g1 * z[il]  # s = Σ_l q_l (b_l + ½ (H q)_l) + c
+        s1 += g1 * z[il]
         s0 += g0 * zn[il]
+    return s1, s0
+
+
+def mid_gradient(I, F, e, l, z, zn):
+    """(H q̄ + b)_l: the gradient of s at the step's midpoint."""
+    grad = F[e, B + l]
+    for m in range(8):
+        hlm = F[e, H + 8 * l + m]
+        if hlm != 0.0:
+            grad += hlm * 0.5 * (z[I[e, m]] + zn[I[e, m]])
+    return grad
+
+
+def residual(e, s, z, zn, t, dt, R):
+    """δq_l += Δt σ (H q̄ + b)_l, σ = k (s̄ − s₀) + c Δs/Δt."""
+    I, F = s
+    s1, s0 = ends(I, F, e, z, zn)
     sigma = F[e, K] * (0.5 * (s1 + s0) - F[e, S0]) + F[e, C] * (s1 - s0) / dt
     for l in range(8):
         il = I[e, l]
         if il < 0:
             continue
-        grad = F[e, B + l]
-        for m in range(8):
-            hlm = F[e, H + 8 * l + m]
-            if hlm != 0.0:
-                grad += hlm * 0.5 * (z[I[e, m]] + zn[I[e, m]])
+        grad = mid_gradient(I, F, e, l, z, zn)
         R[il] += dt * sigma * grad
 
 
@@ -117,21 +129,7 @@ def jacobian(e, s, z, zn, t, dt, J):
     if dt == 0.0:  # (the constraint rows' Jacobian alone: a diagnosis) no rows of its own
         return
     I, F = s
-    s1 = F[e, CC]
-    s0 = F[e, CC]
-    for l in range(8):
-        il = I[e, l]
-        if il < 0:
-            continue
-        g1 = F[e, B + l]
-        g0 = F[e, B + l]
-        for m in range(8):
-            hlm = F[e, H + 8 * l + m]
-            if hlm != 0.0:
-                g1 += 0.5 * hlm * z[I[e, m]]
-                g0 += 0.5 * hlm * zn[I[e, m]]
-        s1 += g1 * z[il]  # s = Σ_l q_l (b_l + ½ (H q)_l) + c
-        s0 += g0 * zn[il]
+    s1, s0 = ends(I, F, e, z, zn)
     sigma = F[e, K] * (0.5 * (s1 + s0) - F[e, S0]) + F[e, C] * (s1 - s0) / dt
     kc = 0.5 * F[e, K] + F[e, C] / dt
     for l in range(8):
@@ -167,11 +165,7 @@ def dissipation(e, s, z, zn, t, dt):
         il = I[e, l]
         if il < 0:
             continue
-        grad = F[e, B + l]
-        for m in range(8):
-            hlm = F[e, H + 8 * l + m]
-            if hlm != 0.0:
-                grad += hlm * 0.5 * (z[I[e, m]] + zn[I[e, m]])
+        grad = mid_gradient(I, F, e, l, z, zn)
         ds += grad * (z[il] - zn[il])
     return F[e, C] * ds * ds / dt
 
@@ -307,6 +301,7 @@ TYPE = ElementType(schema=SCHEMA, collection="forces", type_name=TYPE_NAME, name
                    kind="force", build=build, residual=residual, jacobian=jacobian,
                    pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
                    check=check, bodies=bodies, timescales=timescales, inline=False,
+                   helpers=(ends, mid_gradient),
                    label=lambda graph, e: _entries(graph.model)[e].name,
                    reference="native",
                    doc="axial spring-damper on a slider's displacement (a quadratic form: "
