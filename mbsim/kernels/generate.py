@@ -117,21 +117,31 @@ def source() -> str:
             body += ["        budget[1] += w", "        budget[k] += w",
                      "        budget[k + 1] = w / dt", "        k += 2"]
     body.append("    return k")
+    body += ["", "", "@njit(**_INLINE)", "def budget_step(z, zn, t, dt, E, budget):",
+             '    """Add the step\'s dissipated work to ``budget[0]`` and the work drives and '
+             'loads put in',
+             '    to ``budget[1]`` (and per instance, :func:`work`): one step, or one sub-step '
+             'of a step',
+             '    that was split."""']
+    if any(t.dissipation is not None for t in TYPES):
+        body += ["    w = dissipation(z, zn, t, dt, E)", "    if w != 0.0:",
+                 "        budget[0] += w"]
+    if any(t.work is not None for t in TYPES):
+        body += ["    work(z, zn, t, dt, E, budget)"]
+    body.append("    return")
     body += ["", "", "@njit(**_NO_REFCOUNT)",
-             "def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget):",
+             "def kinematics(z, zn, t, E, h, theta_prev, omega_prev, theta, omega, budget,",
+             "               with_budget):",
              '    """After a step from ``zn`` to ``z``: every joint\'s angle and rate into '
              '``theta``, ``omega``',
-             '    (its angle slot), and the work dissipative elements removed added to '
-             '``budget[0]``, the work drives and loads put in to ``budget[1]``;',
+             '    (its angle slot), and with ``with_budget`` the step\'s budget '
+             '(:func:`budget_step`);',
              '    returns the largest constraint violation (m). Inlined into the step loop '
              '(mbsim.kernels.hwp._run),',
              '    which counts no references: inlined into march (which does), the seed case\'s',
              '    step measured 32 % slower."""']
-    if any(t.dissipation is not None for t in TYPES):
-        body += ["    w = dissipation(z, zn, t, h, E)", "    if w != 0.0:",
-                 "        budget[0] += w"]
-    if any(t.work is not None for t in TYPES):
-        body += ["    work(z, zn, t, h, E, budget)"]
+    body += ["    if with_budget:  # (a step split into sub-steps counted them one by one)",
+             "        budget_step(z, zn, t, h, E, budget)"]
     body.append("    viol = 0.0")
     for i, t in enumerate(TYPES):
         if t.kinematics is not None:

@@ -39,7 +39,8 @@ from numba.extending import register_jitable
 
 from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
-from mbsim.kernels._assembled import add_jacobian, jacobian, kinematics, n_budget, residual
+from mbsim.kernels._assembled import (add_jacobian, budget_step, jacobian, kinematics,
+                                      n_budget, residual)
 # the after-step kinematics inlined into the step loop (_run, which counts no references):
 # called there, it was passed every element type's arrays each step, ~20 ns a type (the
 # seed case 7 % slower with five more types); inlined, 2.7 %
@@ -402,7 +403,7 @@ def _solve_substep(z, zn, t, h, E, zscale, rscale,
 
 @njit(**NO_REFCOUNT)
 def recover(code, zn, t, h, z, zp, E, zscale,
-            rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan):
+            rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan, budget, saved):
     """Retry a step that failed with the elimination plan (result ``code``).
 
     First :func:`_retry_pivoting` on the whole step from its predictor ``zp``; if the step
@@ -411,7 +412,9 @@ def recover(code, zn, t, h, z, zp, E, zscale,
     Returns ``(code, iterations, jacobians, n_substeps, roundoff, pivoted, most)`` with
     ``iterations`` summed over the retry and all sub-steps, ``most`` the most of any one
     Newton solve among them, ``n_substeps`` 1 when the whole step succeeded; on failure
-    the code of the last sub-step that failed.
+    the code of the last sub-step that failed. A step split into sub-steps adds their
+    budget (dissipated work, work put in) to ``budget`` one by one, from ``saved`` (the
+    budget before the step) at each level tried: the whole step's would not be theirs.
     """
     nz = zn.shape[0]
     code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, t, h, E,
@@ -425,6 +428,8 @@ def recover(code, zn, t, h, z, zp, E, zscale,
         hs = h / n
         for i in range(nz):
             zs0[i] = zn[i]
+        for i in range(budget.shape[0]):
+            budget[i] = saved[i]
         ok = True
         for k in range(n):
             for i in range(nz):
@@ -440,6 +445,7 @@ def recover(code, zn, t, h, z, zp, E, zscale,
             if code != OK:
                 ok = False
                 break
+            budget_step(z, zs0, t + k * hs, hs, E, budget)
             for i in range(nz):
                 zs0[i] = z[i]
         if ok:
@@ -630,6 +636,8 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
             for i in range(nz):
                 z[i] = hist[0, i]
         t0 = t_start + step * dt
+        for i in range(budget.shape[0]):  # the budget before the step: a step not accepted
+            saved[i] = budget[i]  # (a full crossing buffer) or split is counted from it
         # _solve_substep's first half, written out: calling it here measured 10–20% slower
         for i in range(nz):
             zp[i] = z[i]
@@ -637,26 +645,29 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
                                            perm, y, nout, plan, not plan_ok)
         counters[C_JAC] += njac
         most = its  # the step's iterations are summed over retries; the max is per solve
+        nsteps = 1  # sub-steps the step took (recover's split)
         if code != OK:
             code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, t0, h, z, zp, E,
                                                            zscale, rscale, tol, maxit, R, J,
-                                                           perm, y, nout, zs0, zs1, plan)
+                                                           perm, y, nout, zs0, zs1, plan,
+                                                           budget, saved)
             its += its2
             most = max(most, mo)
             counters[C_JAC] += njac2
             roundoff = roundoff or ro2
             if pv:
                 counters[C_PIVOTED] += 1
+            nsteps = nsub
             if nsub > 1:
                 counters[C_SUBSTEPPED] += 1
                 counters[C_SUBSTEPS] += nsub
         counters[C_LAST_RES] = nout[0]
         counters[C_LAST_UPD] = nout[1]
         if code != OK:
+            for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
+                budget[i] = saved[i]
             return code, step, ns, nc, n_hist
-        for i in range(budget.shape[0]):  # kinematics adds the step's budget; undone if
-            saved[i] = budget[i]  # the step is not accepted
-        viol = _kinematics_step(z, zn, t0, E, h, theta, omega, th1, w1, budget)
+        viol = _kinematics_step(z, zn, t0, E, h, theta, omega, th1, w1, budget, nsteps == 1)
         # the step's end as the next step's start (or a sample's time) computes it
         t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
         nc2 = find_crossings(t0, t1, h, theta, th1, omega, w1, sec_joint, sec_angle,
