@@ -31,3 +31,25 @@ def test_split_steps_keep_the_energy_budget(name, dt, t_end):
     balance = total - chunk.input + chunk.dissipated
     scale = max(np.abs(total).max(), np.abs(chunk.input).max(), chunk.dissipated.max())
     assert np.abs(balance - balance[0]).max() <= 1e-12 * scale
+
+
+@pytest.mark.parametrize("name, old, new, where, words", [
+    ("kapitza.yaml", "dt: 0.0002", "dt: 0.05", "drives.shaker.y",
+     "1.4 steps per period of the motion drive 'shaker' prescribes"),
+    ("driven_pendulum.yaml", "dt: 0.0025", "dt: 0.5", "forces.drive.torque",
+     "4.9 steps per period of load 'drive'"),
+])
+def test_a_dt_too_long_for_a_drive_or_a_load_is_warned_at_its_function(
+        name, old, new, where, words, tmp_path):
+    """The dt check knows the time scales drives and loads set (their fastest sine): a step
+    that samples the prescribed motion a few times a period is wrong, however exact its
+    energy budget."""
+    from mbsim.model.timescale import dt_warnings
+
+    text = open(os.path.join(MODELS, name), encoding="utf-8").read()
+    assert old in text
+    path = tmp_path / name
+    path.write_text(text.replace(old, new), encoding="utf-8")
+    rows = [p.format() for p in dt_warnings(load_model(str(path)))]
+    assert any(where in r and words in r and f"{name}:" in r for r in rows), rows
+    assert not dt_warnings(load_model(os.path.join(MODELS, name)))  # as shipped: none

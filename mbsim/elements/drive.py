@@ -478,6 +478,21 @@ def rows(graph, s, e):
         yield f"g{tag[k]}[{d.name}]", f"d/dt of f{tag[k]}: f_q M⁻¹ρ⁺ + f_t"
 
 
+def timescales(d, masses):
+    """The fastest sine of the motion drive ``d`` prescribes: the step must follow it (the dt
+    check, ``docs/derivation.md`` §8a); in speed mode its rate's is the angle's."""
+    from mbsim.elements.base import Scale
+
+    keys = ("x", "y") if d.kind == "path" else (next(iter(d.spec)),)
+    out = []
+    for key, program in zip(keys, d.programs):
+        omega = abs(timefn.fastest(program))
+        if omega > 0.0:
+            out.append(Scale("oscillation", omega, f"the motion drive '{d.name}' prescribes "
+                             f"({key}: a sine of ω = {omega:.3g} rad/s)", key, ()))
+    return out
+
+
 def force(s, z):
     """The drive's multipliers (…, n, 2): an angle's torque on the child (N m) and 0, a
     displacement's force along the axis (N) and 0, a path's force on the point (N)."""
@@ -495,7 +510,7 @@ TYPE = ElementType(
     pattern=pattern, rows=rows, kinematics=kinematics, work=work, slots=slots,
     scales=scales, derived={"force": force}, schema=SCHEMA, collection="drives",
     inline=False, noun="drives",
-    helpers=(weights, gradients), label=_name,
+    helpers=(weights, gradients), label=_name, timescales=timescales,
     reference="native",  # the DAE of the reference models it (dae_rigid, rigid_forces)
     doc="drive of format 2: a hinge angle, slider displacement or body point prescribed "
     "in time (a rheonomic constraint)")

@@ -262,9 +262,25 @@ def bodies(entry):
     return [entry["body"]]
 
 
+def timescales(entry, masses):
+    """The fastest sine of each of its functions: the load changes at that rate, and a step
+    must follow it (the dt check, ``docs/derivation.md`` §8a)."""
+    from mbsim.elements.base import Scale
+
+    out = []
+    for key in ("x", "y", "torque"):
+        if key in entry.params:
+            omega = abs(timefn.fastest(timefn.compile(entry.params[key])))
+            if omega > 0.0:
+                out.append(Scale("oscillation", omega, f"load '{entry.name}' ({key}: a sine of "
+                                 f"ω = {omega:.3g} rad/s)", key, ()))
+    return out
+
+
 TYPE = ElementType(
     name=NAME, kind="force", build=build, residual=residual, jacobian=jacobian,
     pattern=pattern, rows=rows, work=work, check=check, bodies=bodies, schema=SCHEMA,
+    timescales=timescales,
     collection="forces", type_name="load", inline=False,
     helpers=(generalised,),
     label=lambda graph, e: _entries(graph.model)[e].name,

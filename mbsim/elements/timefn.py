@@ -314,6 +314,12 @@ def _program(term_list) -> np.ndarray:
     return np.concatenate(([float(len(rest)), HEADER + body.size], body))
 
 
+def fastest(P) -> float:
+    """The largest angular frequency ω (rad/s) of the program's sines, 0 without one: the
+    time scale a drive or load sets for the step (the dt check)."""
+    return max([float(p[1]) for code, p in terms(P) if code == SINE] + [0.0], key=abs)
+
+
 def plus(P, c: float) -> np.ndarray:
     """The program of f(t) + c (``P`` a program at offset 0): a motor in speed mode holds its
     initial angle plus the integral of its rate."""

@@ -115,7 +115,8 @@ def modes(model: Model) -> list[Mode]:
 
 def element_scales(model: Model) -> list[tuple[Scale, tuple]]:
     """The time scales every force entry sets (its type's ``timescales``), each with the key
-    path it comes from (``("forces", name, key)``), in file order."""
+    path it comes from (``("forces", name, key)``), in file order; then those of the other
+    collections' entries (``(collection, name, key)``)."""
     from mbsim.elements.registry import BY_NAME
 
     masses = {b.name: b.mass for b in model.bodies}
@@ -124,6 +125,13 @@ def element_scales(model: Model) -> list[tuple[Scale, tuple]]:
         hook = BY_NAME[entry.element].timescales
         for scale in hook(entry, masses) if hook else ():
             out.append((scale, ("forces", entry.name, scale.key)))
+    # the entries of the other collections (their types' own hooks), in file order
+    for t in BY_NAME.values():
+        if t.collection in (None, "forces") or t.timescales is None:
+            continue
+        for entry in getattr(model, t.collection, ()):
+            for scale in t.timescales(entry, masses):
+                out.append((scale, (t.collection, entry.name, scale.key)))
     return out
 
 
