@@ -78,8 +78,8 @@ def body_point(body, point):
     return (float(point[0]), float(point[1]))
 
 
-def residual(e, s, z, zn, t, dt, R):
-    I, F = s
+def separations(I, F, e, z, zn):
+    """d = P_b − P_a at the step's end (d₊) and start (d), its x and y: (d₊x, d₊y, dx, dy)."""
     ground = I[e, XA] < 0
     d1x = z[I[e, XB]]
     d1y = z[I[e, XB + 1]]
@@ -109,6 +109,13 @@ def residual(e, s, z, zn, t, dt, R):
         d1y -= pb * z[I[e, DA]] + pa * z[I[e, DA + 1]]
         d0x -= pa * zn[I[e, DA]] - pb * zn[I[e, DA + 1]]
         d0y -= pb * zn[I[e, DA]] + pa * zn[I[e, DA + 1]]
+    return d1x, d1y, d0x, d0y
+
+
+def residual(e, s, z, zn, t, dt, R):
+    I, F = s
+    ground = I[e, XA] < 0
+    d1x, d1y, d0x, d0y = separations(I, F, e, z, zn)
     s1 = math.sqrt(d1x * d1x + d1y * d1y)
     s0 = math.sqrt(d0x * d0x + d0y * d0y)
     dbx = 0.5 * (d1x + d0x)
@@ -138,34 +145,7 @@ def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂z of :func:`residual`: d₊ depends on ξ_b (+1) and ξ_a (−1); ∂d̄/∂d₊ = ½."""
     I, F = s
     ground = I[e, XA] < 0
-    d1x = z[I[e, XB]]
-    d1y = z[I[e, XB + 1]]
-    d0x = zn[I[e, XB]]
-    d0y = zn[I[e, XB + 1]]
-    if ground:
-        d1x -= F[e, A]
-        d1y -= F[e, A + 1]
-        d0x -= F[e, A]
-        d0y -= F[e, A + 1]
-    else:
-        d1x -= z[I[e, XA]]
-        d1y -= z[I[e, XA + 1]]
-        d0x -= zn[I[e, XA]]
-        d0y -= zn[I[e, XA + 1]]
-    if I[e, DB] >= 0:  # a rigid end b (format 2): its point r + A d, A = [[a, −b], [b, a]]
-        pa = F[e, PB]
-        pb = F[e, PB + 1]
-        d1x += pa * z[I[e, DB]] - pb * z[I[e, DB + 1]]
-        d1y += pb * z[I[e, DB]] + pa * z[I[e, DB + 1]]
-        d0x += pa * zn[I[e, DB]] - pb * zn[I[e, DB + 1]]
-        d0y += pb * zn[I[e, DB]] + pa * zn[I[e, DB + 1]]
-    if I[e, DA] >= 0:
-        pa = F[e, PA]
-        pb = F[e, PA + 1]
-        d1x -= pa * z[I[e, DA]] - pb * z[I[e, DA + 1]]
-        d1y -= pb * z[I[e, DA]] + pa * z[I[e, DA + 1]]
-        d0x -= pa * zn[I[e, DA]] - pb * zn[I[e, DA + 1]]
-        d0y -= pb * zn[I[e, DA]] + pa * zn[I[e, DA + 1]]
+    d1x, d1y, d0x, d0y = separations(I, F, e, z, zn)
     s1 = math.sqrt(d1x * d1x + d1y * d1y)
     s0 = math.sqrt(d0x * d0x + d0y * d0y)
     dbx = 0.5 * (d1x + d0x)
@@ -477,7 +457,7 @@ TYPE = ElementType(schema=SCHEMA, collection="forces", type_name="spring-damper"
                    kind="force", build=build, residual=residual, jacobian=jacobian,
                    pattern=pattern, rows=rows, dissipation=dissipation, potential=potential,
                    check=check, bodies=bodies, length=length, timescales=timescales,
-                   inline=False,
+                   inline=False, helpers=(separations,),
                    label=lambda graph, e: _entries(graph.model)[e].name,
                    reference="force", reference_force=reference_force,
                    doc="linear spring-damper (discrete gradient, exact energy budget)")
