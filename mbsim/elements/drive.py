@@ -46,9 +46,9 @@ import numpy as np
 
 from mbsim.elements import timefn
 from mbsim.elements.base import ElementType, Slots
-from mbsim.elements.prismatic import fold, fold_ground, forms
+from mbsim.elements.prismatic import folded, form_pattern, forms, place_ends
 from mbsim.elements.timefn import evaluate
-from mbsim.model.types import GROUND, Prismatic, Revolute, RigidBody
+from mbsim.model.types import GROUND, Prismatic
 
 NAME = "drive"
 
@@ -155,8 +155,6 @@ def _rows(model, d):
 
 
 def build(model, layout):
-    from mbsim.elements.rigid_body import body_length, point_speed
-
     drives = instances(model)
     n = len(drives)
     I = np.full((n, NI), -1, dtype=np.int64)
@@ -166,21 +164,7 @@ def build(model, layout):
         offset = PROG
         rows, ends, ground = _rows(model, d)
         F[j, MC:JP + 1] = 1.0
-        points = []
-        ell = speed = 0.0
-        for side, name in ends:
-            b = model.bodies[layout.body(name)]
-            xi, rho = layout.coordinates(name)
-            I[j, 8 * side + X:8 * side + X + len(xi)] = xi
-            I[j, 8 * side + P:8 * side + P + len(rho)] = rho
-            rigid = isinstance(b, RigidBody)
-            F[j, 2 * side] = b.mass
-            F[j, 2 * side + 1] = b.inertia if rigid else 1.0
-            if rigid:
-                ell = max(ell, body_length(b))
-                speed = max(speed, point_speed(model, b))
-            else:
-                points += [4 * side + 2, 4 * side + 3]
+        points, ell, speed = place_ends(model, layout, I, F, j, ends, f"drive '{d.name}'")
         F[j, ELL] = ell or 1.0
         F[j, SPEED] = speed
         lam, mu = layout.constraint_slots(d.name)
@@ -193,10 +177,7 @@ def build(model, layout):
             F[j, offset:offset + prog.shape[0]] = prog
             offset += prog.shape[0]
             for m, (h, b, c) in enumerate(pair):
-                if points:
-                    h, b, c = fold(h, b, c, points, [1.0, 0.0] * (len(points) // 2))
-                if ground:
-                    h, b, c = fold_ground(h, b, c)
+                h, b, c = folded(h, b, c, points, ground)
                 base = ROW + ROWLEN * k + FORM * m
                 F[j, base + H:base + B] = h.ravel()
                 F[j, base + B:base + C] = b
@@ -372,14 +353,9 @@ def work(e, s, z, zn, t, dt):
     return out
 
 
-def _local(I, e, l):
-    return int(I[e, 8 * (l // 4) + l % 4]), int(I[e, 8 * (l // 4) + 4 + l % 4])
-
-
 def pattern(s):
-    """Per row, as a slider's (prismatic.pattern) with H₁ + H₂'s entries: δξ_l on ξ_m, ρ_m
-    and δρ_l on ξ_m where either form couples l and m; δξ on λ, μ, δρ on μ, f on ξ, g on ξ
-    and ρ where a gradient can be nonzero."""
+    """Per row, as a slider's (:func:`mbsim.elements.prismatic.form_pattern`), where either
+    of its two forms may write."""
     I, F = s[0], s[1]
     for e in range(I.shape[0]):
         nl = 8 if I[e, 8 + X] >= 0 else 4
@@ -388,25 +364,7 @@ def pattern(s):
             h = (np.abs(F[e, b1 + H:b1 + B]) + np.abs(F[e, b1 + FORM + H:b1 + FORM + B])
                  ).reshape(8, 8)
             b = np.abs(F[e, b1 + B:b1 + C]) + np.abs(F[e, b1 + FORM + B:b1 + FORM + C])
-            il_, im_ = int(I[e, IL + k]), int(I[e, IM + k])
-            for l in range(nl):
-                xl, pl = _local(I, e, l)
-                if xl < 0:
-                    continue
-                for m in range(nl):
-                    if h[l, m] != 0.0:
-                        xm, pm = _local(I, e, m)
-                        yield xl, xm
-                        yield xl, pm
-                        yield pl, xm
-                        yield im_, xm
-                if b[l] != 0.0 or np.any(h[l, :nl] != 0.0):
-                    yield xl, il_
-                    yield xl, im_
-                    yield pl, im_
-                    yield il_, xl
-                    yield im_, xl
-                    yield im_, pl
+            yield from form_pattern(I, e, nl, h, b, int(I[e, IL + k]), int(I[e, IM + k]))
 
 
 def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):

@@ -218,9 +218,47 @@ def kinds(jt) -> list:
     return [ON_LINE] + ([LOCK] if jt.locked else []) + ([ALONG] if jt.fixed else [])
 
 
-def build(model, layout):
+def place_ends(model, layout, I, F, j, ends, what: str) -> tuple:
+    """Instance ``j``'s ends ``[(side, body name)]`` (side 0 the child, 1 the parent) into a
+    two-body struct of arrays: their ξ and ρ slots into ``I`` (columns 8·side + X, + P), mass
+    and inertia into ``F`` (columns 2·side, 2·side + 1; 1 for a point mass, which has no
+    director). Returns the local coordinates of the point masses' directors (to fold at
+    (1, 0)), and the largest body length and point speed (for the scales). The slider's and
+    the drive's (:mod:`mbsim.elements.drive`) shared layout."""
     from mbsim.elements.rigid_body import body_length, point_speed
 
+    ell = speed = 0.0
+    points = []  # point masses: their director's local coordinates, held at (1, 0)
+    for side, name in ends:
+        b = model.bodies[layout.body(name)]
+        xi, rho = layout.coordinates(name)
+        rigid = isinstance(b, RigidBody)
+        if not rigid and not isinstance(b, Body):
+            raise ValueError(f"{what}: body '{name}' is neither a rigid body nor a point "
+                             "mass")
+        I[j, 8 * side + X:8 * side + X + len(xi)] = xi
+        I[j, 8 * side + P:8 * side + P + len(rho)] = rho
+        F[j, 2 * side] = b.mass
+        F[j, 2 * side + 1] = b.inertia if rigid else 1.0
+        if rigid:
+            ell = max(ell, body_length(b))
+            speed = max(speed, point_speed(model, b))
+        else:
+            points += [4 * side + 2, 4 * side + 3]
+    return points, ell, speed
+
+
+def folded(h, b, c, points, ground: bool):
+    """A form with the point masses' directors (``points``, :func:`place_ends`) and a
+    ground parent's coordinates folded in."""
+    if points:
+        h, b, c = fold(h, b, c, points, [1.0, 0.0] * (len(points) // 2))
+    if ground:
+        h, b, c = fold_ground(h, b, c)
+    return h, b, c
+
+
+def build(model, layout):
     joints = instances(model)
     n = len(joints)
     I = np.full((n, KIND + 3), -1, dtype=np.int64)
@@ -229,24 +267,7 @@ def build(model, layout):
         ground = jt.parent == GROUND
         ends = [(0, jt.child)] + ([] if ground else [(1, jt.parent)])
         F[j, MP] = F[j, JP] = 1.0
-        ell = speed = 0.0
-        points = []  # point masses: their director's local coordinates, held at (1, 0)
-        for side, name in ends:
-            b = model.bodies[layout.body(name)]
-            xi, rho = layout.coordinates(name)
-            rigid = isinstance(b, RigidBody)
-            if not rigid and not isinstance(b, Body):
-                raise ValueError(f"slider '{jt.name}': body '{name}' is neither a rigid "
-                                 "body nor a point mass")
-            I[j, 8 * side + X:8 * side + X + len(xi)] = xi
-            I[j, 8 * side + P:8 * side + P + len(rho)] = rho
-            F[j, 2 * side] = b.mass
-            F[j, 2 * side + 1] = b.inertia if rigid else 1.0
-            if rigid:
-                ell = max(ell, body_length(b))
-                speed = max(speed, point_speed(model, b))
-            else:
-                points += [4 * side + 2, 4 * side + 3]
+        points, ell, speed = place_ends(model, layout, I, F, j, ends, f"slider '{jt.name}'")
         if not ell:  # two point masses (or one on ground): the arm, else a metre
             ell = math.hypot(*jt.child_point) + (0.0 if ground
                                                  else math.hypot(*jt.parent_point)) or 1.0
@@ -261,10 +282,7 @@ def build(model, layout):
         F[j, ELL], F[j, SPEED] = max(ell, jt.rod_length), speed
         F[j, LEN] = jt.rod_length
         for k, (h, b, c) in enumerate(forms(jt)):
-            if points:
-                h, b, c = fold(h, b, c, points, [1.0, 0.0] * (len(points) // 2))
-            if ground:
-                h, b, c = fold_ground(h, b, c)
+            h, b, c = folded(h, b, c, points, ground)
             base = ROW + ROWLEN * k
             F[j, base + H:base + B] = h.ravel()
             F[j, base + B:base + C] = b
@@ -375,26 +393,33 @@ def pattern(s):
         nl = 8 if I[e, 8 + X] >= 0 else 4
         for k in range(int(I[e, NR])):
             base = ROW + ROWLEN * k
-            h = F[e, base + H:base + B].reshape(8, 8)
-            b = F[e, base + B:base + C]
-            il_, im_ = int(I[e, IL + k]), int(I[e, IM + k])
-            for l in range(nl):
-                xl, pl = _local(I, e, l)
-                if xl < 0:
-                    continue
-                for m in range(nl):
-                    if h[l, m] != 0.0:
-                        xm, pm = _local(I, e, m)
-                        yield xl, xm
-                        yield xl, pm
-                        yield pl, xm
-                if b[l] != 0.0 or np.any(h[l, :nl] != 0.0):
-                    yield xl, il_
-                    yield xl, im_
-                    yield pl, im_
-                    yield il_, xl
-                    yield im_, xl
-                    yield im_, pl
+            yield from form_pattern(I, e, nl, F[e, base + H:base + B].reshape(8, 8),
+                                    F[e, base + B:base + C], int(I[e, IL + k]),
+                                    int(I[e, IM + k]))
+
+
+def form_pattern(I, e, nl, h, b, il_, im_):
+    """The entries one row of a two-body struct may write, from its form's H (symmetric)
+    and b: δξ_l on ξ_m and ρ_m and δρ_l on ξ_m where H_lm ≠ 0; δξ on λ and μ, δρ on μ, f on
+    ξ, g on ξ and ρ wherever the gradient H q + b can be nonzero (a drive's: where either
+    of its forms' can)."""
+    for l in range(nl):
+        xl, pl = _local(I, e, l)
+        if xl < 0:
+            continue
+        for m in range(nl):
+            if h[l, m] != 0.0:
+                xm, pm = _local(I, e, m)
+                yield xl, xm
+                yield xl, pm
+                yield pl, xm
+        if b[l] != 0.0 or np.any(h[l, :nl] != 0.0):
+            yield xl, il_
+            yield xl, im_
+            yield pl, im_
+            yield il_, xl
+            yield im_, xl
+            yield im_, pl
 
 
 def kinematics(e, s, z, zn, t, h, theta_prev, omega_prev, theta, omega):

@@ -41,12 +41,13 @@ from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
 from mbsim.kernels._assembled import (add_jacobian, budget_step, jacobian, kinematics,
                                       n_budget, residual)
+from mbsim.kernels.hermite import hermite
+
 # the after-step kinematics inlined into the step loop (_run, which counts no references):
 # called there, it was passed every element type's arrays each step, ~20 ns a type (the
 # seed case 7 % slower with five more types); inlined, 2.7 %
 _kinematics_step = njit(cache=True, inline="always", error_model="numpy")(
     getattr(kinematics, "py_func", kinematics))  # (no py_func with NUMBA_DISABLE_JIT)
-from mbsim.kernels.hermite import hermite
 
 # -- result codes of a step / a chunk (mapped to messages in mbsim.solver.hwp) ------------
 OK = 0
@@ -362,8 +363,6 @@ def newton(z, zn, t, dt, E, zscale, rscale, tol,
                 upd = v
             z[i] += y[i]
     return NEWTON_MAXITER, maxit, n_jac, False
-
-
 
 
 @njit(**NO_REFCOUNT)
