@@ -88,21 +88,26 @@ def build(model, layout):
     return I, F
 
 
-def generalised(e, s, z, zn, t, dt):
-    """The load's generalised forces at the step's midpoint: on r (Q_x, Q_y) and on d
-    (Q_dx, Q_dy); no allocation (the terms run without numba's reference counting)."""
-    I, F = s
+def values(I, F, e, t):
+    """The load's x, y (its frame's) and torque at time t (0 where not given)."""
     Pr = F[e]
-    tm = t + 0.5 * dt
     fx = 0.0
     fy = 0.0
     tau = 0.0
     if I[e, FX] >= 0:
-        fx = evaluate(Pr, I[e, FX], tm)[0]
+        fx = evaluate(Pr, I[e, FX], t)[0]
     if I[e, FY] >= 0:
-        fy = evaluate(Pr, I[e, FY], tm)[0]
+        fy = evaluate(Pr, I[e, FY], t)[0]
     if I[e, FT] >= 0:
-        tau = evaluate(Pr, I[e, FT], tm)[0]
+        tau = evaluate(Pr, I[e, FT], t)[0]
+    return fx, fy, tau
+
+
+def generalised(e, s, z, zn, t, dt):
+    """The load's generalised forces at the step's midpoint: on r (Q_x, Q_y) and on d
+    (Q_dx, Q_dy); no allocation (the terms run without numba's reference counting)."""
+    I, F = s
+    fx, fy, tau = values(I, F, e, t + 0.5 * dt)
     dx = 1.0
     dy = 0.0
     if I[e, X + 2] >= 0:
@@ -139,21 +144,14 @@ def jacobian(e, s, z, zn, t, dt, J):
     """∂/∂d⁺ of the midpoint Q_d (∂d̄/∂d⁺ = ½): a body-frame force is linear in d̄; a torque's
     τ R d̄/|d̄|² has ∂/∂d̄ = τ (R − 2 R d̄ d̄ᵀ/|d̄|²)/|d̄|²."""
     I, F = s
-    Pr = F[e]
     if I[e, X + 2] < 0 or (I[e, FRAME] != 1 and I[e, FT] < 0):
         return  # a scene-frame force: constant in q
-    tm = t + 0.5 * dt
+    fx, fy, tau = values(I, F, e, t + 0.5 * dt)
     dx = 0.5 * (z[I[e, X + 2]] + zn[I[e, X + 2]])
     dy = 0.5 * (z[I[e, X + 3]] + zn[I[e, X + 3]])
     # ∂Q/∂d̄: rows r_x, r_y, d_x, d_y; columns d̄_x, d̄_y
     j00 = j01 = j10 = j11 = j20 = j21 = j30 = j31 = 0.0
     if I[e, FRAME] == 1:
-        fx = 0.0
-        fy = 0.0
-        if I[e, FX] >= 0:
-            fx = evaluate(Pr, I[e, FX], tm)[0]
-        if I[e, FY] >= 0:
-            fy = evaluate(Pr, I[e, FY], tm)[0]
         # F = (fx dx − fy dy, fx dy + fy dx): ∂F/∂d̄ = [[fx, −fy], [fy, fx]]
         a = F[e, A]
         b = F[e, B]
@@ -166,7 +164,6 @@ def jacobian(e, s, z, zn, t, dt, J):
         j30 = a * j10 - b * j00
         j31 = a * j11 - b * j01
     if I[e, FT] >= 0:
-        tau = evaluate(Pr, I[e, FT], tm)[0]
         nn = dx * dx + dy * dy
         n2 = nn * nn
         j20 += 2.0 * tau * dy * dx / n2  # ∂(−τ d̄_y/nn)
@@ -282,7 +279,7 @@ TYPE = ElementType(
     pattern=pattern, rows=rows, work=work, check=check, bodies=bodies, schema=SCHEMA,
     timescales=timescales,
     collection="forces", type_name="load", inline=False,
-    helpers=(generalised,),
+    helpers=(values, generalised),
     label=lambda graph, e: _entries(graph.model)[e].name,
     reference="native",  # the DAE of the reference models it (dae_rigid, rigid_forces)
     doc="load of format 2: a force at a body point and a torque, functions of time")
