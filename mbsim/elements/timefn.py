@@ -4,7 +4,8 @@ Drives (a hinge angle or a slider displacement prescribed in time, a point follo
 x(t), y(t), a motor in speed mode) and loads (a force or torque varying in time) take a time
 function from the mechanism file. This module is plain Python (no numba: :mod:`mbsim.kernels`
 is the only package that imports it; :mod:`mbsim.kernels.timefn` registers :func:`evaluate`
-with ``numba.extending.register_jitable`` so that compiled code can call it).
+and its :func:`horner` with ``numba.extending.register_jitable`` so that compiled code can
+call it).
 
 File syntax (YAML; SI numbers or unit strings, as everywhere in the format)
 -------------------------------------------------------------------------
@@ -131,12 +132,25 @@ TWO_PI = 2.0 * math.pi
 # ===========================================================================================
 # evaluation (compiled by mbsim.kernels.timefn; keep to scalars, loops and math)
 # ===========================================================================================
+def horner(P, first, k, u):
+    """The polynomial of the k coefficients P[first:first + k] (highest power first) at u:
+    its value, derivative and half its second derivative, by Horner's scheme."""
+    pv = 0.0
+    pd = 0.0
+    ph = 0.0
+    for i in range(first, first + k):
+        ph = ph * u + pd
+        pd = pd * u + pv
+        pv = pv * u + P[i]
+    return pv, pd, ph
+
+
 def evaluate(P, o, t):
     """Value, first and second derivative at time ``t`` of the program at ``P[o]``.
 
     ``P`` a float64 array holding the program (see the module docstring) at offset ``o``.
-    Self-contained (it calls only :mod:`math`), so that registering this one function with
-    ``register_jitable`` makes it callable from compiled code.
+    It calls only :mod:`math` and :func:`horner`, which :mod:`mbsim.kernels.timefn`
+    registers with ``register_jitable`` beside it, so that compiled code can call it.
     """
     n = int(P[o])
     q = o + 2
@@ -157,15 +171,7 @@ def evaluate(P, o, t):
             d += a * w * c
             dd -= a * w * w * s
         elif code == POLY:
-            u = t - P[q + 2]
-            k = int(P[q + 3])
-            pv = 0.0
-            pd = 0.0
-            ph = 0.0  # half the second derivative
-            for i in range(q + 4, q + 4 + k):
-                ph = ph * u + pd
-                pd = pd * u + pv
-                pv = pv * u + P[i]
+            pv, pd, ph = horner(P, q + 4, int(P[q + 3]), t - P[q + 2])
             v += pv
             d += pd
             dd += 2.0 * ph
@@ -188,15 +194,7 @@ def evaluate(P, o, t):
                     lo = mid
                 else:
                     hi = mid - 1
-            u = tt - P[xb + lo]
-            base = xb + m + 1 + lo * kk
-            pv = 0.0
-            pd = 0.0
-            ph = 0.0
-            for i in range(base, base + kk):
-                ph = ph * u + pd
-                pd = pd * u + pv
-                pv = pv * u + P[i]
+            pv, pd, ph = horner(P, xb + m + 1 + lo * kk, kk, tt - P[xb + lo])
             v += pv
             d += pd
             dd += 2.0 * ph

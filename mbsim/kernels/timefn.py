@@ -21,6 +21,7 @@ from numba.extending import register_jitable
 
 from mbsim.elements import timefn
 
+register_jitable(error_model="numpy")(timefn.horner)  # evaluate's, for its polynomials
 register_jitable(error_model="numpy")(timefn.evaluate)
 
 
