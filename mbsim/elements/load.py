@@ -63,6 +63,17 @@ def _entries(model):
     return [f for f in model.forces if f.element == NAME]
 
 
+def point(model, params) -> tuple:
+    """Where the load's force acts, in its body's frame (m): its ``point`` (a name or
+    [a, b]) on a rigid body, else the centre."""
+    from mbsim.elements.spring_damper import body_point
+
+    body = model.bodies[model.body_index(params["body"])]
+    if "point" in params and isinstance(body, RigidBody):
+        return body_point(body, params["point"])
+    return (0.0, 0.0)
+
+
 def build(model, layout):
     entries = _entries(model)
     n = len(entries)
@@ -77,7 +88,7 @@ def build(model, layout):
         xi = layout.coordinates(b.name)[0]
         I[i, X:X + len(xi)] = xi
         I[i, FRAME] = 1 if p.get("frame") == "body" else 0
-        F[i, A:B + 1] = p.get("point_xy", (0.0, 0.0))
+        F[i, A:B + 1] = point(model, p)
         given = iter(programs[i])
         for col, key in ((FX, "x"), (FY, "y"), (FT, "torque")):
             if key in p:
@@ -248,7 +259,7 @@ def check(checker, name, entry):
                 checker.add(where, message, hint)
     if "point" in entry and not checker.is_point_mass(body):
         try:
-            entry["point_xy"] = checker._point(body, entry["point"])
+            checker._point(body, entry["point"])
         except KeyError:
             checker.add(path + ("point",), f"body '{body}' has no point '{entry['point']}'",
                         f"name one of its points ({checker._points_of(body)}) or give "

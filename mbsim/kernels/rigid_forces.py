@@ -88,10 +88,9 @@ class Applied:
                 self.drags.append((index[p["body"]], p["damping"], p["angular_damping"]))
             elif f.element == "load":
                 from mbsim.elements import timefn
+                from mbsim.elements.load import point
 
-                body = model.bodies[index[p["body"]]]
-                self.loads.append((index[p["body"]], np.asarray(p.get("point_xy", (0.0, 0.0)),
-                                                                float),
+                self.loads.append((index[p["body"]], np.asarray(point(model, p), float),
                                    p.get("frame") == "body",
                                    tuple(timefn.compile(p[k]) if k in p else None
                                          for k in ("x", "y", "torque"))))
