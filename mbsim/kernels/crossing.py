@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mbsim.kernels.hermite import hermite
+from mbsim.kernels.hermite import hermite, hermite5
 
 DECREASING, BOTH, INCREASING = -1, 0, 1
 # The one mapping of a section's direction (model, results file, --when) to its code.
@@ -91,6 +91,14 @@ def hermite_at(s, args):
     interpolant :func:`locate` places a crossing on in the marcher and after the fact."""
     y0, y1, w0, w1, h = args
     return hermite(y0, y1, w0, w1, h, s)[0]
+
+
+def hermite5_at(s, args):
+    """The value at ``s`` of the quintic Hermite of ``args = (y0, y1, w0, w1, h, ym, wm,
+    hm)`` (:func:`mbsim.kernels.hermite.hermite5`: the step with the one before it), where
+    :func:`locate` places a crossing in a step of order 4 or 6."""
+    y0, y1, w0, w1, h, ym, wm, hm = args
+    return hermite5(y0, y1, w0, w1, h, s, ym, wm, hm)[0]
 
 
 def locate(f, args, lo, hi, level, tol):

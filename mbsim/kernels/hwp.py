@@ -41,7 +41,7 @@ from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
 from mbsim.kernels._assembled import (add_jacobian, budget_step, jacobian, kinematics,
                                       n_budget, residual)
-from mbsim.kernels.hermite import hermite
+from mbsim.kernels.hermite import hermite, hermite5
 
 # the after-step kinematics inlined into the step loop (_run, which counts no references):
 # called there, it was passed every element type's arrays each step, ~20 ns a type (the
@@ -461,7 +461,10 @@ _hermite = _inline(hermite)
 # crossing.hermite_at calls the plain hermite: compiled code may call it too (as a function:
 # registered inlined, it cost 0.2 s of a cold first run; it runs only at a crossing)
 register_jitable(error_model="numpy")(hermite)
+_hermite5 = _inline(hermite5)
+register_jitable(error_model="numpy")(hermite5)
 _hermite_at = _inline(crossing.hermite_at)
+_hermite5_at = _inline(crossing.hermite5_at)
 _level_index = _inline(crossing.level_index)
 _levels_crossed = _inline(crossing.levels_crossed)
 _section_level = _inline(crossing.section_level)
@@ -483,8 +486,24 @@ def _locate_hermite(y0, y1, w0, w1, h, level):
 
 
 @njit(**NO_REFCOUNT)
+def _locate_hermite5(y0, y1, w0, w1, h, ym, wm, hm, level):
+    """:func:`_locate_hermite` on the quintic of the step and the one before it."""
+    return _locate(_hermite5_at, (y0, y1, w0, w1, h, ym, wm, hm), 0.0, h, level,
+                   crossing.HERMITE_RTOL * h)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _interpolate(y0, y1, w0, w1, h, s, ym, wm, hm):
+    """The step's dense output at ``s``: the cubic Hermite, or with ``hm`` > 0 (a scheme of
+    order 4 or 6, once a step before this one is known) the quintic over both steps."""
+    if hm > 0.0:
+        return _hermite5(y0, y1, w0, w1, h, s, ym, wm, hm)
+    return _hermite(y0, y1, w0, w1, h, s)
+
+
+@njit(**NO_REFCOUNT)
 def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, sec_period,
-                   c_sec, c_t, c_th, c_w, nc):
+                   c_sec, c_t, c_th, c_w, nc, thm, wm, hm):
     """Append the section points inside the step [t0, t1] (length h) to the crossing buffers.
 
     Section s with ``sec_period[s] = 0`` is an angle section: crossed when joint
@@ -492,7 +511,9 @@ def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, s
     :data:`mbsim.kernels.crossing.DIRECTION` code (−1 decreasing, +1 increasing, 0 both), and
     :func:`mbsim.kernels.crossing.levels_crossed` says which levels count. Each crossing is
     located (:func:`mbsim.kernels.crossing.locate`) on the cubic Hermite interpolant of the
-    angle built from the step's end angles and rates (4th order, beyond the scheme's 2nd).
+    angle built from the step's end angles and rates (4th order, beyond the scheme's 2nd),
+    or with ``hm`` > 0 on the quintic through the step before it too (``thm``, ``wm`` at
+    t0 − hm; :func:`mbsim.kernels.hermite.hermite5`, 6th order, for schemes of order 4, 6).
     Section s with ``sec_period[s] = T > 0`` is a time section (``sec_joint[s]`` −1): its
     times t_k = ``sec_angle[s]`` (the phase) + k·T that the step holds
     (:func:`mbsim.kernels.crossing.time_first`: t0 < t_k ≤ t1 to a few ulps, ``t1`` the
@@ -519,7 +540,8 @@ def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, s
                         c_th[nc, q] = th1[q]
                         c_w[nc, q] = w1[q]
                     else:
-                        v, d = _hermite(th0[q], th1[q], w0[q], w1[q], h, tk - t0)
+                        v, d = _interpolate(th0[q], th1[q], w0[q], w1[q], h, tk - t0,
+                                            thm[q], wm[q], hm)
                         c_th[nc, q] = v
                         c_w[nc, q] = d
                 nc += 1
@@ -534,11 +556,15 @@ def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, s
             if nc >= c_t.shape[0]:
                 return -1
             level = _section_level(a, first + m)
-            sstar = _locate_hermite(th0[j], th1[j], w0[j], w1[j], h, level)
+            if hm > 0.0:
+                sstar = _locate_hermite5(th0[j], th1[j], w0[j], w1[j], h, thm[j], wm[j], hm,
+                                         level)
+            else:
+                sstar = _locate_hermite(th0[j], th1[j], w0[j], w1[j], h, level)
             c_sec[nc] = s
             c_t[nc] = t0 + sstar
             for q in range(th0.shape[0]):
-                v, d = _hermite(th0[q], th1[q], w0[q], w1[q], h, sstar)
+                v, d = _interpolate(th0[q], th1[q], w0[q], w1[q], h, sstar, thm[q], wm[q], hm)
                 c_th[nc, q] = v
                 c_w[nc, q] = d
             nc += 1
@@ -551,22 +577,35 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
           E, zscale, rscale, tol, maxit, plan,
           sec_joint, sec_angle, sec_dir, sec_period,
           out_t, out_z, out_th, out_w, out_it, out_viol, out_e,
-          c_sec, c_t, c_th, c_w, counters, budget):
+          c_sec, c_t, c_th, c_w, counters, budget, gamma, thm, wm, hm):
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
 
-    ``hist`` (k, nz) holds z_n, z_{n−1}, … z_{n−k+1} (``n_hist`` valid; k = 4, or
-    :data:`HISTORY_RIGID` for models with rigid bodies, see :func:`history`) and is updated
-    in place, as are ``theta``/``omega`` (joint state at step ``step``) and ``counters``
-    (among them the largest turn of a joint in one step, C_MAXTURN: a step too long for the
-    motion still converges and conserves energy, and this is how the run sees it).
-    The predictor extrapolates the last ``n_hist`` solutions (cubic when four exist: from
-    O(Δt⁴) the step converges in two Newton iterations; quartic when five do, which only
-    a five-row ``hist`` holds).
+    A step of length h is ``gamma.shape[0]`` = s HWP steps (sub-steps) of lengths
+    gamma[0]·h, gamma[1]·h, … (:mod:`mbsim.schemes.composition`: ``[1.0]`` is the paper's
+    step of order 2, a symmetric composition of order 4 or 6 otherwise; some of its
+    sub-steps go backwards). Every sub-step is the exact step: energy, constraints and the
+    budget are kept sub-step by sub-step.
+
+    ``hist`` (s·k, nz) holds, for sub-step i in rows b … b + k − 1 with b = ((i + 1) mod s)·k,
+    its solutions z_n, z_{n−1}, … z_{n−k+1} (``n_hist`` valid; k = 4, or
+    :data:`HISTORY_RIGID` for models with rigid bodies, see :func:`history`): the last
+    sub-step's come first, so row 0 is the state at the end of the last step. ``n_hist``
+    counts the last sub-step's solutions, the initial state among them: the other
+    sub-steps have one fewer (with s > 1 it runs to k + 1, all k rows of each valid).
+    It is updated in place, as are ``theta``/``omega`` (joint state at step ``step``) and
+    ``counters`` (among them the largest turn of a joint in one step, C_MAXTURN: a step too
+    long for the motion still converges and conserves energy, and this is how the run sees
+    it). The predictor of sub-step i extrapolates its own last ``n_hist`` solutions, a
+    step apart (cubic when four exist: from O(Δt⁴) the step converges in two Newton
+    iterations; quartic when five do, which only a five-row history holds); with one, it
+    starts from the sub-step's start.
     Each step's linear solves use the elimination ``plan`` (the arrays of
-    :meth:`mbsim.assembly.elimination.Plan.arrays`); a step that fails with it is retried
-    by :func:`recover`. A sample is stored every ``every`` steps and at the last step; the
-    sections' points (``sec_*``: angle crossings and section times, :func:`find_crossings`)
-    are found in every step, stored or not.
+    :meth:`mbsim.assembly.elimination.Plan.arrays`); a (sub-)step that fails with it is
+    retried by :func:`recover`. A sample is stored every ``every`` steps and at the last
+    step; the sections' points (``sec_*``: angle crossings and section times,
+    :func:`find_crossings`) are found in every step, stored or not: with s > 1 on the
+    quintic through the step before (``thm``, ``wm`` at its start, ``hm[0]`` its length, 0
+    until there is one; updated here).
     ``budget`` (2 + 2 n_w,) accumulates, every accepted step, the work removed by dissipative
     elements (budget[0], J) and the work put in by drives and loads (budget[1], J; and per
     each of the n_w instances that put work in, its own and its mean power over the last
@@ -579,6 +618,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     """
     nz = hist.shape[1]
     nj = theta.shape[0]
+    ng = gamma.shape[0]
     R = np.empty(nz)
     J = np.empty((nz, nz))
     perm = np.empty(nz, dtype=np.int64)
@@ -592,6 +632,15 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     w1 = np.empty(nj)
     nout = np.zeros(2)
     saved = np.empty(budget.shape[0])
+    # a composition's sub-steps: their solutions until the step is accepted, the angles
+    # before each, the budget before each (the step's own for one sub-step) and starts
+    zsub = np.empty((ng if ng > 1 else 0, nz))
+    thb = np.empty(nj if ng > 1 else 0)
+    wb = np.empty(nj if ng > 1 else 0)
+    saved_k = np.empty(budget.shape[0]) if ng > 1 else saved
+    cstart = np.zeros(ng)
+    for k in range(1, ng):
+        cstart[k] = cstart[k - 1] + gamma[k - 1]
     budgeted = n_budget(E) > 0
     plan_ok = _plan_covers(plan, z)
     ns = 0
@@ -601,7 +650,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
                 every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
                 sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
                 c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
-                saved, budgeted, plan_ok, ns, nc, cap, nz, nj)
+                saved, budgeted, plan_ok, ns, nc, cap, nz, nj, gamma, cstart, zsub, thb, wb,
+                saved_k, thm, wm, hm)
 
 
 @njit(**NO_REFCOUNT)
@@ -609,79 +659,122 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
          every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
          sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
          c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
-         saved, budgeted, plan_ok, ns, nc, cap, nz, nj):
+         saved, budgeted, plan_ok, ns, nc, cap, nz, nj, gamma, cstart, zsub, thb, wb,
+         saved_k, thm, wm, hm):
     """:func:`march`'s step loop, which allocates nothing and so runs without numba's
     reference counting; the element types' arrays ``E`` reach it once a chunk, and the
-    kinematics after each step are inlined (a call per step passed all of them)."""
+    kinematics after each sub-step are inlined (a call per step passed all of them)."""
+    ng = gamma.shape[0]
+    nk = hist.shape[0] // ng  # history rows per sub-step
     while step < n_total and ns < cap:
         h = dt_last if step == n_total - 1 else dt
-        for i in range(nz):
-            zn[i] = hist[0, i]
-        # predictor: polynomial extrapolation through the last solutions
-        if n_hist >= 5:
-            for i in range(nz):
-                z[i] = (5.0 * hist[0, i] - 10.0 * hist[1, i] + 10.0 * hist[2, i]
-                        - 5.0 * hist[3, i] + hist[4, i])
-        elif n_hist >= 4:
-            for i in range(nz):
-                z[i] = 4.0 * hist[0, i] - 6.0 * hist[1, i] + 4.0 * hist[2, i] - hist[3, i]
-        elif n_hist == 3:
-            for i in range(nz):
-                z[i] = 3.0 * hist[0, i] - 3.0 * hist[1, i] + hist[2, i]
-        elif n_hist == 2:
-            for i in range(nz):
-                z[i] = 2.0 * hist[0, i] - hist[1, i]
-        else:
-            for i in range(nz):
-                z[i] = hist[0, i]
         t0 = t_start + step * dt
         for i in range(budget.shape[0]):  # the budget before the step: a step not accepted
             saved[i] = budget[i]  # (a full crossing buffer) or split is counted from it
-        # _solve_substep's first half, written out: calling it here measured 10–20% slower
-        for i in range(nz):
-            zp[i] = z[i]
-        code, its, njac, roundoff = newton(z, zn, t0, h, E, zscale, rscale, tol, maxit, R, J,
-                                           perm, y, nout, plan, not plan_ok)
-        counters[C_JAC] += njac
-        most = its  # the step's iterations are summed over retries; the max is per solve
-        nsteps = 1  # sub-steps the step took (recover's split)
-        if code != OK:
-            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, t0, h, z, zp, E,
-                                                           zscale, rscale, tol, maxit, R, J,
-                                                           perm, y, nout, zs0, zs1, plan,
-                                                           budget, saved)
-            its += its2
-            most = max(most, mo)
-            counters[C_JAC] += njac2
-            roundoff = roundoff or ro2
-            if pv:
-                counters[C_PIVOTED] += 1
-            nsteps = nsub
-            if nsub > 1:
-                counters[C_SUBSTEPPED] += 1
-                counters[C_SUBSTEPS] += nsub
-        counters[C_LAST_RES] = nout[0]
-        counters[C_LAST_UPD] = nout[1]
+        its = 0
+        most = 0  # the step's iterations are summed over retries; the max is per solve
+        viol = 0.0
+        roundoff = False
+        code = OK
+        for k in range(ng):
+            hk = gamma[k] * h  # one sub-step: gamma [1.0] gives h and t0 bit for bit
+            tk = t0 + cstart[k] * h
+            b = ((k + 1) % ng) * nk  # the last sub-step's rows first: row 0 is the state
+            if k == 0:
+                for i in range(nz):
+                    zn[i] = hist[0, i]
+            else:
+                for i in range(nz):
+                    zn[i] = z[i]
+            if ng > 1:  # (one sub-step: saved is the budget before it)
+                for i in range(budget.shape[0]):
+                    saved_k[i] = budget[i]
+            # predictor: polynomial extrapolation through the sub-step's last solutions
+            # (of a composition's, all but the last sub-step's lack the initial state)
+            nh = n_hist if ng == 1 else (min(n_hist, nk) if k == ng - 1 else n_hist - 1)
+            if nh >= 5:
+                for i in range(nz):
+                    z[i] = (5.0 * hist[b, i] - 10.0 * hist[b + 1, i] + 10.0 * hist[b + 2, i]
+                            - 5.0 * hist[b + 3, i] + hist[b + 4, i])
+            elif nh >= 4:
+                for i in range(nz):
+                    z[i] = (4.0 * hist[b, i] - 6.0 * hist[b + 1, i] + 4.0 * hist[b + 2, i]
+                            - hist[b + 3, i])
+            elif nh == 3:
+                for i in range(nz):
+                    z[i] = 3.0 * hist[b, i] - 3.0 * hist[b + 1, i] + hist[b + 2, i]
+            elif nh == 2:
+                for i in range(nz):
+                    z[i] = 2.0 * hist[b, i] - hist[b + 1, i]
+            else:
+                for i in range(nz):
+                    z[i] = zn[i]
+            # _solve_substep's first half, written out: calling it here measured 10–20%
+            # slower
+            for i in range(nz):
+                zp[i] = z[i]
+            code, its1, njac, ro1 = newton(z, zn, tk, hk, E, zscale, rscale, tol, maxit, R,
+                                           J, perm, y, nout, plan, not plan_ok)
+            its += its1
+            most = max(most, its1)
+            roundoff = roundoff or ro1
+            counters[C_JAC] += njac
+            nsteps = 1  # sub-steps the (sub-)step took (recover's split)
+            if code != OK:
+                code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, tk, hk, z, zp, E,
+                                                               zscale, rscale, tol, maxit, R,
+                                                               J, perm, y, nout, zs0, zs1,
+                                                               plan, budget, saved_k)
+                its += its2
+                most = max(most, mo)
+                counters[C_JAC] += njac2
+                roundoff = roundoff or ro2
+                if pv:
+                    counters[C_PIVOTED] += 1
+                nsteps = nsub
+                if nsub > 1:
+                    counters[C_SUBSTEPPED] += 1
+                    counters[C_SUBSTEPS] += nsub
+            counters[C_LAST_RES] = nout[0]
+            counters[C_LAST_UPD] = nout[1]
+            if code != OK:
+                break
+            if k == 0:
+                pth = theta
+                pw = omega
+            else:  # the angles after the last sub-step are this one's start
+                for q in range(nj):
+                    thb[q] = th1[q]
+                    wb[q] = w1[q]
+                pth = thb
+                pw = wb
+            v = _kinematics_step(z, zn, tk, E, hk, pth, pw, th1, w1, budget, nsteps == 1)
+            if v > viol:
+                viol = v
+            if ng > 1:
+                for i in range(nz):
+                    zsub[k, i] = z[i]
         if code != OK:
             for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
                 budget[i] = saved[i]
             return code, step, ns, nc, n_hist
-        viol = _kinematics_step(z, zn, t0, E, h, theta, omega, th1, w1, budget, nsteps == 1)
         # the step's end as the next step's start (or a sample's time) computes it
         t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
         nc2 = find_crossings(t0, t1, h, theta, th1, omega, w1, sec_joint, sec_angle,
-                             sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc)
+                             sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc, thm, wm, hm[0])
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
             for i in range(budget.shape[0]):
                 budget[i] = saved[i]
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
-        for i in range(nz):
-            for r in range(hist.shape[0] - 1, 0, -1):
-                hist[r, i] = hist[r - 1, i]
-            hist[0, i] = z[i]
-        if n_hist < hist.shape[0]:
+        for k in range(ng):
+            b = ((k + 1) % ng) * nk
+            for i in range(nz):
+                for r in range(b + nk - 1, b, -1):
+                    hist[r, i] = hist[r - 1, i]
+                hist[b, i] = z[i] if ng == 1 else zsub[k, i]
+        if n_hist < (nk if ng == 1 else nk + 1):  # (a composition's: +1, see nh)
             n_hist += 1
         turn = 0.0
         turned = 0
@@ -690,8 +783,13 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
             if d > turn:
                 turn = d
                 turned = q
+            if ng > 1:  # the step's start: the quintic of the next step goes through it
+                thm[q] = theta[q]
+                wm[q] = omega[q]
             theta[q] = th1[q]
             omega[q] = w1[q]
+        if ng > 1:
+            hm[0] = h
         if turn > counters[C_MAXTURN]:
             counters[C_MAXTURN] = turn
             counters[C_MAXTURN_JOINT] = turned

@@ -5,7 +5,8 @@ Its marcher is :class:`mbsim.solver.hwp.HWPMarcher` (the compiled loop
 """
 from __future__ import annotations
 
-from mbsim.schemes.base import SIMULATION_TOLERANCE, Scheme
+from mbsim.schemes import composition as compositions
+from mbsim.schemes.base import SIMULATION_TOLERANCE, Option, Scheme, SchemeOptionError
 
 # More than this fraction of steps retried in sub-steps is warned about: a retry now and then
 # (a close pass through an awkward configuration) is harmless, but when one step in a
@@ -18,7 +19,18 @@ class HWP(Scheme):
     name = "hwp"
     description = "Hamilton's weak principle in maximum coordinates."
     label = "HWP"
-    options = ()  # everything it needs is in the model's simulation settings
+    # the rest of what it needs is in the model's simulation settings
+    options = (
+        Option("order", "Order of accuracy: 2 (the paper's step), 4 or 6 (a symmetric "
+               "composition of that step: 5 or 9 sub-steps a step, each exact in energy "
+               "and constraints).", None, kind="choice", choices=("2", "4", "6"),
+               default_text="2"),
+        Option("composition", "The composition a step is made of (instead of --order's "
+               "default): " + "; ".join(f"{c.name} (order {c.order}, {c.reference})"
+                                        for c in compositions.COMPOSITIONS.values()) + ".",
+               None, kind="choice", choices=tuple(compositions.COMPOSITIONS),
+               default_text="by --order"),
+    )
     predictor = ("polynomial extrapolation through the last solutions (up to four: cubic, "
                  "so that from O(dt^4) a step converges in two Newton iterations)")
     dense_output = ("cubic Hermite of each joint's angle and rate over the step (where "
@@ -34,14 +46,34 @@ class HWP(Scheme):
     checkpoint = ("floats: the predictor history (4, nz), joint angles and rates, the "
                   "compiled loop's counters; ints: step index, history length")
 
-    def order(self, options=None):
-        """2: constant states and linear variations per time element."""
-        return 2
+    def check_options(self, given=None) -> dict:
+        """As every scheme's, and a composition of another order than ``order`` refused."""
+        options = super().check_options(given)
+        order, name = options["order"], options["composition"]
+        if order is not None and name is not None and \
+                compositions.COMPOSITIONS[name].order != int(order):
+            raise SchemeOptionError(
+                f"composition {name!r} is of order {compositions.COMPOSITIONS[name].order}, "
+                f"not {order}: give one of them", "composition")
+        return options
 
-    def _marcher(self, model):
+    def composition(self, options=None) -> "compositions.Composition":
+        """The composition a step is made of with ``options`` (one sub-step: order 2)."""
+        o = self.check_options(options)
+        return compositions.get(o["order"], o["composition"])
+
+    def order(self, options=None):
+        """2: constant states and linear variations per time element; 4 or 6 composed."""
+        return self.composition(options).order
+
+    def title(self, options=None) -> str:
+        c = self.composition(options)
+        return self.label if c.stages == 1 else f"{self.label} order {c.order} ({c.name})"
+
+    def _marcher(self, model, order=None, composition=None):
         from mbsim.solver.hwp import HWPMarcher
 
-        return HWPMarcher(model)
+        return HWPMarcher(model, order=order, composition=composition)
 
     def summary_lines(self, c: dict, model) -> list[str]:
         steps = c.get("steps", 0)

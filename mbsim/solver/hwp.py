@@ -31,8 +31,14 @@ class HWPMarcher(Marcher):
 
     method = "hwp"
 
-    def __init__(self, model: Model, *, graph: Graph | None = None):
+    def __init__(self, model: Model, *, graph: Graph | None = None, order=None,
+                 composition: str | None = None):
         super().__init__(counters={})
+        from mbsim.schemes import composition as compositions
+
+        # a step is the composition's sub-steps (one for the paper's step, order 2)
+        self.composition = compositions.get(order, composition)
+        self.gamma = np.array(self.composition.gamma, dtype=np.float64)
         self.model = model
         self.graph = graph if graph is not None else build(model)
         g = self.graph
@@ -40,11 +46,14 @@ class HWPMarcher(Marcher):
         sim = model.simulation
         self.n_total, self.dt_last = step_count(sim.t_start, sim.t_end, sim.dt)
         self.step = 0
-        self.hist = np.zeros((K.history(g.elements), g.nz))
+        self.hist = np.zeros((self.gamma.size * K.history(g.elements), g.nz))
         self.hist[0] = g.z0
         self.n_hist = 1
         # the tracked coordinates (joint angles, bodies' orientations) and their rates
         self.theta, self.omega = g.tracked0()
+        # the step before the last (its start's angles and rates, its length; 0: none yet):
+        # a composition's sections are located on the quintic through both steps
+        self._prev = np.zeros(2 * self.theta.size + 1)
         self.joint_tracked = g.joint_tracked()  # a joint's tracked slot
         self._joint_cols = (None if np.array_equal(self.joint_tracked, np.arange(g.nj))
                             else self.joint_tracked)  # None: the joints' slots are 0 … nj−1
@@ -90,9 +99,10 @@ class HWPMarcher(Marcher):
         predictor history, joint angles and rates, counters, the energy budget (dissipated
         and input work so far) and the step index.
         """
-        floats = np.concatenate([self.hist.ravel(), self.theta, self.omega, self._counters,
-                                 self._budget])
-        return floats, np.array([self.step, self.n_hist], dtype=np.int64)
+        parts = [self.hist.ravel(), self.theta, self.omega, self._counters, self._budget]
+        if self.gamma.size > 1:  # a composition: the step before, for its quintic
+            parts.append(self._prev)
+        return np.concatenate(parts), np.array([self.step, self.n_hist], dtype=np.int64)
 
     def restore(self, floats: np.ndarray, ints: np.ndarray) -> None:
         nh, nj = self.hist.size, self.theta.size
@@ -106,8 +116,12 @@ class HWPMarcher(Marcher):
         nb = self._budget.size
         if floats.size == nh + 2 * nj + K.N_COUNTERS:  # written before the energy budget
             floats = np.concatenate([floats, np.zeros(2)])
-        if floats.size != nh + 2 * nj + K.N_COUNTERS + nb or len(ints) != 2:
+        npv = self._prev.size if self.gamma.size > 1 else 0
+        if floats.size != nh + 2 * nj + K.N_COUNTERS + nb + npv or len(ints) != 2:
             raise ValueError("checkpoint does not match this model")
+        if npv:
+            self._prev[:] = floats[floats.size - npv:]
+            floats = floats[:floats.size - npv]
         self.hist[:] = floats[:nh].reshape(self.hist.shape)
         self.theta[:] = floats[nh:nh + nj]
         self.omega[:] = floats[nh + nj:nh + 2 * nj]
@@ -173,7 +187,8 @@ class HWPMarcher(Marcher):
                 g.elements, g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
                 self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period,
                 out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
-                out_e[ns:], c_sec, c_t, c_th, c_w, self._counters, self._budget)
+                out_e[ns:], c_sec, c_t, c_th, c_w, self._counters, self._budget, self.gamma,
+                self._prev[:nt], self._prev[nt:2 * nt], self._prev[2 * nt:])
             ns += got
             if nc:
                 crossings.append((c_sec[:nc].copy(), c_t[:nc].copy(), c_th[:nc].copy(),
