@@ -146,7 +146,7 @@ def test_every_scheme_declares_everything(name):
     for o in sc.options:
         assert isinstance(o, Option) and o.kind in KINDS and o.help.strip()
         assert o.default is not None or o.default_text
-        assert o.kind != "choice" or o.default in o.choices
+        assert o.kind != "choice" or o.default is None or o.default in o.choices
     assert set(sc.check_options()) == set(sc.option_names())
     for what in ("dense_output", "marcher"):
         assert what in sc.implementation, (name, what)
@@ -175,7 +175,7 @@ def test_the_registry_is_one_line_per_module():
     assert registry.DEFAULT == registry.names()[0] == "hwp"
     with pytest.raises(ValueError, match="already registered"):
         registry.register(registry.get("hwp"))
-    with pytest.raises(ValueError, match="unknown method 'rk4': use one of hwp, reference"):
+    with pytest.raises(ValueError, match="unknown method 'rk4': use one of hwp, reference, hwp-adaptive"):
         registry.get("rk4")
 
 
@@ -183,9 +183,10 @@ def test_method_choices_equal_the_registry(toy):
     from mbsim.cli import run, study
 
     method = next(p for p in run.command.params if p.name == "method")
-    assert tuple(method.type.choices) == registry.names() == ("hwp", "reference", "toy")
+    assert tuple(method.type.choices) == registry.names() == ("hwp", "reference",
+                                                              "hwp-adaptive", "toy")
     registry.unregister("toy")
-    assert tuple(method.type.choices) == ("hwp", "reference")
+    assert tuple(method.type.choices) == ("hwp", "reference", "hwp-adaptive")
     registry.register(toy)
     flags = {p.name for p in run.command.params}
     assert {o.name for sc in registry.schemes() for o in sc.options} <= flags
@@ -204,8 +205,12 @@ def test_reference_orders_are_its_integrators():
 def test_an_unknown_option_is_refused_by_name():
     model = seed_double_pendulum(t_end=0.05)
     with pytest.raises(SchemeOptionError, match="method 'hwp' has no option 'rtol': it takes "
-                                                "none"):
+                                                "order, composition"):
         make_marcher(model, "hwp", rtol=1e-8)  # was silently dropped
+    with pytest.raises(SchemeOptionError, match="order: '3' is not one of 2, 4, 6"):
+        make_marcher(model, "hwp", order="3")
+    with pytest.raises(SchemeOptionError, match="composition 'kahan-li' is of order 6, not 4"):
+        make_marcher(model, "hwp", order="4", composition="kahan-li")
     with pytest.raises(SchemeOptionError, match="has no option 'tol': it takes rtol, atol, "
                                                 "integrator"):
         make_marcher(model, "reference", tol=1e-8)
@@ -300,4 +305,4 @@ def test_a_toy_scheme_runs_through_mbsim_study(toy, tmp_path):
     assert result.exit_code == 0, text
     assert "Richardson estimate from the RK4 runs at dt 0.01 and 0.02 s (order 4)" in text
     result, text = invoke("study", DP, "--method", "rk4")
-    assert result.exit_code == 2 and "use hwp, reference, toy or hwp,reference,toy" in text
+    assert result.exit_code == 2 and "use hwp, reference, hwp-adaptive, toy or hwp,reference,hwp-adaptive,toy" in text

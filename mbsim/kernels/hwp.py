@@ -55,6 +55,7 @@ NEWTON_MAXITER = 1  # no convergence within max_iterations
 NEWTON_NONFINITE = 2  # residual or update became NaN/inf
 SINGULAR = 3  # Jacobian singular to working precision
 INTERRUPT_BUFFER = 4  # crossing buffer full: the chunk stops early (not an error)
+STEP_STALLED = 5  # adaptive steps: the error test failed MAX_REJECTS times in a row
 
 # Indices into the counters array returned by march().
 C_STEPS = 0
@@ -572,6 +573,20 @@ def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, s
 
 
 # -- the marching loop -------------------------------------------------------------------
+@njit(cache=True, inline="always", error_model="numpy")
+def _extrapolate(hist, b, nh, i):
+    """Unknown ``i`` one step ahead of the ``nh`` (2 to 5) solutions in rows b, b + 1, …
+    of ``hist`` (newest first): the polynomial through them (linear to quartic)."""
+    if nh >= 5:
+        return (5.0 * hist[b, i] - 10.0 * hist[b + 1, i] + 10.0 * hist[b + 2, i]
+                - 5.0 * hist[b + 3, i] + hist[b + 4, i])
+    if nh >= 4:
+        return 4.0 * hist[b, i] - 6.0 * hist[b + 1, i] + 4.0 * hist[b + 2, i] - hist[b + 3, i]
+    if nh == 3:
+        return 3.0 * hist[b, i] - 3.0 * hist[b + 1, i] + hist[b + 2, i]
+    return 2.0 * hist[b, i] - hist[b + 1, i]
+
+
 @njit(cache=True, error_model="numpy")
 def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end, every,
           E, zscale, rscale, tol, maxit, plan,
@@ -692,20 +707,16 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
             # predictor: polynomial extrapolation through the sub-step's last solutions
             # (of a composition's, all but the last sub-step's lack the initial state)
             nh = n_hist if ng == 1 else (min(n_hist, nk) if k == ng - 1 else n_hist - 1)
-            if nh >= 5:
+            if k > 0 and nh >= 2:
+                # a composition's later sub-steps: the extrapolated increment from the
+                # sub-step before, added to where that one actually ended (its error
+                # and this one's are alike: 4.2 → 3.x Newton iterations a sub-step)
+                a = (k % ng) * nk
                 for i in range(nz):
-                    z[i] = (5.0 * hist[b, i] - 10.0 * hist[b + 1, i] + 10.0 * hist[b + 2, i]
-                            - 5.0 * hist[b + 3, i] + hist[b + 4, i])
-            elif nh >= 4:
+                    z[i] = zn[i] + (_extrapolate(hist, b, nh, i) - _extrapolate(hist, a, nh, i))
+            elif nh >= 2:
                 for i in range(nz):
-                    z[i] = (4.0 * hist[b, i] - 6.0 * hist[b + 1, i] + 4.0 * hist[b + 2, i]
-                            - hist[b + 3, i])
-            elif nh == 3:
-                for i in range(nz):
-                    z[i] = 3.0 * hist[b, i] - 3.0 * hist[b + 1, i] + hist[b + 2, i]
-            elif nh == 2:
-                for i in range(nz):
-                    z[i] = 2.0 * hist[b, i] - hist[b + 1, i]
+                    z[i] = _extrapolate(hist, b, nh, i)
             else:
                 for i in range(nz):
                     z[i] = zn[i]
@@ -768,12 +779,18 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
-        for k in range(ng):
-            b = ((k + 1) % ng) * nk
+        if ng == 1:
             for i in range(nz):
-                for r in range(b + nk - 1, b, -1):
+                for r in range(nk - 1, 0, -1):
                     hist[r, i] = hist[r - 1, i]
-                hist[b, i] = z[i] if ng == 1 else zsub[k, i]
+                hist[0, i] = z[i]
+        else:
+            for k in range(ng):
+                b = ((k + 1) % ng) * nk
+                for i in range(nz):
+                    for r in range(b + nk - 1, b, -1):
+                        hist[r, i] = hist[r - 1, i]
+                    hist[b, i] = zsub[k, i]
         if n_hist < (nk if ng == 1 else nk + 1):  # (a composition's: +1, see nh)
             n_hist += 1
         turn = 0.0
@@ -816,3 +833,315 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
                     out_e[ns, i] = budget[i]
             ns += 1
     return OK, step, ns, nc, n_hist
+
+
+# -- adaptive steps ------------------------------------------------------------------------
+# Step-size control (Hairer, Nørsett and Wanner I, §II.4): a new step is the last one times
+# SAFETY · err^(−1/(p+1)), within [FAC_MIN, FAC_MAX]; a step whose Newton fails is retried
+# at FAC_FAIL of its length, at most MAX_REJECTS times in a row.
+SAFETY = 0.9
+FAC_MIN = 0.2
+FAC_MAX = 4.0
+FAC_FAIL = 0.25
+MAX_REJECTS = 40
+# counters of the adaptive loop, after the fixed-step ones
+C_REJECTED = N_COUNTERS  # steps rejected by the error test (or a failed Newton)
+C_MIN_H = N_COUNTERS + 1  # shortest and longest accepted step (s)
+C_MAX_H = N_COUNTERS + 2
+C_ERR = N_COUNTERS + 3  # largest accepted error estimate (of 1: the tolerance)
+N_COUNTERS_ADAPTIVE = N_COUNTERS + 4
+
+
+@njit(**NO_REFCOUNT)
+def _composed(zs, t0, h, gamma, cstart, nst, pz0, pz1, ps, ph, shift, E, zscale, rscale,
+              tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan, plan_ok, th0, w0,
+              th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1):
+    """One step of length ``h`` from ``zs`` at ``t0``, as the composition ``gamma``'s
+    sub-steps, into ``z``; the tracked angles from ``th0``, ``w0`` into ``th1``, ``w1`` and the
+    sub-steps' budget into ``budget``. Sub-step k starts from a prediction made from the same
+    sub-step of an earlier step of length ``ph`` (none if ph ≤ 0) that started ``shift``
+    seconds before this one: from its start ``pz0[k]`` and end ``pz1[k]`` and their rates of
+    change with the start time, ``ps[k]`` (of its increment for the ``nst`` leading unknowns,
+    the states; of its value for the multipliers): the increment
+    (h/ph)(pz1[k] − pz0[k] + shift·ps[k]) added to the sub-step's start, and the multipliers
+    pz1[k] + shift·ps[k]. Its start and end go to ``sz0[k]``, ``sz1[k]``. Returns ``(code,
+    iterations, most, violation, roundoff)``."""
+    nz = z.shape[0]
+    ng = gamma.shape[0]
+    its = 0
+    most = 0
+    viol = 0.0
+    roundoff = False
+    for k in range(ng):
+        hk = gamma[k] * h
+        tk = t0 + cstart[k] * h
+        for i in range(nz):
+            zn[i] = zs[i] if k == 0 else z[i]
+        for i in range(budget.shape[0]):
+            saved_k[i] = budget[i]
+        if ph > 0.0:
+            r = h / ph
+            for i in range(nst):
+                z[i] = zn[i] + r * (pz1[k, i] - pz0[k, i] + shift * ps[k, i])
+            for i in range(nst, nz):
+                z[i] = pz1[k, i] + shift * ps[k, i]
+        else:
+            for i in range(nz):
+                z[i] = zn[i]
+        for i in range(nz):
+            zp[i] = z[i]
+        code, its1, njac, ro1 = newton(z, zn, tk, hk, E, zscale, rscale, tol, maxit, R, J,
+                                       perm, y, nout, plan, not plan_ok)
+        its += its1
+        most = max(most, its1)
+        roundoff = roundoff or ro1
+        counters[C_JAC] += njac
+        nsteps = 1
+        if code != OK:
+            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, tk, hk, z, zp, E,
+                                                           zscale, rscale, tol, maxit, R, J,
+                                                           perm, y, nout, zs0, zs1, plan,
+                                                           budget, saved_k)
+            its += its2
+            most = max(most, mo)
+            counters[C_JAC] += njac2
+            roundoff = roundoff or ro2
+            if pv:
+                counters[C_PIVOTED] += 1
+            nsteps = nsub
+            if nsub > 1:
+                counters[C_SUBSTEPPED] += 1
+                counters[C_SUBSTEPS] += nsub
+        counters[C_LAST_RES] = nout[0]
+        counters[C_LAST_UPD] = nout[1]
+        if code != OK:
+            return code, its, most, viol, roundoff
+        if k == 0:
+            pth = th0
+            pw = w0
+        else:
+            for q in range(th1.shape[0]):
+                thb[q] = th1[q]
+                wb[q] = w1[q]
+            pth = thb
+            pw = wb
+        v = _kinematics_step(z, zn, tk, E, hk, pth, pw, th1, w1, budget, nsteps == 1)
+        if v > viol:
+            viol = v
+        for i in range(nz):
+            sz0[k, i] = zn[i]
+            sz1[k, i] = z[i]
+    return OK, its, most, viol, roundoff
+
+
+@njit(cache=True, error_model="numpy")
+def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out_dt, E, zscale,
+                   rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir, sec_period,
+                   out_t, out_z, out_th, out_w, out_it, out_viol, out_e,
+                   c_sec, c_t, c_th, c_w, counters, budget, gamma, order, nst, rtol, atol,
+                   pz0, pz1, ps, thm, wm):
+    """Advance with step-size control until ``out_t`` is full, t_end, or a failure.
+
+    ``state`` (nz,) is z at the clock's time and ``theta``/``omega`` its tracked angles and
+    rates; ``clock`` = [t, h_next, ph, hm, t_start]: the time, the step to try next, the
+    last accepted (half) step's length (its sub-steps' starts and ends in ``pz0``, ``pz1``,
+    (s, nz), and their rates of change with the start time in ``ps``: the next predictor,
+    :func:`_composed`) and the length of the step before the last for the
+    sections' quintic (its start's angles in ``thm``, ``wm``). All are updated in place.
+
+    Each step of length H is taken once whole and once as two halves, every (sub-)step the
+    exact step (:func:`_composed`); the halves' result is kept, and the difference
+    estimates its error (step doubling: err ≈ |z_H − z_{H/2,H/2}| / (2^p − 1) for order
+    p = ``order``), measured in each of the ``nst`` state unknowns against
+    ``atol·zscale_i + rtol·|z_i|``. A step whose largest ratio is ≤ 1 is accepted, else taken
+    again shorter. Samples are at the times t_start + j·``out_dt`` (j > ``n_samples_done``):
+    a step never passes one, so every sample is a step's end, exact in energy and
+    constraints like the fixed steps; sections are located in both halves. Sample
+    ``n_out`` is at ``t_end``.
+
+    Returns ``(code, n_samples, n_crossings)``.
+    """
+    nz = state.shape[0]
+    nj = theta.shape[0]
+    ng = gamma.shape[0]
+    R = np.empty(nz)
+    J = np.empty((nz, nz))
+    perm = np.empty(nz, dtype=np.int64)
+    y = np.empty(nz)
+    z = np.empty(nz)
+    zn = np.empty(nz)
+    zs0 = np.empty(nz)
+    zp = np.empty(nz)
+    zs1 = np.empty(nz)
+    zbig = np.empty(nz)
+    zmid = np.empty(nz)
+    nout = np.zeros(2)
+    th1 = np.empty(nj)
+    w1 = np.empty(nj)
+    thmid = np.empty(nj)
+    wmid = np.empty(nj)
+    thx = np.empty(nj)
+    wx = np.empty(nj)
+    thb = np.empty(nj)
+    wb = np.empty(nj)
+    saved = np.empty(budget.shape[0])
+    saved_k = np.empty(budget.shape[0])
+    scratch = np.empty(budget.shape[0])
+    sz0 = np.empty((ng, nz))
+    sz1 = np.empty((ng, nz))
+    hz0 = np.empty((ng, nz))
+    hz1 = np.empty((ng, nz))
+    cstart = np.zeros(ng)
+    for k in range(1, ng):
+        cstart[k] = cstart[k - 1] + gamma[k - 1]
+    budgeted = n_budget(E) > 0
+    plan_ok = _plan_covers(plan, z)
+    cap = out_t.shape[0]
+    ns = 0
+    nc = 0
+    denom = 2.0 ** order - 1.0
+    expo = -1.0 / (order + 1.0)
+    t = clock[0]
+    t_start = clock[4]
+    rejects = 0
+    while ns < cap and n_samples_done + ns < n_out:
+        j = n_samples_done + ns + 1  # the next sample (the n_out-th at t_end)
+        t_next = t_end if j >= n_out else t_start + j * out_dt
+        left = t_next - t
+        H = clock[1]
+        if H >= left * (1.0 - 1e-12):
+            H = left
+        elif H > 0.5 * left:
+            H = 0.5 * left  # two equal steps rather than a long one and a sliver
+        ph = clock[2]
+        for i in range(budget.shape[0]):
+            saved[i] = budget[i]
+            scratch[i] = budget[i]
+        # the whole step (its budget and angles thrown away) ...
+        code, it0, mo0, _v0, _r0 = _composed(
+            state, t, H, gamma, cstart, nst, pz0, pz1, ps, ph, ph, E, zscale, rscale, tol,
+            maxit, R, J, perm, y, zbig, zn, zs0, zp, zs1, nout, plan, plan_ok, theta, omega,
+            thx, wx, thb, wb, scratch, saved_k, counters, hz0, hz1)
+        its = it0
+        most = mo0
+        if code == OK:  # ... and its two halves
+            code, it1, mo1, v1, r1 = _composed(
+                state, t, 0.5 * H, gamma, cstart, nst, pz0, pz1, ps, ph, ph, E, zscale,
+                rscale, tol, maxit, R, J, perm, y, zmid, zn, zs0, zp, zs1, nout, plan,
+                plan_ok, theta, omega, thmid, wmid, thb, wb, budget, saved_k, counters, hz0,
+                hz1)
+            its += it1
+            most = max(most, mo1)
+        if code == OK:
+            # (the first half's rates of change: the last step's, scaled to this length)
+            ph2 = 0.5 * H
+            code, it2, mo2, v2, r2 = _composed(
+                zmid, t + 0.5 * H, 0.5 * H, gamma, cstart, nst, hz0, hz1, ps, ph2, 0.5 * H, E, zscale, rscale, tol, maxit, R, J,
+                perm, y, z, zn, zs0, zp, zs1, nout, plan, plan_ok, thmid, wmid, th1, w1, thb,
+                wb, budget, saved_k, counters, sz0, sz1)
+            its += it2
+            most = max(most, mo2)
+        counters[C_ITER] += its
+        if code != OK:
+            for i in range(budget.shape[0]):
+                budget[i] = saved[i]
+            counters[C_REJECTED] += 1
+            rejects += 1
+            if rejects > MAX_REJECTS:
+                return code, ns, nc
+            clock[1] = FAC_FAIL * H
+            continue
+        err = 0.0
+        for i in range(nst):
+            sc = atol * zscale[i] + rtol * max(abs(z[i]), abs(state[i]))
+            e = abs(z[i] - zbig[i]) / (denom * sc)
+            if not (e <= err):  # (NaN counts as too large)
+                err = e if math.isfinite(e) else np.inf
+        fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(FAC_MIN, SAFETY * err ** expo))
+        if err > 1.0:
+            for i in range(budget.shape[0]):
+                budget[i] = saved[i]
+            counters[C_REJECTED] += 1
+            rejects += 1
+            if rejects > MAX_REJECTS:
+                return STEP_STALLED, ns, nc
+            clock[1] = min(fac, 0.9) * H
+            continue
+        rejects = 0
+        landed = H == left
+        t_mid = t + 0.5 * H
+        t1 = t_next if landed else t + H
+        hm = clock[3]
+        nc2 = find_crossings(t, t_mid, 0.5 * H, theta, thmid, omega, wmid, sec_joint,
+                             sec_angle, sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc, thm,
+                             wm, hm if ng > 1 else 0.0)
+        if nc2 >= 0:
+            nc2 = find_crossings(t_mid, t1, t1 - t_mid, thmid, th1, wmid, w1, sec_joint,
+                                 sec_angle, sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc2,
+                                 theta, omega, 0.5 * H if ng > 1 else 0.0)
+        if nc2 < 0:
+            for i in range(budget.shape[0]):
+                budget[i] = saved[i]
+            return INTERRUPT_BUFFER, ns, nc
+        nc = nc2
+        # accept: the halves' end is the new state
+        turn = 0.0
+        turned = 0
+        for q in range(nj):
+            d = abs(th1[q] - theta[q])
+            if d > turn:
+                turn = d
+                turned = q
+            thm[q] = thmid[q]
+            wm[q] = wmid[q]
+            theta[q] = th1[q]
+            omega[q] = w1[q]
+        for i in range(nz):
+            state[i] = z[i]
+        # the next predictor: the second half's sub-steps and how they changed from the
+        # first half's, per second of start time
+        for k in range(ng):
+            for i in range(nz):
+                if i < nst:
+                    ps[k, i] = ((sz1[k, i] - sz0[k, i]) - (hz1[k, i] - hz0[k, i])) / (0.5 * H)
+                else:
+                    ps[k, i] = (sz1[k, i] - hz1[k, i]) / (0.5 * H)
+                pz0[k, i] = sz0[k, i]
+                pz1[k, i] = sz1[k, i]
+        if turn > counters[C_MAXTURN]:
+            counters[C_MAXTURN] = turn
+            counters[C_MAXTURN_JOINT] = turned
+        counters[C_STEPS] += 1
+        if most > counters[C_MAXITER]:
+            counters[C_MAXITER] = most
+        viol = max(v1, v2)
+        if viol > counters[C_MAXVIOL]:
+            counters[C_MAXVIOL] = viol
+        if r1 or r2:
+            counters[C_ROUNDOFF] += 1
+        if counters[C_MIN_H] == 0.0 or H < counters[C_MIN_H]:
+            counters[C_MIN_H] = H
+        if H > counters[C_MAX_H]:
+            counters[C_MAX_H] = H
+        if err > counters[C_ERR]:
+            counters[C_ERR] = err
+        t = t1
+        clock[0] = t
+        clock[2] = 0.5 * H
+        clock[3] = 0.5 * H
+        # the next step: from what this one measured (not from a shortened landing step's)
+        clock[1] = fac * H if not landed or fac < 1.0 else max(clock[1], fac * H)
+        if landed:
+            out_t[ns] = t
+            for i in range(nz):
+                out_z[ns, i] = z[i]
+            for q in range(nj):
+                out_th[ns, q] = th1[q]
+                out_w[ns, q] = w1[q]
+            out_it[ns] = its
+            out_viol[ns] = viol
+            if budgeted:
+                for i in range(budget.shape[0]):
+                    out_e[ns, i] = budget[i]
+            ns += 1
+    return OK, ns, nc

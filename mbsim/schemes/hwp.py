@@ -83,13 +83,21 @@ class HWP(Scheme):
                  f"{' (including retries and sub-steps)' if retried else ''}, max "
                  f"{c.get('max_iterations', 0)} in one solve; Jacobians "
                  f"{c.get('jacobians', 0):,}"]
+        if c.get("stages", 1) > 1:
+            lines.insert(0, f"order {c['order']}: each step the {c['composition']} composition "
+                            f"of {c['stages']} exact sub-steps (energy, constraints and the "
+                            f"budget kept sub-step by sub-step)")
         if c.get("substepped_steps"):
             lines.append(f"{c['substepped_steps']:,} steps did not converge at dt and were "
                          f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")
         if c.get("pivoted_steps"):
             lines.append(f"{c['pivoted_steps']:,} steps were solved again with the pivoting "
                          f"dense LU after the tree elimination broke down on them")
-        if c.get("roundoff_steps"):
+        if c.get("roundoff_steps") and c.get("stages", 1) > 1:
+            lines.append(f"{c['roundoff_steps']:,} steps had sub-steps stopped at the round-off "
+                         f"floor (a composition solves its sub-steps to "
+                         f"{min(model.simulation.tolerance, 1e-14):g}); they are converged")
+        elif c.get("roundoff_steps"):
             lines.append(f"warning: {c['roundoff_steps']:,} steps stopped at the attainable "
                          f"accuracy (float64 round-off times the step's conditioning) before "
                          f"reaching tolerance {model.simulation.tolerance:g}; their residuals "

@@ -13,6 +13,7 @@ from mbsim.schemes.base import Scheme
 MODULES = (
     "mbsim.schemes.hwp",
     "mbsim.schemes.reference",
+    "mbsim.schemes.hwp_adaptive",
 )
 
 SCHEMES: dict[str, Scheme] = {}

@@ -24,6 +24,13 @@ CROSSING_BUFFER = 4096
 # A time section shorter than dt puts several points in a step (each from the step's cubic);
 # more than this many in one step is refused (the buffer must hold one step's points).
 MAX_POINTS_PER_STEP = 100_000
+# The sub-steps of a composition (order 4, 6) are solved to this relative tolerance, or the
+# model's when tighter: their steps are long, their predictor poorer, and what simplified
+# Newton leaves at the model's 1e-10 walks the energy (the chaotic seed case over 1,000 s at
+# order 6, dt 0.05: 9.3e-10 at 1e-10, 6.5e-12 at 1e-12, 4.6e-13 at 1e-13, 7.3e-14 at 1e-14,
+# in the same CPU time). Some sub-steps stop at the round-off floor just above it
+# (counted, not warned about: the tolerance is the scheme's, not the user's).
+COMPOSED_TOL = 1e-14
 
 
 class HWPMarcher(Marcher):
@@ -39,6 +46,8 @@ class HWPMarcher(Marcher):
         # a step is the composition's sub-steps (one for the paper's step, order 2)
         self.composition = compositions.get(order, composition)
         self.gamma = np.array(self.composition.gamma, dtype=np.float64)
+        tol = model.simulation.tolerance
+        self.newton_tol = tol if self.gamma.size == 1 else min(tol, COMPOSED_TOL)
         self.model = model
         self.graph = graph if graph is not None else build(model)
         g = self.graph
@@ -159,9 +168,29 @@ class HWPMarcher(Marcher):
 
     def advance(self, n_samples: int, _n_total: int | None = None
                 ) -> tuple[Chunk, Crossings, Status]:
-        g = self.graph
         n_total = self.n_total if _n_total is None else _n_total
-        sim = self.model.simulation
+        return self._chunk(n_samples, lambda out, cr: self._march(out, cr, n_total),
+                           lambda: self.step >= n_total)
+
+    def _march(self, out, cr, n_total):
+        """One call of the compiled loop into the buffers ``out``, ``cr`` (from their first
+        free row): ``(code, samples, crossings)``."""
+        g, sim = self.graph, self.model.simulation
+        nt = g.n_tracked
+        code, self.step, got, nc, self.n_hist = K.march(
+            self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
+            sim.dt, self.dt_last, sim.t_start, sim.t_end, self.model.output.every,
+            g.elements, g.zscale, g.rscale, self.newton_tol, sim.max_iterations, self.plan,
+            self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period, *out, *cr,
+            self._counters, self._budget, self.gamma,
+            self._prev[:nt], self._prev[nt:2 * nt], self._prev[2 * nt:])
+        return code, got, nc
+
+    def _chunk(self, n_samples, march, done) -> tuple[Chunk, Crossings, Status]:
+        """Up to ``n_samples`` samples by calling ``march(out, crossings)`` (the compiled
+        loop, into the buffers from their first free row) until they are full, ``done()`` or
+        a failure; the chunk, its crossings and the status."""
+        g = self.graph
         nj = g.nj
         nt = g.n_tracked
         out_t = np.empty(n_samples)
@@ -181,14 +210,9 @@ class HWPMarcher(Marcher):
         ns = 0
         code = K.OK
         while True:
-            code, self.step, got, nc, self.n_hist = K.march(
-                self.hist, self.n_hist, self.theta, self.omega, self.step, n_total,
-                sim.dt, self.dt_last, sim.t_start, sim.t_end, self.model.output.every,
-                g.elements, g.zscale, g.rscale, sim.tolerance, sim.max_iterations, self.plan,
-                self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period,
-                out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:], out_it[ns:], out_viol[ns:],
-                out_e[ns:], c_sec, c_t, c_th, c_w, self._counters, self._budget, self.gamma,
-                self._prev[:nt], self._prev[nt:2 * nt], self._prev[2 * nt:])
+            code, got, nc = march((out_t[ns:], out_z[ns:], out_th[ns:], out_w[ns:],
+                                   out_it[ns:], out_viol[ns:], out_e[ns:]),
+                                  (c_sec, c_t, c_th, c_w))
             ns += got
             if nc:
                 crossings.append((c_sec[:nc].copy(), c_t[:nc].copy(), c_th[:nc].copy(),
@@ -197,7 +221,7 @@ class HWPMarcher(Marcher):
                 if nc == 0:  # pragma: no cover - one step cannot fill the buffer
                     raise RuntimeError("crossing buffer too small for a single step")
                 continue
-            if code != K.OK or ns == n_samples or self.step >= n_total:
+            if code != K.OK or ns == n_samples or done():
                 break
         self._publish_counters()
         pos, vel = g.state(out_z[:ns])
@@ -225,6 +249,8 @@ class HWPMarcher(Marcher):
 
     def _publish_counters(self) -> None:
         c = self._counters
+        self.counters.update(order=self.composition.order, stages=self.composition.stages,
+                             composition=self.composition.name)
         self.counters.update(steps=int(c[K.C_STEPS]), iterations=int(c[K.C_ITER]),
                              max_iterations=int(c[K.C_MAXITER]), max_violation=float(c[K.C_MAXVIOL]),
                              roundoff_steps=int(c[K.C_ROUNDOFF]),
@@ -236,15 +262,21 @@ class HWPMarcher(Marcher):
                              max_turn_of=(self._tracked_names[int(c[K.C_MAXTURN_JOINT])]
                                           if self._tracked_names else ""))
 
+    def _failed_at(self):
+        """Where a failed step started: its time, the words that say so, its state z."""
+        sim = self.model.simulation
+        t = sim.t_start + self.step * sim.dt
+        return t, f"in the step from t = {t:.6g} s (step {self.step + 1} of " \
+                  f"{self.n_total})", self.hist[0]
+
     def _status(self, code: int) -> Status:
         if code == K.OK:
             return Status(FINISHED if self.step >= self.n_total else RUNNING)
         sim = self.model.simulation
-        t = sim.t_start + self.step * sim.dt
+        t, at, state = self._failed_at()
         res, upd = self._counters[K.C_LAST_RES], self._counters[K.C_LAST_UPD]
-        at = f"in the step from t = {t:.6g} s (step {self.step + 1} of {self.n_total})"
         where = f"{at}, even split into {2 ** K.MAX_HALVINGS} sub-steps"
-        joints = dependent_joints(self.graph, self.hist[0], time=t)
+        joints = dependent_joints(self.graph, state, time=t)
         if joints:  # whatever the code: the constraints themselves lost rank
             return Status(FAILED, "singular-position",
                           f"the constraints of joints {', '.join(joints)} are dependent "
@@ -270,3 +302,98 @@ class HWPMarcher(Marcher):
         return Status(FAILED, "singular-jacobian",
                       f"the step's Jacobian is singular to working precision {where}",
                       "reduce simulation.dt (or --dt); check that no rod has collapsed")
+
+
+class HWPAdaptiveMarcher(HWPMarcher):
+    """HWP with step-size control: each step taken whole and as two halves (step doubling),
+    the halves kept, the difference the error estimate (:func:`mbsim.kernels.hwp.
+    march_adaptive`). Samples every ``dt · every`` (the model's output grid), each the end
+    of a step; steps are never longer than that spacing."""
+
+    method = "hwp-adaptive"
+
+    def __init__(self, model: Model, *, graph: Graph | None = None, order=None,
+                 composition: str | None = None, rtol: float = 1e-8,
+                 atol: float | None = None):
+        super().__init__(model, graph=graph, order=order, composition=composition)
+        sim = model.simulation
+        g = self.graph
+        self.rtol = float(rtol)
+        self.atol = float(self.rtol if atol is None else atol)
+        self.out_dt = sim.dt * model.output.every
+        self.n_out, _ = step_count(sim.t_start, sim.t_end, self.out_dt)
+        self.n_done = 0  # samples stored after the initial one
+        self.state = g.z0.astype(np.float64).copy()
+        self.nst = 2 * g.layout.n_xi  # positions and momenta lead z; multipliers follow
+        ng = self.gamma.size
+        self._pz = np.zeros((3, ng, g.nz))  # the last half step's sub-steps: starts, ends, rates
+        # t, the step to try (the output spacing), the last half step, the one before, t0
+        self.clock = np.array([sim.t_start, min(sim.dt, self.out_dt), 0.0, 0.0,
+                               sim.t_start])
+        self._counters = np.zeros(K.N_COUNTERS_ADAPTIVE)
+        # Newton converges well below the step's error: at most 1e-2 of rtol
+        self.newton_tol = min(sim.tolerance, 1e-2 * self.rtol, COMPOSED_TOL)
+
+    def checkpoint(self):
+        floats = np.concatenate([self.state, self.clock, self._pz.ravel(), self.theta,
+                                 self.omega, self._counters, self._budget, self._prev])
+        return floats, np.array([self.n_done, 0], dtype=np.int64)
+
+    def restore(self, floats, ints) -> None:
+        parts = [self.state, self.clock, self._pz.reshape(-1), self.theta, self.omega,
+                 self._counters, self._budget, self._prev]
+        floats = np.asarray(floats, dtype=np.float64)
+        if floats.size != sum(p.size for p in parts) or len(ints) != 2:
+            raise ValueError("checkpoint does not match this model")
+        at = 0
+        for p in parts:
+            p[:] = floats[at:at + p.size]
+            at += p.size
+        self.n_done = int(ints[0])
+        self._publish_counters()
+
+    def prepare(self) -> None:
+        clock, state, n_done = self.clock.copy(), self.state.copy(), self.n_done
+        self.n_done = self.n_out  # nothing to do: compiles (or loads) the loop
+        self.advance(1)
+        self.clock[:], self.state[:], self.n_done = clock, state, n_done
+
+    def advance(self, n_samples: int, _n_total: int | None = None):
+        return self._chunk(n_samples, self._march_adaptive, lambda: self.n_done >= self.n_out)
+
+    def _march_adaptive(self, out, cr):
+        g, sim = self.graph, self.model.simulation
+        nt = g.n_tracked
+        code, got, nc = K.march_adaptive(
+            self.state, self.theta, self.omega, self.clock, self.n_done, self.n_out,
+            sim.t_end, self.out_dt, g.elements, g.zscale, g.rscale, self.newton_tol,
+            sim.max_iterations, self.plan, self.sec_joint, self.sec_angle, self.sec_dir,
+            self.sec_period, *out, *cr, self._counters, self._budget, self.gamma,
+            float(self.composition.order), self.nst, self.rtol, self.atol, self._pz[0],
+            self._pz[1], self._pz[2], self._prev[:nt], self._prev[nt:2 * nt])
+        self.n_done += got
+        self.step = self.n_done  # (the base class's status and counters read it)
+        return code, got, nc
+
+    def _publish_counters(self) -> None:
+        super()._publish_counters()
+        c = self._counters
+        self.counters.update(rejected_steps=int(c[K.C_REJECTED]), min_step=float(c[K.C_MIN_H]),
+                             max_step=float(c[K.C_MAX_H]), max_error_ratio=float(c[K.C_ERR]))
+
+    def _status(self, code: int) -> Status:
+        if code == K.OK:
+            return Status(FINISHED if self.n_done >= self.n_out else RUNNING)
+        t = float(self.clock[0])
+        if code == K.STEP_STALLED:
+            return Status(FAILED, "step-stalled",
+                          f"the step-size control rejected {K.MAX_REJECTS} steps in a row "
+                          f"from t = {t:.6g} s (the last tried {self.clock[1]:.3g} s): the "
+                          f"error estimate stays above rtol {self.rtol:g}",
+                          "loosen --rtol or --atol, or use the fixed steps (--method hwp "
+                          "--dt)")
+        return super()._status(code)
+
+    def _failed_at(self):
+        t = float(self.clock[0])
+        return t, f"in a step of {self.clock[1]:.3g} s from t = {t:.6g} s", self.state
