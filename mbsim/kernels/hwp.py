@@ -707,13 +707,15 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
             # predictor: polynomial extrapolation through the sub-step's last solutions
             # (of a composition's, all but the last sub-step's lack the initial state)
             nh = n_hist if ng == 1 else (min(n_hist, nk) if k == ng - 1 else n_hist - 1)
-            if k > 0 and nh >= 2:
+            if k > 0 and n_hist >= 3:
                 # a composition's later sub-steps: the extrapolated increment from the
-                # sub-step before, added to where that one actually ended (its error
-                # and this one's are alike: 4.2 → 3.x Newton iterations a sub-step)
+                # sub-step before (never the last: n_hist − 1 solutions), added to where that
+                # one actually ended (their errors are alike: the chaotic seed case at
+                # order 6, dt 0.05, took 49 Newton iterations a step instead of 58)
                 a = (k % ng) * nk
+                m = min(nh, n_hist - 1)
                 for i in range(nz):
-                    z[i] = zn[i] + (_extrapolate(hist, b, nh, i) - _extrapolate(hist, a, nh, i))
+                    z[i] = zn[i] + (_extrapolate(hist, b, m, i) - _extrapolate(hist, a, m, i))
             elif nh >= 2:
                 for i in range(nz):
                     z[i] = _extrapolate(hist, b, nh, i)
@@ -845,6 +847,12 @@ FAC_MAX = 4.0
 FAC_FAIL = 0.25
 MAX_REJECTS = 40
 # counters of the adaptive loop, after the fixed-step ones
+# The steps' estimated errors add up to more than the run's error (their signs differ, and
+# an accepted step's estimate is below its share): on the seed case and the triple pendulum
+# (orders 4, 6; rtol 1e-4 … 1e-10; 20 s and 200 s) the error reached was 0.05–0.14 of the
+# summed shares. Each step's share is ERROR_SHARE times H/span, so that a run reaches
+# about 0.25–0.7 of rtol (tests/test_orders.py holds it within 10× of what was asked).
+ERROR_SHARE = 5.0
 C_REJECTED = N_COUNTERS  # steps rejected by the error test (or a failed Newton)
 C_MIN_H = N_COUNTERS + 1  # shortest and longest accepted step (s)
 C_MAX_H = N_COUNTERS + 2
@@ -943,18 +951,21 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     """Advance with step-size control until ``out_t`` is full, t_end, or a failure.
 
     ``state`` (nz,) is z at the clock's time and ``theta``/``omega`` its tracked angles and
-    rates; ``clock`` = [t, h_next, ph, hm, t_start]: the time, the step to try next, the
+    rates; ``clock`` = [t, h_next, ph, hm, t_start, span]: the time, the step to try next, the
     last accepted (half) step's length (its sub-steps' starts and ends in ``pz0``, ``pz1``,
     (s, nz), and their rates of change with the start time in ``ps``: the next predictor,
     :func:`_composed`) and the length of the step before the last for the
-    sections' quintic (its start's angles in ``thm``, ``wm``). All are updated in place.
+    sections' quintic (its start's angles in ``thm``, ``wm``), the run's start time and
+    span (its length when it began). All are updated in place.
 
     Each step of length H is taken once whole and once as two halves, every (sub-)step the
     exact step (:func:`_composed`); the halves' result is kept, and the difference
     estimates its error (step doubling: err ≈ |z_H − z_{H/2,H/2}| / (2^p − 1) for order
-    p = ``order``), measured in each of the ``nst`` state unknowns against
-    ``atol·zscale_i + rtol·|z_i|``. A step whose largest ratio is ≤ 1 is accepted, else taken
-    again shorter. Samples are at the times t_start + j·``out_dt`` (j > ``n_samples_done``):
+    p = ``order``), measured in each of the ``nst`` state unknowns against its share H/span
+    of ``atol·zscale_i + rtol·|z_i|`` (error per unit step: the errors of the steps add up to
+    about the tolerance over the run's ``span`` = clock[5], instead of growing with the
+    number of steps). A step whose largest ratio is ≤ 1 is accepted, else taken again
+    shorter. Samples are at the times t_start + j·``out_dt`` (j > ``n_samples_done``):
     a step never passes one, so every sample is a step's end, exact in energy and
     constraints like the fixed steps; sections are located in both halves. Sample
     ``n_out`` is at ``t_end``.
@@ -1000,9 +1011,10 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     ns = 0
     nc = 0
     denom = 2.0 ** order - 1.0
-    expo = -1.0 / (order + 1.0)
+    expo = -1.0 / order  # (the error per unit step shrinks as H^p)
     t = clock[0]
     t_start = clock[4]
+    span = clock[5]
     rejects = 0
     while ns < cap and n_samples_done + ns < n_out:
         j = n_samples_done + ns + 1  # the next sample (the n_out-th at t_end)
@@ -1052,8 +1064,9 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
             clock[1] = FAC_FAIL * H
             continue
         err = 0.0
+        share = ERROR_SHARE * H / span  # this step's share of the run's error
         for i in range(nst):
-            sc = atol * zscale[i] + rtol * max(abs(z[i]), abs(state[i]))
+            sc = (atol * zscale[i] + rtol * max(abs(z[i]), abs(state[i]))) * share
             e = abs(z[i] - zbig[i]) / (denom * sc)
             if not (e <= err):  # (NaN counts as too large)
                 err = e if math.isfinite(e) else np.inf

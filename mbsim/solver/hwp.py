@@ -327,9 +327,12 @@ class HWPAdaptiveMarcher(HWPMarcher):
         self.nst = 2 * g.layout.n_xi  # positions and momenta lead z; multipliers follow
         ng = self.gamma.size
         self._pz = np.zeros((3, ng, g.nz))  # the last half step's sub-steps: starts, ends, rates
-        # t, the step to try (the output spacing), the last half step, the one before, t0
+        # t, the step to try (the output spacing), the last half step, the one before, t0,
+        # span: the time over which the tolerance's error may accumulate
+        # (the span stays the first run's when a resumed one goes further: the same
+        # tolerance per second, so the resumed steps are the ones it would have taken)
         self.clock = np.array([sim.t_start, min(sim.dt, self.out_dt), 0.0, 0.0,
-                               sim.t_start])
+                               sim.t_start, max(sim.t_end - sim.t_start, 1e-300)])
         self._counters = np.zeros(K.N_COUNTERS_ADAPTIVE)
         # Newton converges well below the step's error: at most 1e-2 of rtol
         self.newton_tol = min(sim.tolerance, 1e-2 * self.rtol, COMPOSED_TOL)
