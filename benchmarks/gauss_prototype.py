@@ -821,6 +821,8 @@ ORDER_DTS = {  # dts of the observed-order runs (each halving)
     ("gauss", 3): (0.2, 0.1, 0.05), ("hwp", 4): (0.1, 0.05, 0.025),
     ("hwp", 6): (0.2, 0.1, 0.05),
 }
+LOOSE = 1e-12  # a looser Gauss stopping tolerance, timed beside the default
+TIGHT = 1e-13  # a tighter mbsim Newton tolerance, timed beside the model's
 GAUSS_OPTS = dict(K=2, tol=1e-14, maxit=30, max_refactor=1)  # predictor, Newton (notes)
 
 
@@ -846,8 +848,12 @@ def windows(mech, t, x, p, frac=0.1):
 class Method:
     """One of the four contenders: run at n steps over t_end, its error, its timing."""
 
-    def __init__(self, kind, order, mech, model, truth, t_end, **gauss_opts):
-        self.kind, self.order, self.mech, self.model = kind, order, mech, model
+    def __init__(self, kind, order, mech, model, truth, t_end, mbsim_tolerance=None,
+                 **gauss_opts):
+        self.kind, self.order, self.mech = kind, order, mech
+        self.model = (model if mbsim_tolerance is None
+                      else model.with_simulation(tolerance=mbsim_tolerance))
+        self.mbsim_tolerance = mbsim_tolerance
         self.truth, self.t_end = truth, t_end
         if kind == "gauss":
             self.gauss = Gauss(mech, order, **{**GAUSS_OPTS, **gauss_opts})
@@ -858,8 +864,10 @@ class Method:
         if self.kind == "gauss":
             g = self.gauss
             return (f"Gauss s={self.order}" + (" + projection" if g.project else "")
-                    + (" (Jacobian kept across steps)" if g.keep_jac else ""))
-        return f"mbsim hwp order {self.order}"
+                    + (" (Jacobian kept across steps)" if g.keep_jac else "")
+                    + (f", Newton tolerance {g.tol:g}" if g.tol != GAUSS_OPTS["tol"] else ""))
+        return f"mbsim hwp order {self.order}" + (
+            f", Newton tolerance {self.mbsim_tolerance:g}" if self.mbsim_tolerance else "")
 
     def run(self, n, t_end=None):
         """dict: cpu (s), steps, t, x, p, iterations per step, jacobians per step, ok."""
@@ -994,18 +1002,24 @@ def main(argv=None):
 
     # -- 5. timing, round-robin, best of `repeats` ----------------------------------------
     jobs = []  # (row key, Method, n)
-    variants = {
-        "proj": lambda s: Method("gauss", s, mech, model, truth, t_end, project=True),
-        "keep": lambda s: Method("gauss", s, mech, model, truth, t_end, keep_jac=True),
+    variants = {  # the same dt as the plain row: what each setting costs or saves
+        "gauss": {
+            "proj": lambda o: Method("gauss", o, mech, model, truth, t_end, project=True),
+            "keep": lambda o: Method("gauss", o, mech, model, truth, t_end, keep_jac=True),
+            "loose": lambda o: Method("gauss", o, mech, model, truth, t_end, tol=LOOSE),
+        },
+        "hwp": {
+            "tight": lambda o: Method("hwp", o, mech, model, truth, t_end,
+                                      mbsim_tolerance=TIGHT),
+        },
     }
     extra = {}
     for band in BANDS:
         for key in contenders:
             jobs.append(((key, band, ""), methods[key], chosen[(key, band)]))
-            if key[0] == "gauss":
-                for v, make in variants.items():
-                    extra.setdefault((key[1], v), make(key[1]))
-                    jobs.append(((key, band, v), extra[(key[1], v)], chosen[(key, band)]))
+            for v, make in variants[key[0]].items():
+                extra.setdefault((key, v), make(key[1]))
+                jobs.append(((key, band, v), extra[(key, v)], chosen[(key, band)]))
     for _, meth, n in jobs:  # warm-up: every kernel compiled / loaded, one discarded run
         meth.run(n)
     best, walls = {}, {}
@@ -1047,7 +1061,7 @@ def main(argv=None):
         for v in ("", "proj"):
             if v and key[0] != "gauss":
                 continue
-            meth = methods[key] if not v else extra[(key[1], v)]
+            meth = methods[key] if not v else extra[(key, v)]
             r = meth.run(n, T10)
             (e0, f0, g0), (e1, f1, g1) = windows(mech, r["t"], r["x"], r["p"])
             long_rows.append([meth.name, f"{r['dt']:.5g}", f"{e0:.1e} → {e1:.1e}",
@@ -1103,9 +1117,20 @@ def main(argv=None):
                            f"{a['it']:.2f} Newton it/step) against mbsim order {hk[1]} "
                            f"{b['cpu']:.4f} s (dt {b['dt']:.4g}, {b['steps']:,} steps, "
                            f"{b['us']:.2f} µs/step): Gauss {max(ratio, 1 / ratio):.2f}× {word}. "
-                           f"Gauss takes {b['dt'] and a['dt'] / b['dt']:.2f}× mbsim's dt; its "
-                           f"dense LU is {100 * share:.0f} % of its step, and with the LU free "
-                           f"it would take {free:.4f} s ({free / b['cpu']:.2f}× mbsim's time).")
+                           f"At equal accuracy Gauss's dt is {a['dt'] / b['dt']:.2f}× mbsim's "
+                           f"and its step costs {a['us'] / b['us']:.2f}× mbsim's; its dense LU "
+                           f"is {100 * share:.0f} % of its step, and with the LU free it would "
+                           f"take {free:.4f} s ({free / b['cpu']:.2f}× mbsim's time).")
+            rivals = {v: summary[(gk, band, v)] for v in ("", "keep", "loose")}
+            v_best = min(rivals, key=lambda v: rivals[v]["cpu"])
+            r_best = rivals[v_best]
+            tight = summary[(hk, band, "tight")]
+            verdict.append(f"  - Gauss's fastest variant here: {extra[(gk, v_best)].name if v_best else methods[gk].name} "
+                           f"{r_best['cpu']:.4f} s ({r_best['cpu'] / b['cpu']:.2f}× mbsim; "
+                           f"max ΔE/E0 {r_best['dE']:.1e}, |f| {r_best['f']:.1e}, |g| "
+                           f"{r_best['g']:.1e}); mbsim at Newton tolerance {TIGHT:g}: "
+                           f"{tight['cpu']:.4f} s ({tight['cpu'] / b['cpu']:.2f}× its default; "
+                           f"max ΔE/E0 {tight['dE']:.1e}).")
         allc = {k: summary[(k, band, "")]["cpu"] for k in contenders}
         fastest = min(allc, key=allc.get)
         verdict.append(f"- RMS ≤ {band:g} m, fastest of the four: "
