@@ -362,6 +362,78 @@ def lu_solve(LU, piv, b):
         b[r] = s / row[r]
 
 
+@nb.njit(cache=True, fastmath=True)
+def schur_factor(J, s, nq, nc, S, spiv, Ew, epiv, Gt):
+    """Factor J by eliminating the multipliers first: per stage the constraint-rate rows
+    touch only that stage's unknowns, so with y = (X, P) and w = (λ, μ) the blocks D = ∂r_w/∂y
+    and E = ∂r_w/∂w are block diagonal (4 × 8 and 4 × 4 per stage). G = E⁻¹D per stage, then
+    the Schur complement S = J_yy − J_yw G (8 s × 8 s) is factored. J is left intact (its J_yw
+    is read by schur_solve). False on a zero pivot."""
+    ny = 2 * nq
+    nw = 2 * nc
+    nzs = ny + nw
+    for i in range(s):
+        o = i * nzs
+        for r in range(nw):
+            for q in range(nw):
+                Ew[i, r, q] = J[o + ny + r, o + ny + q]
+        if not lu_factor(Ew[i], epiv[i]):
+            return False
+        for q in range(ny):
+            g = Gt[i, q]
+            for r in range(nw):
+                g[r] = J[o + ny + r, o + q]
+            lu_solve(Ew[i], epiv[i], g)
+    for bi in range(s):
+        for a in range(ny):
+            row = J[bi * nzs + a]
+            srow = S[bi * ny + a]
+            for bj in range(s):
+                for q in range(ny):
+                    srow[bj * ny + q] = row[bj * nzs + q]
+            for bj in range(s):
+                oj = bj * nzs + ny
+                for r in range(nw):
+                    v = row[oj + r]
+                    if v != 0.0:
+                        for q in range(ny):
+                            srow[bj * ny + q] -= v * Gt[bj, q, r]
+    return lu_factor(S, spiv)
+
+
+@nb.njit(cache=True, fastmath=True)
+def schur_solve(J, s, nq, nc, S, spiv, Ew, epiv, Gt, b, ty, tw):
+    """b ← J⁻¹ b with schur_factor's factors: t = E⁻¹ b_w; S δy = b_y − J_yw t;
+    δw = t − G δy."""
+    ny = 2 * nq
+    nw = 2 * nc
+    nzs = ny + nw
+    for i in range(s):
+        o = i * nzs
+        for r in range(nw):
+            tw[i, r] = b[o + ny + r]
+        lu_solve(Ew[i], epiv[i], tw[i])
+    for bi in range(s):
+        for a in range(ny):
+            row = J[bi * nzs + a]
+            v = b[bi * nzs + a]
+            for bj in range(s):
+                oj = bj * nzs + ny
+                for r in range(nw):
+                    v -= row[oj + r] * tw[bj, r]
+            ty[bi * ny + a] = v
+    lu_solve(S, spiv, ty)
+    for i in range(s):
+        o = i * nzs
+        for a in range(ny):
+            b[o + a] = ty[i * ny + a]
+        for r in range(nw):
+            v = tw[i, r]
+            for q in range(ny):
+                v -= Gt[i, q, r] * ty[i * ny + q]
+            b[o + ny + r] = v
+
+
 @nb.njit(cache=True)
 def _phi(x, sp, c, phi):
     """Φ_kᵀ = H_k x + c_k into phi (nc, nq)."""
@@ -436,7 +508,7 @@ C_STEPS, C_ITER, C_JAC, C_MAXIT, C_FAIL, C_SLOW = range(6)
 
 @nb.njit(cache=True)
 def march(x0, p0, h, nsteps, A, d, PW, K, minv, Q, sp, c, e, zs, tol, maxit, keep_jac,
-          theta_max, max_refactor, do_proj, out_x, out_p, counters, zlast):
+          theta_max, max_refactor, do_proj, schur, out_x, out_p, counters, zlast):
     """nsteps Gauss steps of length h from (x0, p0); (x, p) after step n into out_x/out_p[n+1].
 
     Newton is simplified: the Jacobian is factored at the predictor (keep_jac False: every
@@ -445,6 +517,8 @@ def march(x0, p0, h, nsteps, A, d, PW, K, minv, Q, sp, c, e, zs, tol, maxit, kee
     ‖δ‖ ≤ tol, or the contraction estimate θ/(1 − θ)‖δ‖ ≤ tol (Hairer–Wanner). The step end
     is x_n + Σ d_i (X_i − x_n), d = bᵀA⁻¹ (the collocation polynomial at τ = 1).
     The last step's stage values go to zlast (N).
+    schur: the linear solves by schur_factor/schur_solve (multipliers eliminated per
+    stage, an 8 s LU), else a dense LU of all 12 s unknowns.
     Returns the number of steps taken (< nsteps: Newton failed on the next one).
     """
     s = A.shape[0]
@@ -473,6 +547,14 @@ def march(x0, p0, h, nsteps, A, d, PW, K, minv, Q, sp, c, e, zs, tol, maxit, kee
     rhs = np.zeros(nc)
     phi1 = np.zeros((nc, nq))
     phi2 = np.zeros((nc, nq))
+    ny = 2 * nq
+    S = np.zeros((s * ny, s * ny))
+    spiv = np.zeros(s * ny, np.int64)
+    Ew = np.zeros((s, 2 * nc, 2 * nc))
+    epiv = np.zeros((s, 2 * nc), np.int64)
+    Gt = np.zeros((s, ny, 2 * nc))
+    ty = np.zeros(s * ny)
+    tw = np.zeros((s, 2 * nc))
     xn = x0.copy()
     pn = p0.copy()
     zsc = np.empty(N)
@@ -510,7 +592,10 @@ def march(x0, p0, h, nsteps, A, d, PW, K, minv, Q, sp, c, e, zs, tol, maxit, kee
         if not keep_jac or not have_lu:
             residual(Z, xn, pn, h, A, minv, Q, sp, c, R, Vs, Fs, phi, gam, MiF)
             jacobian(Z, h, A, minv, Q, sp, c, J, Vs, Fs, phi, gam, MiF, DV, DF, HV)
-            if not lu_factor(J, piv):
+            if schur:
+                if not schur_factor(J, s, nq, nc, S, spiv, Ew, epiv, Gt):
+                    return n
+            elif not lu_factor(J, piv):
                 return n
             counters[C_JAC] += 1
             have_lu = True
@@ -522,7 +607,10 @@ def march(x0, p0, h, nsteps, A, d, PW, K, minv, Q, sp, c, e, zs, tol, maxit, kee
         it = 0
         while it < maxit:
             residual(Z, xn, pn, h, A, minv, Q, sp, c, R, Vs, Fs, phi, gam, MiF)
-            lu_solve(J, piv, R)
+            if schur:
+                schur_solve(J, s, nq, nc, S, spiv, Ew, epiv, Gt, R, ty, tw)
+            else:
+                lu_solve(J, piv, R)
             nrm = 0.0
             for q in range(N):
                 Z[q] -= R[q]
@@ -546,7 +634,10 @@ def march(x0, p0, h, nsteps, A, d, PW, K, minv, Q, sp, c, e, zs, tol, maxit, kee
                         residual(Z, xn, pn, h, A, minv, Q, sp, c, R, Vs, Fs, phi, gam, MiF)
                         jacobian(Z, h, A, minv, Q, sp, c, J, Vs, Fs, phi, gam, MiF, DV, DF,
                                  HV)
-                        if not lu_factor(J, piv):
+                        if schur:
+                            if not schur_factor(J, s, nq, nc, S, spiv, Ew, epiv, Gt):
+                                return n
+                        elif not lu_factor(J, piv):
                             return n
                         counters[C_JAC] += 1
                         counters[C_SLOW] += 1
@@ -592,8 +683,9 @@ class Gauss:
 
     def __init__(self, mech: Mech, s: int, K: int = 2, tol: float = 1e-13, maxit: int = 30,
                  keep_jac: bool = False, theta_max: float = 0.1, project: bool = False,
-                 max_refactor: int = 0):
+                 max_refactor: int = 0, schur: bool = False):
         self.mech, self.s, self.K, self.tol, self.maxit = mech, s, K, tol, maxit
+        self.schur = schur
         self.max_refactor = max_refactor
         self.keep_jac, self.theta_max, self.project = keep_jac, theta_max, project
         self.A, self.b, self.c = gauss_tableau(s)
@@ -613,7 +705,8 @@ class Gauss:
         self.zlast = np.zeros(self.s * (2 * m.nq + 2 * m.nc))
         got = march(m.x0, m.p0, h, n, self.A, self.d, self.PW, self.K, m.minv, m.Q, m.sp, m.c,
                     m.e, m.zs, self.tol, self.maxit, self.keep_jac, self.theta_max,
-                    self.max_refactor, self.project, out_x, out_p, cnt, self.zlast)
+                    self.max_refactor, self.project, self.schur, out_x, out_p, cnt,
+                    self.zlast)
         return out_x[:got + 1], out_p[:got + 1], cnt, got, n
 
 
@@ -865,7 +958,8 @@ class Method:
             g = self.gauss
             return (f"Gauss s={self.order}" + (" + projection" if g.project else "")
                     + (" (Jacobian kept across steps)" if g.keep_jac else "")
-                    + (f", Newton tolerance {g.tol:g}" if g.tol != GAUSS_OPTS["tol"] else ""))
+                    + (f", Newton tolerance {g.tol:g}" if g.tol != GAUSS_OPTS["tol"] else "")
+                    + (", multipliers eliminated first (8 s LU)" if g.schur else ""))
         return f"mbsim hwp order {self.order}" + (
             f", Newton tolerance {self.mbsim_tolerance:g}" if self.mbsim_tolerance else "")
 
@@ -1007,6 +1101,7 @@ def main(argv=None):
             "proj": lambda o: Method("gauss", o, mech, model, truth, t_end, project=True),
             "keep": lambda o: Method("gauss", o, mech, model, truth, t_end, keep_jac=True),
             "loose": lambda o: Method("gauss", o, mech, model, truth, t_end, tol=LOOSE),
+            "schur": lambda o: Method("gauss", o, mech, model, truth, t_end, schur=True),
         },
         "hwp": {
             "tight": lambda o: Method("hwp", o, mech, model, truth, t_end,
@@ -1121,7 +1216,7 @@ def main(argv=None):
                            f"and its step costs {a['us'] / b['us']:.2f}× mbsim's; its dense LU "
                            f"is {100 * share:.0f} % of its step, and with the LU free it would "
                            f"take {free:.4f} s ({free / b['cpu']:.2f}× mbsim's time).")
-            rivals = {v: summary[(gk, band, v)] for v in ("", "keep", "loose")}
+            rivals = {v: summary[(gk, band, v)] for v in ("", "keep", "loose", "schur")}
             v_best = min(rivals, key=lambda v: rivals[v]["cpu"])
             r_best = rivals[v_best]
             tight = summary[(hk, band, "tight")]
@@ -1204,6 +1299,10 @@ NOTES = [
     "- \"Jacobian kept across steps\": the LU reused from step to step, refactored at the "
     "current iterate when an iteration contracts by less than 0.1 (then no contraction "
     "estimate until the next iteration): fewer LUs, more iterations.",
+    "- \"Multipliers eliminated first\": the constraint-rate rows of a stage touch only its "
+    "own unknowns, so the 4 × 4 blocks ∂(rates)/∂(λ, μ) are eliminated stage by stage and "
+    "the Schur complement on (X, P), 8 s × 8 s, is factored instead of the 12 s × 12 s "
+    "matrix (the same Newton iterates to round-off).",
     "- Projection: after each step, x ← x − M⁻¹Φ(x)ᵀα with f(x) = 0 (Newton on α, 2 × 2), "
     "then p ← p − Φᵀβ with Φ M⁻¹ Φᵀ β = Φ M⁻¹ p (g = 0, exact).",
     "- mbsim: `HWPMarcher(model, order=\"4\" | \"6\")` (Suzuki's 5 and Kahan–Li's 9 "
