@@ -891,16 +891,16 @@ def component_costs(mech: Mech, gauss: "Gauss", Z, xn, pn, h, repeats=3, nrep=20
 
     Z: a step's converged stage values; (xn, pn): a step end (the projection starts there)."""
     m = mech
-    out = {}
-    for what, name in enumerate(("residual", "jacobian", "lu", "copy", "solve", "projection")):
-        args = (Z, xn, pn, h, gauss.A, m.minv, m.Q, m.sp, m.c, m.e)
-        _component_loop(*args, 10, what)
-        best = 1e9
-        for _ in range(repeats):
+    names = ("residual", "jacobian", "lu", "copy", "solve", "projection")
+    args = (Z, xn, pn, h, gauss.A, m.minv, m.Q, m.sp, m.c, m.e)
+    out = {name: 1e9 for name in names}
+    for what in range(len(names)):
+        _component_loop(*args, 10, what)  # compile
+    for _ in range(repeats):  # round-robin over the kernels, best of `repeats`
+        for what, name in enumerate(names):
             t0 = time.process_time()
             _component_loop(*args, nrep, what)
-            best = min(best, time.process_time() - t0)
-        out[name] = 1e6 * best / nrep
+            out[name] = min(out[name], 1e6 * (time.process_time() - t0) / nrep)
     out["lu"] = max(out["lu"] - out["copy"], 0.0)
     return out
 
@@ -1205,7 +1205,11 @@ def main(argv=None):
             a, b = summary[(gk, band, "")], summary[(hk, band, "")]
             ratio = a["cpu"] / b["cpu"]
             word = "slower" if ratio > 1 else "faster"
-            share = min(comp[gk[1]]["lu"] * a["jac"] / a["us"], 1.0)
+            cc = comp[gk[1]]
+            newton = cc["jacobian"] + cc["lu"] + a["it"] * (cc["residual"] + cc["solve"])
+            # the LU's share of the step: of the kernels' sum (or of the measured step if
+            # larger), so that a noisy kernel timing cannot put it above its share of the sum
+            share = min(cc["lu"] * a["jac"] / max(newton, a["us"]), 1.0)
             free = a["cpu"] * (1.0 - share)
             verdict.append(f"- RMS ≤ {band:g} m: Gauss s={gk[1]} {a['cpu']:.4f} s "
                            f"(dt {a['dt']:.4g}, {a['steps']:,} steps, {a['us']:.2f} µs/step, "
@@ -1233,6 +1237,15 @@ def main(argv=None):
 
     lines = ["# Gauss collocation (issue 14) beside mbsim's compositions", ""]
     lines += C.machine_lines(info, C.command_line())
+    try:
+        import subprocess
+        last = subprocess.run(["git", "-C", C.ROOT, "log", "-1", "--format=%h", "--", "mbsim"],
+                              capture_output=True, text=True).stdout.strip()
+        if last:
+            lines += [f"- `mbsim/` last changed in commit {last} (this script changes nothing "
+                      "under it)"]
+    except OSError:
+        pass
     lines += [f"- Model `{MODEL}` (masses, lengths, initial angles, gravity read by "
               f"`load_model`), sections off for all; {t_end:g} s per run; CPU time "
               f"`time.process_time`, best of {repeats}, round-robin over all rows, compiled "
