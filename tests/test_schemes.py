@@ -146,7 +146,8 @@ def test_every_scheme_declares_everything(name):
     for o in sc.options:
         assert isinstance(o, Option) and o.kind in KINDS and o.help.strip()
         assert o.default is not None or o.default_text
-        assert o.kind != "choice" or o.default in o.choices
+        # a choice defaults to one of its values, or to None (unset: default_text says what)
+        assert o.kind != "choice" or o.default in o.choices + (None,)
     assert set(sc.check_options()) == set(sc.option_names())
     for what in ("dense_output", "marcher"):
         assert what in sc.implementation, (name, what)
@@ -204,7 +205,7 @@ def test_reference_orders_are_its_integrators():
 def test_an_unknown_option_is_refused_by_name():
     model = seed_double_pendulum(t_end=0.05)
     with pytest.raises(SchemeOptionError, match="method 'hwp' has no option 'rtol': it takes "
-                                                "none"):
+                                                "order, composition"):
         make_marcher(model, "hwp", rtol=1e-8)  # was silently dropped
     with pytest.raises(SchemeOptionError, match="has no option 'tol': it takes rtol, atol, "
                                                 "integrator"):
