@@ -292,10 +292,10 @@ def test_a_toy_scheme_runs_through_mbsim_study(toy, tmp_path):
     assert result.exit_code == 0, text
     slope = float(re.search(r"observed order \(RK4\): ([0-9.]+)", text).group(1))
     assert 3.6 < slope < 4.4, text  # the toy's own order, observed against the ODE
-    assert re.search(r"^toy\s+0\.01\s+—", text, flags=re.M), text
+    assert re.search(r"^toy\s+4\s+0\.01\s+—", text, flags=re.M), text  # declared order 4
     rows = open(csv_path).read().splitlines()
-    assert rows[1].startswith("toy,0.04,,,complete")
-    assert rows[-1].startswith("reference,,,1e-08,complete")
+    assert rows[1].startswith("toy,,4,0.04,,,complete")
+    assert rows[-1].startswith("reference,,8,,,1e-08,complete")
     result, text = invoke("study", DP, "--t-end", "1", "--dt", "0.02,0.01", "--method", "toy",
                           "--reference", "richardson", "--repeats", "1", "-q")
     assert result.exit_code == 0, text

@@ -98,7 +98,7 @@ def test_csv_has_a_row_per_setting(tmp_path):
     with open(out) as f:
         rows = list(csv.DictReader(f))
     assert list(rows[0]) == [
-        "method", "dt_s", "tolerance", "rtol", "status", "wall_s", "steps",
+        "method", "options", "order", "dt_s", "tolerance", "rtol", "status", "wall_s", "steps",
         "iterations_per_step", "rms_error_m", "max_error_m", "rms_error_upper_m",
         "rms_error_lower_m", "energy_change", "max_violation_m", "substepped_steps",
         "roundoff_steps", "reference"]
@@ -106,6 +106,8 @@ def test_csv_has_a_row_per_setting(tmp_path):
         ("hwp", dt, tol, "") for dt in ("0.04", "0.02", "0.01") for tol in ("1e-06", "1e-10")
     ] + [("reference", "", "", "1e-06"), ("reference", "", "", "1e-09")]
     assert all(r["status"] == "complete" and r["reference"].startswith("ode:") for r in rows)
+    # no --orders: no options, the declared orders (HWP 2, the ODE's DOP853 8)
+    assert [(r["options"], r["order"]) for r in rows] == [("", "2")] * 6 + [("", "8")] * 2
     tight = [float(r["rms_error_m"]) for r in rows if r["tolerance"] == "1e-10"]
     assert tight[0] > tight[1] > tight[2] > 0
     assert float(rows[-1]["rms_error_m"]) < float(rows[-2]["rms_error_m"])
@@ -128,7 +130,8 @@ def test_table_progress_and_plot(tmp_path):
     assert "[1/4] hwp dt=0.02 tol=1e-10 …" in result.stderr
     assert "[4/4] reference ODE DOP853 rtol=1e-13" in result.stderr
     lines = result.stdout.splitlines()
-    assert lines[1].split()[:3] == ["method", "dt", "(s)"]
+    assert lines[1].split()[:4] == ["method", "order", "dt", "(s)"]
+    assert lines[2].split()[:3] == ["hwp", "2", "0.02"]
     assert sum(line.startswith(("hwp ", "reference ")) for line in lines) == 3
     w, h = pixel_size("paper")
     assert imread(str(png)).shape[:2] == (h, w)

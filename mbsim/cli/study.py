@@ -12,6 +12,9 @@ from mbsim.schemes.base import SIMULATION_TOLERANCE
 
 DEFAULT_RTOLS = "1e-4,1e-6,1e-8,1e-10"
 REFERENCES = ("auto", "ode", "richardson")
+# flags that sweep a scheme option (flag's parameter name -> the option it sweeps); every
+# scheme taking the option runs at each value (mbsim.solver.study.settings_grid's options)
+OPTION_AXES = {"orders": "order"}
 
 
 def _methods(ctx, param, value):
@@ -22,6 +25,49 @@ def _methods(ctx, param, value):
         raise click.BadParameter(f"{value!r}: use {', '.join(known)} or {','.join(known)}",
                                  ctx=ctx, param=param)
     return tuple(dict.fromkeys(names))
+
+
+def _value_list(ctx, param, value):
+    """``V[,V...]`` as a tuple of strings (None when not given): no empty item or list, no
+    value twice. Whether the scheme takes each value is checked with the methods."""
+    if value is None:
+        return None
+    items = [v.strip() for v in value.split(",")]
+    if not value.strip() or not all(items):
+        raise click.BadParameter(f"{value!r}: give comma-separated values, e.g. 4,6",
+                                 ctx=ctx, param=param)
+    if len(set(items)) != len(items):
+        raise click.BadParameter(f"{value!r} lists a value twice", ctx=ctx, param=param)
+    return tuple(items)
+
+
+def _option_axes(methods, given: dict) -> dict:
+    """The option axes of the settings: {option: values}, each value checked by every chosen
+    scheme taking the option; click.BadParameter naming the flag otherwise."""
+    from mbsim.schemes.base import SchemeOptionError
+
+    axes = {}
+    for flag, name in OPTION_AXES.items():
+        values = given.get(flag)
+        if values is None:
+            continue
+        hint = f"--{flag}"
+        takers = [m for m in methods if name in registry.get(m).option_names()]
+        if not takers:
+            every = [sc.name for sc in registry.schemes() if name in sc.option_names()]
+            raise click.BadParameter(
+                f"sets option {name!r} of {', '.join(every) or 'no scheme'}, which --method "
+                f"{','.join(methods)} does not include"
+                + (f": add --method {','.join(dict.fromkeys(tuple(every[:1]) + methods))}"
+                   if every else ""), param_hint=hint)
+        for m in takers:
+            for v in values:
+                try:
+                    registry.get(m).check_options({name: v})
+                except SchemeOptionError as exc:
+                    raise click.BadParameter(f"{exc} (method {m})", param_hint=hint) from None
+        axes[name] = list(values)
+    return axes
 
 
 def _fixed(methods) -> list[str]:
@@ -38,15 +84,33 @@ def _g(x: float, digits: int = 3) -> str:
     return "—" if x is None or not math.isfinite(x) else f"{x:.{digits}g}"
 
 
-TABLE = (("method", 9, "<"), ("dt (s)", 7, ">"), ("tol/rtol", 8, ">"), ("wall (s)", 9, ">"),
-         ("steps", 7, ">"), ("it/step", 7, ">"), ("RMS err (m)", 11, ">"),
+# (header, width, alignment); the method column widens to its longest cell (hwp order=4)
+TABLE = (("method", 9, "<"), ("order", 5, ">"), ("dt (s)", 7, ">"), ("tol/rtol", 8, ">"),
+         ("wall (s)", 9, ">"), ("steps", 7, ">"), ("it/step", 7, ">"), ("RMS err (m)", 11, ">"),
          ("max err (m)", 11, ">"), ("ΔE/E0", 9, ">"), ("violation (m)", 13, ">"))
 
 
+def _method_cell(s) -> str:
+    """``hwp`` or, for a setting with options, ``hwp order=4``."""
+    from mbsim.solver.study import options_text
+
+    return " ".join(filter(None, [s.method, options_text(s.options)]))
+
+
+def _declared(s) -> str:
+    """The order the setting's scheme declares with its options ("—" when none)."""
+    p = s.declared_order()
+    return "—" if p is None else f"{p:g}"
+
+
 def table_lines(study) -> list[str]:
-    """The printed table: one row per run, then the reference and the observed order."""
+    """The printed table: one row per run (its method and options, the order its scheme
+    declares with them, ...), then the reference and each group's observed order."""
+    widths = [max([w] + [len(_method_cell(r.setting)) for r in study.runs]) if k == 0 else w
+              for k, (_, w, _) in enumerate(TABLE)]
+
     def row(cells):
-        return "  ".join(f"{c:{a}{w}}" for c, (_, w, a) in zip(cells, TABLE))
+        return "  ".join(f"{c:{a}{w}}" for c, w, (_, _, a) in zip(cells, widths, TABLE))
 
     lines = [row([h for h, _, _ in TABLE])]
     notes = []
@@ -54,7 +118,7 @@ def table_lines(study) -> list[str]:
         s = r.setting
         sc = s.scheme
         lines.append(row([
-            s.method, f"{s.dt:g}" if sc.fixed_step else "—",
+            _method_cell(s), _declared(s), f"{s.dt:g}" if sc.fixed_step else "—",
             f"{s.tolerance:g}" if sc.tolerance else "—", _g(r.wall_time),
             f"{r.steps:,}", f"{r.iterations_per_step:.2f}" if sc.iterative else "—",
             _g(r.rms_error), _g(r.max_error), _g(r.energy_change, 2),
@@ -70,26 +134,23 @@ def table_lines(study) -> list[str]:
                          f"round-off floor before tolerance {s.tolerance:g}")
     lines += notes
     lines.append(f"reference: {study.reference.description}")
-    o = study.order
-    first = next((r.setting.scheme for r in study.runs if r.setting.scheme.fixed_step), None)
-    if o is None:
-        who = first.label if first is not None else "fixed-step"
-        lines.append("observed order: " + (getattr(study, "order_note", "")
-                                           or f"needs {who} errors at two dts at least"))
-    else:
+    for o in study.orders:
         sc = registry.get(o.method)
         pairs = ", ".join(f"{a:g}→{b:g}: {p:.3f}" for a, b, p in o.pairwise)
         tol = f", tol {o.tolerance:g}" if sc.tolerance else ""
-        lines.append(f"observed order ({sc.label}{tol}): {o.slope:.3f} "
+        lines.append(f"observed order ({o.label}{tol}): {o.slope:.3f} "
                      f"(least-squares slope of log RMS error against log dt); pairwise {pairs}")
+    lines += [f"observed order: {n}" for n in study.order_notes]
     return lines
 
 
 def write_csv(study, path: str) -> None:
     """One header row, then one row per run (columns in the command's help)."""
+    from mbsim.solver.study import options_text
+
     body_cols = [f"rms_error_{b}_m" for b in study.bodies]
-    header = (["method", "dt_s", "tolerance", "rtol", "status", "wall_s", "steps",
-               "iterations_per_step", "rms_error_m", "max_error_m"] + body_cols
+    header = (["method", "options", "order", "dt_s", "tolerance", "rtol", "status", "wall_s",
+               "steps", "iterations_per_step", "rms_error_m", "max_error_m"] + body_cols
               + ["energy_change", "max_violation_m", "substepped_steps", "roundoff_steps",
                  "reference"])
     with options.replacing(path, "-o") as tmp, open(tmp, "w", newline="") as f:
@@ -102,7 +163,9 @@ def write_csv(study, path: str) -> None:
             # the tolerance goes in the column named by what it sets (tolerance or rtol)
             tol = {"tolerance" if sc.tolerance == SIMULATION_TOLERANCE else sc.tolerance:
                    repr(s.tolerance)}
-            w.writerow([s.method, repr(s.dt) if sc.fixed_step else "",
+            p = s.declared_order()
+            w.writerow([s.method, options_text(s.options), "" if p is None else f"{p:g}",
+                        repr(s.dt) if sc.fixed_step else "",
                         tol.get("tolerance", ""), tol.get("rtol", ""), r.status,
                         f"{r.wall_time:.6g}",
                         r.steps, f"{r.iterations_per_step:.4f}", f"{r.rms_error:.6e}",
@@ -110,6 +173,14 @@ def write_csv(study, path: str) -> None:
                        + [f"{r.energy_change:.3e}", f"{r.max_violation:.3e}",
                           r.substepped_steps, r.roundoff_steps,
                           f"{study.reference.kind}: {study.reference.description}"])
+
+
+def _axis_help(name: str) -> tuple[str, str]:
+    """What the schemes taking option ``name`` accept, and their defaults (for the help)."""
+    owners = [(sc.name, next(o for o in sc.options if o.name == name))
+              for sc in registry.schemes() if name in sc.option_names()]
+    takes = "; ".join(f"{n}: {', '.join(o.choices)}" if o.choices else n for n, o in owners)
+    return takes, ", ".join(f"{n} {o.describe_default()}" for n, o in owners)
 
 
 @click.command(short_help="Convergence and work–precision of a model over many settings.")
@@ -121,6 +192,11 @@ def write_csv(study, path: str) -> None:
               metavar="TOL[,TOL...]",
               help="Newton tolerances of the fixed-step schemes (hwp), comma-separated; every "
                    "dt runs at every tolerance. Default: simulation.tolerance.")
+@click.option("--orders", callback=_value_list, metavar="ORDER[,ORDER...]",
+              help="Orders of accuracy of the schemes that take option order ({}), "
+                   "comma-separated; every order runs at every dt and tolerance, and each "
+                   "has its observed order. Default: the scheme's own ({}).".format(
+                       *_axis_help(OPTION_AXES["orders"])))
 @click.option("--t-end", type=options.FINITE, help="End time (s). Default: simulation.t_end.")
 @click.option("--method", "methods", default=registry.DEFAULT, show_default=True,
               callback=_methods,
@@ -146,7 +222,7 @@ def write_csv(study, path: str) -> None:
 @options.size
 @options.force
 @click.option("-q", "--quiet", is_flag=True, help="No progress lines on stderr.")
-def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repeats, output,
+def command(model_file, dts, tolerances, orders, t_end, methods, rtols, reference, repeats, output,
             plot, size, force, quiet):
     """Run MODEL.yaml at every setting and measure each run against a reference.
 
@@ -154,21 +230,25 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
     Examples:
       mbsim study models/double_pendulum.yaml --t-end 4.86 --dt 0.04,0.02,0.01,0.005
       mbsim study models/double_pendulum.yaml --dt 0.02,0.01 --tolerance 1e-6,1e-10 -o s.csv
+      mbsim study models/double_pendulum.yaml --t-end 5 --dt 0.04,0.02,0.01 --orders 2,4,6
       mbsim study models/double_pendulum.yaml --t-end 4.86 --dt 0.04,0.02,0.01,0.005,0.0025 \\
           --method hwp,reference --rtol 1e-4,1e-6,1e-8,1e-10 --plot study.png --size slide
 
-    Settings are every --dt with every --tolerance (HWP), then the reference ODE at every
-    --rtol, its samples spaced by the finest dt. Per run it reports the wall time (kernel
+    Settings are every --orders value with every --dt and every --tolerance (HWP), then the
+    reference ODE at every --rtol, its samples spaced by the finest dt. Per run it reports
+    its method and options, the order the scheme declares with them, the wall time (kernel
     loading excluded, no results file written), steps, Newton iterations per step, the RMS
     (over time and bodies) and max position error against the reference at common sample
     times, the fractional energy change max |E − E0|/|E0| and the largest constraint
-    violation; then the reference used and the observed order of convergence (least-squares
-    slope of log RMS error against log dt over the HWP runs at the tightest tolerance, and
-    between neighbouring dts).
+    violation; then the reference used and, for each HWP order, the observed order of
+    convergence (least-squares slope of log RMS error against log dt over its runs at the
+    tightest tolerance, and between neighbouring dts). A Richardson reference extrapolates
+    the runs of the highest order, with that order.
 
-    The CSV columns: method, dt_s, tolerance, rtol, status, wall_s, steps,
-    iterations_per_step, rms_error_m, max_error_m, rms_error_<body>_m per body,
-    energy_change, max_violation_m, substepped_steps, roundoff_steps, reference.
+    The CSV columns: method, options (e.g. order=4; empty for the scheme's defaults),
+    order (declared), dt_s, tolerance, rtol, status, wall_s, steps, iterations_per_step,
+    rms_error_m, max_error_m, rms_error_<body>_m per body, energy_change, max_violation_m,
+    substepped_steps, roundoff_steps, reference.
     """
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
@@ -186,6 +266,7 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
                                  f"schemes ({', '.join(_fixed(every))}): add --method "
                                  f"{','.join(dict.fromkeys((some,) + methods))}",
                                  param_hint="--method")
+    axes = _option_axes(methods, {"orders": orders})
     if plot is not None:
         options.check_image_path(plot, hint="--plot")
     options.check_outputs([(output, "-o"), (plot, "--plot")], [model_file], force)
@@ -209,7 +290,8 @@ def command(model_file, dts, tolerances, t_end, methods, rtols, reference, repea
 
     if _adaptive(methods) and rtols is None:
         rtols = [float(x) for x in DEFAULT_RTOLS.split(",")]
-    settings = settings_grid(model, dts, tolerances, rtols or (), methods=methods)
+    settings = settings_grid(model, dts, tolerances, rtols or (), methods=methods,
+                             options=axes)
 
     def on_run(i, n, label):
         if not quiet:

@@ -1,10 +1,11 @@
 """The figure of ``mbsim study``: a work–precision diagram beside error against dt.
 
-Left, the RMS position error of every run against its wall time (log–log), each scheme in its
-colours and markers (a fixed-step scheme, e.g. HWP, one line per tolerance; an adaptive one,
-e.g. the reference ODE, dashed), each point labelled with its dt or rtol. Right, the
-fixed-step runs' RMS error against dt (log–log) with a dt^p guide, p the order the first
-fixed-step scheme declares (HWP: dt²): the seed paper's Fig. 6.
+Left, the RMS position error of every run against its wall time (log–log), each group (a
+scheme with its options, e.g. HWP order 4) in its colours and markers (a fixed-step group one
+line per tolerance; an adaptive one, e.g. the reference ODE, dashed), each point labelled with
+its dt or rtol. Right, the fixed-step runs' RMS error against dt (log–log), with a dt^p guide
+beside each group's runs at its tightest tolerance, p the order its scheme declares with its
+options (HWP: dt², order 4: dt⁴): the seed paper's Fig. 6.
 """
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ import numpy as np
 from matplotlib.ticker import NullFormatter
 
 from mbsim.post import figures
-from mbsim.solver.study import StudyResult, primary
+from mbsim.schemes import registry
+from mbsim.solver.study import StudyResult
 
 MARKERS = ("o", "^", "v", "D", "P", "X")  # fixed-step schemes, one per tolerance
 ODE_MARKER = "s"  # adaptive schemes
@@ -22,9 +24,10 @@ GUIDE_OFFSET = 0.4  # the dt^p guide passes this factor below the finest point
 SUPERSCRIPTS = str.maketrans("0123456789.", "⁰¹²³⁴⁵⁶⁷⁸⁹·")
 
 
-def _measured(study: StudyResult, method: str):
-    """Runs of ``method`` with a finite, positive error (a failed run has none)."""
-    return [r for r in study.runs if r.setting.method == method and r.ok
+def _measured(study: StudyResult, group):
+    """Runs of ``group`` (method, options) with a finite, positive error (a failed run has
+    none)."""
+    return [r for r in study.runs if r.setting.group == group and r.ok
             and math.isfinite(r.rms_error) and r.rms_error > 0]
 
 
@@ -49,12 +52,13 @@ def study_figure(study: StudyResult, path: str, size: str = "slide") -> None:
     # two panels side by side with their own x axes (new_figure stacks rows on one x axis)
     fig, (left, right) = figures.plt.subplots(1, 2, figsize=(w, h), dpi=dpi,
                                               layout="constrained")
-    schemes = list(dict.fromkeys(r.setting.scheme for r in study.runs))
-    first = primary(study.runs)
+    groups = list(dict.fromkeys(r.setting.group for r in study.runs))
     colour = 0
-    tight_runs = []
-    for sc in (s for s in schemes if s.fixed_step):
-        mine = _measured(study, sc.name)
+    guides = []  # (runs at the tightest tolerance, declared order) of each fixed-step group
+    fixed = [g for g in groups if registry.get(g[0]).fixed_step]
+    for group in fixed:
+        sc, options = registry.get(group[0]), dict(group[1])
+        mine = _measured(study, group)
         tolerances = sorted({r.setting.tolerance for r in mine})
         tightest = tolerances[0] if tolerances else None
         for k, tol in enumerate(tolerances):
@@ -63,38 +67,46 @@ def study_figure(study: StudyResult, path: str, size: str = "slide") -> None:
             style = dict(color=figures.colour(colour), marker=MARKERS[k % len(MARKERS)], ms=5,
                          lw=1)
             colour += 1
-            label = f"{sc.title()}, tol {tol:g}" if sc.tolerance else sc.title()
+            title = sc.title(options)
+            label = f"{title}, tol {tol:g}" if sc.tolerance else title
             left.loglog([r.wall_time for r in runs], [r.rms_error for r in runs],
                         label=label, **style)
+            # several groups: named in the left legend only (same colours), the right one
+            # holds their guides
             right.loglog([r.setting.dt for r in runs], [r.rms_error for r in runs],
-                         label=label, **style)
+                         label=label if len(fixed) == 1 else None, **style)
             if tol == tightest:
                 for r in runs:
                     left.annotate(f"{r.setting.dt:g}", (r.wall_time, r.rms_error),
                                   textcoords="offset points", xytext=(4, 4),
                                   fontsize="x-small")
-                if sc is first:
-                    tight_runs = runs
-    for sc in (s for s in schemes if not s.fixed_step):
-        runs = sorted(_measured(study, sc.name), key=lambda r: -r.setting.tolerance)
+                p = sc.order(options)
+                if p is not None and len(runs) >= 2:
+                    guides.append((runs, p))
+    for group in (g for g in groups if not registry.get(g[0]).fixed_step):
+        sc = registry.get(group[0])
+        runs = sorted(_measured(study, group), key=lambda r: -r.setting.tolerance)
         if not runs:
             continue
         left.loglog([r.wall_time for r in runs], [r.rms_error for r in runs],
                     color=figures.colour(colour), marker=ODE_MARKER, ms=5, lw=1,
-                    ls="--", label=sc.title())
+                    ls="--", label=sc.title(dict(group[1])))
         colour += 1
         key = sc.tolerance or "tol"
         for r in runs:
             left.annotate(f"{key} {r.setting.tolerance:g}", (r.wall_time, r.rms_error),
                           textcoords="offset points", xytext=(4, -9), fontsize="x-small")
-    p = first.order() if first is not None else None
-    if tight_runs and p is not None:
-        dts = np.array([r.setting.dt for r in tight_runs])
-        anchor = tight_runs[0]
+    ticks = set()
+    for runs, p in guides:
+        dts = np.array([r.setting.dt for r in runs])
+        anchor = runs[0]
         # drawn a factor GUIDE_OFFSET below the finest point, so a line of the scheme's
         # order stays visible beside it rather than under it
         guide = anchor.rms_error * GUIDE_OFFSET * (dts / anchor.setting.dt) ** p
         right.loglog(dts, guide, color="0.5", ls=":", lw=1.5, label=f"∝ {_power(p)} (guide)")
+        ticks.update(dts.tolist())
+    if ticks:
+        dts = sorted(ticks)
         right.xaxis.set_minor_formatter(NullFormatter())
         right.set_xticks(dts, [f"{d:g}" for d in dts])
     left.margins(x=0.12)  # room for the point labels at the ends
@@ -103,7 +115,10 @@ def study_figure(study: StudyResult, path: str, size: str = "slide") -> None:
     right.set_xlabel(figures.axis_label("time step dt", "s"))
     right.set_ylabel(figures.axis_label("RMS position error", "m"))
     span = f"{study.t_start:g}–{study.t_end:g} s"
-    order = (f"; observed order {study.order.slope:.2f}" if study.order is not None else "")
+    # several groups: their observed orders in the order of the legend
+    order = ("" if not study.orders else
+             f"; observed order {study.orders[0].slope:.2f}" if len(study.orders) == 1 else
+             "\nobserved orders " + ", ".join(f"{o.slope:.1f}" for o in study.orders))
     figures.finish(fig, left, f"{study.model_name}: work–precision, {span}", legend=True)
     figures.finish(fig, right, f"error against dt{order}",
                    note=f"reference: {study.reference.description}", legend=True)

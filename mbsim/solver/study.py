@@ -1,8 +1,10 @@
 """Convergence and work–precision studies: run one model at many settings and measure each.
 
 A *study* runs a model at every setting asked for (each fixed-step scheme, e.g. HWP, at each
-time step and tolerance; each adaptive scheme, e.g. the reference ODE, at each rtol), then
-measures every run against one reference. What a setting means for a scheme (whether dt is
+combination of its swept options, e.g. ``order`` 2, 4, 6, time step and tolerance; each
+adaptive scheme, e.g. the reference ODE, at each rtol), then measures every run against one
+reference. A *group* is a scheme with one set of options (``hwp`` with ``order=4``); its runs
+differ in dt and tolerance only. What a setting means for a scheme (whether dt is
 its step, what its tolerance sets, its order) is asked of the scheme
 (:class:`mbsim.schemes.base.Scheme`), never read from its name:
 
@@ -11,19 +13,20 @@ its step, what its tolerance sets, its order) is asked of the scheme
   sliders its index-1 DAE, :mod:`mbsim.kernels.dae_rigid`), sampled on a grid that holds every
   run's sample times (one reference run per grid when the time steps are not all whole
   multiples of one). Where :func:`~mbsim.solver.reference.tree_arrays` refuses the topology,
-  the finest two runs of the first fixed-step scheme (HWP) at the tightest tolerance give a
-  Richardson estimate ``x_ref ≈ x_h + (x_h − x_2h) / (2^p − 1)`` with the order p the scheme
-  declares (HWP: 2), on the coarser run's sample times; if the two finest steps are not in
-  ratio 2, or the scheme declares no fixed order, the finest run itself is the reference, and
-  the report says so.
+  the finest two runs at the tightest tolerance of the fixed-step group of the highest
+  declared order (the first one of them; plain HWP: the HWP runs) give a Richardson estimate
+  ``x_ref ≈ x_h + (x_h − x_2h) / (2^p − 1)`` with the order p its scheme declares for its
+  options (HWP: 2, 4 or 6), on the coarser run's sample times; if the two finest steps are
+  not in ratio 2, or no group declares a fixed order, the finest run itself is the
+  reference, and the report says so.
 * **Errors.** At every common sample time, |Δr| of every body; the RMS over time and bodies
   (and per body), and the maximum.
 * **Work.** Wall time of :func:`~mbsim.solver.driver.simulate` with an in-memory sink and no
   results file, kernel loading excluded (``RunSummary.wall_time``); best of ``repeats``.
 * **Conservation.** ``RunSummary.energy_change`` (max |E − E0| / |E0|, with the potential zero
   with every rod hanging along gravity) and the largest constraint violation.
-* **Observed order.** The least-squares slope of log(RMS error) against log(dt) over the runs
-  of the first fixed-step scheme at the tightest tolerance, and the order between each pair
+* **Observed order.** For each fixed-step group, the least-squares slope of log(RMS error)
+  against log(dt) over its runs at its tightest tolerance, and the order between each pair
   of neighbouring steps.
 
 Nothing here prints, plots or writes files: :mod:`mbsim.cli.study` and
@@ -33,7 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -46,7 +49,8 @@ from mbsim.solver.base import FINISHED, time_axis_problems
 from mbsim.solver.driver import RunSummary, simulate
 
 __all__ = ["Setting", "RunResult", "Reference", "Order", "StudyResult", "settings_grid",
-           "run_study", "observed_order", "REFERENCE_RTOL", "ReferenceFailed"]
+           "run_study", "observed_order", "group_label", "options_text", "REFERENCE_RTOL",
+           "ReferenceFailed"]
 
 REFERENCE_RTOL = 1e-13  # the reference ODE: tight, yet above DOP853's round-off floor
 REFERENCE_ATOL = 1e-15  # rad, rad/s: angles and rates are O(1)
@@ -63,6 +67,25 @@ class ReferenceFailed(MbsimError):
     """The reference run a study measures every run against did not reach t_end."""
 
 
+Options = tuple[tuple[str, Any], ...]  # a setting's scheme options: (name, value), by name
+
+
+def _options(given) -> Options:
+    """``given`` (a mapping or (name, value) pairs) as :data:`Options`: sorted by name, the
+    unset (None) ones left out, so that equal options compare and hash equal."""
+    items = given.items() if isinstance(given, Mapping) else given
+    return tuple(sorted((str(k), v) for k, v in items if v is not None))
+
+
+def _value(v) -> str:
+    return repr(v) if isinstance(v, float) else str(v)  # a float exactly: 1e-08, 0.1
+
+
+def options_text(options: Options) -> str:
+    """``order=4`` (``""`` for none): how a group's options read in labels and the CSV."""
+    return " ".join(f"{k}={_value(v)}" for k, v in options)
+
+
 @dataclass(frozen=True)
 class Setting:
     """One run of a study.
@@ -70,24 +93,46 @@ class Setting:
     ``dt`` is the time step of a fixed-step scheme (HWP), or for an adaptive one (the
     reference ODE) the spacing of its samples; ``tolerance`` is what the scheme's
     :attr:`~mbsim.schemes.base.Scheme.tolerance` says (HWP: the Newton tolerance; ODE: rtol).
+    ``options`` are the scheme's options it runs with (a mapping or (name, value) pairs;
+    kept as :data:`Options`), e.g. ``{"order": "4"}``; none: the scheme's defaults.
     """
 
     method: str  # a registered scheme's name
     dt: float  # s
     tolerance: float
+    options: Options = ()
+
+    def __post_init__(self):
+        object.__setattr__(self, "options", _options(self.options))
 
     @property
     def scheme(self) -> Scheme:
         return registry.get(self.method)
 
+    @property
+    def group(self) -> tuple[str, Options]:
+        """(method, options): the runs of one group differ in dt and tolerance only."""
+        return self.method, self.options
+
+    def declared_order(self) -> Optional[float]:
+        """The order its scheme declares with its options (None: no fixed order)."""
+        return self.scheme.order(dict(self.options))
+
     def label(self) -> str:
-        """``hwp dt=0.01 tol=1e-10`` or ``reference rtol=1e-08``."""
+        """``hwp dt=0.01 tol=1e-10``, ``hwp order=4 dt=0.01 tol=1e-10`` or
+        ``reference rtol=1e-08``."""
         sc = self.scheme
-        parts = [self.method] + ([f"dt={self.dt:g}"] if sc.fixed_step else [])
+        parts = [self.method] + ([options_text(self.options)] if self.options else []) \
+            + ([f"dt={self.dt:g}"] if sc.fixed_step else [])
         if sc.tolerance:
             key = "tol" if sc.tolerance == SIMULATION_TOLERANCE else sc.tolerance
             parts.append(f"{key}={self.tolerance:g}")
         return " ".join(parts)
+
+
+def group_label(method: str, options: Options = ()) -> str:
+    """A group in the report: the scheme's label and its options (``HWP``, ``HWP order=4``)."""
+    return " ".join([registry.get(method).label] + ([options_text(options)] if options else []))
 
 
 @dataclass
@@ -127,17 +172,29 @@ class Reference:
 
 @dataclass
 class Order:
-    """Observed order of convergence of one fixed-step scheme's runs at one tolerance."""
+    """Observed order of convergence of one fixed-step group's runs at one tolerance."""
 
     method: str  # the scheme's name
     tolerance: float
     slope: float  # least-squares slope of log(RMS error) against log(dt)
     pairwise: list[tuple[float, float, float]]  # (coarser dt, finer dt, order), coarse first
+    options: Options = ()  # the group's scheme options
+    declared: Optional[float] = None  # the order its scheme declares with them
+
+    @property
+    def label(self) -> str:
+        return group_label(self.method, self.options)
 
 
 @dataclass
 class StudyResult:
-    """Every run, the reference and the observed order (None with fewer than two dts)."""
+    """Every run, the reference and the observed order of each fixed-step group.
+
+    ``orders`` holds one :class:`Order` per group with errors at two dts at least, in the
+    order the groups first appear; ``order_notes`` says, for each other group, why it has
+    none. ``order`` and ``order_note`` are those of the first group (None / "" when it has
+    one / none).
+    """
 
     model_name: str
     bodies: tuple[str, ...]
@@ -147,6 +204,8 @@ class StudyResult:
     reference: Reference
     order: Optional[Order]
     order_note: str = ""  # why there is no order (when ``order`` is None)
+    orders: list[Order] = field(default_factory=list)
+    order_notes: list[str] = field(default_factory=list)
 
 
 @dataclass
@@ -172,10 +231,10 @@ class _MemorySink:
 
 def settings_grid(model: Model, dts: Optional[Sequence[float]] = None,
                   tolerances: Optional[Sequence[float]] = None,
-                  rtols: Sequence[float] = (), methods: Optional[Sequence[str]] = None
-                  ) -> list[Setting]:
-    """The settings of a study: each fixed-step scheme over dts × tolerances, then each
-    adaptive scheme at each rtol.
+                  rtols: Sequence[float] = (), methods: Optional[Sequence[str]] = None,
+                  options: Optional[Mapping[str, Sequence]] = None) -> list[Setting]:
+    """The settings of a study: each fixed-step scheme over its option axes × dts ×
+    tolerances, then each adaptive scheme over its option axes × rtols.
 
     Parameters
     ----------
@@ -186,6 +245,18 @@ def settings_grid(model: Model, dts: Optional[Sequence[float]] = None,
         The adaptive schemes' tolerances; their samples are spaced by the finest dt.
     methods : sequence of scheme names, optional
         Default: the default scheme, and the reference ODE when ``rtols`` are given.
+    options : mapping of option name to a sequence of values, optional
+        Option axes, e.g. ``{"order": ["2", "4", "6"]}``: each scheme runs at every
+        combination of the values of the options it takes (one group each, in the order
+        given), and once (its defaults) when it takes none of them. An option that a
+        scheme's tolerance sets (the reference's ``rtol``) is not an axis of that scheme.
+
+    Raises
+    ------
+    ValueError
+        An option axis no chosen scheme takes, or an empty one;
+        :class:`~mbsim.schemes.base.SchemeOptionError` (a ValueError, naming the option) for
+        a value its scheme refuses.
     """
     sim = model.simulation
     dts = [float(sim.dt)] if not dts else [float(d) for d in dts]
@@ -193,15 +264,42 @@ def settings_grid(model: Model, dts: Optional[Sequence[float]] = None,
     if methods is None:
         methods = (registry.DEFAULT,) + ((ODE.name,) if rtols else ())
     chosen = [registry.get(m) for m in dict.fromkeys(methods)]
+    axes = {name: list(values) for name, values in (options or {}).items()}
+    for name, values in axes.items():
+        if not values:
+            raise ValueError(f"options: {name!r} lists no value")
+        if len(set(values)) != len(values):
+            raise ValueError(f"options: {name!r} lists a value twice: {values!r}")
+        if not any(name in _axes_of(sc) for sc in chosen):
+            raise ValueError(f"options: no scheme of {', '.join(sc.name for sc in chosen)} "
+                             f"takes option {name!r}")
     out = []
     for sc in chosen:
         if sc.fixed_step:
             tols = tolerances if sc.tolerance else [float(sim.tolerance)]
-            out += [Setting(sc.name, d, t) for d in dts for t in tols]
+            out += [Setting(sc.name, d, t, o) for o in _combinations(sc, axes)
+                    for d in dts for t in tols]
     for sc in chosen:
         if not sc.fixed_step:
-            out += [Setting(sc.name, min(dts), float(r)) for r in rtols]
+            out += [Setting(sc.name, min(dts), float(r), o) for o in _combinations(sc, axes)
+                    for r in rtols]
     return out
+
+
+def _axes_of(sc: Scheme) -> tuple[str, ...]:
+    """The options of ``sc`` a study can sweep: all but the one its tolerance sets."""
+    return tuple(n for n in sc.option_names() if n != sc.tolerance)
+
+
+def _combinations(sc: Scheme, axes: Mapping[str, list]) -> list[Options]:
+    """Every combination of the values of the axes ``sc`` takes, each checked by ``sc``."""
+    combos: list[dict] = [{}]
+    for name, values in axes.items():
+        if name in _axes_of(sc):
+            combos = [{**c, name: v} for c in combos for v in values]
+    for c in combos:
+        sc.check_options(c)  # SchemeOptionError, naming the option, for a refused value
+    return [_options(c) for c in combos]
 
 
 def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "auto",
@@ -236,14 +334,19 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
     ReferenceFailed
         (an MbsimError) The reference ODE run failed: which one, why and what to try.
     ValueError
-        An unknown ``reference`` or method, or no settings.
+        An unknown ``reference`` or method, no settings, or options a setting's scheme
+        refuses (:class:`~mbsim.schemes.base.SchemeOptionError`).
     """
     if reference not in REFERENCE_CHOICES:
         raise ValueError(f"reference: use one of {REFERENCE_CHOICES}, got {reference!r}")
     if not settings:
         raise ValueError("settings: give at least one")
     for s in settings:
-        registry.get(s.method)  # ValueError naming the registered schemes
+        sc = registry.get(s.method)  # ValueError naming the registered schemes
+        if sc.tolerance in dict(s.options):
+            raise ValueError(f"{s.label()}: option {sc.tolerance!r} is the setting's "
+                             "tolerance: give it as the tolerance, not as an option")
+        sc.check_options(dict(s.options))  # SchemeOptionError (a ValueError), by name
     sim = model.simulation
     for s in settings:  # the one time-axis check (mbsim.solver.base), before any run
         problems = time_axis_problems(sim.t_start, sim.t_end, s.dt)
@@ -274,11 +377,11 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
                                          atol=REFERENCE_ATOL, integrator=REFERENCE_INTEGRATOR)
             st = summary.status
             if st.state != FINISHED:
-                first = primary(runs)
+                first = _groups(runs)
                 raise ReferenceFailed(Problem(
                     f"the reference run ({label}) failed, so no run can be measured: "
                     f"{st.message}", f"measure against the "
-                    f"{first.label if first is not None else 'fixed-step'} runs themselves: "
+                    f"{group_label(*first[0]) if first else 'fixed-step'} runs themselves: "
                     "--reference richardson", file=model.source_path))
             refs.append(traj)
             if on_done is not None:
@@ -295,9 +398,15 @@ def run_study(model: Model, settings: Sequence[Setting], *, reference: str = "au
         for result, traj in zip(runs, trajectories):
             if result.ok and estimate is not None and result is not itself:
                 _measure(result, traj, estimate)
+    groups = _groups(runs)
+    found = {g: _order(runs, g) for g in groups}
+    notes = [_order_note(runs, g) for g in groups if found[g] is None] if groups else \
+        ["needs fixed-step errors at two dts at least"]
+    first = found[groups[0]] if groups else None
     return StudyResult(model.name, tuple(b.name for b in model.bodies),
                        float(model.simulation.t_start), float(model.simulation.t_end),
-                       runs, ref, _order(runs), _order_note(runs))
+                       runs, ref, first, "" if first is not None else notes[0],
+                       [o for o in found.values() if o is not None], notes)
 
 
 def observed_order(dts: Sequence[float], errors: Sequence[float]
@@ -331,8 +440,10 @@ def observed_order(dts: Sequence[float], errors: Sequence[float]
 # -- running ---------------------------------------------------------------------------------
 def _simulate(model: Model, s: Setting, **options) -> tuple[Model, _Trajectory, RunSummary]:
     """One run of setting ``s``, every step (fixed-step) or every ``dt`` (adaptive) kept in
-    memory; ``options`` go to the scheme with the one its ``tolerance`` names."""
+    memory; the setting's options and ``options`` go to the scheme, with the one its
+    ``tolerance`` names."""
     sc = s.scheme
+    options = {**dict(s.options), **options}
     m = model.with_output(every=1)
     if sc.tolerance == SIMULATION_TOLERANCE:
         m = m.with_simulation(dt=s.dt, tolerance=s.tolerance)
@@ -442,30 +553,42 @@ def _reference_kind_name(model: Model) -> str:
             else "minimum-coordinate ODE")
 
 
-def primary(runs: Sequence[RunResult]) -> Optional[Scheme]:
-    """The scheme extrapolated and whose order is observed: the first fixed-step one."""
-    return next((r.setting.scheme for r in runs if r.setting.scheme.fixed_step), None)
+def _groups(runs: Sequence[RunResult]) -> list[tuple[str, Options]]:
+    """The fixed-step groups (method, options) of ``runs``, in the order they first appear."""
+    return list(dict.fromkeys(r.setting.group for r in runs if r.setting.scheme.fixed_step))
+
+
+def _extrapolated(runs: Sequence[RunResult]) -> Optional[tuple[str, Options]]:
+    """The group a Richardson estimate is made from: the first of the highest declared
+    order (of the first group if none declares one); None without fixed-step runs."""
+    groups = _groups(runs)
+    if not groups:
+        return None
+    declared = [registry.get(m).order(dict(o)) for m, o in groups]
+    known = [(p, -k) for k, p in enumerate(declared) if p is not None]
+    return groups[-max(known)[1]] if known else groups[0]
 
 
 def _richardson_reference(runs, trajectories, reference):
-    """The Richardson estimate from the primary scheme's finest two runs (or the finest run
-    as is), with the order the scheme declares.
+    """The Richardson estimate from the finest two runs of the group of the highest declared
+    order (or the finest run as is), with the order its scheme declares for its options.
 
     Returns (Reference, estimate trajectory or None, the run that is the reference or None).
     """
     why = ("forced (--reference richardson)" if reference == REF_RICHARDSON else
            "the topology is not an open tree, so the minimum-coordinate ODE is not available")
-    sc = primary(runs)
-    label = sc.label if sc is not None else "fixed-step"
-    mine = [sc is not None and r.setting.method == sc.name and r.ok for r in runs]
+    group = _extrapolated(runs)
+    label = group_label(*group) if group is not None else "fixed-step"
+    mine = [r.setting.group == group and r.ok for r in runs]
     tight = min((r.setting.tolerance for r, ok in zip(runs, mine) if ok), default=None)
     cand = sorted((r.setting.dt, k) for k, (r, ok) in enumerate(zip(runs, mine))
                   if ok and r.setting.tolerance == tight)
     if not cand:
         return Reference(REF_FINEST, f"none: no {label} run completed ({why})", []), None, None
     h, kh = cand[0]
+    sc = runs[kh].setting.scheme
     tol = f", tol {tight:g}" if sc.tolerance else ""
-    p = sc.order()  # the order the scheme declares (HWP: 2)
+    p = runs[kh].setting.declared_order()  # the order the scheme declares (HWP: 2, 4, 6)
     coarser = [(dt, k) for dt, k in cand if dt > h * (1 + GRID_SLACK)]
     if p is not None and coarser and abs(coarser[0][0] - 2 * h) <= GRID_SLACK * h:
         k2 = coarser[0][1]
@@ -474,8 +597,8 @@ def _richardson_reference(runs, trajectories, reference):
         xh, x2h = fine.position[j], coarse.position[i]
         est = _Trajectory(coarse.time[i], xh + (xh - x2h) / (2 ** p - 1))
         desc = (f"Richardson estimate from the {label} runs at dt {h:g} and {2 * h:g} s "
-                f"({tol[2:] + ', ' if tol else ''}order {p}), on the dt {2 * h:g} s samples; "
-                f"{why}")
+                f"({tol[2:] + ', ' if tol else ''}order {p:g}), on the dt {2 * h:g} s "
+                f"samples; {why}")
         return Reference(REF_RICHARDSON, desc, []), est, None
     note = ("the scheme declares no fixed order" if p is None else
             f"the two finest dts are not in ratio 2 ({h:g}, {coarser[0][0]:g} s)"
@@ -485,26 +608,24 @@ def _richardson_reference(runs, trajectories, reference):
     return Reference(REF_FINEST, desc, []), trajectories[kh], runs[kh]
 
 
-def _order_note(runs: Sequence[RunResult]) -> str:
-    """Why :func:`_order` finds no order ("" when it finds one)."""
-    if _order(runs) is not None:
-        return ""
-    sc = primary(runs)
-    label = sc.label if sc is not None else "fixed-step"
-    measured = [r for r in runs if sc is not None and r.setting.method == sc.name and r.ok
-                and np.isfinite(r.rms_error)]
+def _measured(runs: Sequence[RunResult], group) -> list[RunResult]:
+    """The runs of ``group`` that completed and were measured."""
+    return [r for r in runs if r.setting.group == group and r.ok and np.isfinite(r.rms_error)]
+
+
+def _order_note(runs: Sequence[RunResult], group) -> str:
+    """Why :func:`_order` finds no order of ``group``."""
+    label = group_label(*group)
+    measured = _measured(runs, group)
     if len({r.setting.dt for r in measured}) >= 2 and all(r.rms_error == 0 for r in measured):
         return (f"every {label} error is zero (the runs match the reference exactly, e.g. a "
                 "mechanism at rest): there is no order to measure")
     return f"needs {label} errors at two dts at least"
 
 
-def _order(runs: Sequence[RunResult]) -> Optional[Order]:
-    """Observed order over the primary scheme's runs at the tightest tolerance (None if
-    < 2 dts)."""
-    sc = primary(runs)
-    mine = [r for r in runs if sc is not None and r.setting.method == sc.name and r.ok
-            and np.isfinite(r.rms_error) and r.rms_error > 0]
+def _order(runs: Sequence[RunResult], group) -> Optional[Order]:
+    """Observed order of ``group``'s runs at its tightest tolerance (None if < 2 dts)."""
+    mine = [r for r in _measured(runs, group) if r.rms_error > 0]
     if not mine:
         return None
     tight = min(r.setting.tolerance for r in mine)
@@ -512,4 +633,5 @@ def _order(runs: Sequence[RunResult]) -> Optional[Order]:
     if len({r.setting.dt for r in pick}) < 2:
         return None
     slope, pairwise = observed_order([r.setting.dt for r in pick], [r.rms_error for r in pick])
-    return Order(sc.name, tight, slope, pairwise)
+    method, options = group
+    return Order(method, tight, slope, pairwise, options, pick[0].setting.declared_order())
