@@ -38,7 +38,8 @@ def by_kernel(th0, th1, w0, w1, h, angle, direction):
     n = K.find_crossings(0.0, h, h, np.array([th0]), np.array([th1]), np.array([w0]),
                          np.array([w1]), np.array([0], dtype=np.int64), np.array([angle]),
                          np.array([crossing.DIRECTION[direction]], dtype=np.int64),
-                         np.zeros(1), c_sec, c_t, c_th, c_w, 0)
+                         np.zeros(1), c_sec, c_t, c_th, c_w, 0,
+                         np.zeros(1), np.zeros(1), 0.0)  # hm 0: the cubic, no step before
     return np.sort(c_t[:n])
 
 
