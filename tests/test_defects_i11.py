@@ -228,7 +228,7 @@ def test_make_marcher_refuses_unknown_options():
     from mbsim.schemes.base import SchemeOptionError
 
     with pytest.raises(SchemeOptionError, match=r"method 'hwp' has no option 'rtol': it "
-                                                r"takes none"):
+                                                r"takes order, composition"):
         make_marcher(model, "hwp", rtol=1e-8)
     with pytest.raises(SchemeOptionError, match=r"'rtl': it takes rtol, atol, integrator"):
         make_marcher(model, "reference", rtl=1e-8)

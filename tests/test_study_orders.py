@@ -70,12 +70,15 @@ def test_each_order_is_observed_against_the_reference(name):
 
 
 def test_the_command_line_sweeps_order_dt_and_tolerance(tmp_path):
-    out = tmp_path / "orders.csv"
+    out, png = tmp_path / "orders.csv", tmp_path / "orders.png"
     result, text = invoke("study", DP, "--t-end", 5, "--dt", "0.04,0.02,0.01", "--tolerance",
-                          "1e-6,1e-12", "--orders", "2,4", "--repeats", 1, "-o", out, "-q")
+                          "1e-6,1e-12", "--orders", "2,4", "--repeats", 1, "-o", out, "--plot",
+                          png, "-q")
     assert result.exit_code == 0, text
+    assert png.stat().st_size > 0
     lines = text.splitlines()
     assert lines[0] == "double-pendulum: 0 … 5 s, 12 runs"
+    assert lines[-2:] == [f"wrote {out}", f"wrote {png}"]
     assert lines[1].split()[:3] == ["method", "order", "dt"]
     rows = [line.split() for line in lines[2:14]]
     assert [r[:5] for r in rows] == [["hwp", f"order={p}", p, dt, tol] for p in "24"
