@@ -85,21 +85,9 @@ def describe(res) -> dict:
         sections[name] = dict(how, record=list(sec.record), points=len(sec))
     import os
 
-    from mbsim.schemes import registry
-
     # the scheme says which of the root attributes are its options, and its order with them
-    scheme = registry.find(res.method)
-    options, order = {}, None
-    if scheme is not None:
-        for name in scheme.option_names():
-            if name in res.attrs:
-                v = res.attrs[name]
-                options[name] = v.decode() if isinstance(v, bytes) else (
-                    v.item() if hasattr(v, "item") else v)
-        try:
-            order = scheme.order(options)
-        except (ValueError, KeyError):  # options the scheme refuses: the file says no order
-            order = None
+    scheme, options = res.scheme_options()
+    order = res.order()
     return dict(file=res.path, bytes=os.path.getsize(res.path), model=res.name, status=res.status, message=res.message,
                 method=res.method, scheme=scheme.description if scheme is not None else None,
                 options=options, order=order, dt=res.dt, every=res.every,

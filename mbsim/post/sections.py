@@ -11,6 +11,12 @@ crosses, the interpolant and the root finder are the HWP marcher's own
 step the two agree to round-off. A time section's points are taken on the same Hermite at
 its times, by the marcher's rule of which interval holds which time
 (:func:`mbsim.kernels.crossing.time_first`); a time at a stored sample takes the sample.
+
+A file written by a fixed-step scheme of order 4 or more (HWP ``--order 4|6``; the scheme
+says, :meth:`mbsim.results.reader.Results.order`) is read as its marcher locates: on the
+quintic Hermite through the interval and the one before it
+(:func:`mbsim.kernels.hermite.hermite5`; the first interval, which has none before it, on the
+cubic), O(h⁶) where the cubic's O(h⁴) would spoil the run's accuracy (:func:`located_on`).
 """
 from __future__ import annotations
 
@@ -19,12 +25,30 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbsim.kernels.crossing import (DIRECTION, HERMITE_RTOL, hermite_at, level_index,
-                                    levels_crossed, locate, section_level, time_first,
-                                    time_slack)
-from mbsim.kernels.hermite import hermite  # noqa: F401  (part of this module's API)
+from mbsim.kernels.crossing import (DIRECTION, HERMITE_RTOL, hermite5_at, hermite_at,
+                                    level_index, levels_crossed, locate, section_level,
+                                    time_first, time_slack)
+from mbsim.kernels.hermite import hermite, hermite5  # noqa: F401  (part of this module's API)
 
 DIRECTIONS = tuple(DIRECTION)
+# what a section after the fact is located on (:func:`located_on`): SectionPoints.interpolant
+CUBIC, QUINTIC = "cubic Hermite", "quintic Hermite"
+# the smallest order of a fixed-step scheme whose samples are read on the quintic
+QUINTIC_ORDER = 4
+
+
+def located_on(results) -> str:
+    """What a section after the fact is located on in ``results``: :data:`QUINTIC` when its
+    run's scheme steps at a fixed dt (its samples are step ends) with an order of at least
+    :data:`QUINTIC_ORDER` (HWP ``--order 4|6``: its marcher locates its sections on that
+    quintic, so the two agree), else :data:`CUBIC` (HWP of order 2, the reference, a scheme
+    not registered), as the scheme says (:meth:`mbsim.results.reader.Results.order`)."""
+    scheme, _ = results.scheme_options()
+    order = results.order()
+    if scheme is not None and scheme.fixed_step and order is not None \
+            and order >= QUINTIC_ORDER:
+        return QUINTIC
+    return CUBIC
 
 
 def wrap_angle(theta: np.ndarray) -> np.ndarray:
@@ -114,13 +138,14 @@ def parse_spec(text: str) -> SectionSpec:
 
 
 def find_crossings(time: np.ndarray, angle: np.ndarray, rate: np.ndarray,
-                   spec: SectionSpec) -> tuple[np.ndarray, np.ndarray]:
+                   spec: SectionSpec, quintic: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Locate the crossings of a section in sampled data.
 
     The levels each sample interval crosses are :func:`mbsim.kernels.crossing.levels_crossed`'s
     (on every interval at once), and each crossing is placed by
-    :func:`mbsim.kernels.crossing.locate` on the interval's cubic Hermite: the rule and the
-    root finder of the marcher.
+    :func:`mbsim.kernels.crossing.locate` on the interval's cubic Hermite, or with
+    ``quintic`` on the quintic through it and the interval before (the first interval: the
+    cubic): the rule, the interpolant and the root finder of the marcher.
 
     Parameters
     ----------
@@ -130,6 +155,8 @@ def find_crossings(time: np.ndarray, angle: np.ndarray, rate: np.ndarray,
         The section joint's continuous angle (rad) and rate (rad/s).
     spec
         The section.
+    quintic
+        Locate on :func:`mbsim.kernels.hermite.hermite5` (:func:`located_on`).
 
     Returns
     -------
@@ -148,12 +175,23 @@ def find_crossings(time: np.ndarray, angle: np.ndarray, rate: np.ndarray,
     nth = np.arange(len(i)) - np.repeat(np.cumsum(count) - count, count)
     level = section_level(spec.angle, first[i] + nth)
     h = time[i + 1] - time[i]
-    s = np.array([locate(hermite_at, (y0, y1, w0, w1, hh), 0.0, hh, lv, HERMITE_RTOL * hh)
-                  for y0, y1, w0, w1, hh, lv in zip(angle[i].tolist(), angle[i + 1].tolist(),
-                                                    rate[i].tolist(), rate[i + 1].tolist(),
-                                                    h.tolist(), level.tolist())])
+    # with the quintic, the interval before each (the marcher's step before; hm 0: none)
+    b = np.maximum(i - 1, 0)
+    hm = time[i] - time[b] if quintic else np.zeros(len(i))
+    s = np.array([_locate(*args) for args in zip(
+        angle[i].tolist(), angle[i + 1].tolist(), rate[i].tolist(), rate[i + 1].tolist(),
+        h.tolist(), angle[b].tolist(), rate[b].tolist(), hm.tolist(), level.tolist())])
     order = np.argsort(time[i] + s, kind="stable")
     return i[order], s[order]
+
+
+def _locate(y0, y1, w0, w1, h, ym, wm, hm, level):
+    """The crossing of ``level`` in [0, h], by the marcher's rule: on the quintic through
+    the interval before (``ym``, ``wm`` at −hm) when ``hm`` > 0, else on the cubic."""
+    if hm > 0.0:
+        return locate(hermite5_at, (y0, y1, w0, w1, h, ym, wm, hm), 0.0, h, level,
+                      HERMITE_RTOL * h)
+    return locate(hermite_at, (y0, y1, w0, w1, h), 0.0, h, level, HERMITE_RTOL * h)
 
 
 def find_times(time: np.ndarray, spec: SectionSpec
@@ -193,11 +231,23 @@ TIME_SLACK_FACTOR = time_slack(1.0)  # crossing.time_slack(t) = this · |t|
 
 
 def interpolate_at(time: np.ndarray, values: np.ndarray, rates: np.ndarray,
-                   interval: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Cubic Hermite value and slope of a sampled series at ``time[interval] + s``."""
-    h = time[interval + 1] - time[interval]
-    return hermite(values[interval], values[interval + 1], rates[interval],
-                   rates[interval + 1], h, s)
+                   interval: np.ndarray, s: np.ndarray, quintic: bool = False
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Cubic Hermite value and slope of a sampled series at ``time[interval] + s``; with
+    ``quintic``, past the first interval, the quintic through the interval before too
+    (:func:`find_crossings`)."""
+    i = np.asarray(interval)
+    h = time[i + 1] - time[i]
+    val, der = hermite(values[i], values[i + 1], rates[i], rates[i + 1], h, s)
+    if quintic:
+        q = i >= 1
+        if np.any(q):
+            val, der = np.array(val, dtype=float), np.array(der, dtype=float)
+            j = i[q]
+            val[q], der[q] = hermite5(values[j], values[j + 1], rates[j], rates[j + 1], h[q],
+                                      np.asarray(s)[q], values[j - 1], rates[j - 1],
+                                      time[j] - time[j - 1])
+    return val, der
 
 
 @dataclass(frozen=True)
@@ -216,6 +266,8 @@ class SectionPoints:
         ``"recorded"`` (located during the run) or ``"after the fact"`` (from samples).
     name : str
         The section's name in the file, or ``""`` after the fact.
+    interpolant : str
+        After the fact, what the points were located on (:func:`located_on`).
     """
 
     time: np.ndarray
@@ -224,6 +276,7 @@ class SectionPoints:
     spec: SectionSpec
     kind: str
     name: str = ""
+    interpolant: str = CUBIC
 
     @property
     def record(self) -> tuple[str, ...]:
@@ -235,7 +288,7 @@ class SectionPoints:
     def describe(self, degrees: bool = False) -> str:
         what = f"section '{self.name}'" if self.name else "section"
         how = ("located during the run" if self.kind == "recorded" else
-               "defined after the fact from stored samples (cubic Hermite)")
+               f"defined after the fact from stored samples ({self.interpolant})")
         return f"{what}: {self.spec.describe(degrees)}, {how}"
 
 
@@ -258,8 +311,9 @@ def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPo
         The section's joint (or rigid body: its angle), level and direction; or a time
         section's period and phase (:func:`find_times`). A time section is refused when
         the file stores samples further apart than the period and not every step: its
-        points would come from a cubic between samples more than a period apart. (With
-        every step stored the interpolant is the run's own, at any period.)
+        points would come from a cubic (or quintic) between samples more than a period
+        apart. (With every step stored the interpolant is the run's own, at any period.)
+        The points are located on :func:`located_on`'s interpolant.
     record : sequence of str, optional
         Joints or rigid bodies whose angle and rate are interpolated at each crossing.
         Default: every joint.
@@ -273,18 +327,23 @@ def section_after_the_fact(results, spec: SectionSpec, record=None) -> SectionPo
                 "cross and record angles", "name a hinge or a rigid body (its angle)",
                 path=f"joints/{name}")
     default = [n for n in results.joints if results.coordinate_keys(n)[1] == "angle"]
+    on = located_on(results)
     if spec.is_time:
-        return _times_after_the_fact(results, t, spec, record or default)
+        return _times_after_the_fact(results, t, spec, record or default, on)
+    quintic = on == QUINTIC
     c = results.coordinate(spec.joint)
     angle_of, rate_of = {}, {}
-    interval, s = find_crossings(t, c.values, c.rate, spec)
+    interval, s = find_crossings(t, c.values, c.rate, spec, quintic)
     for name in (record or default):
         r = results.coordinate(name)
-        angle_of[name], rate_of[name] = interpolate_at(t, r.values, r.rate, interval, s)
-    return SectionPoints(t[interval] + s, angle_of, rate_of, spec, "after the fact")
+        angle_of[name], rate_of[name] = interpolate_at(t, r.values, r.rate, interval, s,
+                                                       quintic)
+    return SectionPoints(t[interval] + s, angle_of, rate_of, spec, "after the fact",
+                         interpolant=on)
 
 
-def _times_after_the_fact(results, t: np.ndarray, spec: SectionSpec, record) -> SectionPoints:
+def _times_after_the_fact(results, t: np.ndarray, spec: SectionSpec, record,
+                          on: str = CUBIC) -> SectionPoints:
     """A time section from the stored samples (:func:`find_times`); refused when the file
     stores fewer than one sample per period and not every step (see
     :func:`section_after_the_fact`)."""
@@ -294,8 +353,8 @@ def _times_after_the_fact(results, t: np.ndarray, spec: SectionSpec, record) -> 
         raise results._problem(
             f"the stored samples are up to {widest:.6g} s apart (every {results.every} steps "
             f"of {results.dt:g} s), more than the period {spec.every:g} s: a section point "
-            "would come from a cubic between samples more than a period apart, not from "
-            "the motion", "run again storing at least one sample per period (--every "
+            f"would come from a {on.split()[0]} between samples more than a period apart, not "
+            "from the motion", "run again storing at least one sample per period (--every "
             f"{max(1, int(spec.every / results.dt + 1e-9))} or less), or give the section "
             "in the model's 'sections:' (every: T), which the run takes inside its steps at "
             "any --every")
@@ -303,8 +362,8 @@ def _times_after_the_fact(results, t: np.ndarray, spec: SectionSpec, record) -> 
     angle_of, rate_of = {}, {}
     for name in record:
         r = results.coordinate(name)
-        a, w = interpolate_at(t, r.values, r.rate, interval, s)
-        on = at >= 0
-        a[on], w[on] = r.values[at[on]], r.rate[at[on]]
+        a, w = interpolate_at(t, r.values, r.rate, interval, s, on == QUINTIC)
+        sample = at >= 0
+        a[sample], w[sample] = r.values[at[sample]], r.rate[at[sample]]
         angle_of[name], rate_of[name] = a, w
-    return SectionPoints(tk, angle_of, rate_of, spec, "after the fact")
+    return SectionPoints(tk, angle_of, rate_of, spec, "after the fact", interpolant=on)

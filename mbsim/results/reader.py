@@ -271,6 +271,34 @@ class Results:
         """Steps per stored sample (``@every``)."""
         return self._number("every", 1, int)
 
+    def scheme_options(self):
+        """The scheme that wrote the file (:func:`mbsim.schemes.registry.find` of
+        ``@method``; None for one not registered) and its options as the root attributes
+        record them (:meth:`mbsim.schemes.base.Scheme.recorded`: the set ones; ``{}`` for
+        None). Ask it for what depends on the scheme (its order, ...), not the method's name.
+        """
+        from mbsim.schemes import registry
+
+        scheme = registry.find(self.method)
+        options = {}
+        for name in scheme.option_names() if scheme is not None else ():
+            if name in self.attrs:
+                v = self.attrs[name]
+                options[name] = _text(v) if isinstance(v, bytes) else (
+                    v.item() if hasattr(v, "item") else v)
+        return scheme, options
+
+    def order(self):
+        """The order of accuracy of the run (its scheme's with its options), or None: a
+        scheme with no fixed order, not registered, or options it refuses."""
+        scheme, options = self.scheme_options()
+        if scheme is None:
+            return None
+        try:
+            return scheme.order(options)
+        except (ValueError, KeyError):  # options the scheme refuses: the file says no order
+            return None
+
     @property
     def model_text(self) -> str:
         return _text(self.attrs.get("model", ""))
