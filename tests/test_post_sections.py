@@ -79,17 +79,39 @@ def dense(tmp_path_factory):
         yield recorded_section(res), res.path
 
 
-def test_after_the_fact_agrees_with_the_run(dense):
-    recorded, path = dense
+@pytest.fixture(scope="module", params=["2", "4", "6"])
+def dense_at(request, dense, tmp_path_factory):
+    """:func:`dense` at HWP's order 2 (that file) and 4, 6 (``--order``): the recorded
+    section, the file and the order."""
+    if request.param == "2":
+        yield (*dense, "2")
+        return
+    out = tmp_path_factory.mktemp("sections") / f"dense{request.param}.h5"
+    result = CliRunner().invoke(cli, ["run", os.path.join(MODELS, "double_pendulum.yaml"),
+                                      "-o", str(out), "--t-end", "50", "--every", "1", "-q",
+                                      "--order", request.param])
+    assert result.exit_code == 0, result.output
+    with open_results(out) as res:
+        yield recorded_section(res), res.path, request.param
+
+
+def test_after_the_fact_agrees_with_the_run(dense_at):
+    recorded, path, order = dense_at
     with open_results(path) as res:
         late = section_after_the_fact(res, SectionSpec("shoulder", 0.0, "decreasing"),
                                       ["elbow"])
     assert len(recorded) == len(late) == 10
-    # the same cubic Hermite on the same samples: times to ~1e-6 s (in fact ~1e-13)
-    np.testing.assert_allclose(late.time, recorded.time, atol=1e-6)
-    np.testing.assert_allclose(late.angle_of["elbow"], recorded.angle_of["elbow"], atol=1e-6)
-    np.testing.assert_allclose(late.rate_of["elbow"], recorded.rate_of["elbow"], atol=1e-6)
+    # the marcher's interpolant (order 2: the cubic; 4, 6: the quintic through the step
+    # before) on the same samples: to round-off (the samples' t_{i+1} − t_i is not dt's
+    # float: the slope's h·w/h rounds to ~3e-13 rad/s)
+    np.testing.assert_allclose(late.time, recorded.time, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(late.angle_of["elbow"], recorded.angle_of["elbow"], rtol=0,
+                               atol=1e-14)
+    np.testing.assert_allclose(late.rate_of["elbow"], recorded.rate_of["elbow"], rtol=0,
+                               atol=1e-12)
     assert late.kind == "after the fact" and "after the fact" in late.describe()
+    assert late.interpolant == ("cubic Hermite" if order == "2" else "quintic Hermite")
+    assert f"({late.interpolant})" in late.describe()
 
 
 def test_after_the_fact_on_sparse_samples_is_still_close(dense, tmp_path):

@@ -174,13 +174,17 @@ def test_t_start_on_a_section_time_is_recorded_from_the_initial_state(tmp_path):
     assert_allclose(pt, [1.2, 1.7, 2.2, 2.7], rtol=1e-15)
 
 
-def test_off_the_grid_the_points_are_the_samples_hermite(tmp_path):
-    out = run(tmp_path, "  s: {every: 0.0123 s, phase: 0.001 s}")
+@pytest.mark.parametrize("order", ["2", "4", "6"])
+def test_off_the_grid_the_points_are_the_samples_hermite(tmp_path, order):
+    # order 2: the cubic Hermite of the samples; 4, 6: the quintic through the interval
+    # before too, the marcher's (the first point, at 1 ms in the first step: the cubic)
+    out = run(tmp_path, "  s: {every: 0.0123 s, phase: 0.001 s}", "--order", order)
     st, sa, sw = section(out)
     assert len(st) == 326 and st[0] == pytest.approx(0.001)
     res = ok("poincare", out, "--when", "every 0.0123 s phase 1 ms", "--record", "elbow",
              "-o", tmp_path / "p.png", "--csv", tmp_path / "p.csv")
     assert "326 points" in res
+    assert ("cubic Hermite" if order == "2" else "quintic Hermite") in res
     rows = np.loadtxt(tmp_path / "p.csv", delimiter=",", skiprows=1)
     assert_allclose(rows[:, 0], st, rtol=1e-15)
     assert_allclose(rows[:, 1], sa, rtol=0, atol=1e-13)

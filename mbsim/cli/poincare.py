@@ -65,9 +65,10 @@ def command(files, section, when, record, joint, body, degrees, output, csv_path
     By default the section is one recorded during the run (located inside each step): an
     angle section or a time section (one point per period, `every:` in the model).
     --when defines one after the fact: each crossing is located between stored samples on
-    the cubic Hermite interpolant of the stored angle and rate, and every recorded joint is
-    interpolated there; it is as accurate as the samples are dense (store every step,
-    `mbsim run --every 1`, for in-run accuracy). The figure says which kind it is. Several
+    the cubic Hermite interpolant of the stored angle and rate (a run of `--order 4|6`: the
+    quintic through the interval before too, as the run locates its own), and every
+    recorded joint is interpolated there; it is as accurate as the samples are dense (store
+    every step, `mbsim run --every 1`, for in-run accuracy). The figure says which kind it is. Several
     files overlay in distinct colours with a legend. Prints the number of points per file.
     """
     if when is not None and section is not None:
