@@ -14,7 +14,7 @@ import pytest
 
 from mbsim.kernels import crossing
 from mbsim.kernels import hwp as K
-from mbsim.kernels.hermite import hermite
+from mbsim.kernels.hermite import hermite, hermite5
 from mbsim.post import sections as post
 from mbsim.solver import hwp as solver_hwp
 from mbsim.solver import reference
@@ -32,20 +32,31 @@ def test_the_three_callers_use_the_one_rule_and_locator():
     assert post.DIRECTIONS == tuple(crossing.DIRECTION)
 
 
-def by_kernel(th0, th1, w0, w1, h, angle, direction):
+def by_kernel(th0, th1, w0, w1, h, angle, direction, before=None):
+    """``before``: (θ, ω, length) of the step before, for the quintic (order 4, 6)."""
     c_sec, c_t = np.zeros(16, dtype=np.int64), np.zeros(16)
     c_th, c_w = np.zeros((16, 1)), np.zeros((16, 1))
+    thm, wm, hm = (0.0, 0.0, 0.0) if before is None else before
     n = K.find_crossings(0.0, h, h, np.array([th0]), np.array([th1]), np.array([w0]),
                          np.array([w1]), np.array([0], dtype=np.int64), np.array([angle]),
                          np.array([crossing.DIRECTION[direction]], dtype=np.int64),
-                         np.zeros(1), c_sec, c_t, c_th, c_w, 0)
+                         np.zeros(1), c_sec, c_t, c_th, c_w, 0, np.array([thm]),
+                         np.array([wm]), hm)
     return np.sort(c_t[:n])
 
 
-def by_post(th0, th1, w0, w1, h, angle, direction):
-    i, s = post.find_crossings(np.array([0.0, h]), np.array([th0, th1]), np.array([w0, w1]),
-                               post.SectionSpec("j", angle, direction))
-    assert np.all(i == 0)
+def by_post(th0, th1, w0, w1, h, angle, direction, before=None):
+    """The interval as two samples, or after a third one, ``before``, on the quintic."""
+    spec = post.SectionSpec("j", angle, direction)
+    if before is None:
+        i, s = post.find_crossings(np.array([0.0, h]), np.array([th0, th1]),
+                                   np.array([w0, w1]), spec)
+        assert np.all(i == 0)
+        return s
+    thm, wm, hm = before
+    i, s = post.find_crossings(np.array([-hm, 0.0, h]), np.array([thm, th0, th1]),
+                               np.array([wm, w0, w1]), spec, quintic=True)
+    assert np.all(i == 1)  # (the interval before crosses nothing in these cases)
     return s
 
 
@@ -119,6 +130,25 @@ def test_rising_onto_a_level_at_a_sample_is_found_once_at_its_end():
     np.testing.assert_allclose(ref, [1.0], rtol=0, atol=1e-12)
     for got in all_three(0.5, 0.8, 0.3, 0.3, 1.0, 0.5, "increasing"):
         assert len(got) == 0
+
+
+def test_on_the_quintic_through_the_step_before_the_kernel_and_post_agree():
+    # θ = sin t sampled at −0.4, 0 and 0.5 s: the quintic through both intervals crosses
+    # 0.3 rad where sin does to O(h⁶), and the kernel and the post place it the same
+    f, df = np.sin, np.cos
+    hm, h = 0.4, 0.5
+    case = (f(0.0), f(h), df(0.0), df(h), h, 0.3, "increasing")
+    before = (f(-hm), df(-hm), hm)
+    kernel, late = by_kernel(*case, before=before), by_post(*case, before=before)
+    assert len(kernel) == 1
+    np.testing.assert_array_equal(late, kernel)
+    cubic = by_kernel(*case)
+    exact = np.arcsin(0.3)
+    # measured: 1.8e-7 s on the quintic, 4.0e-5 s on the cubic of the step alone
+    assert abs(kernel[0] - exact) < 1e-6 and \
+        abs(cubic[0] - exact) > 50 * abs(kernel[0] - exact), (kernel, cubic)
+    y, _ = hermite5(*case[:5], kernel[0], *before)
+    np.testing.assert_allclose(y, 0.3, rtol=0, atol=1e-15)
 
 
 def test_the_rule_on_arrays_is_the_rule_on_scalars():

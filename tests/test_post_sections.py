@@ -140,3 +140,17 @@ def test_hermite_compiled_agrees_with_plain():
         np.testing.assert_allclose(hermite(y0, y1, w0, w1, h, s),
                                    _hermite(y0, y1, w0, w1, h, s),
                                    rtol=1e-14, atol=1e-14)
+
+
+def test_hermite5_compiled_agrees_with_plain():
+    """And the quintic of a step of order 4 or 6 (the step before it of length hm)."""
+    from mbsim.kernels.hwp import _hermite5
+    from mbsim.post.sections import hermite5
+
+    rng = np.random.default_rng(2)
+    for y0, y1, w0, w1, ym, wm, h, hm, frac in rng.uniform(-2, 2, (20, 9)):
+        h, hm = abs(h) + 0.01, abs(hm) + 0.01
+        s = abs(frac) / 2 * h
+        np.testing.assert_allclose(hermite5(y0, y1, w0, w1, h, s, ym, wm, hm),
+                                   _hermite5(y0, y1, w0, w1, h, s, ym, wm, hm),
+                                   rtol=1e-13, atol=1e-13)

@@ -53,12 +53,13 @@ def load_model(path: str | os.PathLike, *, text: Optional[str] = None) -> Model:
 
 def time_section_warnings(source, model) -> list:
     """Time sections whose period is shorter than dt: several points in each step, all
-    interpolated from the step's cubic Hermite."""
+    interpolated from the step's Hermite (the cubic; at ``--order 4|6`` the quintic through
+    the step before too)."""
     dt = model.simulation.dt
     return [source.problem(("sections", s.name, "every"),
                            f"warning: every = {s.every:g} s is shorter than dt = {dt:g} s: "
                            "the section takes several points inside each step, all from the "
-                           "step's cubic interpolant", "give a period of at least dt, or a "
+                           "step's interpolant", "give a period of at least dt, or a "
                            "smaller dt")
             for s in model.sections if s.is_time and s.every < dt]
 
