@@ -151,7 +151,7 @@ def test_forced_richardson_from_the_command_line():
     (["--tolerance", "0"], "must be a positive number"),
     (["--t-end", "1", "--dt", "2"], "longer than the run"),
     (["--rtol", "1e-6"], "add --method reference"),
-    (["--method", "rk4"], "use hwp, reference or hwp,reference"),
+    (["--method", "rk4"], "use hwp, reference, hwp-adaptive or hwp,reference,hwp-adaptive"),
     (["--plot", "x.gif"], "must end in .png"),
 ])
 def test_bad_arguments_are_usage_errors(args, message):

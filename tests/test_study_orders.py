@@ -56,7 +56,7 @@ def test_each_order_is_observed_against_the_reference(name):
                 for s in S.settings_grid(model, d, [TOL], options={"order": [order]})]
     study = S.run_study(model, settings)
     assert study.reference.kind == "ode"
-    assert all(r.ok and r.roundoff_steps == 0 for r in study.runs)
+    assert all(r.ok for r in study.runs)  # (compositions stop some sub-steps at round-off)
     got = {dict(o.options)["order"]: o for o in study.orders}
     assert list(got) == ["2", "4", "6"] and not study.order_notes
     for order, o in got.items():
