@@ -129,7 +129,7 @@ def table_lines(study) -> list[str]:
             notes.append(f"{s.label()}: {r.status}")
         if r.substepped_steps:
             notes.append(f"{s.label()}: {r.substepped_steps:,} steps retried in sub-steps")
-        if r.roundoff_steps:
+        if r.roundoff_steps and r.stages == 1:  # (a composition's floor is its own: 1e-14)
             notes.append(f"{s.label()}: warning: {r.roundoff_steps:,} steps stopped at the "
                          f"round-off floor before tolerance {s.tolerance:g}")
     lines += notes

@@ -151,6 +151,7 @@ class RunResult:
     max_violation: float  # m
     substepped_steps: int = 0  # HWP steps retried in sub-steps
     roundoff_steps: int = 0  # HWP steps stopped at the round-off floor above tolerance
+    stages: int = 1  # sub-steps a step (a composition's solve to their own tolerance)
     rms_error: float = math.nan  # m, over common sample times and bodies
     max_error: float = math.nan  # m
     body_rms_error: np.ndarray = field(default_factory=lambda: np.zeros(0))  # (nb,) m
@@ -473,7 +474,7 @@ def _run(model: Model, s: Setting, repeats: int) -> tuple[RunResult, _Trajectory
         iterations_per_step=c.get("iterations", 0) / steps if steps else 0.0,
         energy_change=float(summary.energy_change), max_violation=float(summary.max_violation),
         substepped_steps=int(c.get("substepped_steps", 0)),
-        roundoff_steps=int(c.get("roundoff_steps", 0)),
+        roundoff_steps=int(c.get("roundoff_steps", 0)), stages=int(c.get("stages", 1)),
         body_rms_error=np.full(len(model.bodies), np.nan))
     return result, traj
 
