@@ -179,6 +179,7 @@ def test_the_cli_runs_an_order_and_records_it(tmp_path):
     assert "order 6: each step the kahan-li composition of 9 exact sub-steps" in result.output
     with h5py.File(out, "r") as f:
         assert str(f.attrs["order"]) == "6"
+        assert "energy balance" in f.attrs["exact"] and "every order" in f.attrs["exact"]
     result = invoke("run", MODELS / "double_pendulum.yaml", "--order", "5", "-o",
                     tmp_path / "x.h5")
     assert result.exit_code == 2 and "'5' is not one of '2', '4', '6'" in result.output

@@ -10,7 +10,10 @@ tree (dims in brackets)::
                          @status = running | complete | interrupted | failed   @message
                          @model (the mechanism file's text) @model_path @created (ISO 8601)
                          @method  @dt @t_start @t_end @tolerance @every, and the scheme's
-                         options that are set (reference: @rtol @integrator [@atol])
+                         options that are set (reference: @rtol @integrator [@atol];
+                         hwp: [@order] [@composition])
+                         @exact  what the scheme keeps exact (to round-off) and what it
+                         does not (:meth:`mbsim.schemes.base.Scheme.exact`)
                          @bodies, @joints (name lists in model order)
     /time                          (N,)   s     [time]  dimension scale of the samples
     /component                     (2,)   "x", "y"  [component]  dimension scale

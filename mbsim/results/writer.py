@@ -204,6 +204,7 @@ class ResultsWriter:
         f.attrs["model_path"] = m.source_path or ""
         f.attrs["name"] = m.name
         f.attrs["method"] = self.method
+        f.attrs["exact"] = self.scheme.exact(self.settings, m)
         sim = m.simulation
         for key, value in dict(dt=sim.dt, t_start=sim.t_start, t_end=sim.t_end,
                                tolerance=sim.tolerance, max_iterations=sim.max_iterations,

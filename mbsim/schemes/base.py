@@ -132,6 +132,11 @@ class Scheme:
     def option_names(self) -> tuple[str, ...]:
         return tuple(o.name for o in self.options)
 
+    def exact(self, options: Optional[dict] = None, model=None) -> str:
+        """One line: which invariants its runs keep to round-off and which they do not (the
+        results file's ``@exact``). Default: none claimed."""
+        return "nothing claimed: energy and constraints as far as the scheme's error"
+
     # -- options ---------------------------------------------------------------------------
     def check_options(self, given: Optional[dict] = None) -> dict:
         """Every option, cleaned, defaults filled in; unknown names raise, by name."""

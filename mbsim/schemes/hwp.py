@@ -32,11 +32,14 @@ class HWP(Scheme):
                default_text="by --order"),
     )
     predictor = ("polynomial extrapolation through the last solutions (up to four: cubic, "
-                 "so that from O(dt^4) a step converges in two Newton iterations)")
+                 "so that from O(dt^4) a step converges in two Newton iterations); at order 4 "
+                 "and 6 each sub-step through its own, the later ones as an increment on "
+                 "the sub-step before")
     dense_output = ("cubic Hermite of each joint's angle and rate over the step (where "
-                    "sections are located, in the compiled loop and after the fact)")
+                    "sections are located, in the compiled loop and after the fact); at "
+                    "order 4 and 6 the quintic Hermite through the step and the one before")
     implementation = {"predictor": "mbsim.kernels.hwp:march",
-                      "dense_output": "mbsim.kernels.hermite:hermite",
+                      "dense_output": "mbsim.kernels.hermite:hermite5",
                       "marcher": "mbsim.solver.hwp:HWPMarcher"}
     fixed_step = True
     tolerance = SIMULATION_TOLERANCE
@@ -61,6 +64,15 @@ class HWP(Scheme):
         """The composition a step is made of with ``options`` (one sub-step: order 2)."""
         o = self.check_options(options)
         return compositions.get(o["order"], o["composition"])
+
+    def exact(self, options=None, model=None) -> str:
+        """Energy balance and constraints at every (sub-)step's end, every element type:
+        potentials that are not quadratic by their discrete gradients, at every order
+        (derivation §18.3)."""
+        return ("energy balance (total - input + dissipated = E(0)) and every joint's "
+                "constraints f and g, to round-off at every step end, for every element type "
+                "(discrete gradients for the non-quadratic potentials) and at every order; "
+                "trajectory, multipliers and section points to the order's accuracy")
 
     def order(self, options=None):
         """2: constant states and linear variations per time element; 4 or 6 composed."""

@@ -45,6 +45,10 @@ class Reference(Scheme):
         """The integrator's order (DOP853 8, RK45 5, Radau 5), None for LSODA."""
         return INTEGRATOR_ORDERS[self.check_options(options)["integrator"]]
 
+    def exact(self, options=None, model=None) -> str:
+        return ("the joints of open trees, by their minimum coordinates; loops and sliders "
+                "(the DAE) drift and report it; energy to the integrator's tolerance only")
+
     def title(self, options=None) -> str:
         return f"{self.label} ({self.check_options(options)['integrator']})"
 

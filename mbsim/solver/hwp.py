@@ -21,7 +21,7 @@ from mbsim.solver.base import (FAILED, FINISHED, RUNNING, Chunk, Crossings, Marc
 # Crossings are buffered per call of the compiled loop; when the buffer fills, the loop
 # returns early and is called again, so this only bounds memory, never the count.
 CROSSING_BUFFER = 4096
-# A time section shorter than dt puts several points in a step (each from the step's cubic);
+# A time section shorter than dt puts several points in a step (each from the step's interpolant);
 # more than this many in one step is refused (the buffer must hold one step's points).
 MAX_POINTS_PER_STEP = 100_000
 # The sub-steps of a composition (order 4, 6) are solved to this relative tolerance, or the
@@ -92,7 +92,7 @@ class HWPMarcher(Marcher):
                 f"section '{short.name}' (every {short.every:g} s) would put about "
                 f"{per_step:,} points in each step of dt = {sim.dt:g} s, more than "
                 f"{MAX_POINTS_PER_STEP:,}", "give a longer period (the points inside a step "
-                "all come from the step's cubic), or a smaller dt",
+                "all come from the step's interpolant), or a smaller dt",
                 file=model.source_path or None, path=f"sections.{short.name}.every"))
         self.crossing_buffer = max(CROSSING_BUFFER, per_step + 16)
         self._counters = np.zeros(K.N_COUNTERS)
