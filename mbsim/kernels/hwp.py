@@ -574,17 +574,24 @@ def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, s
 
 # -- the marching loop -------------------------------------------------------------------
 @njit(cache=True, inline="always", error_model="numpy")
-def _extrapolate(hist, b, nh, i):
-    """Unknown ``i`` one step ahead of the ``nh`` (2 to 5) solutions in rows b, b + 1, …
-    of ``hist`` (newest first): the polynomial through them (linear to quartic)."""
+def _extrapolate(z, hist, b, nh):
+    """``z`` one step ahead of the ``nh`` (2 to 5) solutions in rows b, b + 1, … of ``hist``
+    (newest first): the polynomial through them (linear to quartic)."""
+    nz = z.shape[0]
     if nh >= 5:
-        return (5.0 * hist[b, i] - 10.0 * hist[b + 1, i] + 10.0 * hist[b + 2, i]
-                - 5.0 * hist[b + 3, i] + hist[b + 4, i])
-    if nh >= 4:
-        return 4.0 * hist[b, i] - 6.0 * hist[b + 1, i] + 4.0 * hist[b + 2, i] - hist[b + 3, i]
-    if nh == 3:
-        return 3.0 * hist[b, i] - 3.0 * hist[b + 1, i] + hist[b + 2, i]
-    return 2.0 * hist[b, i] - hist[b + 1, i]
+        for i in range(nz):
+            z[i] = (5.0 * hist[b, i] - 10.0 * hist[b + 1, i] + 10.0 * hist[b + 2, i]
+                    - 5.0 * hist[b + 3, i] + hist[b + 4, i])
+    elif nh >= 4:
+        for i in range(nz):
+            z[i] = (4.0 * hist[b, i] - 6.0 * hist[b + 1, i] + 4.0 * hist[b + 2, i]
+                    - hist[b + 3, i])
+    elif nh == 3:
+        for i in range(nz):
+            z[i] = 3.0 * hist[b, i] - 3.0 * hist[b + 1, i] + hist[b + 2, i]
+    else:
+        for i in range(nz):
+            z[i] = 2.0 * hist[b, i] - hist[b + 1, i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -712,13 +719,13 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
                 # sub-step before (never the last: n_hist − 1 solutions), added to where that
                 # one actually ended (their errors are alike: the chaotic seed case at
                 # order 6, dt 0.05, took 49 Newton iterations a step instead of 58)
-                a = (k % ng) * nk
                 m = min(nh, n_hist - 1)
+                _extrapolate(z, hist, b, m)
+                _extrapolate(y, hist, (k % ng) * nk, m)  # (y: Newton's, free until then)
                 for i in range(nz):
-                    z[i] = zn[i] + (_extrapolate(hist, b, m, i) - _extrapolate(hist, a, m, i))
+                    z[i] += zn[i] - y[i]
             elif nh >= 2:
-                for i in range(nz):
-                    z[i] = _extrapolate(hist, b, nh, i)
+                _extrapolate(z, hist, b, nh)
             else:
                 for i in range(nz):
                     z[i] = zn[i]
