@@ -1,7 +1,7 @@
 """Peer simulators for ``benchmarks/bench_peers.py``, one module each.
 
 Each ``run_*`` function marches the seed's double pendulum (Table 2) and returns a
-:class:`Run`: the wall time of the solver call alone and the samples it stored, converted to
+:class:`Run`: the wall and CPU time of the solver call alone and the samples it stored, converted to
 bob positions and velocities in the scene frame (x right, y up, pivot at the origin). The
 conversion is done after the clock stops. A peer that is not installed is reported by
 :func:`missing`, never raised. (``exudyn_four_bar`` is the exception: rigid bodies and
@@ -35,6 +35,7 @@ class Run:
     status: str = "finished"
     info: dict = field(default_factory=dict)
     on_grid: tuple | None = None  # (t, up, lo) on the 0.01 s grid, when t is not
+    cpu: float | None = None  # process CPU time (s) of the same call as ``wall``
 
 
 def missing(module: str) -> str | None:

@@ -48,19 +48,19 @@ def _settings(t_end: float, n_steps: int, write_period: float):
 
 
 def _solve(mbs, settings, solver) -> tuple[float, str]:
-    """Run SolveDynamic; (wall s, "finished" or why it stopped). Exudyn's own failure
+    """Run SolveDynamic; (wall s, CPU s, "finished" or why it stopped). Exudyn's own failure
     banner goes to stderr, not to the Markdown printed on stdout."""
     import exudyn as exu
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         with contextlib.redirect_stdout(sys.stderr):
             ok = mbs.SolveDynamic(settings, solverType=solver)
         status = "finished" if ok else "solver returned False"
     except Exception as e:  # exudyn.SolverError and the C++ layer's RuntimeError
         status = f"stopped: {type(e).__name__}: {str(e).strip().splitlines()[0][:120]}"
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     del exu
-    return wall, status
+    return wall, cpu, status
 
 
 def run_mass_points(deg: float, t_end: float, dt: float, *, spectral_radius: float = 0.9,
@@ -109,7 +109,7 @@ def run_mass_points(deg: float, t_end: float, dt: float, *, spectral_radius: flo
     if newmark:
         ga.useNewmark = True
         ga.newmarkBeta, ga.newmarkGamma = 0.25, 0.5
-    wall, status = _solve(mbs, s, getattr(exu.DynamicSolverType, solver))
+    wall, cpu, status = _solve(mbs, s, getattr(exu.DynamicSolverType, solver))
     d = [np.asarray(mbs.GetSensorStoredData(k)) for k in sens]
     n = min(len(x) for x in d)
     if n and status == "finished":
@@ -120,7 +120,7 @@ def run_mass_points(deg: float, t_end: float, dt: float, *, spectral_radius: flo
     up, vup, lo, vlo = (x[:, 1:3] for x in d)
     if n and status != "finished":
         status += f" (at t = {t[-1]:.4g} s)"
-    return Run(wall, t, up, lo, vup, vlo, steps=n_steps, status=status)
+    return Run(wall, t, up, lo, vup, vlo, steps=n_steps, status=status, cpu=cpu)
 
 
 def run_tree(deg: float, t_end: float, rtol: float, *, atol_per_rtol: float = 1e-2,
@@ -150,7 +150,7 @@ def run_tree(deg: float, t_end: float, rtol: float, *, atol_per_rtol: float = 1e
     s.timeIntegration.automaticStepSize = True
     s.timeIntegration.relativeTolerance = rtol
     s.timeIntegration.absoluteTolerance = atol_per_rtol * rtol
-    wall, status = _solve(mbs, s, exu.DynamicSolverType.DOPRI5)
+    wall, cpu, status = _solve(mbs, s, exu.DynamicSolverType.DOPRI5)
     q, qd, qdd = (np.asarray(mbs.GetSensorStoredData(k)) for k in sens)
     keep = np.r_[True, np.diff(q[:, 0]) > 1e-9]  # drop repeated times and slivers
     q, qd, qdd = q[keep], qd[keep], qdd[keep]
@@ -167,5 +167,5 @@ def run_tree(deg: float, t_end: float, rtol: float, *, atol_per_rtol: float = 1e
     ag = hermite5(t, a, w, al, grid)
     gu, gl, _, _ = bobs_from_angles(ag[:, 0], ag[:, 1], 0 * ag[:, 0], 0 * ag[:, 0],
                                     C.L1, C.L2)
-    return Run(wall, t, up, lo, vup, vlo, steps=len(t) - 1, status=status,
+    return Run(wall, t, up, lo, vup, vlo, steps=len(t) - 1, status=status, cpu=cpu,
                on_grid=(grid, gu, gl))

@@ -70,9 +70,9 @@ def run(deg: float, t_end: float, integrator: str, dt: float, sample: float = 0.
     s0 = np.empty(mujoco.mj_stateSize(model, spec))
     mujoco.mj_getState(model, data, s0, spec)
     nstep = int(round(t_end / dt))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     state, _ = rollout.rollout(model, data, s0[None], nstep=nstep)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     every = max(1, int(round(sample / dt)))
     st = np.concatenate([s0[None], state[0, every - 1::every]])
     # FULLPHYSICS = [time, qpos (2), qvel (2), act (0), …]
@@ -82,4 +82,4 @@ def run(deg: float, t_end: float, integrator: str, dt: float, sample: float = 0.
     # MuJoCo's clock accumulates dt (off by ~1e-10 s at 500 s); the dynamics is autonomous,
     # so the sample times are the exact multiples of the step
     t = np.arange(len(st)) * (every * dt)
-    return Run(wall, t, up, lo, vup, vlo, steps=nstep, status=status)
+    return Run(wall, t, up, lo, vup, vlo, steps=nstep, status=status, cpu=cpu)

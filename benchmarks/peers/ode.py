@@ -75,10 +75,10 @@ def run_rk4(y0: np.ndarray, t_end: float, dt: float, sample: float = 0.01) -> Ru
     n = int(round(t_end / dt))
     every = max(1, int(round(sample / dt)))
     out = np.empty((n // every + 1, 4))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     got = _rk4(np.asarray(y0, dtype=float), dt, n, every, out)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     y = out[:got]
     t = np.arange(got) * (every * dt)
     up, lo, vup, vlo = bobs_from_angles(y[:, 0], y[:, 1], y[:, 2], y[:, 3], L1, L2)
-    return Run(wall, t, up, lo, vup, vlo, steps=n)
+    return Run(wall, t, up, lo, vup, vlo, steps=n, cpu=cpu)
