@@ -54,9 +54,10 @@ HWP_DTS = (0.02, 0.01, 0.005, 0.002, 0.001, 0.0005)  # order 2 (the paper's step
 # dts that land in every band (every dt divides 500 s; the largest ones are where the error
 # leaves the widest band or Newton needs many iterations)
 HWP_RUNS = (("midpoint", HWP_DTS),
-            ("triple-jump", (0.125, 0.1, 0.05, 0.025, 0.02, 0.01)),
-            ("suzuki", (0.25, 0.2, 0.1, 0.05, 0.025, 0.02, 0.01)),
-            ("kahan-li", (0.5, 0.4, 0.3125, 0.25, 0.2, 0.125, 0.1, 0.08, 0.0625, 0.05, 0.04)))
+            ("triple-jump", (0.125, 0.1, 0.08, 0.0625, 0.05, 0.025, 0.02, 0.01)),
+            ("suzuki", (0.25, 0.2, 0.125, 0.1, 0.05, 0.04, 0.025, 0.02, 0.016, 0.01)),
+            ("kahan-li", (0.5, 0.4, 0.3125, 0.25, 0.2, 0.16, 0.125, 0.1, 0.08, 0.0625, 0.05,
+                          0.04)))
 SCIPY_METHODS = ("RK45", "DOP853", "Radau", "LSODA")
 # DOP853 and LSODA also at 1e-8 (and DOP853 at 1e-9): the settings that reach 1e-6 m
 SCIPY_RTOLS = {"RK45": (1e-4, 1e-7, 1e-10), "DOP853": (1e-4, 1e-7, 1e-8, 1e-9, 1e-10),
