@@ -668,12 +668,18 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     ns = 0
     nc = 0
     cap = out_t.shape[0]
-    return _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
-                every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
-                sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
-                c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
-                saved, budgeted, plan_ok, ns, nc, cap, nz, nj, gamma, cstart, zsub, thb, wb,
-                saved_k, thm, wm, hm)
+    if ng == 1:  # (compiled in march; march_composed compiles the other, when first used)
+        return _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
+                    every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
+                    sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec,
+                    c_t, c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1,
+                    w1, nout, saved, budgeted, plan_ok, ns, nc, cap, nz, nj)
+    return _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start,
+                         t_end, every, E, zscale, rscale, tol, maxit, plan, sec_joint,
+                         sec_angle, sec_dir, sec_period, out_t, out_z, out_th, out_w, out_it,
+                         out_viol, out_e, c_sec, c_t, c_th, c_w, counters, budget, R, J, perm,
+                         y, z, zn, zs0, zp, zs1, th1, w1, nout, saved, budgeted, plan_ok, ns,
+                         nc, cap, nz, nj, gamma, cstart, zsub, thb, wb, saved_k, thm, wm, hm)
 
 
 @njit(**NO_REFCOUNT)
@@ -681,11 +687,128 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
          every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
          sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
          c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
+         saved, budgeted, plan_ok, ns, nc, cap, nz, nj):
+    """:func:`march`'s step loop for the paper's step (order 2), which allocates nothing and
+    so runs without numba's reference counting; the element types' arrays ``E`` reach it
+    once a chunk, and the kinematics after each step are inlined (a call per step passed all
+    of them). A composition's loop is :func:`_run_composed`: the four-bar's order-2 step
+    measured 8–11 % slower in one loop written for both."""
+    while step < n_total and ns < cap:
+        h = dt_last if step == n_total - 1 else dt
+        for i in range(nz):
+            zn[i] = hist[0, i]
+        # predictor: polynomial extrapolation through the last solutions
+        if n_hist >= 5:
+            for i in range(nz):
+                z[i] = (5.0 * hist[0, i] - 10.0 * hist[1, i] + 10.0 * hist[2, i]
+                        - 5.0 * hist[3, i] + hist[4, i])
+        elif n_hist >= 4:
+            for i in range(nz):
+                z[i] = 4.0 * hist[0, i] - 6.0 * hist[1, i] + 4.0 * hist[2, i] - hist[3, i]
+        elif n_hist == 3:
+            for i in range(nz):
+                z[i] = 3.0 * hist[0, i] - 3.0 * hist[1, i] + hist[2, i]
+        elif n_hist == 2:
+            for i in range(nz):
+                z[i] = 2.0 * hist[0, i] - hist[1, i]
+        else:
+            for i in range(nz):
+                z[i] = hist[0, i]
+        t0 = t_start + step * dt
+        for i in range(budget.shape[0]):  # the budget before the step: a step not accepted
+            saved[i] = budget[i]  # (a full crossing buffer) or split is counted from it
+        # _solve_substep's first half, written out: calling it here measured 10–20% slower
+        for i in range(nz):
+            zp[i] = z[i]
+        code, its, njac, roundoff = newton(z, zn, t0, h, E, zscale, rscale, tol, maxit, R, J,
+                                           perm, y, nout, plan, not plan_ok)
+        counters[C_JAC] += njac
+        most = its  # the step's iterations are summed over retries; the max is per solve
+        nsteps = 1  # sub-steps the step took (recover's split)
+        if code != OK:
+            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, t0, h, z, zp, E,
+                                                           zscale, rscale, tol, maxit, R, J,
+                                                           perm, y, nout, zs0, zs1, plan,
+                                                           budget, saved)
+            its += its2
+            most = max(most, mo)
+            counters[C_JAC] += njac2
+            roundoff = roundoff or ro2
+            if pv:
+                counters[C_PIVOTED] += 1
+            nsteps = nsub
+            if nsub > 1:
+                counters[C_SUBSTEPPED] += 1
+                counters[C_SUBSTEPS] += nsub
+        counters[C_LAST_RES] = nout[0]
+        counters[C_LAST_UPD] = nout[1]
+        if code != OK:
+            for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
+                budget[i] = saved[i]
+            return code, step, ns, nc, n_hist
+        viol = _kinematics_step(z, zn, t0, E, h, theta, omega, th1, w1, budget, nsteps == 1)
+        # the step's end as the next step's start (or a sample's time) computes it
+        t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
+        nc2 = find_crossings(t0, t1, h, theta, th1, omega, w1, sec_joint, sec_angle,
+                             sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc, th1, w1, 0.0)
+        if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
+            for i in range(budget.shape[0]):
+                budget[i] = saved[i]
+            return INTERRUPT_BUFFER, step, ns, nc, n_hist
+        nc = nc2
+        # accept the step
+        for i in range(nz):
+            for r in range(hist.shape[0] - 1, 0, -1):
+                hist[r, i] = hist[r - 1, i]
+            hist[0, i] = z[i]
+        if n_hist < hist.shape[0]:
+            n_hist += 1
+        turn = 0.0
+        turned = 0
+        for q in range(nj):
+            d = abs(th1[q] - theta[q])
+            if d > turn:
+                turn = d
+                turned = q
+            theta[q] = th1[q]
+            omega[q] = w1[q]
+        if turn > counters[C_MAXTURN]:
+            counters[C_MAXTURN] = turn
+            counters[C_MAXTURN_JOINT] = turned
+        step += 1
+        counters[C_STEPS] += 1
+        counters[C_ITER] += its
+        if most > counters[C_MAXITER]:
+            counters[C_MAXITER] = most
+        if viol > counters[C_MAXVIOL]:
+            counters[C_MAXVIOL] = viol
+        if roundoff:
+            counters[C_ROUNDOFF] += 1
+        if step % every == 0 or step == n_total:
+            out_t[ns] = t_start + step * dt if step < n_total else t_end
+            for i in range(nz):
+                out_z[ns, i] = z[i]
+            for q in range(nj):
+                out_th[ns, q] = th1[q]
+                out_w[ns, q] = w1[q]
+            out_it[ns] = its
+            out_viol[ns] = viol
+            if budgeted:  # else the caller filled out_e with the (constant) budget
+                for i in range(budget.shape[0]):
+                    out_e[ns, i] = budget[i]
+            ns += 1
+    return OK, step, ns, nc, n_hist
+
+
+@njit(**NO_REFCOUNT)
+def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
+         every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
+         sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
+         c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
          saved, budgeted, plan_ok, ns, nc, cap, nz, nj, gamma, cstart, zsub, thb, wb,
          saved_k, thm, wm, hm):
-    """:func:`march`'s step loop, which allocates nothing and so runs without numba's
-    reference counting; the element types' arrays ``E`` reach it once a chunk, and the
-    kinematics after each sub-step are inlined (a call per step passed all of them)."""
+    """:func:`march_composed`'s step loop: :func:`_run`'s, each step the sub-steps of the
+    composition ``gamma``."""
     ng = gamma.shape[0]
     nk = hist.shape[0] // ng  # history rows per sub-step
     while step < n_total and ns < cap:
@@ -698,10 +821,14 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
         viol = 0.0
         roundoff = False
         code = OK
+        if ng > 1:  # the step's start (theta, omega become each sub-step's)
+            for q in range(nj):
+                thb[q] = theta[q]
+                wb[q] = omega[q]
         for k in range(ng):
             hk = gamma[k] * h  # one sub-step: gamma [1.0] gives h and t0 bit for bit
             tk = t0 + cstart[k] * h
-            b = ((k + 1) % ng) * nk  # the last sub-step's rows first: row 0 is the state
+            b = 0 if k == ng - 1 else (k + 1) * nk  # the last sub-step's rows first: row 0
             if k == 0:
                 for i in range(nz):
                     zn[i] = hist[0, i]
@@ -721,7 +848,7 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
                 # order 6, dt 0.05, took 49 Newton iterations a step instead of 58)
                 m = min(nh, n_hist - 1)
                 _extrapolate(z, hist, b, m)
-                _extrapolate(y, hist, (k % ng) * nk, m)  # (y: Newton's, free until then)
+                _extrapolate(y, hist, k * nk, m)  # (y: Newton's, free until then)
                 for i in range(nz):
                     z[i] += zn[i] - y[i]
             elif nh >= 2:
@@ -759,32 +886,38 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
             counters[C_LAST_UPD] = nout[1]
             if code != OK:
                 break
-            if k == 0:
-                pth = theta
-                pw = omega
-            else:  # the angles after the last sub-step are this one's start
+            if k > 0:  # the angles after the last sub-step are this one's start
                 for q in range(nj):
-                    thb[q] = th1[q]
-                    wb[q] = w1[q]
-                pth = thb
-                pw = wb
-            v = _kinematics_step(z, zn, tk, E, hk, pth, pw, th1, w1, budget, nsteps == 1)
+                    theta[q] = th1[q]
+                    omega[q] = w1[q]
+            # (always theta, omega → th1, w1: the four-bar measured 11 % slower with the
+            # arrays chosen at run time, which the inlined kinematics cannot tell apart)
+            v = _kinematics_step(z, zn, tk, E, hk, theta, omega, th1, w1, budget,
+                                 nsteps == 1)
             if v > viol:
                 viol = v
             if ng > 1:
                 for i in range(nz):
                     zsub[k, i] = z[i]
+        ts = theta if ng == 1 else thb  # the step's start
+        ws = omega if ng == 1 else wb
         if code != OK:
             for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
                 budget[i] = saved[i]
+            for q in range(nj):
+                theta[q] = ts[q]
+                omega[q] = ws[q]
             return code, step, ns, nc, n_hist
         # the step's end as the next step's start (or a sample's time) computes it
         t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
-        nc2 = find_crossings(t0, t1, h, theta, th1, omega, w1, sec_joint, sec_angle,
+        nc2 = find_crossings(t0, t1, h, ts, th1, ws, w1, sec_joint, sec_angle,
                              sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc, thm, wm, hm[0])
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
             for i in range(budget.shape[0]):
                 budget[i] = saved[i]
+            for q in range(nj):
+                theta[q] = ts[q]
+                omega[q] = ws[q]
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
@@ -795,7 +928,7 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
                 hist[0, i] = z[i]
         else:
             for k in range(ng):
-                b = ((k + 1) % ng) * nk
+                b = 0 if k == ng - 1 else (k + 1) * nk
                 for i in range(nz):
                     for r in range(b + nk - 1, b, -1):
                         hist[r, i] = hist[r - 1, i]
@@ -805,13 +938,13 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
         turn = 0.0
         turned = 0
         for q in range(nj):
-            d = abs(th1[q] - theta[q])
+            d = abs(th1[q] - ts[q])
             if d > turn:
                 turn = d
                 turned = q
             if ng > 1:  # the step's start: the quintic of the next step goes through it
-                thm[q] = theta[q]
-                wm[q] = omega[q]
+                thm[q] = ts[q]
+                wm[q] = ws[q]
             theta[q] = th1[q]
             omega[q] = w1[q]
         if ng > 1:
