@@ -98,8 +98,17 @@ CONTRACTION_RES_ULPS = 8.0
 HISTORY_RIGID = 5
 
 
-def history(E) -> int:
-    """How many past solutions :func:`march`'s predictor keeps for the model of ``E``."""
+# A composition's sub-steps keep six, a quintic: their steps are long (ωΔt of 0.5 and more),
+# where each degree more cut the Newton iterations (the seed case at order 4, dt 0.02: 14.7
+# a step with a cubic, 11.3 quartic, 10.4 quintic; at dt 0.125: 25.7, 23.7, 23.0).
+HISTORY_COMPOSED = 6
+
+
+def history(E, stages: int = 1) -> int:
+    """How many past solutions :func:`march`'s predictor keeps for the model of ``E``, per
+    sub-step of a step of ``stages`` sub-steps."""
+    if stages > 1:
+        return HISTORY_COMPOSED
     return HISTORY_RIGID if E[RIGID_BODY][0].shape[0] > 0 else 4
 # A step whose Newton iteration fails is retried with 2, 4, ... 2**MAX_HALVINGS sub-steps.
 MAX_HALVINGS = 6
@@ -575,10 +584,14 @@ def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, s
 # -- the marching loop -------------------------------------------------------------------
 @njit(cache=True, inline="always", error_model="numpy")
 def _extrapolate(z, hist, b, nh):
-    """``z`` one step ahead of the ``nh`` (2 to 5) solutions in rows b, b + 1, … of ``hist``
-    (newest first): the polynomial through them (linear to quartic)."""
+    """``z`` one step ahead of the ``nh`` (2 to 6) solutions in rows b, b + 1, … of ``hist``
+    (newest first): the polynomial through them (linear to quintic)."""
     nz = z.shape[0]
-    if nh >= 5:
+    if nh >= 6:
+        for i in range(nz):
+            z[i] = (6.0 * hist[b, i] - 15.0 * hist[b + 1, i] + 20.0 * hist[b + 2, i]
+                    - 15.0 * hist[b + 3, i] + 6.0 * hist[b + 4, i] - hist[b + 5, i])
+    elif nh >= 5:
         for i in range(nz):
             z[i] = (5.0 * hist[b, i] - 10.0 * hist[b + 1, i] + 10.0 * hist[b + 2, i]
                     - 5.0 * hist[b + 3, i] + hist[b + 4, i])
@@ -610,7 +623,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
 
     ``hist`` (s·k, nz) holds, for sub-step i in rows b … b + k − 1 with b = ((i + 1) mod s)·k,
     its solutions z_n, z_{n−1}, … z_{n−k+1} (``n_hist`` valid; k = 4, or
-    :data:`HISTORY_RIGID` for models with rigid bodies, see :func:`history`): the last
+    :data:`HISTORY_RIGID` for models with rigid bodies, :data:`HISTORY_COMPOSED` for
+    compositions, see :func:`history`): the last
     sub-step's come first, so row 0 is the state at the end of the last step. ``n_hist``
     counts the last sub-step's solutions, the initial state among them: the other
     sub-steps have one fewer (with s > 1 it runs to k + 1, all k rows of each valid).

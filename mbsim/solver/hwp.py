@@ -55,7 +55,7 @@ class HWPMarcher(Marcher):
         sim = model.simulation
         self.n_total, self.dt_last = step_count(sim.t_start, sim.t_end, sim.dt)
         self.step = 0
-        self.hist = np.zeros((self.gamma.size * K.history(g.elements), g.nz))
+        self.hist = np.zeros((self.gamma.size * K.history(g.elements, self.gamma.size), g.nz))
         self.hist[0] = g.z0
         self.n_hist = 1
         # the tracked coordinates (joint angles, bodies' orientations) and their rates
