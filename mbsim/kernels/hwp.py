@@ -821,8 +821,10 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
          c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
          saved, budgeted, plan_ok, ns, nc, cap, nz, nj, gamma, cstart, zsub, thb, wb,
          saved_k, thm, wm, hm):
-    """:func:`march_composed`'s step loop: :func:`_run`'s, each step the sub-steps of the
-    composition ``gamma``."""
+    """:func:`_run` for a composition (``gamma`` of two or more sub-steps): each step is its
+    sub-steps (:func:`_composed`), each sub-step's solution kept in ``zsub`` for its history
+    until the step is accepted; sections on the quintic through the step before (``thm``,
+    ``wm``, ``hm``)."""
     ng = gamma.shape[0]
     nk = hist.shape[0] // ng  # history rows per sub-step
     while step < n_total and ns < cap:
@@ -830,139 +832,44 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
         t0 = t_start + step * dt
         for i in range(budget.shape[0]):  # the budget before the step: a step not accepted
             saved[i] = budget[i]  # (a full crossing buffer) or split is counted from it
-        its = 0
-        most = 0  # the step's iterations are summed over retries; the max is per solve
-        viol = 0.0
-        roundoff = False
-        code = OK
-        if ng > 1:  # the step's start (theta, omega become each sub-step's)
-            for q in range(nj):
-                thb[q] = theta[q]
-                wb[q] = omega[q]
-        for k in range(ng):
-            hk = gamma[k] * h  # one sub-step: gamma [1.0] gives h and t0 bit for bit
-            tk = t0 + cstart[k] * h
-            b = 0 if k == ng - 1 else (k + 1) * nk  # the last sub-step's rows first: row 0
-            if k == 0:
-                for i in range(nz):
-                    zn[i] = hist[0, i]
-            else:
-                for i in range(nz):
-                    zn[i] = z[i]
-            if ng > 1:  # (one sub-step: saved is the budget before it)
-                for i in range(budget.shape[0]):
-                    saved_k[i] = budget[i]
-            # predictor: polynomial extrapolation through the sub-step's last solutions
-            # (of a composition's, all but the last sub-step's lack the initial state)
-            nh = n_hist if ng == 1 else (min(n_hist, nk) if k == ng - 1 else n_hist - 1)
-            if k > 0 and n_hist >= 3:
-                # a composition's later sub-steps: the extrapolated increment from the
-                # sub-step before (never the last: n_hist − 1 solutions), added to where that
-                # one actually ended (their errors are alike: the chaotic seed case at
-                # order 6, dt 0.05, took 49 Newton iterations a step instead of 58)
-                m = min(nh, n_hist - 1)
-                _extrapolate(z, hist, b, m)
-                _extrapolate(y, hist, k * nk, m)  # (y: Newton's, free until then)
-                for i in range(nz):
-                    z[i] += zn[i] - y[i]
-            elif nh >= 2:
-                _extrapolate(z, hist, b, nh)
-            else:
-                for i in range(nz):
-                    z[i] = zn[i]
-            # _solve_substep's first half, written out: calling it here measured 10–20%
-            # slower
-            for i in range(nz):
-                zp[i] = z[i]
-            code, its1, njac, ro1 = newton(z, zn, tk, hk, E, zscale, rscale, tol, maxit, R,
-                                           J, perm, y, nout, plan, not plan_ok)
-            its += its1
-            most = max(most, its1)
-            roundoff = roundoff or ro1
-            counters[C_JAC] += njac
-            nsteps = 1  # sub-steps the (sub-)step took (recover's split)
-            if code != OK:
-                code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, tk, hk, z, zp, E,
-                                                               zscale, rscale, tol, maxit, R,
-                                                               J, perm, y, nout, zs0, zs1,
-                                                               plan, budget, saved_k)
-                its += its2
-                most = max(most, mo)
-                counters[C_JAC] += njac2
-                roundoff = roundoff or ro2
-                if pv:
-                    counters[C_PIVOTED] += 1
-                nsteps = nsub
-                if nsub > 1:
-                    counters[C_SUBSTEPPED] += 1
-                    counters[C_SUBSTEPS] += nsub
-            counters[C_LAST_RES] = nout[0]
-            counters[C_LAST_UPD] = nout[1]
-            if code != OK:
-                break
-            if k > 0:  # the angles after the last sub-step are this one's start
-                for q in range(nj):
-                    theta[q] = th1[q]
-                    omega[q] = w1[q]
-            # (always theta, omega → th1, w1: the four-bar measured 11 % slower with the
-            # arrays chosen at run time, which the inlined kinematics cannot tell apart)
-            v = _kinematics_step(z, zn, tk, E, hk, theta, omega, th1, w1, budget,
-                                 nsteps == 1)
-            if v > viol:
-                viol = v
-            if ng > 1:
-                for i in range(nz):
-                    zsub[k, i] = z[i]
-        ts = theta if ng == 1 else thb  # the step's start
-        ws = omega if ng == 1 else wb
+        code, its, most, viol, roundoff = _composed(
+            hist[0], t0, h, gamma, cstart, hist, n_hist, nk, 0, zsub, zsub, zsub, 0.0, 0.0,
+            E, zscale, rscale, tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
+            plan_ok, theta, omega, th1, w1, thb, wb, budget, saved_k, counters, zsub, zsub)
         if code != OK:
             for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
                 budget[i] = saved[i]
-            for q in range(nj):
-                theta[q] = ts[q]
-                omega[q] = ws[q]
             return code, step, ns, nc, n_hist
         # the step's end as the next step's start (or a sample's time) computes it
         t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
-        nc2 = find_crossings(t0, t1, h, ts, th1, ws, w1, sec_joint, sec_angle,
+        nc2 = find_crossings(t0, t1, h, theta, th1, omega, w1, sec_joint, sec_angle,
                              sec_dir, sec_period, c_sec, c_t, c_th, c_w, nc, thm, wm, hm[0])
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
             for i in range(budget.shape[0]):
                 budget[i] = saved[i]
-            for q in range(nj):
-                theta[q] = ts[q]
-                omega[q] = ws[q]
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
-        if ng == 1:
+        for k in range(ng):
+            b = 0 if k == ng - 1 else (k + 1) * nk
             for i in range(nz):
-                for r in range(nk - 1, 0, -1):
+                for r in range(b + nk - 1, b, -1):
                     hist[r, i] = hist[r - 1, i]
-                hist[0, i] = z[i]
-        else:
-            for k in range(ng):
-                b = 0 if k == ng - 1 else (k + 1) * nk
-                for i in range(nz):
-                    for r in range(b + nk - 1, b, -1):
-                        hist[r, i] = hist[r - 1, i]
-                    hist[b, i] = zsub[k, i]
-        if n_hist < (nk if ng == 1 else nk + 1):  # (a composition's: +1, see nh)
+                hist[b, i] = zsub[k, i]
+        if n_hist < nk + 1:  # (+1: the others' histories lack the initial state)
             n_hist += 1
         turn = 0.0
         turned = 0
         for q in range(nj):
-            d = abs(th1[q] - ts[q])
+            d = abs(th1[q] - theta[q])
             if d > turn:
                 turn = d
                 turned = q
-            if ng > 1:  # the step's start: the quintic of the next step goes through it
-                thm[q] = ts[q]
-                wm[q] = ws[q]
+            thm[q] = theta[q]  # the step's start: the next step's quintic goes through it
+            wm[q] = omega[q]
             theta[q] = th1[q]
             omega[q] = w1[q]
-        if ng > 1:
-            hm[0] = h
+        hm[0] = h
         if turn > counters[C_MAXTURN]:
             counters[C_MAXTURN] = turn
             counters[C_MAXTURN_JOINT] = turned
@@ -1015,19 +922,27 @@ N_COUNTERS_ADAPTIVE = N_COUNTERS + 4
 
 
 @njit(**NO_REFCOUNT)
-def _composed(zs, t0, h, gamma, cstart, nst, pz0, pz1, ps, ph, shift, E, zscale, rscale,
-              tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan, plan_ok, th0, w0,
-              th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1):
+def _composed(zs, t0, h, gamma, cstart, hist, n_hist, nk, nst, pz0, pz1, ps, ph, shift, E,
+              zscale, rscale, tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
+              plan_ok, th0, w0, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1):
     """One step of length ``h`` from ``zs`` at ``t0``, as the composition ``gamma``'s
     sub-steps, into ``z``; the tracked angles from ``th0``, ``w0`` into ``th1``, ``w1`` and the
-    sub-steps' budget into ``budget``. Sub-step k starts from a prediction made from the same
-    sub-step of an earlier step of length ``ph`` (none if ph ≤ 0) that started ``shift``
-    seconds before this one: from its start ``pz0[k]`` and end ``pz1[k]`` and their rates of
-    change with the start time, ``ps[k]`` (of its increment for the ``nst`` leading unknowns,
-    the states; of its value for the multipliers): the increment
-    (h/ph)(pz1[k] − pz0[k] + shift·ps[k]) added to the sub-step's start, and the multipliers
-    pz1[k] + shift·ps[k]. Its start and end go to ``sz0[k]``, ``sz1[k]``. Returns ``(code,
-    iterations, most, violation, roundoff)``."""
+    sub-steps' budget into ``budget``; sub-step k's start and end into ``sz0[k]``, ``sz1[k]``.
+
+    Sub-step k's predictor (derivation §18.4):
+
+    * fixed steps (``nk`` > 0): from its own history in ``hist`` (see :func:`march`; ``n_hist``
+      valid), extrapolated a step ahead; a later sub-step as the extrapolated increment from
+      the sub-step before, added to where that one ended;
+    * adaptive steps (``nk`` 0): from the same sub-step of an earlier step of length ``ph``
+      (none if ph ≤ 0) that started ``shift`` seconds before this one: its start ``pz0[k]``,
+      end ``pz1[k]`` and their rates of change with the start time ``ps[k]`` (of the increment
+      for the ``nst`` leading unknowns, the states; of the value for the multipliers): the
+      increment (h/ph)(pz1[k] − pz0[k] + shift·ps[k]) on the sub-step's start, and the
+      multipliers pz1[k] + shift·ps[k].
+
+    Returns ``(code, iterations, most, violation, roundoff)``.
+    """
     nz = z.shape[0]
     ng = gamma.shape[0]
     its = 0
@@ -1041,7 +956,25 @@ def _composed(zs, t0, h, gamma, cstart, nst, pz0, pz1, ps, ph, shift, E, zscale,
             zn[i] = zs[i] if k == 0 else z[i]
         for i in range(budget.shape[0]):
             saved_k[i] = budget[i]
-        if ph > 0.0:
+        if nk > 0:  # fixed steps (the last sub-step's rows first: row 0 is the state)
+            b = 0 if k == ng - 1 else (k + 1) * nk
+            # (all but the last sub-step's history lack the initial state)
+            nh = min(n_hist, nk) if k == ng - 1 else n_hist - 1
+            if k > 0 and n_hist >= 3:
+                # the sub-step before is never the last: n_hist − 1 solutions (the chaotic
+                # seed case at order 6, dt 0.05, took 49 Newton iterations a step instead
+                # of 58 extrapolating this sub-step alone)
+                m = min(nh, n_hist - 1)
+                _extrapolate(z, hist, b, m)
+                _extrapolate(y, hist, k * nk, m)  # (y: Newton's, free until then)
+                for i in range(nz):
+                    z[i] += zn[i] - y[i]
+            elif nh >= 2:
+                _extrapolate(z, hist, b, nh)
+            else:
+                for i in range(nz):
+                    z[i] = zn[i]
+        elif ph > 0.0:
             r = h / ph
             for i in range(nst):
                 z[i] = zn[i] + r * (pz1[k, i] - pz0[k, i] + shift * ps[k, i])
@@ -1081,7 +1014,7 @@ def _composed(zs, t0, h, gamma, cstart, nst, pz0, pz1, ps, ph, shift, E, zscale,
         if k == 0:
             pth = th0
             pw = w0
-        else:
+        else:  # the angles after the last sub-step are this one's start
             for q in range(th1.shape[0]):
                 thb[q] = th1[q]
                 wb[q] = w1[q]
@@ -1185,26 +1118,25 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
             scratch[i] = budget[i]
         # the whole step (its budget and angles thrown away) ...
         code, it0, mo0, _v0, _r0 = _composed(
-            state, t, H, gamma, cstart, nst, pz0, pz1, ps, ph, ph, E, zscale, rscale, tol,
-            maxit, R, J, perm, y, zbig, zn, zs0, zp, zs1, nout, plan, plan_ok, theta, omega,
-            thx, wx, thb, wb, scratch, saved_k, counters, hz0, hz1)
+            state, t, H, gamma, cstart, pz0, 0, 0, nst, pz0, pz1, ps, ph, ph, E, zscale,
+            rscale, tol, maxit, R, J, perm, y, zbig, zn, zs0, zp, zs1, nout, plan, plan_ok,
+            theta, omega, thx, wx, thb, wb, scratch, saved_k, counters, hz0, hz1)
         its = it0
         most = mo0
         if code == OK:  # ... and its two halves
             code, it1, mo1, v1, r1 = _composed(
-                state, t, 0.5 * H, gamma, cstart, nst, pz0, pz1, ps, ph, ph, E, zscale,
-                rscale, tol, maxit, R, J, perm, y, zmid, zn, zs0, zp, zs1, nout, plan,
+                state, t, 0.5 * H, gamma, cstart, pz0, 0, 0, nst, pz0, pz1, ps, ph, ph, E,
+                zscale, rscale, tol, maxit, R, J, perm, y, zmid, zn, zs0, zp, zs1, nout, plan,
                 plan_ok, theta, omega, thmid, wmid, thb, wb, budget, saved_k, counters, hz0,
                 hz1)
             its += it1
             most = max(most, mo1)
-        if code == OK:
-            # (the first half's rates of change: the last step's, scaled to this length)
-            ph2 = 0.5 * H
+        if code == OK:  # (predicted from the first half, a half step before)
+            half = 0.5 * H
             code, it2, mo2, v2, r2 = _composed(
-                zmid, t + 0.5 * H, 0.5 * H, gamma, cstart, nst, hz0, hz1, ps, ph2, 0.5 * H, E, zscale, rscale, tol, maxit, R, J,
-                perm, y, z, zn, zs0, zp, zs1, nout, plan, plan_ok, thmid, wmid, th1, w1, thb,
-                wb, budget, saved_k, counters, sz0, sz1)
+                zmid, t + half, half, gamma, cstart, pz0, 0, 0, nst, hz0, hz1, ps, half, half,
+                E, zscale, rscale, tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
+                plan_ok, thmid, wmid, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1)
             its += it2
             most = max(most, mo2)
         counters[C_ITER] += its
