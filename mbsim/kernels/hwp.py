@@ -91,6 +91,12 @@ JAC_REFRESH_RATE = 0.25
 # energy error at 5e-12 instead of 2e-14 over a 10 s run. Format 1 keeps the update test alone, so its runs stay bit for bit.
 RIGID_BODY = _type_index("rigid_body")
 CONTRACTION_RES_ULPS = 8.0
+# A composition's sub-steps (order 4, 6) stop by the same rule at a residual of one ulp
+# (their energy is what the sub-steps leave: the chaotic seed case over 1,000 s at order 6,
+# dt 0.05, kept 4.9e-14 at one ulp, 2.1e-13 at two, 7.5e-13 at eight, 7.3e-14 by the
+# update test alone), which takes 1.2–1.5× fewer iterations than the update test: the
+# seed case at order 4, dt 0.02, 7.0 a step instead of 10.4.
+COMPOSED_RES_ULPS = 1.0
 # The predictor's history for models with rigid bodies: five solutions, a quartic. From the
 # cubic's O(Δt⁴) the first Newton iteration often left a residual above round-off (the
 # four-bar at Δt = 1e-3: 1.62 iterations a step); the quartic's O(Δt⁵) takes it to 1.23
@@ -287,18 +293,20 @@ def _plan_covers(plan, z):
 
 
 @njit(**NO_REFCOUNT)
-def newton(z, zn, t, dt, E, zscale, rscale, tol,
+def newton(z, zn, t, dt, E, zscale, rscale, tols,
            maxit, R, J, perm, y, out, plan, pivoting):
     """Solve one HWP step from ``zn`` at time ``t`` to ``z`` at ``t + dt`` (in place) by
     Newton–Raphson, starting from ``z``.
 
     Norms are taken with rows and unknowns divided by ``rscale`` and ``zscale`` (the
-    natural size of each residual row and unknown), so ``tol`` is relative. Converged when
-    the last scaled update and the scaled residual at the updated point are both ≤ ``tol``,
-    or (models with rigid bodies) the residual is at round-off (``CONTRACTION_RES_ULPS``) and
-    the contraction θ = upd_k/upd_{k−1} (θ ≈ upd_1 on the first, full Newton, iteration)
-    puts the iterate within θ/(1 − θ) upd_k ≤ ``tol`` of the solution (Hairer–Wanner); an
-    iterate whose update stalls at the round-off floor is accepted and flagged.
+    natural size of each residual row and unknown), so ``tol`` is relative; ``tols`` is
+    ``(tol, ulps)``. Converged when the last scaled update and the scaled residual at the
+    updated point are both ≤ ``tol``, or (``ulps`` > 0) the residual is at round-off (at most
+    ``ulps`` ulps: CONTRACTION_RES_ULPS for models with rigid bodies, COMPOSED_RES_ULPS for
+    a composition's sub-steps, 0 otherwise) and the contraction θ = upd_k/upd_{k−1}
+    (θ ≈ upd_1 on the first, full Newton, iteration) puts the iterate within
+    θ/(1 − θ) upd_k ≤ ``tol`` of the solution (Hairer–Wanner); an iterate whose update
+    stalls at the round-off floor is accepted and flagged.
 
     The linear solves use the elimination ``plan`` (sparse, fixed order) or, with
     ``pivoting``, the dense LU with partial pivoting (the fallback of :func:`recover`).
@@ -319,7 +327,7 @@ def newton(z, zn, t, dt, E, zscale, rscale, tol,
     prev_upd = np.inf
     n_jac = 0
     fresh = False
-    contraction = E[RIGID_BODY][0].shape[0] > 0
+    tol, ulps = tols
     for it in range(maxit + 1):
         residual(z, zn, t, dt, E, R)
         res = 0.0
@@ -336,7 +344,7 @@ def newton(z, zn, t, dt, E, zscale, rscale, tol,
         if it > 0:
             if upd <= tol and res <= tol:
                 return OK, it, n_jac, False
-            if contraction and res <= min(tol, CONTRACTION_RES_ULPS * 2.2e-16):
+            if ulps > 0.0 and res <= min(tol, ulps * 2.2e-16):
                 theta = upd / prev_upd if it > 1 else upd
                 if theta < 1.0 and theta / (1.0 - theta) * upd <= tol:
                     return OK, it, n_jac, False
@@ -377,7 +385,7 @@ def newton(z, zn, t, dt, E, zscale, rscale, tol,
 
 @njit(**NO_REFCOUNT)
 def _retry_pivoting(code, z, zp, zn, t, h, E,
-                    zscale, rscale, tol, maxit, R, J, perm, y, nout, plan):
+                    zscale, rscale, tols, maxit, R, J, perm, y, nout, plan):
     """After :func:`newton` with the plan ended with ``code``: if the plan broke down (a zero
     pivot, a non-finite value), solve the step again from its start ``zp`` with the pivoting
     dense LU. A step Newton could not converge is left as it is: a dense solve would reach
@@ -389,30 +397,30 @@ def _retry_pivoting(code, z, zp, zn, t, h, E,
         return code, 0, 0, False, False
     for i in range(z.shape[0]):
         z[i] = zp[i]
-    code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tol, maxit, R, J, perm, y,
+    code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tols, maxit, R, J, perm, y,
                                  nout, plan, broke_down)
     return code, its, njac, ro, True
 
 
 @njit(**NO_REFCOUNT)
 def _solve_substep(z, zn, t, h, E, zscale, rscale,
-                   tol, maxit, R, J, perm, y, nout, plan, zp):
+                   tols, maxit, R, J, perm, y, nout, plan, zp):
     """One sub-step by :func:`newton` with the plan, then :func:`_retry_pivoting`. Returns
     ``(code, iterations, jacobians, roundoff, pivoted, most iterations of one solve)``."""
     for i in range(z.shape[0]):
         zp[i] = z[i]
-    code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tol, maxit, R, J, perm, y,
+    code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tols, maxit, R, J, perm, y,
                                  nout, plan, not _plan_covers(plan, z))
     if code == OK:
         return code, its, njac, ro, False, its
     code, its2, njac2, ro2, pv = _retry_pivoting(code, z, zp, zn, t, h, E, zscale, rscale,
-                                                 tol, maxit, R, J, perm, y, nout, plan)
+                                                 tols, maxit, R, J, perm, y, nout, plan)
     return code, its + its2, njac + njac2, ro or ro2, pv, max(its, its2)
 
 
 @njit(**NO_REFCOUNT)
 def recover(code, zn, t, h, z, zp, E, zscale,
-            rscale, tol, maxit, R, J, perm, y, nout, zs0, zs1, plan, budget, saved):
+            rscale, tols, maxit, R, J, perm, y, nout, zs0, zs1, plan, budget, saved):
     """Retry a step that failed with the elimination plan (result ``code``).
 
     First :func:`_retry_pivoting` on the whole step from its predictor ``zp``; if the step
@@ -427,7 +435,7 @@ def recover(code, zn, t, h, z, zp, E, zscale,
     """
     nz = zn.shape[0]
     code, its, njac, roundoff, pivoted = _retry_pivoting(code, z, zp, zn, t, h, E,
-                                                         zscale, rscale, tol, maxit, R, J,
+                                                         zscale, rscale, tols, maxit, R, J,
                                                          perm, y, nout, plan)
     most = its
     if code == OK:
@@ -444,7 +452,7 @@ def recover(code, zn, t, h, z, zp, E, zscale,
             for i in range(nz):
                 z[i] = zs0[i]
             code, it, nj, ro, pv, mo = _solve_substep(z, zs0, t + k * hs, hs, E, zscale,
-                                                      rscale, tol, maxit, R, J, perm, y, nout,
+                                                      rscale, tols, maxit, R, J, perm, y, nout,
                                                       plan, zs1)
             its += it
             most = max(most, mo)
@@ -583,6 +591,63 @@ def find_crossings(t0, t1, h, th0, th1, w0, w1, sec_joint, sec_angle, sec_dir, s
 
 # -- the marching loop -------------------------------------------------------------------
 @njit(cache=True, inline="always", error_model="numpy")
+def _retried(code, zn, t, h, z, zp, E, zscale, rscale, tols, maxit, R, J, perm, y, nout, zs0,
+             zs1, plan, budget, saved, counters, its, most, roundoff):
+    """After a (sub-)step's Newton ended with ``code``: if it failed, :func:`recover`, its
+    counts added to the step's. Returns ``(code, iterations, most, roundoff, sub-steps)``."""
+    nsteps = 1  # sub-steps the step took (recover's split)
+    if code != OK:
+        code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, t, h, z, zp, E, zscale,
+                                                       rscale, tols, maxit, R, J, perm, y, nout,
+                                                       zs0, zs1, plan, budget, saved)
+        its += its2
+        most = max(most, mo)
+        counters[C_JAC] += njac2
+        roundoff = roundoff or ro2
+        if pv:
+            counters[C_PIVOTED] += 1
+        nsteps = nsub
+        if nsub > 1:
+            counters[C_SUBSTEPPED] += 1
+            counters[C_SUBSTEPS] += nsub
+    counters[C_LAST_RES] = nout[0]
+    counters[C_LAST_UPD] = nout[1]
+    return code, its, most, roundoff, nsteps
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _count(counters, turn, turned, its, most, viol, roundoff):
+    """Count an accepted step: its turn, iterations, violation, round-off stop."""
+    if turn > counters[C_MAXTURN]:
+        counters[C_MAXTURN] = turn
+        counters[C_MAXTURN_JOINT] = turned
+    counters[C_STEPS] += 1
+    counters[C_ITER] += its
+    if most > counters[C_MAXITER]:
+        counters[C_MAXITER] = most
+    if viol > counters[C_MAXVIOL]:
+        counters[C_MAXVIOL] = viol
+    if roundoff:
+        counters[C_ROUNDOFF] += 1
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _sample(ns, t, z, th1, w1, its, viol, budget, budgeted, out_t, out_z, out_th, out_w,
+            out_it, out_viol, out_e):
+    """Store sample ``ns`` (time ``t``) of the step just accepted."""
+    out_t[ns] = t
+    for i in range(z.shape[0]):
+        out_z[ns, i] = z[i]
+    for q in range(th1.shape[0]):
+        out_th[ns, q] = th1[q]
+        out_w[ns, q] = w1[q]
+    out_it[ns] = its
+    out_viol[ns] = viol
+    if budgeted:  # else the caller filled out_e with the (constant) budget
+        for i in range(budget.shape[0]):
+            out_e[ns, i] = budget[i]
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _extrapolate(z, hist, b, nh):
     """``z`` one step ahead of the ``nh`` (2 to 6) solutions in rows b, b + 1, … of ``hist``
     (newest first): the polynomial through them (linear to quintic)."""
@@ -682,14 +747,18 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     ns = 0
     nc = 0
     cap = out_t.shape[0]
+    if ng > 1:
+        tols = (tol, COMPOSED_RES_ULPS)
+    else:
+        tols = (tol, CONTRACTION_RES_ULPS if E[RIGID_BODY][0].shape[0] > 0 else 0.0)
     if ng == 1:  # (compiled in march; march_composed compiles the other, when first used)
         return _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
-                    every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
+                    every, E, zscale, rscale, tols, maxit, plan, sec_joint, sec_angle, sec_dir,
                     sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec,
                     c_t, c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1,
                     w1, nout, saved, budgeted, plan_ok, ns, nc, cap, nz, nj)
     return _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start,
-                         t_end, every, E, zscale, rscale, tol, maxit, plan, sec_joint,
+                         t_end, every, E, zscale, rscale, tols, maxit, plan, sec_joint,
                          sec_angle, sec_dir, sec_period, out_t, out_z, out_th, out_w, out_it,
                          out_viol, out_e, c_sec, c_t, c_th, c_w, counters, budget, R, J, perm,
                          y, z, zn, zs0, zp, zs1, th1, w1, nout, saved, budgeted, plan_ok, ns,
@@ -698,7 +767,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
 
 @njit(**NO_REFCOUNT)
 def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
-         every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
+         every, E, zscale, rscale, tols, maxit, plan, sec_joint, sec_angle, sec_dir,
          sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
          c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
          saved, budgeted, plan_ok, ns, nc, cap, nz, nj):
@@ -734,28 +803,13 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
         # _solve_substep's first half, written out: calling it here measured 10–20% slower
         for i in range(nz):
             zp[i] = z[i]
-        code, its, njac, roundoff = newton(z, zn, t0, h, E, zscale, rscale, tol, maxit, R, J,
+        code, its, njac, roundoff = newton(z, zn, t0, h, E, zscale, rscale, tols, maxit, R, J,
                                            perm, y, nout, plan, not plan_ok)
         counters[C_JAC] += njac
-        most = its  # the step's iterations are summed over retries; the max is per solve
-        nsteps = 1  # sub-steps the step took (recover's split)
-        if code != OK:
-            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, t0, h, z, zp, E,
-                                                           zscale, rscale, tol, maxit, R, J,
-                                                           perm, y, nout, zs0, zs1, plan,
-                                                           budget, saved)
-            its += its2
-            most = max(most, mo)
-            counters[C_JAC] += njac2
-            roundoff = roundoff or ro2
-            if pv:
-                counters[C_PIVOTED] += 1
-            nsteps = nsub
-            if nsub > 1:
-                counters[C_SUBSTEPPED] += 1
-                counters[C_SUBSTEPS] += nsub
-        counters[C_LAST_RES] = nout[0]
-        counters[C_LAST_UPD] = nout[1]
+        # the step's iterations are summed over retries; the max is per solve
+        code, its, most, roundoff, nsteps = _retried(
+            code, zn, t0, h, z, zp, E, zscale, rscale, tols, maxit, R, J, perm, y, nout, zs0,
+            zs1, plan, budget, saved, counters, its, its, roundoff)
         if code != OK:
             for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
                 budget[i] = saved[i]
@@ -786,37 +840,18 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
                 turned = q
             theta[q] = th1[q]
             omega[q] = w1[q]
-        if turn > counters[C_MAXTURN]:
-            counters[C_MAXTURN] = turn
-            counters[C_MAXTURN_JOINT] = turned
         step += 1
-        counters[C_STEPS] += 1
-        counters[C_ITER] += its
-        if most > counters[C_MAXITER]:
-            counters[C_MAXITER] = most
-        if viol > counters[C_MAXVIOL]:
-            counters[C_MAXVIOL] = viol
-        if roundoff:
-            counters[C_ROUNDOFF] += 1
+        _count(counters, turn, turned, its, most, viol, roundoff)
         if step % every == 0 or step == n_total:
-            out_t[ns] = t_start + step * dt if step < n_total else t_end
-            for i in range(nz):
-                out_z[ns, i] = z[i]
-            for q in range(nj):
-                out_th[ns, q] = th1[q]
-                out_w[ns, q] = w1[q]
-            out_it[ns] = its
-            out_viol[ns] = viol
-            if budgeted:  # else the caller filled out_e with the (constant) budget
-                for i in range(budget.shape[0]):
-                    out_e[ns, i] = budget[i]
+            _sample(ns, t_start + step * dt if step < n_total else t_end, z, th1, w1, its, viol,
+                    budget, budgeted, out_t, out_z, out_th, out_w, out_it, out_viol, out_e)
             ns += 1
     return OK, step, ns, nc, n_hist
 
 
 @njit(**NO_REFCOUNT)
 def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
-         every, E, zscale, rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir,
+         every, E, zscale, rscale, tols, maxit, plan, sec_joint, sec_angle, sec_dir,
          sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
          c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
          saved, budgeted, plan_ok, ns, nc, cap, nz, nj, gamma, cstart, zsub, thb, wb,
@@ -834,7 +869,7 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
             saved[i] = budget[i]  # (a full crossing buffer) or split is counted from it
         code, its, most, viol, roundoff = _composed(
             hist[0], t0, h, gamma, cstart, hist, n_hist, nk, 0, zsub, zsub, zsub, 0.0, 0.0,
-            E, zscale, rscale, tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
+            E, zscale, rscale, tols, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
             plan_ok, theta, omega, th1, w1, thb, wb, budget, saved_k, counters, zsub, zsub)
         if code != OK:
             for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
@@ -870,30 +905,11 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
             theta[q] = th1[q]
             omega[q] = w1[q]
         hm[0] = h
-        if turn > counters[C_MAXTURN]:
-            counters[C_MAXTURN] = turn
-            counters[C_MAXTURN_JOINT] = turned
         step += 1
-        counters[C_STEPS] += 1
-        counters[C_ITER] += its
-        if most > counters[C_MAXITER]:
-            counters[C_MAXITER] = most
-        if viol > counters[C_MAXVIOL]:
-            counters[C_MAXVIOL] = viol
-        if roundoff:
-            counters[C_ROUNDOFF] += 1
+        _count(counters, turn, turned, its, most, viol, roundoff)
         if step % every == 0 or step == n_total:
-            out_t[ns] = t_start + step * dt if step < n_total else t_end
-            for i in range(nz):
-                out_z[ns, i] = z[i]
-            for q in range(nj):
-                out_th[ns, q] = th1[q]
-                out_w[ns, q] = w1[q]
-            out_it[ns] = its
-            out_viol[ns] = viol
-            if budgeted:  # else the caller filled out_e with the (constant) budget
-                for i in range(budget.shape[0]):
-                    out_e[ns, i] = budget[i]
+            _sample(ns, t_start + step * dt if step < n_total else t_end, z, th1, w1, its, viol,
+                    budget, budgeted, out_t, out_z, out_th, out_w, out_it, out_viol, out_e)
             ns += 1
     return OK, step, ns, nc, n_hist
 
@@ -923,7 +939,7 @@ N_COUNTERS_ADAPTIVE = N_COUNTERS + 4
 
 @njit(**NO_REFCOUNT)
 def _composed(zs, t0, h, gamma, cstart, hist, n_hist, nk, nst, pz0, pz1, ps, ph, shift, E,
-              zscale, rscale, tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
+              zscale, rscale, tols, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
               plan_ok, th0, w0, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1):
     """One step of length ``h`` from ``zs`` at ``t0``, as the composition ``gamma``'s
     sub-steps, into ``z``; the tracked angles from ``th0``, ``w0`` into ``th1``, ``w1`` and the
@@ -985,30 +1001,15 @@ def _composed(zs, t0, h, gamma, cstart, hist, n_hist, nk, nst, pz0, pz1, ps, ph,
                 z[i] = zn[i]
         for i in range(nz):
             zp[i] = z[i]
-        code, its1, njac, ro1 = newton(z, zn, tk, hk, E, zscale, rscale, tol, maxit, R, J,
+        code, its1, njac, ro1 = newton(z, zn, tk, hk, E, zscale, rscale, tols, maxit, R, J,
                                        perm, y, nout, plan, not plan_ok)
         its += its1
         most = max(most, its1)
         roundoff = roundoff or ro1
         counters[C_JAC] += njac
-        nsteps = 1
-        if code != OK:
-            code, its2, njac2, nsub, ro2, pv, mo = recover(code, zn, tk, hk, z, zp, E,
-                                                           zscale, rscale, tol, maxit, R, J,
-                                                           perm, y, nout, zs0, zs1, plan,
-                                                           budget, saved_k)
-            its += its2
-            most = max(most, mo)
-            counters[C_JAC] += njac2
-            roundoff = roundoff or ro2
-            if pv:
-                counters[C_PIVOTED] += 1
-            nsteps = nsub
-            if nsub > 1:
-                counters[C_SUBSTEPPED] += 1
-                counters[C_SUBSTEPS] += nsub
-        counters[C_LAST_RES] = nout[0]
-        counters[C_LAST_UPD] = nout[1]
+        code, its, most, roundoff, nsteps = _retried(
+            code, zn, tk, hk, z, zp, E, zscale, rscale, tols, maxit, R, J, perm, y, nout, zs0,
+            zs1, plan, budget, saved_k, counters, its, most, roundoff)
         if code != OK:
             return code, its, most, viol, roundoff
         if k == 0:
@@ -1097,6 +1098,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     cap = out_t.shape[0]
     ns = 0
     nc = 0
+    tols = (tol, COMPOSED_RES_ULPS)
     denom = 2.0 ** order - 1.0
     expo = -1.0 / order  # (the error per unit step shrinks as H^p)
     t = clock[0]
@@ -1119,14 +1121,14 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
         # the whole step (its budget and angles thrown away) ...
         code, it0, mo0, _v0, _r0 = _composed(
             state, t, H, gamma, cstart, pz0, 0, 0, nst, pz0, pz1, ps, ph, ph, E, zscale,
-            rscale, tol, maxit, R, J, perm, y, zbig, zn, zs0, zp, zs1, nout, plan, plan_ok,
+            rscale, tols, maxit, R, J, perm, y, zbig, zn, zs0, zp, zs1, nout, plan, plan_ok,
             theta, omega, thx, wx, thb, wb, scratch, saved_k, counters, hz0, hz1)
         its = it0
         most = mo0
         if code == OK:  # ... and its two halves
             code, it1, mo1, v1, r1 = _composed(
                 state, t, 0.5 * H, gamma, cstart, pz0, 0, 0, nst, pz0, pz1, ps, ph, ph, E,
-                zscale, rscale, tol, maxit, R, J, perm, y, zmid, zn, zs0, zp, zs1, nout, plan,
+                zscale, rscale, tols, maxit, R, J, perm, y, zmid, zn, zs0, zp, zs1, nout, plan,
                 plan_ok, theta, omega, thmid, wmid, thb, wb, budget, saved_k, counters, hz0,
                 hz1)
             its += it1
@@ -1135,7 +1137,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
             half = 0.5 * H
             code, it2, mo2, v2, r2 = _composed(
                 zmid, t + half, half, gamma, cstart, pz0, 0, 0, nst, hz0, hz1, ps, half, half,
-                E, zscale, rscale, tol, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
+                E, zscale, rscale, tols, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
                 plan_ok, thmid, wmid, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1)
             its += it2
             most = max(most, mo2)
@@ -1207,17 +1209,8 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
                     ps[k, i] = (sz1[k, i] - hz1[k, i]) / (0.5 * H)
                 pz0[k, i] = sz0[k, i]
                 pz1[k, i] = sz1[k, i]
-        if turn > counters[C_MAXTURN]:
-            counters[C_MAXTURN] = turn
-            counters[C_MAXTURN_JOINT] = turned
-        counters[C_STEPS] += 1
-        if most > counters[C_MAXITER]:
-            counters[C_MAXITER] = most
         viol = max(v1, v2)
-        if viol > counters[C_MAXVIOL]:
-            counters[C_MAXVIOL] = viol
-        if r1 or r2:
-            counters[C_ROUNDOFF] += 1
+        _count(counters, turn, turned, 0, most, viol, r1 or r2)  # (iterations: counted)
         if counters[C_MIN_H] == 0.0 or H < counters[C_MIN_H]:
             counters[C_MIN_H] = H
         if H > counters[C_MAX_H]:
@@ -1231,16 +1224,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
         # the next step: from what this one measured (not from a shortened landing step's)
         clock[1] = fac * H if not landed or fac < 1.0 else max(clock[1], fac * H)
         if landed:
-            out_t[ns] = t
-            for i in range(nz):
-                out_z[ns, i] = z[i]
-            for q in range(nj):
-                out_th[ns, q] = th1[q]
-                out_w[ns, q] = w1[q]
-            out_it[ns] = its
-            out_viol[ns] = viol
-            if budgeted:
-                for i in range(budget.shape[0]):
-                    out_e[ns, i] = budget[i]
+            _sample(ns, t, z, th1, w1, its, viol, budget, budgeted, out_t, out_z, out_th, out_w,
+                    out_it, out_viol, out_e)
             ns += 1
     return OK, ns, nc
