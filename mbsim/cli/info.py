@@ -34,9 +34,10 @@ def command(files, as_json):
         click.echo(f"{facts['file']}: model {facts['model']}")
         status = facts["status"] + (f" ({facts['message']})" if facts["message"] else "")
         click.echo(f"  status   {status}")
-        how = ", ".join([f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
-                         for k, v in facts["options"].items()]
-                        + ([f"order {facts['order']:g}"] if facts["order"] is not None else []))
+        told = [f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+                for k, v in facts["options"].items()]
+        order = [] if facts["order"] is None else [f"order {facts['order']:g}"]
+        how = ", ".join(told + [o for o in order if o not in told])  # (hwp: an option too)
         click.echo(f"  method   {facts['method']}{f' ({how})' if how else ''}, dt "
                    f"{facts['dt']:g} s, every {facts['every']} step(s)")
         if facts["samples"]:
