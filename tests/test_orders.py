@@ -216,3 +216,12 @@ def test_an_adaptive_run_resumes_bit_for_bit():
     assert status.state == "finished"
     assert np.array_equal(whole.z[8:], rest.z[1:]) and np.array_equal(whole.time[8:],
                                                                        rest.time[1:])
+
+
+def test_steps_held_back_by_a_fine_output_grid_are_warned_about(tmp_path):
+    held = invoke("run", MODELS / "four_bar.yaml", "--method", "hwp-adaptive", "--rtol", "1e-6",
+                  "--t-end", "0.2", "-o", tmp_path / "a.h5")  # samples every 1e-3 s
+    assert held.exit_code == 0 and "held to the sample spacing" in held.output, held.output
+    free = invoke("run", MODELS / "double_pendulum.yaml", "--method", "hwp-adaptive", "--rtol",
+                  "1e-8", "--dt", "1", "--t-end", "10", "-o", tmp_path / "b.h5")
+    assert free.exit_code == 0 and "held to" not in free.output, free.output

@@ -13,6 +13,9 @@ from mbsim.schemes.hwp import HWP
 
 DEFAULT_ORDER = "6"
 DEFAULT_RTOL = 1e-8
+# a run whose steps all reached the sample spacing with errors below this fraction of the
+# tolerance was held back by it (run_warnings)
+HELD_BACK = 0.01
 
 
 class HWPAdaptive(HWP):
@@ -68,7 +71,21 @@ class HWPAdaptive(HWP):
         return lines
 
     def run_warnings(self, summary, model, file: str) -> list:
-        return []  # dt spaces the samples; the steps follow the motion
+        """A warning when the sample spacing held the steps back: every step was as long as
+        dt·every and its error far below the tolerance (steps never pass a sample)."""
+        from mbsim.errors import Problem
+
+        c = summary.counters
+        spacing = model.simulation.dt * model.output.every
+        if c.get("steps") and c.get("max_step", 0) >= 0.999 * spacing and \
+                c.get("max_error_ratio", 1.0) < HELD_BACK:
+            return [Problem(
+                f"warning: the steps were held to the sample spacing dt·every = {spacing:g} s "
+                f"(a step never passes a sample): the largest error was "
+                f"{c['max_error_ratio']:.2g} of what rtol allows, so longer steps would do",
+                "give a coarser output (a larger --dt or --every) to let the steps grow",
+                file=file)]
+        return []
 
 
 SCHEME = HWPAdaptive()
