@@ -616,6 +616,15 @@ def _retried(code, zn, t, h, z, zp, E, zscale, rscale, tols, maxit, R, J, perm, 
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _work_arrays(nz, nj, budget):
+    """The step loops' work arrays (``R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
+    saved``), allocated once a chunk by :func:`march` and :func:`march_adaptive`."""
+    return (np.empty(nz), np.empty((nz, nz)), np.empty(nz, dtype=np.int64), np.empty(nz),
+            np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz),
+            np.empty(nj), np.empty(nj), np.zeros(2), np.empty(budget.shape[0]))
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _count(counters, turn, turned, its, most, viol, roundoff):
     """Count an accepted step: its turn, iterations, violation, round-off stop."""
     if turn > counters[C_MAXTURN]:
@@ -720,19 +729,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     nz = hist.shape[1]
     nj = theta.shape[0]
     ng = gamma.shape[0]
-    R = np.empty(nz)
-    J = np.empty((nz, nz))
-    perm = np.empty(nz, dtype=np.int64)
-    y = np.empty(nz)
-    z = np.empty(nz)
-    zn = np.empty(nz)
-    zs0 = np.empty(nz)
-    zp = np.empty(nz)
-    zs1 = np.empty(nz)
-    th1 = np.empty(nj)
-    w1 = np.empty(nj)
-    nout = np.zeros(2)
-    saved = np.empty(budget.shape[0])
+    R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout, saved = _work_arrays(nz, nj, budget)
     # a composition's sub-steps: their solutions until the step is accepted, the angles
     # before each, the budget before each (the step's own for one sub-step) and starts
     zsub = np.empty((ng if ng > 1 else 0, nz))
@@ -1063,27 +1060,15 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     nz = state.shape[0]
     nj = theta.shape[0]
     ng = gamma.shape[0]
-    R = np.empty(nz)
-    J = np.empty((nz, nz))
-    perm = np.empty(nz, dtype=np.int64)
-    y = np.empty(nz)
-    z = np.empty(nz)
-    zn = np.empty(nz)
-    zs0 = np.empty(nz)
-    zp = np.empty(nz)
-    zs1 = np.empty(nz)
+    R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout, saved = _work_arrays(nz, nj, budget)
     zbig = np.empty(nz)
     zmid = np.empty(nz)
-    nout = np.zeros(2)
-    th1 = np.empty(nj)
-    w1 = np.empty(nj)
     thmid = np.empty(nj)
     wmid = np.empty(nj)
     thx = np.empty(nj)
     wx = np.empty(nj)
     thb = np.empty(nj)
     wb = np.empty(nj)
-    saved = np.empty(budget.shape[0])
     saved_k = np.empty(budget.shape[0])
     scratch = np.empty(budget.shape[0])
     sz0 = np.empty((ng, nz))
