@@ -22,6 +22,7 @@ from _models import run_marcher
 from mbsim.model.loader import load_model
 from mbsim.schemes import composition as C
 from mbsim.schemes import registry
+from mbsim.schemes.base import SchemeOptionError
 from mbsim.solver.driver import make_marcher, simulate
 
 MODELS = Path(__file__).resolve().parent.parent / "models"
@@ -105,6 +106,12 @@ def test_the_order_option_picks_the_composition():
     assert hwp.order({"composition": "triple-jump"}) == 4
     assert hwp.recorded({}) == {}  # order 2 by default: nothing new in the file
     assert hwp.title({"order": "6"}) == "HWP order 6 (kahan-li)"
+    # a composition sets the order over a default one (hwp-adaptive's is 6), not a given one
+    adaptive = registry.get("hwp-adaptive")
+    assert adaptive.order({"composition": "suzuki"}) == 4 == hwp.order({"composition": "suzuki"})
+    assert adaptive.check_options({"composition": "suzuki"})["order"] == "4"
+    with pytest.raises(SchemeOptionError, match="'suzuki' is of order 4, not 6"):
+        adaptive.check_options({"composition": "suzuki", "order": "6"})
 
 
 # -- fixed steps -----------------------------------------------------------------------------

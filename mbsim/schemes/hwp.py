@@ -50,14 +50,17 @@ class HWP(Scheme):
                   "compiled loop's counters; ints: step index, history length")
 
     def check_options(self, given=None) -> dict:
-        """As every scheme's, and a composition of another order than ``order`` refused."""
+        """As every scheme's; a composition of another order than a given ``order`` is
+        refused, and a composition sets the order (over the option's default)."""
         options = super().check_options(given)
-        order, name = options["order"], options["composition"]
-        if order is not None and name is not None and \
-                compositions.COMPOSITIONS[name].order != int(order):
-            raise SchemeOptionError(
-                f"composition {name!r} is of order {compositions.COMPOSITIONS[name].order}, "
-                f"not {order}: give one of them", "composition")
+        name = options["composition"]
+        if name is not None:
+            order = compositions.COMPOSITIONS[name].order
+            told = (given or {}).get("order")
+            if told is not None and int(told) != order:
+                raise SchemeOptionError(f"composition {name!r} is of order {order}, not "
+                                        f"{told}: give one of them", "composition")
+            options["order"] = str(order)
         return options
 
     def composition(self, options=None) -> "compositions.Composition":

@@ -7,7 +7,6 @@ whatever its length, so varying it loses nothing the fixed steps keep.
 """
 from __future__ import annotations
 
-from mbsim.schemes import composition as compositions
 from mbsim.schemes.base import Option
 from mbsim.schemes.hwp import HWP
 
@@ -47,12 +46,6 @@ class HWPAdaptive(HWP):
     checkpoint = ("floats: the state z, the clock (time, next step, last steps' lengths), "
                   "the last step's sub-step states, joint angles and rates, counters, budget; "
                   "ints: samples done")
-
-    def check_options(self, given=None) -> dict:
-        o = super().check_options(given)
-        if o["composition"] is not None and given and "order" not in given:
-            o["order"] = str(compositions.COMPOSITIONS[o["composition"]].order)
-        return o
 
     def _marcher(self, model, order=None, composition=None, rtol=DEFAULT_RTOL, atol=None):
         from mbsim.solver.hwp import HWPAdaptiveMarcher

@@ -375,7 +375,6 @@ class HWPAdaptiveMarcher(HWPMarcher):
             float(self.composition.order), self.nst, self.rtol, self.atol, self._pz[0],
             self._pz[1], self._pz[2], self._prev[:nt], self._prev[nt:2 * nt])
         self.n_done += got
-        self.step = self.n_done  # (the base class's status and counters read it)
         return code, got, nc
 
     def _publish_counters(self) -> None:
