@@ -36,8 +36,10 @@ def command(files, as_json):
         click.echo(f"  status   {status}")
         told = [f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
                 for k, v in facts["options"].items()]
-        order = [] if facts["order"] is None else [f"order {facts['order']:g}"]
-        how = ", ".join(told + [o for o in order if o not in told])  # (hwp: an option too)
+        # the scheme's order, unless it is one of its options (hwp's order)
+        order = ([] if facts["order"] is None or "order" in facts["options"]
+                 else [f"order {facts['order']:g}"])
+        how = ", ".join(told + order)
         click.echo(f"  method   {facts['method']}{f' ({how})' if how else ''}, dt "
                    f"{facts['dt']:g} s, every {facts['every']} step(s)")
         if facts["samples"]:
