@@ -29,9 +29,12 @@ from mbsim.model.loader import load_model  # noqa: E402
 from mbsim.solver.driver import simulate  # noqa: E402
 
 MODEL = os.path.join(C.ROOT, "models", "double_pendulum_chaotic.yaml")
-RUNS = (("hwp", "4", 0.04, None), ("hwp", "4", 0.02, None), ("hwp", "6", 0.05, None),
-        ("hwp", "6", 0.025, None), ("hwp-adaptive", "6", None, 1e-3),
-        ("hwp-adaptive", "6", None, 1e-6))
+# (method, order, dt, rtol, summation): the default (compensated) and, at the shorter dt
+# of each order, plain summation beside it (derivation §18.7)
+RUNS = (("hwp", "4", 0.04, None, None), ("hwp", "4", 0.02, None, None),
+        ("hwp", "4", 0.02, None, "plain"), ("hwp", "6", 0.05, None, None),
+        ("hwp", "6", 0.025, None, None), ("hwp", "6", 0.025, None, "plain"),
+        ("hwp-adaptive", "6", None, 1e-3, None), ("hwp-adaptive", "6", None, 1e-6, None))
 SAMPLE = 1.0  # s between samples
 
 
@@ -45,13 +48,14 @@ class _Sink:
         self.violation.append(chunk.violation)
 
 
-def run(base, method, order, dt, rtol, t_end):
+def run(base, method, order, dt, rtol, summation, t_end):
     sim = dataclasses.replace(base.simulation, t_end=t_end,
                               dt=SAMPLE if dt is None else dt)
     every = 1 if dt is None else int(round(SAMPLE / dt))
     m = dataclasses.replace(base, simulation=sim,
                             output=dataclasses.replace(base.output, every=every))
-    options = {"order": order} | ({} if rtol is None else {"rtol": rtol})
+    options = ({"order": order} | ({} if rtol is None else {"rtol": rtol})
+               | ({} if summation is None else {"summation": summation}))
     simulate(dataclasses.replace(m, simulation=dataclasses.replace(sim, t_end=2.0)), None,
              method=method, **options)  # compile or load the kernels outside the timing
     sink = _Sink()
@@ -79,10 +83,12 @@ def main(argv=None):
     started = time.perf_counter()
     base = load_model(MODEL)
     rows = []
-    for method, order, dt, rtol in RUNS:
-        C.log(f"{method} order {order} {'dt %g' % dt if dt else 'rtol %g' % rtol} ...")
-        r = run(base, method, order, dt, rtol, t_end)
-        rows.append([method, order, "—" if dt is None else f"{dt:g}",
+    for method, order, dt, rtol, summation in RUNS:
+        C.log(f"{method} order {order} {'dt %g' % dt if dt else 'rtol %g' % rtol} "
+              f"{summation or ''} ...")
+        r = run(base, method, order, dt, rtol, summation, t_end)
+        rows.append([method, order, summation or "compensated (default)",
+                     "—" if dt is None else f"{dt:g}",
                      "—" if rtol is None else f"{rtol:g}", f"{r['steps']:,}",
                      "—" if r["rejected"] is None else f"{r['rejected']:,}",
                      f"{r['cpu']:.1f}", f"{r['de_5000']:.2e}", f"{r['de']:.2e}",
@@ -92,7 +98,7 @@ def main(argv=None):
     lines += C.machine_lines(C.machine(), C.command_line())
     lines += ["", f"`{os.path.relpath(MODEL, C.ROOT)}`, a sample every {SAMPLE:g} s; "
               "one run each (CPU = process time, kernels compiled beforehand).", ""]
-    lines += C.md_table(["method", "order", "dt (s)", "rtol", "steps", "rejected",
+    lines += C.md_table(["method", "order", "summation", "dt (s)", "rtol", "steps", "rejected",
                          "CPU (s)", f"max ΔE/E0 to {t_end / 10:,.0f} s",
                          f"max ΔE/E0 to {t_end:,.0f} s", "max violation (m)",
                          "≤ 1e-12 both", "status"], rows)

@@ -171,6 +171,37 @@ def test_a_composed_run_resumes_bit_for_bit():
         make_marcher(m).restore(floats, ints)  # an order-2 marcher refuses it
 
 
+def test_compensated_summation_keeps_the_energy_at_round_off_where_plain_walks():
+    """1,000 s of the chaotic case at order 4, dt 0.02 (250,000 sub-steps): each sub-step's
+    rounding of the states walks the energy (plain); Kahan's compensation (the default at
+    order 4 and 6, derivation §18.7) keeps it at a few ulps."""
+    m = model("double_pendulum_chaotic.yaml", 1000.0, 0.02, every=50)
+    drift = {}
+    for summation in ("compensated", "plain"):
+        s, summary = run(m, order="4", summation=summation)
+        assert summary.counters["summation"] == summation
+        drift[summation] = np.abs(s.total() / s.total()[0] - 1).max()
+        assert summary.max_violation < 1e-12
+    assert drift["compensated"] < 1e-14, drift
+    assert drift["plain"] > 2 * drift["compensated"], drift  # (what the test would catch)
+
+
+def test_summation_defaults_and_refusals():
+    m = model("double_pendulum.yaml", 0.1, 0.01)
+    assert make_marcher(m, order="6").summation == "compensated"
+    assert make_marcher(m).summation == "plain"  # order 2: the paper's step as it was
+    with pytest.raises(SchemeOptionError, match="compensated summation is for orders 4 and 6"):
+        make_marcher(m, order="2", summation="compensated")
+    # a checkpoint written before the compensation (without it) still resumes
+    first = make_marcher(m, order="4")
+    first.initial_sample()
+    first.advance(3)
+    floats, ints = first.checkpoint()
+    second = make_marcher(m, order="4")
+    second.restore(floats[:-second._comp.size], ints)
+    assert not second._comp.any() and second.step == first.step
+
+
 def test_a_sub_step_too_long_for_newton_is_split_and_stays_exact():
     # dt 0.5 s on the chaotic case: sub-steps of up to 0.4 s, some retried in pieces
     s, summary = run(model("double_pendulum_chaotic.yaml", 20.0, 0.5), order="6")

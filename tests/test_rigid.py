@@ -123,7 +123,7 @@ def march(model, n, dt):
         1e-13, 20, plan(g).arrays(), ei, ef, ei, ef, np.empty(n), out_z, out_th, out_w,
         np.empty(n, np.int64), out_viol, np.zeros((n, 2)), np.empty(8, np.int64),
         np.empty(8), np.empty((8, nt)), np.empty((8, nt)), counters, np.zeros(2),
-        np.ones(1), np.empty(nt), np.empty(nt), np.zeros(1))
+        np.ones(1), np.empty(nt), np.empty(nt), np.zeros(1), np.zeros(0))
     assert code == K.OK and got == n, code
     assert counters[K.C_PIVOTED] == 0  # the plan (with the directors' pivots) held
     return (g, np.vstack([g.z0, out_z]), np.vstack([th0, out_th]), np.vstack([w0, out_w]),

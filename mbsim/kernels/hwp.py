@@ -686,7 +686,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
           E, zscale, rscale, tol, maxit, plan,
           sec_joint, sec_angle, sec_dir, sec_period,
           out_t, out_z, out_th, out_w, out_it, out_viol, out_e,
-          c_sec, c_t, c_th, c_w, counters, budget, gamma, thm, wm, hm):
+          c_sec, c_t, c_th, c_w, counters, budget, gamma, thm, wm, hm, comp):
     """Advance from step index ``step`` until ``out_t`` is full, ``n_total`` steps or a failure.
 
     A step of length h is ``gamma.shape[0]`` = s HWP steps (sub-steps) of lengths
@@ -759,7 +759,8 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
                          sec_angle, sec_dir, sec_period, out_t, out_z, out_th, out_w, out_it,
                          out_viol, out_e, c_sec, c_t, c_th, c_w, counters, budget, R, J, perm,
                          y, z, zn, zs0, zp, zs1, th1, w1, nout, saved, budgeted, plan_ok, ns,
-                         nc, cap, nz, nj, gamma, cstart, zsub, thb, wb, saved_k, thm, wm, hm)
+                         nc, cap, nz, nj, gamma, cstart, zsub, thb, wb, saved_k, thm, wm, hm, comp,
+                         np.empty(comp.shape[0]))
 
 
 @njit(**NO_REFCOUNT)
@@ -852,7 +853,7 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
          sec_period, out_t, out_z, out_th, out_w, out_it, out_viol, out_e, c_sec, c_t,
          c_th, c_w, counters, budget, R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout,
          saved, budgeted, plan_ok, ns, nc, cap, nz, nj, gamma, cstart, zsub, thb, wb,
-         saved_k, thm, wm, hm):
+         saved_k, thm, wm, hm, comp, csaved):
     """:func:`_run` for a composition (``gamma`` of two or more sub-steps): each step is its
     sub-steps (:func:`_composed`), each sub-step's solution kept in ``zsub`` for its history
     until the step is accepted; sections on the quintic through the step before (``thm``,
@@ -864,13 +865,17 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
         t0 = t_start + step * dt
         for i in range(budget.shape[0]):  # the budget before the step: a step not accepted
             saved[i] = budget[i]  # (a full crossing buffer) or split is counted from it
+        for i in range(comp.shape[0]):  # (and the state's compensation)
+            csaved[i] = comp[i]
         code, its, most, viol, roundoff = _composed(
             hist[0], t0, h, gamma, cstart, hist, n_hist, nk, 0, zsub, zsub, zsub, 0.0, 0.0,
             E, zscale, rscale, tols, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
-            plan_ok, theta, omega, th1, w1, thb, wb, budget, saved_k, counters, zsub, zsub)
+            plan_ok, theta, omega, th1, w1, thb, wb, budget, saved_k, counters, zsub, zsub, comp)
         if code != OK:
             for i in range(budget.shape[0]):  # (a split that failed counted some sub-steps)
                 budget[i] = saved[i]
+            for i in range(comp.shape[0]):
+                comp[i] = csaved[i]
             return code, step, ns, nc, n_hist
         # the step's end as the next step's start (or a sample's time) computes it
         t1 = t_end if step == n_total - 1 else t_start + (step + 1) * dt
@@ -879,6 +884,8 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
         if nc2 < 0:  # crossing buffer full: stop before this step, the caller drains it
             for i in range(budget.shape[0]):
                 budget[i] = saved[i]
+            for i in range(comp.shape[0]):
+                comp[i] = csaved[i]
             return INTERRUPT_BUFFER, step, ns, nc, n_hist
         nc = nc2
         # accept the step
@@ -934,10 +941,35 @@ C_ERR = N_COUNTERS + 3  # largest accepted error estimate (of 1: the tolerance)
 N_COUNTERS_ADAPTIVE = N_COUNTERS + 4
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _compensate(z, zscale, rscale, R, J, perm, y, plan, plan_ok, comp):
+    """Compensated summation of a sub-step's state (derivation §18.7): ``comp`` holds what
+    the state unknowns z[:nst] (nst = comp's length) lack of the exact solution, below their
+    last bit. The solution of the step from the rounded start ``zn`` lacks, to first order,
+    the start's own remainder (the step's map is the identity plus O(h)) and its own
+    rounding, which one more Newton correction from the factored ``J`` measures: its rows
+    take differences z − zn that are exact, so the residual is accurate to the round-off
+    of the increments, not of the values. Both are added to ``comp`` and the sum's leading
+    part moved into z (Kahan's update). ``R`` holds the residual at z: :func:`newton`
+    returns converged right after evaluating it."""
+    if plan_ok:
+        prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc = plan
+        for i in range(R.shape[0]):
+            R[i] = -R[i]
+        plan_solve(J, prow, pcol, lptr, lrow, uptr, ucol, R, y)
+    else:
+        _dense_update(J, perm, R, zscale, rscale, y)
+    for i in range(comp.shape[0]):
+        c = comp[i] + y[i]
+        s = z[i] + c
+        comp[i] = c - (s - z[i])
+        z[i] = s
+
+
 @njit(**NO_REFCOUNT)
 def _composed(zs, t0, h, gamma, cstart, hist, n_hist, nk, nst, pz0, pz1, ps, ph, shift, E,
               zscale, rscale, tols, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
-              plan_ok, th0, w0, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1):
+              plan_ok, th0, w0, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1, comp):
     """One step of length ``h`` from ``zs`` at ``t0``, as the composition ``gamma``'s
     sub-steps, into ``z``; the tracked angles from ``th0``, ``w0`` into ``th1``, ``w1`` and the
     sub-steps' budget into ``budget``; sub-step k's start and end into ``sz0[k]``, ``sz1[k]``.
@@ -1000,6 +1032,8 @@ def _composed(zs, t0, h, gamma, cstart, hist, n_hist, nk, nst, pz0, pz1, ps, ph,
             zp[i] = z[i]
         code, its1, njac, ro1 = newton(z, zn, tk, hk, E, zscale, rscale, tols, maxit, R, J,
                                        perm, y, nout, plan, not plan_ok)
+        if code == OK and comp.shape[0] > 0:
+            _compensate(z, zscale, rscale, R, J, perm, y, plan, plan_ok, comp)
         its += its1
         most = max(most, its1)
         roundoff = roundoff or ro1
@@ -1032,7 +1066,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
                    rscale, tol, maxit, plan, sec_joint, sec_angle, sec_dir, sec_period,
                    out_t, out_z, out_th, out_w, out_it, out_viol, out_e,
                    c_sec, c_t, c_th, c_w, counters, budget, gamma, order, nst, rtol, atol,
-                   pz0, pz1, ps, thm, wm):
+                   pz0, pz1, ps, thm, wm, comp):
     """Advance with step-size control until ``out_t`` is full, t_end, or a failure.
 
     ``state`` (nz,) is z at the clock's time and ``theta``/``omega`` its tracked angles and
@@ -1073,6 +1107,8 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     scratch = np.empty(budget.shape[0])
     sz0 = np.empty((ng, nz))
     sz1 = np.empty((ng, nz))
+    cw = np.empty(comp.shape[0])  # the state's compensation through the halves
+    nocomp = np.empty(0)  # (the whole step, only compared, goes without)
     hz0 = np.empty((ng, nz))
     hz1 = np.empty((ng, nz))
     cstart = np.zeros(ng)
@@ -1103,11 +1139,13 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
         for i in range(budget.shape[0]):
             saved[i] = budget[i]
             scratch[i] = budget[i]
+        for i in range(comp.shape[0]):
+            cw[i] = comp[i]
         # the whole step (its budget and angles thrown away) ...
         code, it0, mo0, _v0, _r0 = _composed(
             state, t, H, gamma, cstart, pz0, 0, 0, nst, pz0, pz1, ps, ph, ph, E, zscale,
             rscale, tols, maxit, R, J, perm, y, zbig, zn, zs0, zp, zs1, nout, plan, plan_ok,
-            theta, omega, thx, wx, thb, wb, scratch, saved_k, counters, hz0, hz1)
+            theta, omega, thx, wx, thb, wb, scratch, saved_k, counters, hz0, hz1, nocomp)
         its = it0
         most = mo0
         if code == OK:  # ... and its two halves
@@ -1115,7 +1153,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
                 state, t, 0.5 * H, gamma, cstart, pz0, 0, 0, nst, pz0, pz1, ps, ph, ph, E,
                 zscale, rscale, tols, maxit, R, J, perm, y, zmid, zn, zs0, zp, zs1, nout, plan,
                 plan_ok, theta, omega, thmid, wmid, thb, wb, budget, saved_k, counters, hz0,
-                hz1)
+                hz1, cw)
             its += it1
             most = max(most, mo1)
         if code == OK:  # (predicted from the first half, a half step before)
@@ -1123,7 +1161,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
             code, it2, mo2, v2, r2 = _composed(
                 zmid, t + half, half, gamma, cstart, pz0, 0, 0, nst, hz0, hz1, ps, half, half,
                 E, zscale, rscale, tols, maxit, R, J, perm, y, z, zn, zs0, zp, zs1, nout, plan,
-                plan_ok, thmid, wmid, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1)
+                plan_ok, thmid, wmid, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1, cw)
             its += it2
             most = max(most, mo2)
         counters[C_ITER] += its
@@ -1184,6 +1222,8 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
             omega[q] = w1[q]
         for i in range(nz):
             state[i] = z[i]
+        for i in range(comp.shape[0]):
+            comp[i] = cw[i]
         # the next predictor: the second half's sub-steps and how they changed from the
         # first half's, per second of start time
         for k in range(ng):

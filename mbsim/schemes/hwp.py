@@ -13,6 +13,7 @@ from mbsim.schemes.base import SIMULATION_TOLERANCE, Option, Scheme, SchemeOptio
 # hundred needs one, Newton from the predictor is failing routinely, the mark of a dt
 # longer than the motion's time scale (and of a run slower than at a shorter dt).
 SUBSTEP_FRACTION = 0.01
+SUMMATIONS = ("compensated", "plain")
 
 
 class HWP(Scheme):
@@ -30,6 +31,12 @@ class HWP(Scheme):
                                         for c in compositions.COMPOSITIONS.values()) + ".",
                None, kind="choice", choices=tuple(compositions.COMPOSITIONS),
                default_text="by --order"),
+        Option("summation", "How a composition's sub-steps add up the positions and "
+               "momenta: compensated (Kahan's summation of what each sub-step's rounding "
+               "loses, derivation §18.7: the energy stays at round-off over 10^7 sub-steps; "
+               "about 10-16 % more time) or plain (each sub-step's end rounded, as order 2 "
+               "does: the energy walks by about 1e-12 over 10^7 sub-steps).", None,
+               kind="choice", choices=SUMMATIONS, default_text="compensated at order 4 and 6"),
     )
     predictor = ("polynomial extrapolation through the last solutions (up to four: cubic, "
                  "so that from O(dt^4) a step converges in two Newton iterations); at order 4 "
@@ -61,6 +68,10 @@ class HWP(Scheme):
                 raise SchemeOptionError(f"composition {name!r} is of order {order}, not "
                                         f"{told}: give one of them", "composition")
             options["order"] = str(order)
+        if options.get("summation") == "compensated" and \
+                compositions.get(options["order"], name).stages == 1:
+            raise SchemeOptionError("compensated summation is for orders 4 and 6: order 2 is "
+                                    "the paper's step, kept as it is (plain)", "summation")
         return options
 
     def composition(self, options=None) -> "compositions.Composition":
@@ -85,10 +96,10 @@ class HWP(Scheme):
         c = self.composition(options)
         return self.label if c.stages == 1 else f"{self.label} order {c.order} ({c.name})"
 
-    def _marcher(self, model, order=None, composition=None):
+    def _marcher(self, model, order=None, composition=None, summation=None):
         from mbsim.solver.hwp import HWPMarcher
 
-        return HWPMarcher(model, order=order, composition=composition)
+        return HWPMarcher(model, order=order, composition=composition, summation=summation)
 
     def summary_lines(self, c: dict, model) -> list[str]:
         steps = c.get("steps", 0)
@@ -101,7 +112,8 @@ class HWP(Scheme):
         if c.get("stages", 1) > 1:
             lines.insert(0, f"order {c['order']}: each step the {c['composition']} composition "
                             f"of {c['stages']} exact sub-steps (energy, constraints and the "
-                            f"budget kept sub-step by sub-step)")
+                            f"budget kept sub-step by sub-step; {c.get('summation', 'plain')} "
+                            f"summation of the states)")
         if c.get("substepped_steps"):
             lines.append(f"{c['substepped_steps']:,} steps did not converge at dt and were "
                          f"retried in {c['substeps']:,} sub-steps (a smaller dt may be faster)")

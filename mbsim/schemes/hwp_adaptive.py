@@ -27,6 +27,7 @@ class HWPAdaptive(HWP):
                "composition of that step: 5 or 9 sub-steps a step, each exact in energy "
                "and constraints).", DEFAULT_ORDER, kind="choice", choices=("2", "4", "6")),
         HWP.options[1],
+        HWP.options[2],
         Option("rtol", "Relative tolerance of the local error of a step (of each position "
                "and momentum, against its size).", DEFAULT_RTOL, kind="rtol"),
         Option("atol", "Absolute tolerance of the local error, in units of each unknown's "
@@ -47,11 +48,13 @@ class HWPAdaptive(HWP):
                   "the last step's sub-step states, joint angles and rates, counters, budget; "
                   "ints: samples done")
 
-    def _marcher(self, model, order=None, composition=None, rtol=DEFAULT_RTOL, atol=None):
+    def _marcher(self, model, order=None, composition=None, summation=None,
+                 rtol=DEFAULT_RTOL, atol=None):
         from mbsim.solver.hwp import HWPAdaptiveMarcher
 
         return HWPAdaptiveMarcher(model, order=order, composition=composition,
-                                  rtol=float(rtol), atol=None if atol is None else float(atol))
+                                  summation=summation, rtol=float(rtol),
+                                  atol=None if atol is None else float(atol))
 
     def summary_lines(self, c: dict, model) -> list[str]:
         lines = super().summary_lines(c, model)

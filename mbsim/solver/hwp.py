@@ -39,7 +39,7 @@ class HWPMarcher(Marcher):
     method = "hwp"
 
     def __init__(self, model: Model, *, graph: Graph | None = None, order=None,
-                 composition: str | None = None):
+                 composition: str | None = None, summation: str | None = None):
         super().__init__(counters={})
         from mbsim.schemes import composition as compositions
 
@@ -63,6 +63,11 @@ class HWPMarcher(Marcher):
         # the step before the last (its start's angles and rates, its length; 0: none yet):
         # a composition's sections are located on the quintic through both steps
         self._prev = np.zeros(2 * self.theta.size + 1)
+        # a composition's compensated summation: what the states (positions and momenta,
+        # leading z) lack of the exact solution below their last bit (derivation §18.7)
+        self.summation = ("compensated" if self.gamma.size > 1 and summation != "plain"
+                          else "plain")
+        self._comp = np.zeros(2 * g.layout.n_xi if self.summation == "compensated" else 0)
         self.joint_tracked = g.joint_tracked()  # a joint's tracked slot
         self._joint_cols = (None if np.array_equal(self.joint_tracked, np.arange(g.nj))
                             else self.joint_tracked)  # None: the joints' slots are 0 … nj−1
@@ -109,8 +114,8 @@ class HWPMarcher(Marcher):
         and input work so far) and the step index.
         """
         parts = [self.hist.ravel(), self.theta, self.omega, self._counters, self._budget]
-        if self.gamma.size > 1:  # a composition: the step before, for its quintic
-            parts.append(self._prev)
+        if self.gamma.size > 1:  # a composition: the step before, for its quintic, and the
+            parts += [self._prev, self._comp]  # states' compensation
         return np.concatenate(parts), np.array([self.step, self.n_hist], dtype=np.int64)
 
     def restore(self, floats: np.ndarray, ints: np.ndarray) -> None:
@@ -126,8 +131,14 @@ class HWPMarcher(Marcher):
         if floats.size == nh + 2 * nj + K.N_COUNTERS:  # written before the energy budget
             floats = np.concatenate([floats, np.zeros(2)])
         npv = self._prev.size if self.gamma.size > 1 else 0
-        if floats.size != nh + 2 * nj + K.N_COUNTERS + nb + npv or len(ints) != 2:
+        nc = self._comp.size
+        if nc and floats.size == nh + 2 * nj + K.N_COUNTERS + nb + npv:
+            floats = np.concatenate([floats, np.zeros(nc)])  # written before compensation
+        if floats.size != nh + 2 * nj + K.N_COUNTERS + nb + npv + nc or len(ints) != 2:
             raise ValueError("checkpoint does not match this model")
+        if nc:
+            self._comp[:] = floats[floats.size - nc:]
+            floats = floats[:floats.size - nc]
         if npv:
             self._prev[:] = floats[floats.size - npv:]
             floats = floats[:floats.size - npv]
@@ -183,7 +194,7 @@ class HWPMarcher(Marcher):
             g.elements, g.zscale, g.rscale, self.newton_tol, sim.max_iterations, self.plan,
             self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period, *out, *cr,
             self._counters, self._budget, self.gamma,
-            self._prev[:nt], self._prev[nt:2 * nt], self._prev[2 * nt:])
+            self._prev[:nt], self._prev[nt:2 * nt], self._prev[2 * nt:], self._comp)
         return code, got, nc
 
     def _chunk(self, n_samples, march, done) -> tuple[Chunk, Crossings, Status]:
@@ -250,7 +261,7 @@ class HWPMarcher(Marcher):
     def _publish_counters(self) -> None:
         c = self._counters
         self.counters.update(order=self.composition.order, stages=self.composition.stages,
-                             composition=self.composition.name)
+                             composition=self.composition.name, summation=self.summation)
         self.counters.update(steps=int(c[K.C_STEPS]), iterations=int(c[K.C_ITER]),
                              max_iterations=int(c[K.C_MAXITER]), max_violation=float(c[K.C_MAXVIOL]),
                              roundoff_steps=int(c[K.C_ROUNDOFF]),
@@ -313,9 +324,10 @@ class HWPAdaptiveMarcher(HWPMarcher):
     method = "hwp-adaptive"
 
     def __init__(self, model: Model, *, graph: Graph | None = None, order=None,
-                 composition: str | None = None, rtol: float = 1e-8,
-                 atol: float | None = None):
-        super().__init__(model, graph=graph, order=order, composition=composition)
+                 composition: str | None = None, summation: str | None = None,
+                 rtol: float = 1e-8, atol: float | None = None):
+        super().__init__(model, graph=graph, order=order, composition=composition,
+                         summation=summation)
         sim = model.simulation
         g = self.graph
         self.rtol = float(rtol)
@@ -339,14 +351,18 @@ class HWPAdaptiveMarcher(HWPMarcher):
 
     def checkpoint(self):
         floats = np.concatenate([self.state, self.clock, self._pz.ravel(), self.theta,
-                                 self.omega, self._counters, self._budget, self._prev])
+                                 self.omega, self._counters, self._budget, self._prev,
+                                 self._comp])
         return floats, np.array([self.n_done, 0], dtype=np.int64)
 
     def restore(self, floats, ints) -> None:
         parts = [self.state, self.clock, self._pz.reshape(-1), self.theta, self.omega,
-                 self._counters, self._budget, self._prev]
+                 self._counters, self._budget, self._prev, self._comp]
         floats = np.asarray(floats, dtype=np.float64)
-        if floats.size != sum(p.size for p in parts) or len(ints) != 2:
+        n = sum(p.size for p in parts)
+        if floats.size == n - self._comp.size:  # written before compensation
+            floats = np.concatenate([floats, np.zeros(self._comp.size)])
+        if floats.size != n or len(ints) != 2:
             raise ValueError("checkpoint does not match this model")
         at = 0
         for p in parts:
@@ -373,7 +389,7 @@ class HWPAdaptiveMarcher(HWPMarcher):
             sim.max_iterations, self.plan, self.sec_joint, self.sec_angle, self.sec_dir,
             self.sec_period, *out, *cr, self._counters, self._budget, self.gamma,
             float(self.composition.order), self.nst, self.rtol, self.atol, self._pz[0],
-            self._pz[1], self._pz[2], self._prev[:nt], self._prev[nt:2 * nt])
+            self._pz[1], self._pz[2], self._prev[:nt], self._prev[nt:2 * nt], self._comp)
         self.n_done += got
         return code, got, nc
 
