@@ -53,11 +53,16 @@ HWP_DTS = (0.02, 0.01, 0.005, 0.002, 0.001, 0.0005)  # order 2 (the paper's step
 # (composition, dts): order 2, and the order-4 and order-6 compositions of the same step over
 # dts that land in every band (every dt divides 500 s; the largest ones are where the error
 # leaves the widest band or Newton needs many iterations)
+PLAIN = "+plain"  # a composition's name with this: its plain summation
 HWP_RUNS = (("midpoint", HWP_DTS),
             ("triple-jump", (0.125, 0.1, 0.08, 0.0625, 0.05, 0.025, 0.02, 0.01)),
             ("suzuki", (0.25, 0.2, 0.125, 0.1, 0.05, 0.04, 0.025, 0.02, 0.016, 0.01)),
             ("kahan-li", (0.5, 0.4, 0.3125, 0.25, 0.2, 0.16, 0.125, 0.1, 0.08, 0.0625, 0.05,
-                          0.04)))
+                          0.04)),
+            # plain summation (derivation §18.7) beside the default compensated one, where
+            # the bands are won: 10-16 % faster, its energy over 500 s still ~1e-14
+            ("suzuki" + PLAIN, (0.2, 0.125, 0.1)),
+            ("kahan-li" + PLAIN, (0.25, 0.2, 0.16, 0.125, 0.0625, 0.05)))
 SCIPY_METHODS = ("RK45", "DOP853", "Radau", "LSODA")
 # DOP853 and LSODA also at 1e-8 (and DOP853 at 1e-9): the settings that reach 1e-6 m
 SCIPY_RTOLS = {"RK45": (1e-4, 1e-7, 1e-10), "DOP853": (1e-4, 1e-7, 1e-8, 1e-9, 1e-10),
@@ -106,13 +111,19 @@ class Job:
 
 # -- runners: each returns a peers.Run --------------------------------------------------
 def hwp_options(comp: str) -> dict:
-    """simulate()/HWPMarcher options: none for the paper's step (the order-2 default)."""
-    return {} if comp == "midpoint" else {"composition": comp}
+    """simulate()/HWPMarcher options: none for the paper's step (the order-2 default); a
+    name ending in PLAIN: that composition with plain summation."""
+    if comp == "midpoint":
+        return {}
+    name = comp.removesuffix(PLAIN)
+    return {"composition": name} | ({"summation": "plain"} if name != comp else {})
 
 
 def hwp_name(comp: str) -> str:
-    c = COMP.COMPOSITIONS[comp]
-    return f"order {c.order}" + ("" if c.stages == 1 else f" {comp} ({c.stages} sub-steps)")
+    name = comp.removesuffix(PLAIN)
+    c = COMP.COMPOSITIONS[name]
+    return f"order {c.order}" + ("" if c.stages == 1 else f" {name} ({c.stages} sub-steps"
+                                 + (", plain summation)" if name != comp else ")"))
 
 
 def mbsim_simulate(model, comp) -> Run:
@@ -571,7 +582,9 @@ NOTES = [
     "Newton solve on 12 maximum coordinates (positions, momenta, two multiplier pairs) where "
     "an ODE of 2 degrees of freedom evaluates one 2×2 solve; *Newton it/step* counts the "
     "iterations of all sub-steps of a step. benchmarks/bench_orders.py compares the "
-    "compositions at equal error (RESULTS-orders.md).",
+    "compositions at equal error (RESULTS-orders.md). Orders 4 and 6 sum the states with "
+    "compensation by default (derivation §18.7: one more solve per sub-step, the energy at "
+    "round-off over 10^7 sub-steps); rows marked *plain summation* run without it.",
     "- MuJoCo: `integrator=\"RK4\"` and `\"implicitfast\"` on an MJCF of point masses at the "
     "ends of massless rods (peers/mujoco_pendulum.py); each bob carries a tiny rotational "
     "inertia, which MuJoCo requires (1e-12 kg m²: 1e-9 floors the RK4 error near 2e-8 m). "

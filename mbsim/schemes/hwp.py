@@ -34,7 +34,7 @@ class HWP(Scheme):
         Option("summation", "How a composition's sub-steps add up the positions and "
                "momenta: compensated (Kahan's summation of what each sub-step's rounding "
                "loses, derivation §18.7: the energy stays at round-off over 10^7 sub-steps; "
-               "about 10-16 % more time) or plain (each sub-step's end rounded, as order 2 "
+               "9-16 % more time) or plain (each sub-step's end rounded, as order 2 "
                "does: the energy walks by about 1e-12 over 10^7 sub-steps).", None,
                kind="choice", choices=SUMMATIONS, default_text="compensated at order 4 and 6"),
     )
