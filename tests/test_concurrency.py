@@ -31,8 +31,14 @@ def _samples(path) -> int:
         return 0
 
 
+# How long a live run may take to write its first samples: on a fresh install the
+# subprocess may compile the kernels itself (40-55 s cold on this machine's 2 cores, longer
+# while the suite runs beside it): 60 s failed a CI run once.
+FIRST_SAMPLES_S = 240
+
+
 def _wait_for_samples(proc, path, n=2) -> None:
-    deadline = time.time() + 60
+    deadline = time.time() + FIRST_SAMPLES_S
     while _samples(path) < n:
         assert proc.poll() is None, proc.communicate()
         assert time.time() < deadline, "the run wrote nothing"
