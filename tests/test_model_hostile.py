@@ -431,3 +431,39 @@ def test_run_every_beyond_the_step_limit_is_a_usage_error(model_file, tmp_path):
     out = tmp_path / "r.h5"
     text = _cli("run", model_file, "-o", out, "--every", str(2 ** 63))
     assert "1<=x<=1000000000000" in text and not out.exists()
+
+
+MODEL_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models")
+
+
+def _joint_ends():
+    """(model, joint, end) for every joint end of every model file: the end to misname."""
+    import yaml
+
+    out = []
+    for name in sorted(os.listdir(MODEL_DIR)):
+        data = yaml.safe_load(open(os.path.join(MODEL_DIR, name), encoding="utf-8"))
+        for joint, spec in (data.get("joints") or {}).items():
+            for end in ("parent", "child"):
+                if spec.get(end) not in (None, "ground"):
+                    out.append((name, joint, end))
+    return out
+
+
+@pytest.mark.parametrize("name,joint,end", _joint_ends())
+def test_a_joint_end_naming_no_body_is_one_clear_error(tmp_path, name, joint, end):
+    """A joint's parent or child misspelt, in every model: the joint's check reports it; the
+    force elements on that joint (an axial spring on a slider, a torsional spring on a
+    hinge) must not look the name up themselves (a fuzzed file found a KeyError there)."""
+    import yaml
+
+    data = yaml.safe_load(open(os.path.join(MODEL_DIR, name), encoding="utf-8"))
+    data["joints"][joint][end] = "no_such_body"
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    result = CliRunner().invoke(cli, ["validate", str(path)])
+    assert result.exit_code == 1, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit), \
+        repr(result.exception)
+    assert f"joints.{joint}.{end}: unknown {end} 'no_such_body'" in result.output
+    assert "Traceback" not in result.output

@@ -247,6 +247,8 @@ def check(checker, name, entry):
         _check_joint(checker, path, entry, "slider pin-slot", "axial spring", "")
         return
     j = checker.joints[joint]
+    if any(b != GROUND and b not in checker.bodies for b in (j["child"], j["parent"])):
+        return  # the joint's own check reports the unknown body
     m = [checker.bodies[b]["mass"] for b in (j["child"], j["parent"]) if b != GROUND]
     entry["_inertia"] = 1.0 / sum(1.0 / v for v in m)  # the reduced mass, for timescales
     entry["_bodies"] = [b for b in (j["child"], j["parent"]) if b != GROUND]

@@ -275,6 +275,8 @@ def check(checker, name, entry):
         j = checker.joints[entry["joint"]]
         ends = [(j["child"], j["child_point"])] + ([] if j["parent"] == GROUND
                                                    else [(j["parent"], j["parent_point"])])
+        if any(b not in checker.bodies for b, _pt in ends):
+            return  # the joint's own check reports the unknown body
         # for the dt check (timescales): the inertia of the relative rotation about the hinge
         entry["_inertia"] = 1.0 / sum(1.0 / about(checker, b, pt) for b, pt in ends)
         entry["_bodies"] = [b for b, _pt in ends]
