@@ -184,18 +184,26 @@ def test_kernel_jacobian_lies_inside_the_declared_pattern(model):
 @pytest.mark.parametrize("model", PLAN_MODELS, ids=PLAN_IDS)
 def test_elimination_plan_solves_like_the_dense_lu(model):
     g = build(model)
-    arrays = elimination.plan(g).arrays()[:6]
+    p = elimination.compacted(elimination.plan(g))  # (with the compact positions too)
     rng = np.random.default_rng(4)
     for _ in range(5):
         z, zn = _random_step(g, rng)
         J = _kernel_jacobian(g, z, zn, 0.01)
-        A = J.copy()
-        assert K.plan_factor(A, *arrays)
         b = rng.standard_normal(g.nz)
-        x = np.empty(g.nz)
-        K.plan_solve(A, *arrays, b.copy(), x)
         expect = np.linalg.solve(J, b)
+        A = J.copy()  # in the (nz, nz) array (small models) ...
+        assert K.plan_factor(A, p.prow, p.pcol, p.lptr, p.lrow, p.uptr, p.ucol)
+        x = np.empty(g.nz)
+        K.plan_solve(A, p.prow, p.pcol, p.lptr, p.lrow, p.uptr, p.ucol, b.copy(), x)
         np.testing.assert_allclose(x, expect, rtol=0, atol=1e-9 * np.abs(expect).max())
+        V = J[p.zrow, p.zcol]  # ... and compact (large ones): every entry there
+        assert np.count_nonzero(V) == np.count_nonzero(J)
+        assert K.plan_factor_compact(V, p.prow, p.pslot, p.lptr, p.lslot, p.uptr, p.uslot,
+                                     p.fslot)
+        xc = np.empty(g.nz)
+        K.plan_solve_compact(V, p.prow, p.pcol, p.pslot, p.lptr, p.lrow, p.lslot, p.uptr,
+                             p.ucol, p.uslot, b.copy(), xc)
+        np.testing.assert_array_equal(xc, x)  # the same arithmetic in the same order
 
 
 def test_elimination_plan_work_grows_linearly_along_a_chain():
@@ -216,3 +224,25 @@ def test_elimination_order_refuses_a_structurally_zero_pivot():
     bad[0], bad[k] = bad[k], bad[0]
     with pytest.raises(ValueError, match="structurally zero"):
         elimination.symbolic(g, prow, bad)
+
+
+@pytest.mark.parametrize("order", [None, "4"])
+def test_compact_factors_march_bit_for_bit_like_the_array(order):
+    """A large model's plan keeps its factors compact (elimination.COMPACT_MIN); the same
+    plan with compact values forced on a small chain marches to the same bits, at order 2
+    and through a composition's compensated solves."""
+    from mbsim.solver.hwp import HWPMarcher
+
+    model = _chain(12).with_simulation(t_end=0.5, dt=0.01)
+    runs = []
+    for compact in (False, True):
+        mk = HWPMarcher(model, order=order)
+        if compact:
+            assert mk.plan[12].shape[0] == 0  # (small: the array's path by default)
+            mk.plan = elimination.compacted(elimination.plan(mk.graph)).arrays()
+            assert mk.plan[12].shape[0] > 0
+        mk.initial_sample()
+        chunk, _, status = mk.advance(1000)
+        assert status.state == "finished"
+        runs.append(chunk.z)
+    np.testing.assert_array_equal(runs[0], runs[1])

@@ -254,18 +254,28 @@ def test_extreme_mass_ratio_completes_and_matches_the_ode():
     assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-11
 
 
-def test_a_step_the_elimination_plan_fails_on_is_retried_with_the_pivoting_lu():
+@pytest.mark.parametrize("compact", [False, True])
+def test_a_step_the_elimination_plan_fails_on_is_retried_with_the_pivoting_lu(compact):
     """A plan whose first pivot is a structural zero fails on every step; each step is then
-    solved with the dense pivoting LU, counted, and the run is the same."""
+    solved with the dense pivoting LU, counted, and the run is the same (also with the
+    factors kept compact, as for a large model, whose steps need the array cleared after
+    each fallback)."""
+    from dataclasses import replace
+
+    from mbsim.assembly import elimination
+
     model = seed_double_pendulum(t_end=0.5)
     ref, _, _ = run_all(HWPMarcher(model))
     m = HWPMarcher(model)
     g = m.graph
-    prow, pcol, lptr, lrow, uptr, ucol, zr, zc = m.plan
-    bad = pcol.copy()
-    k = int(np.flatnonzero(pcol == g.lam(1))[0])
+    p = elimination.plan(g)
+    bad = p.pcol.copy()
+    k = int(np.flatnonzero(p.pcol == g.lam(1))[0])
     bad[0], bad[k] = bad[k], bad[0]  # δρ of the lower bob on λ of its hinge: always 0
-    m.plan = (prow, bad, lptr, lrow, uptr, ucol, np.append(zr, prow[0]), np.append(zc, bad[0]))
+    p = replace(p, pcol=bad, zrow=np.append(p.zrow, p.prow[0]),
+                zcol=np.append(p.zcol, bad[0]))
+    m.plan = (elimination.compacted(p) if compact else p).arrays()
+    assert (m.plan[12].shape[0] > 0) == compact
     h, _, st = run_all(m)
     assert st.state == "finished", st.message
     assert m.counters["pivoted_steps"] == m.counters["steps"] == 50

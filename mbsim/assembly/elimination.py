@@ -22,13 +22,21 @@ for any step the plan fails on (and count those steps).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from mbsim.assembly.graph import Graph, free_bodies
 from mbsim.model.tree import loop_closures
 from mbsim.elements.registry import TYPES
+
+
+# Models of at least this many unknowns keep the factors compact (see Plan): below, the
+# (nz, nz) array fits the caches and the factors in it need no position lookups. Chains of
+# point masses, ms a step at dt 0.01, the array against compact: 300 links (1,800
+# unknowns) 0.81 against 0.91; 500 (3,000) 2.5 against 2.2; 700 (4,200) 6.2 against 3.8;
+# 1,000 (6,000) 10.3 against 6.1.
+COMPACT_MIN = 2400
 
 
 @dataclass(frozen=True)
@@ -39,6 +47,16 @@ class Plan:
     ``lrow[lptr[k]:lptr[k+1]]`` (the multipliers L, stored in place); its row to the right
     in columns ``ucol[uptr[k]:uptr[k+1]]`` (U). ``zrow``, ``zcol`` list every entry of the
     factors (the Jacobian's pattern and its fill): the entries to clear before assembly.
+
+    A large model's plan (:func:`compacted`, COMPACT_MIN) also keeps its factors compact:
+    the kernels assemble the Jacobian in an (nz, nz) array, then move its entries
+    (zrow[a], zcol[a]), listed by row and column, into values[a], and the factorization and
+    every solve work on those contiguous values alone: ``pslot`` (the pivots), ``lslot``
+    and ``uslot`` (L's and U's entries, in lrow's and ucol's order) and ``fslot`` (for each
+    pivot, each L row and each U column, the entry the elimination updates) are positions
+    in them (empty otherwise). In the (nz, nz) array, 288 MB for a 1000-link chain of which
+    the factors use 0.1 %, every entry the solves touched was a cache miss: 400 µs a solve
+    there, 126 µs compact.
     """
 
     prow: np.ndarray
@@ -49,11 +67,18 @@ class Plan:
     ucol: np.ndarray
     zrow: np.ndarray
     zcol: np.ndarray
+    pslot: np.ndarray
+    lslot: np.ndarray
+    uslot: np.ndarray
+    fslot: np.ndarray
 
     def arrays(self) -> tuple:
-        """The arrays in the order the kernels take them."""
+        """The arrays in the order the kernels take them; last, the compact factors' values
+        (a workspace), empty unless the positions were worked out (:func:`compacted`)."""
+        compact = self.pslot.shape[0] > 0
         return (self.prow, self.pcol, self.lptr, self.lrow, self.uptr, self.ucol,
-                self.zrow, self.zcol)
+                self.zrow, self.zcol, self.pslot, self.lslot, self.uslot, self.fslot,
+                np.zeros(self.zrow.shape[0] if compact else 0))
 
     @property
     def multiply_adds(self) -> int:
@@ -180,7 +205,13 @@ def plan(g: Graph) -> Plan:
     """The elimination plan of ``g``'s step Jacobian: :func:`order`, then :func:`symbolic`
     (format 2: the cheaper of that and :func:`fewest_fill`); for an order whose pivots are
     structurally zero (a closed loop's closing constraints can be), the empty plan: every
-    step then uses the pivoting dense LU."""
+    step then uses the pivoting dense LU. With COMPACT_MIN unknowns or more, the factors are
+    kept compact (:func:`compacted`)."""
+    p = _plan(g)
+    return compacted(p) if g.nz >= COMPACT_MIN and p.prow.shape[0] else p
+
+
+def _plan(g: Graph) -> Plan:
     P = pattern(g)
     start = order(g)
     try:
@@ -189,8 +220,9 @@ def plan(g: Graph) -> Plan:
         if not loop_closures(g.model):
             raise  # a tree's order is always sound: this is a bug, not a loop
         empty = np.zeros(0, dtype=np.int64)
-        return Plan(empty, empty, np.zeros(1, dtype=np.int64), empty,
-                    np.zeros(1, dtype=np.int64), empty, empty, empty)
+        zr, zc = np.nonzero(P)
+        return _sorted(empty, empty, np.zeros(1, dtype=np.int64), empty,
+                       np.zeros(1, dtype=np.int64), empty, zr, zc)
     if g.model.format_version < 2:  # format 1 keeps its order: results bit for bit
         return tree
     try:
@@ -224,6 +256,36 @@ def symbolic(g: Graph, prow: np.ndarray, pcol: np.ndarray,
         lptr.append(len(lrow))
         uptr.append(len(ucol))
     zr, zc = np.nonzero(A)
+    return _sorted(prow, pcol, lptr, lrow, uptr, ucol, prow[zr], pcol[zc])
+
+
+def _sorted(prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol) -> Plan:
+    """The plan as int64 arrays, without compact positions (:func:`compacted` adds them)."""
     i64 = lambda v: np.ascontiguousarray(v, dtype=np.int64)  # noqa: E731
-    return Plan(i64(prow), i64(pcol), i64(lptr), i64(lrow), i64(uptr), i64(ucol),
-                i64(prow[zr]), i64(pcol[zc]))
+    empty = np.zeros(0, dtype=np.int64)
+    return Plan(*map(i64, (prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol)), empty, empty,
+                empty, empty)
+
+
+def compacted(p: Plan) -> Plan:
+    """``p`` with the positions its compact factors need (see :class:`Plan`), worked out
+    with numpy (a 3000-link chain has 700,000 of them): :func:`plan` does so for models of
+    COMPACT_MIN unknowns or more, whose factorization then runs on the compact values."""
+    prow, pcol, lptr, lrow, uptr, ucol = p.prow, p.pcol, p.lptr, p.lrow, p.uptr, p.ucol
+    n = int(max(np.max(p.zrow, initial=-1), np.max(p.zcol, initial=-1))) + 1
+    keys = np.unique(p.zrow * n + p.zcol)  # the entries by row, then column
+
+    def slot(r, c):
+        return np.searchsorted(keys, r * n + c).astype(np.int64)
+
+    nl, nu = np.diff(lptr), np.diff(uptr)
+    k_of_l = np.repeat(np.arange(prow.shape[0]), nl)  # each L entry's pivot
+    k_of_u = np.repeat(np.arange(prow.shape[0]), nu)
+    # for pivot k, each of its L entries with each of its U entries, in the kernel's order
+    sizes = nu[k_of_l]
+    a_of_f = np.repeat(np.arange(lrow.shape[0]), sizes)
+    within = np.arange(int(sizes.sum())) - np.repeat(np.cumsum(sizes) - sizes, sizes)
+    b_of_f = np.repeat(uptr[k_of_l], sizes) + within
+    return replace(p, zrow=keys // n, zcol=keys % n, pslot=slot(prow, pcol),
+                   lslot=slot(lrow, pcol[k_of_l]),
+                   uslot=slot(prow[k_of_u], ucol), fslot=slot(lrow[a_of_f], ucol[b_of_f]))

@@ -217,6 +217,56 @@ def plan_solve(LU, prow, pcol, lptr, lrow, uptr, ucol, b, x):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
+def plan_factor_compact(V, prow, pslot, lptr, lslot, uptr, uslot, fslot):
+    """:func:`plan_factor` on the compact values ``V`` (the entries (zrow[a], zcol[a]) of the
+    plan, :class:`mbsim.assembly.elimination.Plan`): the pivots at ``pslot``, the entries
+    below and right of them at ``lslot``, ``uslot``, and for each pair of those the entry
+    the elimination updates at ``fslot``: the same arithmetic in the same order, on
+    contiguous memory."""
+    f_at = 0
+    for k in range(prow.shape[0]):
+        piv = V[pslot[k]]
+        if not (abs(piv) > 0.0) or not math.isfinite(piv):
+            return False
+        inv = 1.0 / piv
+        for a in range(lptr[k], lptr[k + 1]):
+            la = lslot[a]
+            f = V[la] * inv
+            V[la] = f
+            for b in range(uptr[k], uptr[k + 1]):
+                V[fslot[f_at]] -= f * V[uslot[b]]
+                f_at += 1
+    return True
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def plan_solve_compact(V, prow, pcol, pslot, lptr, lrow, lslot, uptr, ucol, uslot, b, x):
+    """:func:`plan_solve` with the factors of :func:`plan_factor_compact`."""
+    n = prow.shape[0]
+    for k in range(n):
+        bk = b[prow[k]]
+        if bk != 0.0:
+            for a in range(lptr[k], lptr[k + 1]):
+                b[lrow[a]] -= V[lslot[a]] * bk
+    for k in range(n - 1, -1, -1):
+        s = b[prow[k]]
+        for a in range(uptr[k], uptr[k + 1]):
+            s -= V[uslot[a]] * x[ucol[a]]
+        x[pcol[k]] = s / V[pslot[k]]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _solve_plan(J, plan, b, x):
+    """Solve with the plan's factors: in ``J`` (small models), or in the plan's compact
+    values when it has them (large models, :data:`mbsim.assembly.elimination.COMPACT_MIN`)."""
+    prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc, pslot, lslot, uslot, _fs, V = plan
+    if V.shape[0] > 0:
+        plan_solve_compact(V, prow, pcol, pslot, lptr, lrow, lslot, uptr, ucol, uslot, b, x)
+    else:
+        plan_solve(J, prow, pcol, lptr, lrow, uptr, ucol, b, x)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def lu_solve(LU, perm, b):
     """Solve with the factors of :func:`lu_factor`; ``b`` (n,) is overwritten by x."""
     n = LU.shape[0]
@@ -271,14 +321,36 @@ def _refresh_jacobian(z, zn, t, dt, E, zscale, rscale, J, perm,
 
     With the plan (``pivoting`` False) only the factors' entries are cleared and the matrix
     is factored as it is: a fixed order makes no choices, so scaling would change nothing.
+    A large model's plan carries compact values (its last array, not empty): the entries
+    are then moved there, leaving zeros in ``J``, and factored there (the factors of a
+    1000-link chain use 0.1 % of the 288 MB array, and each entry touched in it was a cache
+    miss).
     """
-    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol = plan
+    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol, pslot, lslot, uslot, fslot, V = plan
     if pivoting:
         return _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm)
+    if V.shape[0] > 0:  # (J's entries are zero before: see _clear_pattern)
+        add_jacobian(z, zn, t, dt, E, J)
+        for a in range(zrow.shape[0]):
+            V[a] = J[zrow[a], zcol[a]]
+            J[zrow[a], zcol[a]] = 0.0
+        return plan_factor_compact(V, prow, pslot, lptr, lslot, uptr, uslot, fslot)
     for a in range(zrow.shape[0]):
         J[zrow[a], zcol[a]] = 0.0
     add_jacobian(z, zn, t, dt, E, J)
     return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _clear_pattern(J, plan):
+    """Zero the plan's entries of ``J`` when the plan keeps its factors compact: its steps
+    then assemble in ``J`` without clearing it first (:func:`_refresh_jacobian`), and move
+    the entries out, leaving zeros. Done once a chunk and after a pivoting fallback: O(nnz),
+    where clearing the whole (nz, nz) array would cost 288 MB of writes at 1000 links."""
+    zrow, zcol, V = plan[6], plan[7], plan[12]
+    if V.shape[0] > 0:
+        for a in range(zrow.shape[0]):
+            J[zrow[a], zcol[a]] = 0.0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -322,7 +394,6 @@ def newton(z, zn, t, dt, E, zscale, rscale, tols,
     receive the last scaled residual and update norms.
     """
     nz = z.shape[0]
-    prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc = plan
     upd = np.inf
     prev_upd = np.inf
     n_jac = 0
@@ -368,7 +439,7 @@ def newton(z, zn, t, dt, E, zscale, rscale, tols,
         else:
             for i in range(nz):
                 R[i] = -R[i]
-            plan_solve(J, prow, pcol, lptr, lrow, uptr, ucol, R, y)
+            _solve_plan(J, plan, R, y)
         fresh = False
         prev_upd = upd
         upd = 0.0
@@ -399,6 +470,7 @@ def _retry_pivoting(code, z, zp, zn, t, h, E,
         z[i] = zp[i]
     code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tols, maxit, R, J, perm, y,
                                  nout, plan, broke_down)
+    _clear_pattern(J, plan)  # (a large model's steps assemble in zeros)
     return code, its, njac, ro, True
 
 
@@ -730,6 +802,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     nj = theta.shape[0]
     ng = gamma.shape[0]
     R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout, saved = _work_arrays(nz, nj, budget)
+    _clear_pattern(J, plan)
     # a composition's sub-steps: their solutions until the step is accepted, the angles
     # before each, the budget before each (the step's own for one sub-step) and starts
     zsub = np.empty((ng if ng > 1 else 0, nz))
@@ -953,10 +1026,9 @@ def _compensate(z, zscale, rscale, R, J, perm, y, plan, plan_ok, comp):
     part moved into z (Kahan's update). ``R`` holds the residual at z: :func:`newton`
     returns converged right after evaluating it."""
     if plan_ok:
-        prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc = plan
         for i in range(R.shape[0]):
             R[i] = -R[i]
-        plan_solve(J, prow, pcol, lptr, lrow, uptr, ucol, R, y)
+        _solve_plan(J, plan, R, y)
     else:
         _dense_update(J, perm, R, zscale, rscale, y)
     for i in range(comp.shape[0]):
@@ -1095,6 +1167,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     nj = theta.shape[0]
     ng = gamma.shape[0]
     R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout, saved = _work_arrays(nz, nj, budget)
+    _clear_pattern(J, plan)
     zbig = np.empty(nz)
     zmid = np.empty(nz)
     thmid = np.empty(nj)
