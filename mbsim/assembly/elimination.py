@@ -35,7 +35,8 @@ from mbsim.elements.registry import TYPES
 # (nz, nz) array fits the caches and the factors in it need no position lookups. Chains of
 # point masses, ms a step at dt 0.01, the array against compact: 300 links (1,800
 # unknowns) 0.81 against 0.91; 500 (3,000) 2.5 against 2.2; 700 (4,200) 6.2 against 3.8;
-# 1,000 (6,000) 10.3 against 6.1.
+# 1,000 (6,000) 10.3 against 6.1 (benchmarks/bench_chain.py: 9.2 against 5.8; 3,000 links
+# 50 against 33).
 COMPACT_MIN = 2400
 
 
