@@ -329,15 +329,16 @@ def _refresh_jacobian(z, zn, t, dt, E, zscale, rscale, J, perm,
     prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol, pslot, lslot, uslot, fslot, V = plan
     if pivoting:
         return _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm)
-    if V.shape[0] > 0:  # (J's entries are zero before: see _clear_pattern)
-        add_jacobian(z, zn, t, dt, E, J)
+    compact = V.shape[0] > 0
+    if not compact:  # (compact: J's entries are zero already, see _clear_pattern)
+        for a in range(zrow.shape[0]):
+            J[zrow[a], zcol[a]] = 0.0
+    add_jacobian(z, zn, t, dt, E, J)  # (one call site: each inlined copy costs compile time)
+    if compact:
         for a in range(zrow.shape[0]):
             V[a] = J[zrow[a], zcol[a]]
             J[zrow[a], zcol[a]] = 0.0
         return plan_factor_compact(V, prow, pslot, lptr, lslot, uptr, uslot, fslot)
-    for a in range(zrow.shape[0]):
-        J[zrow[a], zcol[a]] = 0.0
-    add_jacobian(z, zn, t, dt, E, J)
     return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
 
 
