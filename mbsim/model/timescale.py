@@ -293,19 +293,28 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
 
 
 def _where(model: Model, dt_from: Optional[str]):
-    """``(path, message, hint) → Problem`` at that place of the model's file, if known."""
+    """``(path, message, hint) → Problem`` at that place of the model's file, if known. The
+    file is parsed again for its locations only when a warning is made (a 1000-link chain's
+    takes a second)."""
     from mbsim.model.yamlsource import dotted, parse
 
-    source = None
-    if model.source_text and model.source_path:
-        try:
-            source = parse(model.source_path, model.source_text)
-        except Exception:  # noqa: BLE001 - a location is a courtesy; the warning stands
+    parsed = []  # [source or None], once parsed
+
+    def located():
+        if not parsed:
             source = None
+            if model.source_text and model.source_path:
+                try:
+                    source = parse(model.source_path, model.source_text)
+                except Exception:  # noqa: BLE001 - a location is a courtesy; the warning stands
+                    source = None
+            parsed.append(source)
+        return parsed[0]
 
     def problem(path: tuple, message: str, hint: str) -> Problem:
         if dt_from and path[:1] == ("simulation",):
             return Problem(message, hint, file=model.source_path)
+        source = located()
         if source is not None:
             return source.problem(path, message, hint)
         return Problem(message, hint, file=model.source_path,
