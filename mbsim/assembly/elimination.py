@@ -222,7 +222,7 @@ def _plan(g: Graph) -> Plan:
             raise  # a tree's order is always sound: this is a bug, not a loop
         empty = np.zeros(0, dtype=np.int64)
         zr, zc = np.nonzero(P)
-        return _sorted(empty, empty, np.zeros(1, dtype=np.int64), empty,
+        return _int64_plan(empty, empty, np.zeros(1, dtype=np.int64), empty,
                        np.zeros(1, dtype=np.int64), empty, zr, zc)
     if g.model.format_version < 2:  # format 1 keeps its order: results bit for bit
         return tree
@@ -257,11 +257,12 @@ def symbolic(g: Graph, prow: np.ndarray, pcol: np.ndarray,
         lptr.append(len(lrow))
         uptr.append(len(ucol))
     zr, zc = np.nonzero(A)
-    return _sorted(prow, pcol, lptr, lrow, uptr, ucol, prow[zr], pcol[zc])
+    return _int64_plan(prow, pcol, lptr, lrow, uptr, ucol, prow[zr], pcol[zc])
 
 
-def _sorted(prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol) -> Plan:
-    """The plan as int64 arrays, without compact positions (:func:`compacted` adds them)."""
+def _int64_plan(prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol) -> Plan:
+    """The plan of these arrays, as int64, without compact positions (:func:`compacted`
+    adds them)."""
     i64 = lambda v: np.ascontiguousarray(v, dtype=np.int64)  # noqa: E731
     empty = np.zeros(0, dtype=np.int64)
     return Plan(*map(i64, (prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol)), empty, empty,

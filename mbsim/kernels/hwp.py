@@ -730,6 +730,31 @@ def _sample(ns, t, z, th1, w1, its, viol, budget, budgeted, out_t, out_z, out_th
             out_e[ns, i] = budget[i]
 
 @njit(cache=True, inline="always", error_model="numpy")
+def _advance_angles(theta, omega, th1, w1):
+    """The accepted step's tracked angles and rates ``th1``, ``w1`` become the state
+    ``theta``, ``omega``; returns the largest turn of one in the step and which it was."""
+    turn = 0.0
+    turned = 0
+    for q in range(theta.shape[0]):
+        d = abs(th1[q] - theta[q])
+        if d > turn:
+            turn = d
+            turned = q
+        theta[q] = th1[q]
+        omega[q] = w1[q]
+    return turn, turned
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _starts(gamma):
+    """Where each sub-step of the composition ``gamma`` starts, in units of the step."""
+    cstart = np.zeros(gamma.shape[0])
+    for k in range(1, gamma.shape[0]):
+        cstart[k] = cstart[k - 1] + gamma[k - 1]
+    return cstart
+
+
+@njit(cache=True, inline="always", error_model="numpy")
 def _extrapolate(z, hist, b, nh):
     """``z`` one step ahead of the ``nh`` (2 to 6) solutions in rows b, b + 1, … of ``hist``
     (newest first): the polynomial through them (linear to quintic)."""
@@ -810,9 +835,7 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     thb = np.empty(nj if ng > 1 else 0)
     wb = np.empty(nj if ng > 1 else 0)
     saved_k = np.empty(budget.shape[0]) if ng > 1 else saved
-    cstart = np.zeros(ng)
-    for k in range(1, ng):
-        cstart[k] = cstart[k - 1] + gamma[k - 1]
+    cstart = _starts(gamma)
     budgeted = n_budget(E) > 0
     plan_ok = _plan_covers(plan, z)
     ns = 0
@@ -903,15 +926,7 @@ def _run(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end,
             hist[0, i] = z[i]
         if n_hist < hist.shape[0]:
             n_hist += 1
-        turn = 0.0
-        turned = 0
-        for q in range(nj):
-            d = abs(th1[q] - theta[q])
-            if d > turn:
-                turn = d
-                turned = q
-            theta[q] = th1[q]
-            omega[q] = w1[q]
+        turn, turned = _advance_angles(theta, omega, th1, w1)
         step += 1
         _count(counters, turn, turned, its, most, viol, roundoff)
         if step % every == 0 or step == n_total:
@@ -971,17 +986,10 @@ def _run_composed(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_star
                 hist[b, i] = zsub[k, i]
         if n_hist < nk + 1:  # (+1: the others' histories lack the initial state)
             n_hist += 1
-        turn = 0.0
-        turned = 0
-        for q in range(nj):
-            d = abs(th1[q] - theta[q])
-            if d > turn:
-                turn = d
-                turned = q
-            thm[q] = theta[q]  # the step's start: the next step's quintic goes through it
+        for q in range(nj):  # the step's start: the next step's quintic goes through it
+            thm[q] = theta[q]
             wm[q] = omega[q]
-            theta[q] = th1[q]
-            omega[q] = w1[q]
+        turn, turned = _advance_angles(theta, omega, th1, w1)
         hm[0] = h
         step += 1
         _count(counters, turn, turned, its, most, viol, roundoff)
@@ -1045,7 +1053,8 @@ def _composed(zs, t0, h, gamma, cstart, hist, n_hist, nk, nst, pz0, pz1, ps, ph,
               plan_ok, th0, w0, th1, w1, thb, wb, budget, saved_k, counters, sz0, sz1, comp):
     """One step of length ``h`` from ``zs`` at ``t0``, as the composition ``gamma``'s
     sub-steps, into ``z``; the tracked angles from ``th0``, ``w0`` into ``th1``, ``w1`` and the
-    sub-steps' budget into ``budget``; sub-step k's start and end into ``sz0[k]``, ``sz1[k]``.
+    sub-steps' budget into ``budget``; sub-step k's end into ``sz1[k]`` and, for adaptive
+    steps (``nk`` 0), its start into ``sz0[k]``.
 
     Sub-step k's predictor (derivation §18.4):
 
@@ -1128,8 +1137,10 @@ def _composed(zs, t0, h, gamma, cstart, hist, n_hist, nk, nst, pz0, pz1, ps, ph,
         v = _kinematics_step(z, zn, tk, E, hk, pth, pw, th1, w1, budget, nsteps == 1)
         if v > viol:
             viol = v
+        if nk == 0:  # (the adaptive steps' predictor reads the starts; fixed steps do not)
+            for i in range(nz):
+                sz0[k, i] = zn[i]
         for i in range(nz):
-            sz0[k, i] = zn[i]
             sz1[k, i] = z[i]
     return OK, its, most, viol, roundoff
 
@@ -1185,9 +1196,7 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     nocomp = np.empty(0)  # (the whole step, only compared, goes without)
     hz0 = np.empty((ng, nz))
     hz1 = np.empty((ng, nz))
-    cstart = np.zeros(ng)
-    for k in range(1, ng):
-        cstart[k] = cstart[k - 1] + gamma[k - 1]
+    cstart = _starts(gamma)
     budgeted = n_budget(E) > 0
     plan_ok = _plan_covers(plan, z)
     cap = out_t.shape[0]
@@ -1283,17 +1292,10 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
             return INTERRUPT_BUFFER, ns, nc
         nc = nc2
         # accept: the halves' end is the new state
-        turn = 0.0
-        turned = 0
         for q in range(nj):
-            d = abs(th1[q] - theta[q])
-            if d > turn:
-                turn = d
-                turned = q
             thm[q] = thmid[q]
             wm[q] = wmid[q]
-            theta[q] = th1[q]
-            omega[q] = w1[q]
+        turn, turned = _advance_angles(theta, omega, th1, w1)
         for i in range(nz):
             state[i] = z[i]
         for i in range(comp.shape[0]):

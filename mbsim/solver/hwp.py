@@ -67,7 +67,8 @@ class HWPMarcher(Marcher):
         # leading z) lack of the exact solution below their last bit (derivation §18.7)
         self.summation = ("compensated" if self.gamma.size > 1 and summation != "plain"
                           else "plain")
-        self._comp = np.zeros(2 * g.layout.n_xi if self.summation == "compensated" else 0)
+        self.nst = 2 * g.layout.n_xi  # positions and momenta lead z; multipliers follow
+        self._comp = np.zeros(self.nst if self.summation == "compensated" else 0)
         self.joint_tracked = g.joint_tracked()  # a joint's tracked slot
         self._joint_cols = (None if np.array_equal(self.joint_tracked, np.arange(g.nj))
                             else self.joint_tracked)  # None: the joints' slots are 0 … nj−1
@@ -336,7 +337,6 @@ class HWPAdaptiveMarcher(HWPMarcher):
         self.n_out, _ = step_count(sim.t_start, sim.t_end, self.out_dt)
         self.n_done = 0  # samples stored after the initial one
         self.state = g.z0.astype(np.float64).copy()
-        self.nst = 2 * g.layout.n_xi  # positions and momenta lead z; multipliers follow
         ng = self.gamma.size
         self._pz = np.zeros((3, ng, g.nz))  # the last half step's sub-steps: starts, ends, rates
         # t, the step to try (the output spacing), the last half step, the one before, t0,
