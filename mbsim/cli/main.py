@@ -63,6 +63,8 @@ COMMANDS = (
     ("plot", "plot"),
     ("animate", "animate"),
     ("study", "study"),
+    ("sweep", "sweep"),
+    ("map", "map"),
 )
 
 

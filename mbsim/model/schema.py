@@ -40,14 +40,14 @@ _QUANTITY_RE = re.compile(
 )
 
 
-@functools.lru_cache(maxsize=1)
-def schema_text() -> str:
+@functools.lru_cache(maxsize=4)
+def schema_text(name: str = SCHEMA_RESOURCE[1]) -> str:
     """The schema file's text, as shipped in the package (resource ``mbsim.schemas``).
 
     In a source checkout whose install does not map ``mbsim.schemas`` (an editable install
     made before the mapping worked), the file is read from ``schemas/`` next to the package.
     """
-    package, name = SCHEMA_RESOURCE
+    package = SCHEMA_RESOURCE[0]
     try:
         return resources.files(package).joinpath(name).read_text(encoding="utf-8")
     except ModuleNotFoundError:

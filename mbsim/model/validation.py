@@ -21,9 +21,10 @@ _JSON_WORDS = {
 }
 
 
-def schema_problems(source: Source) -> list[Problem]:
-    """Every way ``source.data`` fails the schema, as problems sorted by place in the file."""
-    validator = jsonschema.Draft202012Validator(sch.load_schema())
+def schema_problems(source: Source, schema: dict | None = None) -> list[Problem]:
+    """Every way ``source.data`` fails the schema (the mechanism schema, or ``schema``: one
+    without ``$ref``, such as the sweep file's), as problems sorted by place in the file."""
+    validator = jsonschema.Draft202012Validator(sch.load_schema() if schema is None else schema)
     rows: dict[str, Problem] = {}
     for error in validator.iter_errors(source.data):
         for problem in _translate(error, source):

@@ -97,3 +97,33 @@ def angle_units(degrees: bool) -> tuple[float, str, str]:
     import numpy as np
 
     return (180.0 / np.pi, "deg", "deg/s") if degrees else (1.0, "rad", "rad/s")
+
+
+def record_map(x, y, values, *, xlabel: str, ylabel: str, label: str, title: str,
+               note: str = "", log: bool = False, size: str = "square", scatter=False):
+    """A record over two axes: a grid as cells (``values`` (len(y), len(x))), random or
+    listed members as points coloured by value. Members without a value (NaN: a flip
+    record's never flipped, a failed member) are left white. Returns the figure."""
+    import numpy as np
+    from matplotlib import colors
+
+    fig, ax = new_figure(size)
+    finite = values[np.isfinite(values)]
+    positive = finite[finite > 0]
+    norm = None
+    if log and positive.size:
+        norm = colors.LogNorm(vmin=positive.min(), vmax=positive.max())
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("white")
+    masked = np.ma.masked_invalid(values)
+    if scatter:
+        art = ax.scatter(x, y, c=masked, s=6, cmap=cmap, norm=norm, linewidths=0)
+    else:
+        art = ax.pcolormesh(x, y, masked, cmap=cmap, norm=norm, shading="nearest")
+    fig.colorbar(art, ax=ax, label=label, shrink=0.85)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize="medium")
+    if note:
+        fig.supxlabel(note, fontsize="x-small", color="0.3")
+    return fig

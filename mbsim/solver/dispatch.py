@@ -1,0 +1,136 @@
+"""Send a sweep's chunks to workers and hand back their results as they finish.
+
+The engine is Dask's ``distributed``: by default a :class:`distributed.LocalCluster` of one
+single-threaded worker process per core, started and stopped here; with an address (``mbsim
+sweep --scheduler``, or ``DASK_SCHEDULER_ADDRESS``) an existing cluster, unchanged. A task
+is a chunk (member indices ``k·chunk …``): a worker loads the sweep once (from its text: no
+file needs to be shared) and marches the chunk (:func:`mbsim.solver.sweep.run_chunk`). A
+worker lost mid-chunk is survived: the scheduler gives its task to another (Dask's
+``distributed.scheduler.allowed-failures`` times, 3 by default). Chunks are independent and
+deterministic, so where and in which order they run does not change a member's result.
+
+``serial`` runs the chunks in this process, one after the other (no Dask): for debugging
+and small sweeps.
+"""
+from __future__ import annotations
+
+import functools
+import os
+from dataclasses import dataclass
+from typing import Iterator, Optional
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What a worker needs to rebuild the sweep: both files' texts and names."""
+
+    file: str
+    text: str
+    model_file: str
+    model_text: str
+    max_members: int
+    chunk: int
+    n_members: int
+
+    def indices(self, k: int) -> np.ndarray:
+        return np.arange(k * self.chunk, min((k + 1) * self.chunk, self.n_members),
+                         dtype=np.int64)
+
+
+def spec_of(sweep, chunk: int, max_members: int) -> Spec:
+    return Spec(sweep.file, sweep.text, sweep.model_file, sweep.model.source_text,
+                max_members, int(chunk), sweep.n_members)
+
+
+@functools.lru_cache(maxsize=4)
+def _sweep(spec: Spec):
+    from mbsim.model.sweep import load_sweep
+
+    return load_sweep(spec.file, text=spec.text, model_text=spec.model_text,
+                      model_file=spec.model_file, max_members=spec.max_members)
+
+
+def run_one(spec: Spec, k: int):
+    """Chunk ``k`` of the sweep ``spec`` (what a worker runs)."""
+    from mbsim.solver.sweep import run_chunk
+
+    return k, run_chunk(_sweep(spec), spec.indices(k))
+
+
+def default_chunk(n_members: int, workers: int) -> int:
+    """About 16 chunks per worker (so a lost worker or an interruption costs little, and the
+    progress moves), at most 2000 members and at least 64 (a chunk's own costs: building
+    its members, its compiled calls)."""
+    return int(max(1, min(2000, max(64, -(-n_members // (16 * max(workers, 1)))))))
+
+
+def cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_serial(spec: Spec, todo) -> Iterator[tuple]:
+    for k in todo:
+        yield run_one(spec, k)
+
+
+class DaskRunner:
+    """A Dask client (an embedded LocalCluster, or an existing scheduler's) for one sweep.
+
+    Use as a context manager; :meth:`run` yields ``(k, ChunkResult)`` as chunks finish."""
+
+    def __init__(self, address: Optional[str] = None, workers: Optional[int] = None):
+        self.address = address
+        self.workers = workers
+        self.cluster = None
+        self.client = None
+
+    def __enter__(self) -> "DaskRunner":
+        import logging
+
+        import dask
+        from distributed import Client, LocalCluster
+
+        dask.config.set({"distributed.worker.daemon": False,
+                         "distributed.admin.tick.limit": "60s"})
+        if self.address:
+            self.client = Client(self.address, timeout="20s")
+        else:
+            n = self.workers or cores()
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                        dashboard_address=None, silence_logs=logging.ERROR,
+                                        scheduler_port=0, memory_limit=0)
+            self.client = Client(self.cluster)
+        return self
+
+    def n_workers(self) -> int:
+        return len(self.client.scheduler_info().get("workers", {})) or 1
+
+    def run(self, spec: Spec, todo) -> Iterator[tuple]:
+        from distributed import as_completed
+
+        futures = [self.client.submit(run_one, spec, int(k), pure=False,
+                                      key=f"mbsim-sweep-{spec_key(spec)}-{int(k)}")
+                   for k in todo]
+        self._futures = futures
+        for fut in as_completed(futures):
+            yield fut.result()
+            fut.release()
+
+    def __exit__(self, *exc) -> None:
+        for fut in getattr(self, "_futures", []):
+            fut.cancel()
+        if self.client is not None:
+            self.client.close(timeout=10)
+        if self.cluster is not None:
+            self.cluster.close(timeout=10)
+
+
+def spec_key(spec: Spec) -> str:
+    import hashlib
+
+    return hashlib.sha256((spec.text + "\0" + spec.model_text).encode()).hexdigest()[:12]

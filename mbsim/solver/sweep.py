@@ -1,0 +1,417 @@
+"""March a chunk of a sweep's members and reduce each to what its sweep file records.
+
+:func:`run_chunk` is what a worker does with a chunk (member indices): build each member's
+model (:meth:`mbsim.model.sweep.Sweep.member_model`), group the members whose element arrays
+are the same (a grid over initial angles: one group), march each group in compiled calls of
+:class:`mbsim.solver.batch.MemberBatch` (every member exactly as ``mbsim run`` would march
+it), and reduce the samples of every call, vectorised over the group's members and samples
+(:class:`Reducer`). Python runs once per call of a group (a block of members over
+:data:`CALL_STEPS` steps), never per step.
+
+Every member is sampled at every step (its records see every step, whatever the base model's
+``output.every``). A member whose every record is settled (it has flipped) stops at the end of
+the call in which it settled.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mbsim.assembly.graph import build
+from mbsim.errors import MbsimError
+from mbsim.model.sweep import Sweep
+from mbsim.solver.base import step_count
+
+# member status codes (the results file's /status): pending until its chunk is written
+PENDING, FINISHED, SETTLED, FAILED, INVALID = 0, 1, 2, 3, 4
+STATUS_NAMES = {PENDING: "pending", FINISHED: "finished", SETTLED: "stopped early (settled)",
+                FAILED: "failed", INVALID: "invalid"}
+CALL_STEPS = 128  # steps per compiled call of a group: how early a settled member stops
+BLOCK = 512  # members marched together (memory: BLOCK x CALL_STEPS samples of z)
+
+
+@dataclass
+class ChunkResult:
+    """What a chunk's members gave: ``index`` (n,) member indices; ``status`` (n,) codes;
+    ``message`` (n,) str (failed or invalid members); ``t_stop`` (n,) the time each reached;
+    ``records`` name → array (n, …); ``steps`` member-steps taken; ``wall`` s."""
+
+    index: np.ndarray
+    status: np.ndarray
+    message: list
+    t_stop: np.ndarray
+    records: dict
+    steps: int = 0
+    wall: float = 0.0
+
+
+def final_names(sweep: Sweep) -> dict:
+    """The arrays a ``final`` record gives (name suffix → trailing shape)."""
+    nj, nb = len(sweep.model.joints), len(sweep.model.bodies)
+    return {"time": (), "angle": (nj,), "rate": (nj,), "position": (nb, 2),
+            "velocity": (nb, 2)}
+
+
+def record_arrays(sweep: Sweep) -> dict:
+    """Every per-member array of a sweep's results: name → (trailing shape, unit)."""
+    out = {}
+    for r in sweep.records:
+        if r.kind == "final":
+            units = {"time": "s", "angle": "rad", "rate": "rad/s", "position": "m",
+                     "velocity": "m/s"}
+            for item, shape in final_names(sweep).items():
+                out[f"{r.name}/{item}"] = (shape, units[item])
+        else:
+            out[r.name] = ((), r.unit)
+    return out
+
+
+def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> ChunkResult:
+    """March members ``index`` of ``sweep`` to their ends (or until settled) and reduce."""
+    import time
+
+    t0 = time.perf_counter()
+    index = np.asarray(index, dtype=np.int64)
+    n = index.size
+    status = np.zeros(n, dtype=np.int8)
+    message = [""] * n
+    t_stop = np.full(n, np.nan)
+    arrays = {name: np.full((n,) + shape, np.nan) for name, (shape, _u) in
+              record_arrays(sweep).items()}
+    groups: dict = {}
+    for k, member in enumerate(index):
+        try:
+            model = sweep.member_model(int(member))
+        except MbsimError as exc:
+            status[k] = INVALID
+            message[k] = "; ".join(p.message for p in exc.problems)
+            continue
+        graph = build(model)
+        key = _elements_key(graph.elements, model)
+        groups.setdefault(key, []).append((k, model, graph))
+    steps = 0
+    for members in groups.values():
+        for start in range(0, len(members), BLOCK):
+            block = members[start:start + BLOCK]
+            steps += _march_block(sweep, block, status, message, t_stop, arrays, parallel)
+    return ChunkResult(index, status, message, t_stop, arrays, steps,
+                       time.perf_counter() - t0)
+
+
+def _elements_key(E, model) -> bytes:
+    """Members with equal keys share one compiled call: their element arrays and the
+    settings the kernel takes once per call."""
+    parts = [repr((model.simulation.max_iterations,)).encode()]
+    for s in E:
+        for a in s:
+            a = np.ascontiguousarray(a)
+            parts.append(repr((a.dtype.str, a.shape)).encode())
+            parts.append(a.tobytes())
+    return b"\0".join(parts)
+
+
+def _march_block(sweep, block, status, message, t_stop, arrays, parallel) -> int:
+    rows = np.array([k for k, _m, _g in block], dtype=np.int64)
+    models = [m for _k, m, _g in block]
+    graphs = [g for _k, _m, g in block]
+    batch = _Block(graphs[0], models, graphs, order=sweep.order, parallel=parallel)
+    red = Reducer(sweep, graphs[0], models, batch)
+    steps = 0
+    while True:
+        out = batch.advance(CALL_STEPS)
+        steps += int(out.samples.sum())
+        red.see(out)
+        settled = red.settled() & batch.active
+        if settled.any():
+            batch.deactivate(settled)
+        if not batch.active.any():
+            break
+    codes = batch.codes
+    for i, k in enumerate(rows):
+        if codes[i] != 0:
+            status[k] = FAILED
+            st = batch.status(i)
+            message[k] = f"{st.message} ({st.remedy})" if st.remedy else st.message
+        else:
+            status[k] = SETTLED if red.stopped[i] else FINISHED
+    t_stop[rows] = red.t_last
+    for name, value in red.results().items():
+        arrays[name][rows] = value
+    return steps
+
+
+class Reducer:
+    """The records of a block of members, updated from each call's samples (vectorised over
+    members and samples: Python once a call)."""
+
+    def __init__(self, sweep: Sweep, graph, models, batch):
+        self.sweep, self.graph, self.batch = sweep, graph, batch
+        m = len(models)
+        self.m = m
+        first = batch.initial()
+        self.t_last = first.t[:, 0].copy()
+        en = graph.energy(first.position, first.velocity, first.z)
+        self.e0 = en[2][:, 0]
+        self.scale = np.abs(self.e0)
+        self.worst = np.zeros(m)
+        self.viol = first.violation[:, 0].copy()
+        self.stopped = np.zeros(m, dtype=bool)
+        self.flip = {r.name: np.full(m, np.nan) for r in sweep.records if r.kind == "flip"}
+        self.count = {r.name: np.zeros(m) for r in sweep.records if r.kind == "section-points"}
+        self.stat = {}
+        self.last = first
+        for r in sweep.records:
+            if r.kind in ("min", "max", "mean"):
+                v = self._series(r, first)[:, 0]
+                self.stat[r.name] = [v.copy(), np.ones(m)] if r.kind == "mean" else v.copy()
+            if r.kind == "flip":  # a start outside the range has flipped at t_start
+                th = first.theta[:, 0][:, list(r.joints)]
+                out = ((th < r.low) | (th > r.high)).any(axis=1)
+                self.flip[r.name][out] = first.t[out, 0]
+            if r.kind == "section-points":
+                self.count[r.name] += first.crossings[:, r.section]
+
+    def _series(self, r, s):
+        group, item, i, c = r.series
+        if group == "joints":
+            slot = self.graph.joint_tracked()[i]
+            return (s.theta if item == "angle" else s.omega)[:, :, slot]
+        if group == "bodies":
+            return (s.position if item == "position" else s.velocity)[:, :, i, c]
+        if group == "energy":
+            k, p, tot = self.graph.energy(s.position, s.velocity, s.z)
+            return {"kinetic": k, "potential": p, "total": tot}[item]
+        return s.iterations if item == "iterations" else s.violation
+
+    def see(self, s) -> None:
+        """Fold in a call's samples ``s`` (arrays (m, K, …), ``s.samples`` valid per member,
+        the members' previous samples in :attr:`last`)."""
+        n = s.samples
+        if not n.any():
+            return
+        K = s.t.shape[1]
+        valid = np.arange(K)[None, :] < n[:, None]
+        got = n > 0
+        rows = np.nonzero(got)[0]
+        at = np.maximum(n - 1, 0)
+        self.t_last[got] = s.t[rows, at[got]]
+        en = self.graph.energy(s.position, s.velocity, s.z)
+        bal = en[2] - s.input + s.dissipated
+        dev = np.where(valid, np.abs(bal - self.e0[:, None]), 0.0)
+        self.worst = np.maximum(self.worst, dev.max(axis=1))
+        self.scale = np.maximum(self.scale, np.where(got, np.maximum(
+            np.abs(s.dissipated[rows_all(self.m), at]), np.abs(s.input[rows_all(self.m), at])),
+            0.0))
+        self.viol = np.maximum(self.viol, np.where(valid, s.violation, 0.0).max(axis=1))
+        for r in self.sweep.records:
+            if r.kind == "flip":
+                self._flip(r, s, valid)
+            elif r.kind == "section-points":
+                self.count[r.name] += s.crossings[:, r.section]
+            elif r.kind in ("min", "max", "mean"):
+                v = self._series(r, s)
+                if r.kind == "min":
+                    self.stat[r.name] = np.minimum(self.stat[r.name],
+                                                   np.where(valid, v, np.inf).min(axis=1))
+                elif r.kind == "max":
+                    self.stat[r.name] = np.maximum(self.stat[r.name],
+                                                   np.where(valid, v, -np.inf).max(axis=1))
+                else:
+                    acc = self.stat[r.name]
+                    acc[0] += np.where(valid, v, 0.0).sum(axis=1)
+                    acc[1] += n
+        self.last = _last_of(s, self.last, at, got)
+
+    def _flip(self, r, s, valid):
+        """The first time any of the record's joints leaves [low, high]: the first sample
+        outside, then the crossing located on the step's cubic Hermite (angles and rates at
+        both ends) by bisection."""
+        todo = np.isnan(self.flip[r.name])
+        if not todo.any():
+            return
+        cols = list(r.joints)
+        th = s.theta[:, :, cols]  # (m, K, nw)
+        out = ((th < r.low) | (th > r.high)) & valid[:, :, None]
+        hit = out.any(axis=2) & todo[:, None]
+        members = np.nonzero(hit.any(axis=1))[0]
+        if not members.size:
+            return
+        k = hit[members].argmax(axis=1)
+        # the step's start: the sample before (the previous call's last at k = 0)
+        prev_t = np.where(k > 0, s.t[members, np.maximum(k - 1, 0)], self.last.t[members, 0])
+        prev_th = np.where((k > 0)[:, None], s.theta[members, np.maximum(k - 1, 0)][:, cols],
+                           self.last.theta[members, 0][:, cols])
+        prev_w = np.where((k > 0)[:, None], s.omega[members, np.maximum(k - 1, 0)][:, cols],
+                          self.last.omega[members, 0][:, cols])
+        t1 = s.t[members, k]
+        th1 = s.theta[members, k][:, cols]
+        w1 = s.omega[members, k][:, cols]
+        h = t1 - prev_t
+        best = np.full(members.size, np.inf)
+        for j in range(len(cols)):
+            for level, above in ((r.high, True), (r.low, False)):
+                crossed = (th1[:, j] > level) if above else (th1[:, j] < level)
+                if not crossed.any():
+                    continue
+                frac = _first_crossing(prev_th[:, j], th1[:, j], prev_w[:, j] * h,
+                                       w1[:, j] * h, level, above)
+                best = np.where(crossed, np.minimum(best, frac), best)
+        self.flip[r.name][members] = prev_t + np.clip(best, 0.0, 1.0) * h
+
+    def settled(self) -> np.ndarray:
+        """Members every record of which is settled (only when the sweep stops early)."""
+        if not self.sweep.settles:
+            return np.zeros(self.m, dtype=bool)
+        done = np.ones(self.m, dtype=bool)
+        for values in self.flip.values():
+            done &= ~np.isnan(values)
+        self.stopped |= done & self.batch.active
+        return done
+
+    def results(self) -> dict:
+        out = {}
+        for r in self.sweep.records:
+            if r.kind == "flip":
+                out[r.name] = self.flip[r.name]
+            elif r.kind == "section-points":
+                out[r.name] = self.count[r.name]
+            elif r.kind == "energy-error":
+                out[r.name] = np.where(self.scale > 0, self.worst / np.where(
+                    self.scale > 0, self.scale, 1.0), self.worst)
+            elif r.kind == "violation":
+                out[r.name] = self.viol
+            elif r.kind == "mean":
+                total, count = self.stat[r.name]
+                out[r.name] = total / count
+            elif r.kind in ("min", "max"):
+                out[r.name] = self.stat[r.name]
+            elif r.kind == "final":
+                s = self.last
+                cols = self.graph.joint_tracked()
+                out[f"{r.name}/time"] = s.t[:, 0]
+                out[f"{r.name}/angle"] = s.theta[:, 0][:, cols]
+                out[f"{r.name}/rate"] = s.omega[:, 0][:, cols]
+                out[f"{r.name}/position"] = s.position[:, 0]
+                out[f"{r.name}/velocity"] = s.velocity[:, 0]
+        return out
+
+
+def rows_all(m):
+    return np.arange(m)
+
+
+def _last_of(s, last, at, got):
+    """Each member's last sample so far (arrays (m, 1, …))."""
+    from copy import copy
+
+    new = copy(last)
+    for name in ("t", "theta", "omega", "position", "velocity", "z"):
+        cur = getattr(last, name).copy()
+        arr = getattr(s, name)
+        cur[got, 0] = arr[np.nonzero(got)[0], at[got]]
+        setattr(new, name, cur)
+    return new
+
+
+def _first_crossing(y0, y1, d0, d1, level, above, iterations=60):
+    """The fraction in [0, 1] of the step where the cubic Hermite through (y0, d0) and
+    (y1, d1) (d: slopes times the step) first reaches ``level`` (y0 on the inside, y1
+    past it): bisection on its sign, which changes there."""
+    def value(s):
+        s2, s3 = s * s, s * s * s
+        return ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * d0
+                + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * d1) - level
+
+    lo = np.zeros_like(y0)
+    hi = np.ones_like(y0)
+    sign = 1.0 if above else -1.0
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        past = sign * value(mid) > 0
+        hi = np.where(past, mid, hi)
+        lo = np.where(past, lo, mid)
+    return hi
+
+
+def member_steps(sweep: Sweep) -> int:
+    """Steps of one member run to its end (the base model's)."""
+    sim = sweep.model.simulation
+    return step_count(sim.t_start, sim.t_end, sim.dt)[0]
+
+
+class _Samples:
+    """A call's samples of a block of members: arrays (m, K, …) and ``samples`` (m,)."""
+
+    def __init__(self, **arrays):
+        self.__dict__.update(arrays)
+
+
+class _Block:
+    """A block of members marched together: the reference path, one HWPMarcher per member
+    (Python per member and call)."""
+
+    def __init__(self, graph, models, graphs, *, order=2, parallel=False):
+        from mbsim.solver.hwp import HWPMarcher
+
+        self.graph = graph
+        self.marchers = [HWPMarcher(m, graph=g, order=order) for m, g in zip(models, graphs)]
+        self.active = np.ones(len(models), dtype=bool)
+        self.codes = np.zeros(len(models), dtype=np.int64)
+        self._status = [None] * len(models)
+        self.nsec = len(models[0].sections)
+
+    def initial(self):
+        return self._stack([mr.initial_sample() for mr in self.marchers], 1,
+                           np.zeros((len(self.marchers), self.nsec)))
+
+    def advance(self, k):
+        chunks, counts = [], np.zeros((len(self.marchers), self.nsec))
+        for i, mr in enumerate(self.marchers):
+            if not self.active[i]:
+                chunks.append(None)
+                continue
+            chunk, cr, st = mr.advance(k)
+            chunks.append(chunk)
+            if len(cr.section):
+                counts[i] = np.bincount(cr.section, minlength=self.nsec)[:self.nsec]
+            if st.done:
+                self.active[i] = False
+                if st.state != "finished":
+                    self.codes[i] = 1
+                    self._status[i] = st
+        return self._stack(chunks, k, counts)
+
+    def _stack(self, chunks, k, counts):
+        g = self.graph
+        m = len(chunks)
+        nt, nb, nz = g.n_tracked, g.nb, g.nz
+        out = _Samples(t=np.zeros((m, k)), theta=np.zeros((m, k, nt)),
+                       omega=np.zeros((m, k, nt)), position=np.zeros((m, k, nb, 2)),
+                       velocity=np.zeros((m, k, nb, 2)), z=np.zeros((m, k, nz)),
+                       iterations=np.zeros((m, k)), violation=np.zeros((m, k)),
+                       dissipated=np.zeros((m, k)), input=np.zeros((m, k)),
+                       samples=np.zeros(m, dtype=np.int64), crossings=counts)
+        for i, c in enumerate(chunks):
+            if c is None or not len(c):
+                continue
+            n = len(c)
+            out.samples[i] = n
+            out.t[i, :n] = c.time
+            out.theta[i, :n] = c.tracked
+            out.omega[i, :n] = c.tracked_rate
+            out.position[i, :n] = c.position
+            out.velocity[i, :n] = c.velocity
+            out.z[i, :n] = c.z
+            out.iterations[i, :n] = c.iterations
+            out.violation[i, :n] = c.violation
+            out.dissipated[i, :n] = c.dissipated
+            out.input[i, :n] = c.input
+        return out
+
+    def deactivate(self, mask):
+        self.active &= ~mask
+
+    def status(self, i):
+        return self._status[i]
