@@ -19,13 +19,26 @@ def command(files, as_json):
       mbsim info dp.h5
       mbsim info dp.h5 ode.h5 --json
 
+    A sweep's results file (mbsim sweep) is described by its sweep: base model, axes, records,
+    members by status and the members that failed, with their messages.
+
     Long lists of bodies and joints are cut to their first names (--json lists them
     all). Reads only the file. A run marked running, failed or interrupted is described with a
     warning on stderr. Exits 1 when a file cannot be read.
     """
     import json
 
-    for res in options.open_all(files):
+    from mbsim.results.sweep import is_sweep_file
+
+    sweeps = [f for f in files if is_sweep_file(f)]
+    for path in sweeps:
+        facts = describe_sweep(path)
+        if as_json:
+            click.echo(json.dumps(facts, indent=2))
+        else:
+            _print_sweep(facts)
+    files = [f for f in files if f not in sweeps]
+    for res in (options.open_all(files) if files else []):
         with res:
             facts = describe(res)
         if as_json:
@@ -118,3 +131,65 @@ def _budget(res) -> dict:
     f = res._f
     return {key: _last(f[f"energy/{key}"]) if f"energy/{key}" in f else 0.0
             for key in ("input", "dissipated")}
+
+
+FAILURES_SHOWN = 10
+
+
+def describe_sweep(path: str) -> dict:
+    """The facts of a sweep results file (``mbsim info``), as plain Python values."""
+    import os
+
+    import numpy as np
+
+    from mbsim.results.sweep import STATUS_MEANINGS, SweepFile
+
+    with SweepFile(path) as sf:
+        a = sf.attrs
+        status = sf.f["status"][...]
+        names = STATUS_MEANINGS.split()
+        counts = {names[c]: int((status == c).sum()) for c in range(len(names))}
+        mode = a["mode"]
+        axes = {}
+        keys = (sf.dims("status") if mode == "grid" else
+                [k for k in sf.f if isinstance(sf.f[k], type(sf.f["status"])) and
+                 sf.f[k].dims[0] and k not in ("status", "message", "t_stop", "member")
+                 and k not in sf.records() and sf.f[k].ndim == 1
+                 and sf.f[k].shape[0] == status.size and sf.f[k].dtype.kind == "f"])
+        for key in keys:
+            v = sf.f[key][...]
+            axes[key] = dict(count=int(v.size), first=float(v.min()), last=float(v.max()),
+                             units=str(sf.f[key].attrs.get("units", "")))
+        bad = np.argwhere(status >= 3)
+        msgs = sf.f["message"]
+        failures = [dict(member=[int(i) for i in idx], status=names[int(status[tuple(idx)])],
+                         message=msgs[tuple(idx)].decode("utf-8", "replace"))
+                    for idx in bad[:FAILURES_SHOWN]]
+        done = sf.done()
+        return dict(file=path, bytes=os.path.getsize(path), kind="sweep", name=str(a["name"]),
+                    status=str(a["status"]), message=str(a["message"]),
+                    model=str(a["model_path"]), mode=mode, members=int(a["members"]),
+                    shape=list(status.shape), chunk=int(a["chunk"]),
+                    chunks_done=int(done.sum()), chunks=int(done.size), axes=axes,
+                    records=sf.records(), by_status=counts, failures=failures,
+                    failed=int(bad.shape[0]),
+                    wall_time=float(a.get("summary_wall_time", float("nan"))))
+
+
+def _print_sweep(f: dict) -> None:
+    click.echo(f"{f['file']}: sweep {f['name']} of {f['model']}")
+    status = f["status"] + (f" ({f['message']})" if f["message"] else "")
+    click.echo(f"  status   {status}")
+    shape = " x ".join(str(n) for n in f["shape"])
+    click.echo(f"  members  {f['members']:,} ({f['mode']}, {shape}); chunks "
+               f"{f['chunks_done']}/{f['chunks']} done, {f['chunk']} members each")
+    for key, ax in f["axes"].items():
+        click.echo(f"  axis     {key}: {ax['count']:,} values, {ax['first']:.6g} … "
+                   f"{ax['last']:.6g} {ax['units']}")
+    click.echo(f"  records  {_names(f['records'])}")
+    click.echo("  status   " + ", ".join(f"{n:,} {k}" for k, n in f["by_status"].items() if n))
+    for x in f["failures"]:
+        click.echo(f"  {x['status']:8} member {x['member']}: {x['message']}")
+    if f["failed"] > len(f["failures"]):
+        click.echo(f"  … and {f['failed'] - len(f['failures']):,} more (--json lists the "
+                   f"first {FAILURES_SHOWN})")

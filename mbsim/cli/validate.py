@@ -1,5 +1,7 @@
-"""``mbsim validate``: check mechanism files without running them."""
+"""``mbsim validate``: check mechanism files (and sweep files) without running them."""
 from __future__ import annotations
+
+import os
 
 import click
 
@@ -18,8 +20,9 @@ def command(files: tuple[str, ...]) -> None:
     valid file and, on stderr, one line 'FILE:LINE:COL: key.path: what is wrong (what to
     do)' per problem for each invalid one; every problem of a file is reported at once.
     Warnings (valid but probably not meant, e.g. a dt too long for the fastest motion of the
-    mechanism) go to stderr too, prefixed 'warning:', and do not change the exit code. Exits
-    0 when all files are valid, 1 otherwise.
+    mechanism) go to stderr too, prefixed 'warning:', and do not change the exit code. A
+    sweep file (its first key `mbsim-sweep`) is checked with its base model. Exits 0 when
+    all files are valid, 1 otherwise.
     """
     from mbsim.errors import MbsimError
     from mbsim.model.loader import load_model
@@ -28,10 +31,19 @@ def command(files: tuple[str, ...]) -> None:
     from mbsim.model.semantics2 import describe_drives
     from mbsim.model.tree import loop_closures
 
+    from mbsim.model.sweep import is_sweep_text, load_sweep
+    from mbsim.model.yamlsource import read_text
+
     failed = False
     for file in files:
         try:
-            model = load_model(file)
+            text = read_text(file) if os.path.isfile(file) else None
+            if text is not None and is_sweep_text(text):  # a sweep file (mbsim sweep)
+                sw = load_sweep(file, text=text)
+                click.echo(f"{file}: ok (sweep of {sw.model_file}: {sw.n_members:,} members, "
+                           f"{sw.mode}, {_count(sw.records, 'record', 'records')})")
+                continue
+            model = load_model(file, text=text)
         except MbsimError as exc:
             failed = True
             click.echo(exc.format(), err=True)

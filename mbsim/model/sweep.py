@@ -162,6 +162,12 @@ class Sweep:
         return parse(self.model.source_path, self.model.source_text).data
 
 
+def is_sweep_text(text: str) -> bool:
+    """Whether a file's text is a sweep file's: a top-level ``mbsim-sweep:`` key (a cheap
+    look at the lines, before any parsing)."""
+    return any(line.startswith(FORMAT_KEY + ":") for line in text.splitlines())
+
+
 def _set(data: Any, path: tuple, value: Any) -> None:
     for part in path[:-1]:
         data = data[part]
@@ -207,7 +213,7 @@ def load_sweep(path: str | os.PathLike, *, text: Optional[str] = None,
             "keep one: a grid's axes, random members, or listed members"))
     mode = modes[0]
     if model_text is None:
-        model_file = os.path.join(os.path.dirname(file), data["model"])
+        model_file = os.path.normpath(os.path.join(os.path.dirname(file), data["model"]))
     else:
         model_file = model_file or data["model"]
     try:
@@ -254,7 +260,7 @@ class _Checker:
             raise MbsimError(self.problems)
 
     # -- key paths -------------------------------------------------------------------------
-    def resolve_key(self, where: tuple, key: str) -> Optional[tuple]:
+    def resolve_key(self, where: tuple, key: str, *, whole: bool = False) -> Optional[tuple]:
         """The model path a dotted ``key`` names (names with dots matched against the
         model's), with its schema node in :attr:`kinds`; None (and a problem) if none."""
         parts = key.split(".")
@@ -294,7 +300,7 @@ class _Checker:
                      "give the path of a mass, length, angle, rate, time, … "
                      "(docs/format.md lists the keys)", key=True)
             return None
-        if node.get("type") == "integer" or node.get("const") is not None:
+        if (node.get("type") == "integer" and not whole) or node.get("const") is not None:
             self.add(where, f"'{key}' is a whole number or a constant of the format, "
                      "not a quantity", "vary a quantity (a mass, a length, an angle, …)",
                      key=True)
@@ -349,6 +355,11 @@ class _Checker:
         except ValueError as exc:
             self.add(where, str(exc))
             return None
+        if node.get("type") == "integer":
+            if v != int(v):
+                self.add(where, f"{value} is not a whole number", "give a whole number")
+                return None
+            return int(v)
         if not math.isfinite(v):
             self.add(where, f"{value} is not a finite number", "give a finite value")
             return None
@@ -357,7 +368,7 @@ class _Checker:
     def fixed(self, entries: dict) -> list:
         out = []
         for key, value in entries.items():
-            path = self.resolve_key(("set", key), key)
+            path = self.resolve_key(("set", key), key, whole=True)
             if path is None:
                 continue
             v = self.si(("set", key), path, value)

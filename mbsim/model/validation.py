@@ -122,7 +122,14 @@ def _message(how: str, expected: Any, value: Any, node: dict, todo: str) -> tupl
         return (f"{value!r}{unit} must be {sign} {expected}{unit}",
                 todo or f"give a value {sign} {expected}{unit}")
     if how in ("minItems", "maxItems"):
-        return f"expected {expected} values [x, y], got {len(value)}", todo
+        if node.get("minItems") == node.get("maxItems") == 2 and "prefixItems" not in node:
+            return f"expected {expected} values [x, y], got {len(value)}", todo
+        if node.get("minItems") == node.get("maxItems"):
+            return f"expected {expected} values, got {len(value)}", todo
+        least = "at least" if how == "minItems" else "at most"
+        return f"expected {least} {expected} values, got {len(value)}", todo
+    if how == "maxProperties":
+        return f"has {len(value)} entries, at most {expected} allowed here", todo
     if how == "minProperties":
         return "needs at least one entry", todo or _lower(node)
     if how == "dependentRequired":

@@ -113,8 +113,7 @@ def record_map(x, y, values, *, xlabel: str, ylabel: str, label: str, title: str
     norm = None
     if log and positive.size:
         norm = colors.LogNorm(vmin=positive.min(), vmax=positive.max())
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("white")
+    cmap = plt.get_cmap("viridis").with_extremes(bad="white")
     masked = np.ma.masked_invalid(values)
     if scatter:
         art = ax.scatter(x, y, c=masked, s=6, cmap=cmap, norm=norm, linewidths=0)

@@ -221,6 +221,27 @@ def _put(ds, shape, start: int, stop: int, values: np.ndarray) -> None:
         at += run
 
 
+def _open(path: str) -> h5py.File:
+    """Open read-only (as the run reader does: SWMR only for a file a writer left open, as
+    an SWMR open of a truncated file retries for minutes); OSError for anything else."""
+    import stat
+
+    from mbsim.results.reader import open_h5
+
+    if not stat.S_ISREG(os.stat(path).st_mode) or not h5py.is_hdf5(path):
+        raise OSError("not an HDF5 file")
+    return open_h5(path)
+
+
+def is_sweep_file(path: str) -> bool:
+    """Whether ``path`` is an HDF5 file written by mbsim sweep (False for anything else)."""
+    try:
+        with _open(path) as f:
+            return f.attrs.get("format") == FORMAT
+    except (OSError, ValueError, KeyError, RuntimeError):
+        return False
+
+
 class SweepFile:
     """A sweep results file opened for reading (also a killed sweep's: SWMR)."""
 
@@ -229,17 +250,49 @@ class SweepFile:
         if not os.path.isfile(self.path):
             raise MbsimError(Problem("no such file", "check the path", file=self.path))
         try:
-            self.f = h5py.File(self.path, "r", swmr=True)
-        except OSError as exc:
+            self.f = _open(self.path)
+        except (OSError, ValueError, KeyError, RuntimeError) as exc:
             raise MbsimError(Problem(f"not a readable HDF5 file ({exc})",
                                      "give a file written by mbsim sweep", file=self.path))
-        if self.f.attrs.get("format") != FORMAT:
+        try:
             fmt = self.f.attrs.get("format")
+            if fmt != FORMAT:
+                raise MbsimError(Problem(
+                    f"not a sweep results file (format: {fmt or 'none'})",
+                    "give a file written by mbsim sweep" + ("; `mbsim info` reads run "
+                                                            "results" if fmt else ""),
+                    file=self.path))
+            self._check()
+        except BaseException:
             self.f.close()
-            raise MbsimError(Problem(
-                f"not a sweep results file (format: {fmt or 'none'})",
-                "give a file written by mbsim sweep" + ("; `mbsim info` reads run results"
-                                                        if fmt else ""), file=self.path))
+            raise
+
+    def _check(self) -> None:
+        """The attributes and datasets every reader relies on, of the right kinds."""
+        a = self.f.attrs
+        bad = None
+        try:
+            for key in ("sweep", "model", "digest", "mode", "name", "sweep_path",
+                        "model_path", "status"):
+                if not isinstance(a[key], str):
+                    bad = f"@{key}"
+            if int(a["members"]) < 1 or int(a["chunk"]) < 1:
+                bad = "@members"
+            n = int(a["members"])
+            status = self.f["status"]
+            if status.size != n or self.f["message"].shape != status.shape \
+                    or self.f["t_stop"].shape != status.shape:
+                bad = "/status"
+            done = self.f["chunks/done"]
+            if done.shape != (-(-n // int(a["chunk"])),):
+                bad = "/chunks/done"
+            for name in a["records"]:
+                self.f[name]
+        except (KeyError, TypeError, ValueError, OSError, RuntimeError) as exc:
+            bad = bad or str(exc)
+        if bad is not None:
+            raise MbsimError(Problem(f"the sweep file is damaged ({bad} missing or wrong)",
+                                     "run the sweep again to rewrite it", file=self.path))
 
     def close(self):
         self.f.close()
