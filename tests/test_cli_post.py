@@ -203,11 +203,11 @@ def test_truncated(files, tmp_path):
 
 
 def test_other_version(files, tmp_path):
-    p = tmp_path / "v2.h5"
+    p = tmp_path / "v3.h5"
     shutil.copy(files["hwp"], p)
     with h5py.File(p, "r+") as f:
-        f.attrs["format_version"] = 2
-    fails("info", p, words=["format version 2 is not supported"])
+        f.attrs["format_version"] = 3
+    fails("info", p, words=["format version 3 is not supported"])
 
 
 def test_not_results(tmp_path):

@@ -284,7 +284,7 @@ def test_chunks_follow_the_run_so_a_big_model_writes_a_small_file(tmp_path):
     from mbsim.cli.run import estimated_size
     from mbsim.model.loader import load_model
 
-    n = 100  # 600 datasets of 21 samples: 4096-row chunks made that 27 MB
+    n = 100  # 600 datasets of 21 samples: 4096-row chunks made that 27 MB; stacked now
     model = tmp_path / "chain.yaml"
     model.write_text("\n".join(
         ["mbsim: 1", "name: chain", "gravity: [0, -9.807]", "bodies:"]
@@ -297,9 +297,9 @@ def test_chunks_follow_the_run_so_a_big_model_writes_a_small_file(tmp_path):
     assert result.exit_code == 0, text
     with h5py.File(out, "r") as f:
         assert f["time"].shape == (21,) and f["time"].chunks == (22,)
-        assert f["bodies/b7/position"].chunks == (22, 2)
+        assert f["bodies/point_mass/position"].chunks == (22, 100, 2)  # the run's rows
     size = out.stat().st_size
-    assert size < 2e6
+    assert size < 0.5e6
     assert size < estimated_size(load_model(str(model)).with_simulation(t_end=0.2))[0] < 3 * size
 
 

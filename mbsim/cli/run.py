@@ -53,6 +53,7 @@ def estimated_size(model) -> tuple[float, int, float]:
     dataset. Section crossings are not known before the run: ``mbsim run`` enforces
     --max-size while writing and stops the run there if they outgrow it.
     """
+    from mbsim.results.layout import stacked_for
     from mbsim.results.writer import SECTION_ROWS_PER_CHUNK, expected_samples, rows_per_chunk
 
     samples = expected_samples(model)
@@ -62,10 +63,16 @@ def estimated_size(model) -> tuple[float, int, float]:
     per_sample = 1.1 * sum(rows)
     chunk = rows_per_chunk(samples)
     rounding = (-samples % chunk) * sum(rows)  # the last chunk of each series is whole
-    section_datasets = sum(1 + 2 * len(s.record) for s in model.sections)
     section_rows = rows_per_chunk(samples, SECTION_ROWS_PER_CHUNK)
-    overhead = (FILE_OVERHEAD + rounding + (len(rows) + section_datasets) * DATASET_OVERHEAD
-                + section_datasets * section_rows * 8)
+    section_bytes = sum(8 * (1 + 2 * len(s.record)) for s in model.sections) * section_rows
+    if stacked_for(len(model.bodies), len(model.joints)):
+        # format 2: a dataset per element type and quantity (and per section quantity), and
+        # chunks no longer than the run (a short run's are whole: no rounding)
+        datasets = 16 + 8 * len(model.drives) + 8 * len(model.sections)
+        rounding = rounding if samples > chunk else 0
+    else:
+        datasets = len(rows) + sum(1 + 2 * len(s.record) for s in model.sections)
+    overhead = FILE_OVERHEAD + rounding + datasets * DATASET_OVERHEAD + section_bytes
     return overhead + samples * per_sample, samples, per_sample
 
 

@@ -54,7 +54,13 @@ from typing import NamedTuple, Optional
 from mbsim.elements.registry import TYPES
 
 FORMAT = "mbsim-results"
-FORMAT_VERSION = 1
+# 1: one group per body and joint (/bodies/<body>/position, ...); 2: the stacked layout
+# (/bodies/<type>/position (N, n, 2), ...), written for models of more than STACKED_ABOVE
+# bodies and joints together (see the module docstring). Both are read and resumed.
+FORMAT_VERSION = 2
+VERSIONS = (1, 2)  # the versions this mbsim reads and resumes
+PER_INSTANCE, STACKED = 1, 2
+STACKED_ABOVE = 32
 
 # groups whose datasets are time series (first axis: the samples, scale /time)
 TIME_SERIES_GROUPS = ("bodies", "joints", "energy", "solver")
@@ -187,4 +193,81 @@ def series_shapes(bodies, joints, types: Optional[dict] = None, drives=()) -> di
             out[f"drives/{name}/{k}"] = tail(q)
     out.update({f"energy/{k}": tail(q) for k, q in ENERGY.items()})
     out.update({f"solver/{k}": tail(q) for k, q in SOLVER.items()})
+    return out
+
+
+# -- where each series is stored -----------------------------------------------------------
+# A *series* is named by its logical path, ``bodies/<body>/<key>``, ``joints/<joint>/<key>``,
+# ``drives/<drive>/<key>``, ``energy/<key>``, ``solver/<key>``, ``time`` (what
+# :func:`series_shapes` lists and ``mbsim plot`` takes, dotted). Format 1 stores each in the
+# dataset of that path; format 2 stores the bodies' and joints' series of one element type
+# side by side, as the columns of ``bodies/<type>/<key>`` (N, n_type, ...) along the
+# instance axis (dim ``body`` or ``joint``: the group's own scale of the instances' names).
+
+INSTANCE_DIM = {"body": "body", "joint": "joint"}
+GROUP = {"body": "bodies", "joint": "joints"}
+
+
+def stacked_for(n_bodies: int, n_joints: int) -> bool:
+    """Whether a model of this many bodies and joints is written in format 2's layout."""
+    return n_bodies + n_joints > STACKED_ABOVE
+
+
+class Place(NamedTuple):
+    """Where a series is stored: the dataset ``path`` and, in a stacked dataset, the
+    series' ``column`` along its instance axis (None: the whole dataset is the series)."""
+
+    path: str
+    column: Optional[int] = None
+
+
+def by_type(kind: str, names, types: Optional[dict] = None) -> dict:
+    """type name -> the names of its instances (model order), types in registry order."""
+    types = types or {}
+    out: dict = {t: [] for t in OUTPUTS[kind]}
+    for name in names:
+        out[types.get(name, "") or DEFAULT_TYPE[kind]].append(name)
+    return {t: tuple(ns) for t, ns in out.items() if ns}
+
+
+def stacked_groups(bodies, joints, types: Optional[dict] = None) -> list:
+    """Format 2's instance groups: (kind, type name, group path, instance names), one per
+    element type that has instances."""
+    return [(kind, t, f"{GROUP[kind]}/{t}", names)
+            for kind, all_names in (("body", bodies), ("joint", joints))
+            for t, names in by_type(kind, all_names, types).items()]
+
+
+def stacked_quantity(kind: str, q: Quantity) -> Quantity:
+    """The stacked dataset's Quantity: the instance dim after the samples' (its long name
+    says "each body" where the per-instance one names the body)."""
+    return Quantity(q.units, q.long_name.format(name=f"each {kind}"),
+                    q.dims[:1] + (INSTANCE_DIM[kind],) + q.dims[1:])
+
+
+def places(bodies, joints, types: Optional[dict] = None, drives=(),
+           version: int = PER_INSTANCE) -> dict:
+    """logical path -> :class:`Place` of every time series of :func:`series_shapes`, as a
+    file of format ``version`` stores it."""
+    out = {p: Place(p) for p in series_shapes(bodies, joints, types, drives)}
+    if version >= STACKED:
+        for kind, t, group, names in stacked_groups(bodies, joints, types):
+            for col, name in enumerate(names):
+                for key in outputs(kind, t):
+                    out[f"{GROUP[kind]}/{name}/{key}"] = Place(f"{group}/{key}", col)
+    return out
+
+
+# format 2's sections: one dataset per quantity, the recorded joints along dim ``joint``
+SECTION_STACKED = {k: Quantity(q.units, q.long_name.format(name="each recorded joint"),
+                               q.dims + ("joint",)) for k, q in SECTION_JOINT.items()}
+
+
+def section_places(record, version: int = PER_INSTANCE) -> dict:
+    """A section's series ("time", "<joint>/angle", "<joint>/rate") -> :class:`Place`,
+    relative to the section's group."""
+    out = {"time": Place("time")}
+    for col, j in enumerate(record):
+        for k in SECTION_JOINT:
+            out[f"{j}/{k}"] = Place(k, col) if version >= STACKED else Place(f"{j}/{k}")
     return out

@@ -82,6 +82,72 @@ def checked_dataset(f: h5py.File, path: str, tail: tuple = (), *, file: str,
     return obj
 
 
+class Column:
+    """One series of a stacked dataset (format 2): its column along the instance axis,
+    read as a dataset of its own (``shape``, ``ndim``, ``dtype``, ``attrs``, rows by
+    slice)."""
+
+    def __init__(self, ds: h5py.Dataset, column: int, long_name: str = ""):
+        self.stored = ds
+        self.column = column
+        self.name = f"{ds.name}[:, {column}]"
+        self.dtype = ds.dtype
+        self.attrs = {"units": ds.attrs.get("units", ""),
+                      "long_name": long_name or ds.attrs.get("long_name", "")}
+
+    @property
+    def shape(self) -> tuple:
+        return (self.stored.shape[0],) + tuple(self.stored.shape[2:])
+
+    @property
+    def ndim(self) -> int:
+        return self.stored.ndim - 1
+
+    def __getitem__(self, rows) -> np.ndarray:
+        return self.stored[rows, self.column]
+
+
+def stored_series(f: h5py.File, places: dict, shapes: dict, *, file: str,
+                  long_names: Optional[dict] = None, kinds: Optional[dict] = None,
+                  optional=()) -> dict:
+    """logical path -> its dataset (format 1) or :class:`Column` (format 2, a column of a
+    stacked dataset), every stored dataset checked once for kind, dtype and shape (a
+    stacked one: ``(N, n) + tail``, n its instances). ``optional``: paths that may be
+    absent (left out). Shared by the reader and ``mbsim run --resume``."""
+    long_names = long_names or {}
+    kinds = kinds or {}
+    width: dict = {}  # stacked path -> its columns
+    for p, place in places.items():
+        if place.column is not None:
+            width[place.path] = max(width.get(place.path, 0), place.column + 1)
+    checked: dict = {}
+    out: dict = {}
+    for p, tail in shapes.items():
+        place = places[p]
+        if p in optional and place.path not in f:
+            continue
+        if place.path not in checked:
+            full = tuple(tail) if place.column is None else (width[place.path],) + tuple(tail)
+            checked[place.path] = checked_dataset(f, place.path, full, file=file,
+                                                  kinds=kinds.get(p, "fiu"))
+        ds = checked[place.path]
+        out[p] = ds if place.column is None else Column(ds, place.column, long_names.get(p, ""))
+    return out
+
+
+def check_names(f: h5py.File, path: str, names, *, file: str) -> None:
+    """A stacked group's scale of names (``bodies/<type>/body``, ``sections/<s>/joint``)
+    must list ``names`` in order: its columns are theirs."""
+    try:
+        obj = f.get(path)
+        stored = _names(obj[()]) if isinstance(obj, h5py.Dataset) and obj.ndim == 1 else None
+    except (TypeError, ValueError, OSError, RuntimeError):
+        stored = None
+    if stored != tuple(names):
+        raise MbsimError(Problem(f"/{path} lists {_listing(stored or ())}, not the "
+                                 f"{_listing(names)} of its columns", DAMAGED, file=file))
+
+
 @dataclass(frozen=True)
 class SectionData:
     """A Poincaré section as stored in the file (located during the run).
@@ -152,6 +218,21 @@ class Coordinate:
     rate: np.ndarray
 
 
+def section_series(f: h5py.File, where: str, record, *, file: str, version: int,
+                   kinds: str = "fiu") -> dict:
+    """A section's series, "time", "<joint>/angle", "<joint>/rate" (see
+    :func:`mbsim.results.layout.section_places`) -> dataset or stacked :class:`Column`,
+    checked (shared by the reader and ``mbsim run --resume``)."""
+    places = L.section_places(record, version)
+    if version >= L.STACKED and record:
+        check_names(f, f"{where}/joint", record, file=file)
+    shapes = {p: () for p in places}
+    return stored_series(f, {p: L.Place(f"{where}/{pl.path}", pl.column)
+                             for p, pl in places.items()},
+                         shapes, file=file,
+                         kinds={p: kinds for p in places})
+
+
 class Results:
     """An open results file. Use :func:`open_results`; close it (or use ``with``)."""
 
@@ -164,9 +245,12 @@ class Results:
         self.status = _text(self.attrs.get("status", "unknown"))
         self.message = _text(self.attrs.get("message", ""))
         self.method = _text(self.attrs.get("method", "unknown"))
+        self.version = int(self.attrs.get("format_version", L.PER_INSTANCE))
         self.bodies = self._name_list("bodies")
         self.joints = self._name_list("joints")
         self.types = self._instance_types()
+        if self.stacked:
+            self._check_stacked()
         sections = file.get("sections")
         if sections is not None and not isinstance(sections, h5py.Group):
             raise self._problem("/sections is a dataset, not a group", DAMAGED)
@@ -197,16 +281,50 @@ class Results:
         """Every time series of the layout: path -> shape after the sample axis."""
         return L.series_shapes(self.bodies, self.joints, self.types)
 
+    @property
+    def stacked(self) -> bool:
+        """Format 2's layout: the series of each element type's instances stacked."""
+        return self.version >= L.STACKED
+
+    def _places(self) -> dict:
+        return L.places(self.bodies, self.joints, self.types, version=self.version)
+
+    def _long_names(self) -> dict:
+        """A stacked series' long name, as format 1 gives it (naming its instance)."""
+        out = {}
+        for kind, names in (("body", self.bodies), ("joint", self.joints)):
+            for name in names:
+                for key, (q, _source) in L.outputs(kind, self.types.get(name, "")).items():
+                    out[f"{L.GROUP[kind]}/{name}/{key}"] = q.long_name.format(name=name)
+        return out
+
+    def _check_stacked(self) -> None:
+        """Format 2: /bodies and /joints hold one group per element type with instances,
+        each with its scale of their names, in model order."""
+        groups = L.stacked_groups(self.bodies, self.joints, self.types)
+        for kind in ("body", "joint"):
+            want = {g.split("/", 1)[1] for k, _t, g, _n in groups if k == kind}
+            top = self._f.get(L.GROUP[kind])
+            stored = set(top.keys()) if isinstance(top, h5py.Group) else None
+            if stored != want:
+                raise self._problem(
+                    f"/{L.GROUP[kind]} holds {'nothing' if stored is None else _listing(sorted(stored))}"
+                    f", not a group per {kind} type ({_listing(sorted(want))})", DAMAGED)
+        for kind, _t, group, names in groups:
+            check_names(self._f, f"{group}/{L.INSTANCE_DIM[kind]}", names, file=self.path)
+
     def _consistent_length(self) -> int:
         if "time" not in self._f:
             raise self._problem("no /time dataset: the file is incomplete",
                                 "run the model again")
         # every object handed out later is checked here once: kind, dtype, shape
-        self._ds = {p: checked_dataset(self._f, p, tail, file=self.path)
-                    for p, tail in self._series_shapes().items()
-                    if p not in L.ADDED_LATER or p in self._f}
-        n = min(ds.shape[0] for ds in self._ds.values())
-        for ds in self._ds.values():  # read the last row of each: truncation fails here
+        self._ds = stored_series(self._f, self._places(), self._series_shapes(),
+                                 file=self.path,
+                                 long_names=self._long_names() if self.stacked else None,
+                                 optional=L.ADDED_LATER)
+        stored = {id(ds): ds for ds in (getattr(d, "stored", d) for d in self._ds.values())}
+        n = min(ds.shape[0] for ds in stored.values())
+        for ds in stored.values():  # read the last row of each: truncation fails here
             ds[max(n - 1, 0): n]
         return n
 
@@ -229,6 +347,10 @@ class Results:
             raise self._problem(f"@{key} (the list of {key} in model order) is missing",
                                 DAMAGED)
         names = _names(self.attrs[key])
+        if self.stacked:  # its groups are the element types' (checked with the types)
+            if not names or len(set(names)) != len(names):
+                raise self._problem(f"@{key} lists {_listing(names)}", DAMAGED)
+            return names
         group = self._f.get(key)
         stored = set(group.keys()) if isinstance(group, h5py.Group) else None
         if not names or stored is None or set(names) != stored:
@@ -430,19 +552,17 @@ class Results:
             if j not in self.joints:
                 raise self._problem(f"/{where} names joint '{j}', which the file does not "
                                     f"have (joints: {_listing(self.joints)})", DAMAGED)
-        ds = {"time": checked_dataset(self._f, f"{where}/time", file=self.path)}
-        for j in record:
-            for q in L.SECTION_JOINT:
-                ds[j, q] = checked_dataset(self._f, f"{where}/{j}/{q}", file=self.path)
+        ds = section_series(self._f, where, record, file=self.path, version=self.version)
         k = min(d.shape[0] for d in ds.values())
         return SectionData(
             name=name, joint=joint, angle=angle, direction=direction, time=ds["time"][:k],
-            angle_of={j: ds[j, "angle"][:k] for j in record},
-            rate_of={j: ds[j, "rate"][:k] for j in record}, every=every, phase=phase)
+            angle_of={j: ds[f"{j}/angle"][:k] for j in record},
+            rate_of={j: ds[f"{j}/rate"][:k] for j in record}, every=every, phase=phase)
 
     def dataset_paths(self) -> list[str]:
-        """Every time series (first axis the samples), as HDF5 paths without the slash; not
-        the dimension scales linked into the groups (``time``, ``component``)."""
+        """Every time series (first axis the samples), as logical paths without the slash
+        (``joints/elbow/angle``: in a stacked file, a column of ``joints/<type>/angle``);
+        not the dimension scales linked into the groups (``time``, ``component``)."""
         out: list[str] = []
 
         def visit(path, obj):
@@ -450,9 +570,15 @@ class Results:
                     and path.rsplit("/", 1)[-1] not in L.SCALES:
                 out.append(f"{group}/{path}")
         for group in L.TIME_SERIES_GROUPS:
-            if group in self._f:
+            if self.stacked and group in L.GROUP.values():
+                out.extend(p for p in self._ds if p.split("/", 1)[0] == group)
+            elif group in self._f:
                 self._f[group].visititems(visit)
         return out
+
+    def _stored(self, path: str):
+        """The dataset (or stacked column) of a logical path of :meth:`dataset_paths`."""
+        return self._ds[path] if path in self._ds else self._f[path]
 
     def series(self, dotted: str) -> tuple[np.ndarray, str, str]:
         """A stored time series by dotted (``joints.elbow.angle``) or slash path; an (N, 2)
@@ -501,7 +627,7 @@ class Results:
         """The problem of a quantity that is not stored, naming what is, as near to what
         was asked as can be: the instance's quantities, the group's instances, or all."""
         def described(p: str) -> str:
-            two_d = self._f[paths[p]].ndim == 2
+            two_d = self._stored(paths[p]).ndim == 2
             return p + (" (also " + ", ".join(f".{c}" for c in COMPONENT_PARTS) + ")"
                         if two_d else "")
 
@@ -569,12 +695,13 @@ def open_results(path: str | os.PathLike) -> Results:
                        "give a file written by `mbsim run`")
         version = f.attrs.get("format_version")
         try:
-            known = version is not None and int(version) == L.FORMAT_VERSION
+            known = version is not None and float(version) == int(version) \
+                and int(version) in L.VERSIONS
         except (TypeError, ValueError):
             known = False
         if not known:
             raise fail(f"results format version {version} is not supported (this mbsim "
-                       f"reads version {L.FORMAT_VERSION})",
+                       f"reads versions {', '.join(map(str, L.VERSIONS))})",
                        "run the model again with this mbsim, or use the mbsim that wrote it")
         return Results(file, f)
     except MbsimError:

@@ -19,7 +19,8 @@ import numpy as np
 from mbsim.errors import MbsimError, Problem
 from mbsim.results import layout as L
 from mbsim.results.checkpoint import SLOT_ARRAYS, settings_digest, slot_digest
-from mbsim.results.reader import checked_dataset, open_h5  # noqa: F401 (open_h5: API)
+from mbsim.results.reader import (check_names, checked_dataset, open_h5,  # noqa: F401
+                                  section_series, stored_series)
 from mbsim.schemes import registry
 
 COPY_BLOCK = 1_000_000  # rows copied at a time: constant memory for any run length
@@ -80,9 +81,11 @@ class Resumable:
         if _text(a.get("format")) != L.FORMAT:
             raise self._fail("not an mbsim results file", "give a file written by `mbsim run`")
         version = a.get("format_version")
-        if not isinstance(version, (int, np.integer)) or int(version) != L.FORMAT_VERSION:
-            raise self._fail(f"@format_version is {_show(version)}: this mbsim resumes version "
-                             f"{L.FORMAT_VERSION}", "run the model again with this mbsim")
+        if not isinstance(version, (int, np.integer)) or int(version) not in L.VERSIONS:
+            raise self._fail(f"@format_version is {_show(version)}: this mbsim resumes "
+                             f"versions {', '.join(map(str, L.VERSIONS))}",
+                             "run the model again with this mbsim")
+        self.version = int(version)
         self.status = _text(a.get("status"))
         if self.status not in STATUSES:
             raise self._fail(f"@status is {_show(a.get('status'))}, not one of "
@@ -170,20 +173,20 @@ class Resumable:
 
     def _choose(self, template: dict) -> None:
         f, m, path = self.file, self.model, self.path
-        self._series = {}
         self._zeros = [p for p in L.ADDED_LATER if p not in f]  # an older file: zeros
-        for p, tail in self._series_shapes().items():
-            if p in self._zeros:
-                continue
-            kinds = "iu" if p == "solver/iterations" else "f"
-            self._series[p] = checked_dataset(f, p, tail, file=path, kinds=kinds)
+        shapes = self._series_shapes()
+        names, types = self._names_types()
+        if self.version >= L.STACKED:
+            for kind, _t, group, group_names in L.stacked_groups(*names, types):
+                check_names(f, f"{group}/{L.INSTANCE_DIM[kind]}", group_names, file=path)
+        places = L.places(*names, types, [(d.name, d.kind) for d in m.drives], self.version)
+        kinds = {p: "iu" if p == "solver/iterations" else "f" for p in shapes}
+        self._series = stored_series(f, places, shapes, file=path,
+                                     kinds=kinds, optional=self._zeros)
         length = min(ds.shape[0] for ds in self._series.values())
-        self._section_ds = {}
-        for s in m.sections:
-            subs = ["time"] + [f"{j}/{q}" for j in s.record for q in L.SECTION_JOINT]
-            self._section_ds[s.name] = {
-                sub: checked_dataset(f, f"sections/{s.name}/{sub}", file=path, kinds="f")
-                for sub in subs}
+        self._section_ds = {s.name: section_series(f, f"sections/{s.name}", s.record,
+                                                   file=path, version=self.version, kinds="f")
+                            for s in m.sections}
         g = f["checkpoint"]
         shapes = {k: np.shape(v) for k, v in template.items()}
         shapes["sections"] = (len(m.sections),)
@@ -269,12 +272,15 @@ class Resumable:
         return ""
 
     # -- data ------------------------------------------------------------------------------
-    def _series_shapes(self) -> dict:
+    def _names_types(self):
         from mbsim.assembly.graph import Layout
 
-        return L.series_shapes([b.name for b in self.model.bodies],
-                               [j.name for j in self.model.joints], Layout(self.model).types(),
-                               [(d.name, d.kind) for d in self.model.drives])
+        return ([b.name for b in self.model.bodies], [j.name for j in self.model.joints]), \
+            Layout(self.model).types()
+
+    def _series_shapes(self) -> dict:
+        names, types = self._names_types()
+        return L.series_shapes(*names, types, [(d.name, d.kind) for d in self.model.drives])
 
     def series(self) -> Iterator[tuple[str, np.ndarray]]:
         """(path, rows) blocks of every time series, up to the checkpoint's sample count."""

@@ -58,6 +58,20 @@ def rows_per_chunk(samples: int, longest: int = ROWS_PER_HDF5_CHUNK) -> int:
     return int(max(MIN_ROWS_PER_CHUNK, min(longest, samples)))
 
 
+STACKED_CHUNK_BYTES = 64 * 1024  # a stacked dataset's HDF5 chunk: as a per-instance one
+
+
+def stacked_chunks(rows: int, tail: tuple) -> tuple:
+    """HDF5 chunk shape of a stacked dataset (rows, instances, ...) of ``tail`` = (n, ...):
+    ``rows`` samples (the run's, when short: no empty rows) and as many instances as fit in
+    :data:`STACKED_CHUNK_BYTES` — all of them for a short run, one for a long one (each
+    instance's series then reads as in format 1)."""
+    rows = max(1, int(rows))
+    item = 8 * int(np.prod(tail[1:], dtype=np.int64))
+    width = int(min(tail[0], max(1, STACKED_CHUNK_BYTES // (rows * item))))
+    return (rows, max(width, 1)) + tuple(tail[1:])
+
+
 def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).astimezone().isoformat(timespec="seconds")
 
@@ -113,14 +127,16 @@ class ResultsWriter:
 
     def __init__(self, path: str, model: Model, *, method, settings: Optional[dict] = None,
                  checkpoint: Optional[dict] = None, copy_from=None,
-                 max_bytes: Optional[float] = None):
+                 max_bytes: Optional[float] = None, stacked: Optional[bool] = None):
         """``method``: the scheme (or its registered name); ``settings``: its options, of
         which the scheme says which are stored as root attributes
         (:meth:`mbsim.schemes.base.Scheme.recorded`). ``checkpoint``: a template
         checkpoint (shapes of its arrays) or None when the method cannot resume;
         ``copy_from``: a :class:`mbsim.results.resume.Resumable` whose samples (up to its
         checkpoint) start this file; ``max_bytes``: after each flush, :attr:`over_limit`
-        says whether the file has grown past it (the caller stops the run)."""
+        says whether the file has grown past it (the caller stops the run); ``stacked``:
+        the layout (format 2's stacked datasets, or format 1's group per body and joint;
+        default: :func:`mbsim.results.layout.stacked_for` the model's size)."""
         self.path = str(path)
         self.model = model
         self.scheme = registry.get(method) if isinstance(method, str) else method
@@ -149,8 +165,16 @@ class ResultsWriter:
         self._crossing_bytes = np.array([8 * (1 + 2 * len(s.record)) for s in model.sections],
                                         dtype=np.float64)
         self._settings_digest = ""
-        self._rows = rows_per_chunk(expected_samples(model))
-        self._section_rows = rows_per_chunk(expected_samples(model), SECTION_ROWS_PER_CHUNK)
+        self._samples = expected_samples(model)
+        self._rows = rows_per_chunk(self._samples)
+        self._section_rows = rows_per_chunk(self._samples, SECTION_ROWS_PER_CHUNK)
+        # format 2 (stacked) for a large model, else 1 (a group per body and joint)
+        if stacked is None:
+            stacked = L.stacked_for(len(model.bodies), len(model.joints))
+        self.version = L.STACKED if stacked else L.PER_INSTANCE
+        self._places = L.places([b.name for b in model.bodies],
+                                [j.name for j in model.joints], self._type_of,
+                                [(d.name, d.kind) for d in model.drives], self.version)
 
     # -- lifecycle -------------------------------------------------------------------------
     def __enter__(self) -> "ResultsWriter":
@@ -195,7 +219,9 @@ class ResultsWriter:
         f = h5py.File(self.path, "w", libver="latest")
         self._file = f
         f.attrs["format"] = L.FORMAT
-        f.attrs["format_version"] = L.FORMAT_VERSION
+        f.attrs["format_version"] = self.version
+        if self.version >= L.STACKED:
+            f.attrs["layout"] = "stacked"
         f.attrs["mbsim_version"] = __version__
         f.attrs["status"] = L.STATUS_RUNNING
         f.attrs["message"] = "run in progress (or stopped before it could say otherwise)"
@@ -228,14 +254,29 @@ class ResultsWriter:
                                   ("joint_types", "joint", m.joints)):
                 f.attrs[key] = np.array([types.get(x.name, L.DEFAULT_TYPE[kind]) for x in xs],
                                         dtype=h5py.string_dtype())
-        # per instance: its group's datasets and the Chunk field each is written from
+        # per instance (format 1) or per element type (format 2): the datasets, the Chunk
+        # field each is written from and its column(s) there
         self._groups = []
-        for kind, group, xs in (("body", "bodies", m.bodies), ("joint", "joints", m.joints)):
-            for i, x in enumerate(xs):
-                for k, (q, source) in L.outputs(kind, types.get(x.name, "")).items():
-                    self._groups.append((self._dataset(f, f"{group}/{x.name}/{k}", q,
-                                                       name=x.name), source,
-                                         self._column(kind, i, x.name, source), x.name))
+        index = {x.name: i for xs in (m.bodies, m.joints) for i, x in enumerate(xs)}
+        if self.version >= L.STACKED:
+            for kind, t, group, names in L.stacked_groups([b.name for b in m.bodies],
+                                                          [j.name for j in m.joints], types):
+                self._names_scale(f, group, L.INSTANCE_DIM[kind], names)
+                for k, (q, source) in L.outputs(kind, t).items():
+                    cols = np.array([self._column(kind, index[n], n, source) for n in names],
+                                    dtype=np.int64)
+                    self._groups.append((self._dataset(f, f"{group}/{k}",
+                                                       L.stacked_quantity(kind, q),
+                                                       width=len(names)),
+                                         source, cols, names[0]))
+        else:
+            for kind, group, xs in (("body", "bodies", m.bodies),
+                                    ("joint", "joints", m.joints)):
+                for i, x in enumerate(xs):
+                    for k, (q, source) in L.outputs(kind, types.get(x.name, "")).items():
+                        self._groups.append((self._dataset(f, f"{group}/{x.name}/{k}", q,
+                                                           name=x.name), source,
+                                             self._column(kind, i, x.name, source), x.name))
         # per drive: what it applies (from its multipliers) and its work and power
         self._drives = []
         working = [n for t in TYPES if t.work is not None
@@ -260,10 +301,16 @@ class ResultsWriter:
             sec = {"time": self._dataset(f, f"sections/{s.name}/time", L.SECTION_TIME,
                                          rows=rows)}
             # sections/<name>/time is the section's own scale: its datasets resolve to it
-            for jn in s.record:
-                for k, q in L.SECTION_JOINT.items():
-                    sec[(jn, k)] = self._dataset(f, f"sections/{s.name}/{jn}/{k}", q,
-                                                 name=jn, rows=rows)
+            if self.version >= L.STACKED and s.record:  # a dataset per quantity, a column
+                self._names_scale(f, f"sections/{s.name}", "joint", s.record)
+                for k, q in L.SECTION_STACKED.items():
+                    sec[k] = self._dataset(f, f"sections/{s.name}/{k}", q, rows=rows,
+                                           width=len(s.record))
+            elif self.version < L.STACKED:
+                for jn in s.record:
+                    for k, q in L.SECTION_JOINT.items():
+                        sec[(jn, k)] = self._dataset(f, f"sections/{s.name}/{jn}/{k}", q,
+                                                     name=jn, rows=rows)
             self._sections.append(sec)
         if self.checkpoint_template is not None:
             g = f.create_group("checkpoint")
@@ -286,18 +333,35 @@ class ResultsWriter:
         self.size = f.id.get_filesize()
 
     def _copy(self, source) -> None:
-        """Start with the samples and crossings of an earlier file, up to its checkpoint."""
+        """Start with the samples and crossings of an earlier file, up to its checkpoint
+        (read series by series, by logical path, whichever layout it has)."""
         f = self._file
+        filled: dict = {}  # logical path -> rows written so far
         for path, values in source.series():
-            self._extend(f[path], values)
+            place = self._places[path]
+            lo = filled.get(path, 0)
+            self._put(f[place.path], place.column, lo, values)
+            filled[path] = lo + values.shape[0]
         for s, sec in enumerate(self._sections):
             name = self.model.sections[s].name
-            for key, ds in sec.items():
-                sub = "time" if key == "time" else f"{key[0]}/{key[1]}"
-                self._extend(ds, source.section_values(name, sub))
+            for sub, place in L.section_places(self.model.sections[s].record,
+                                               self.version).items():
+                self._put(f[f"sections/{name}/{place.path}"], place.column, 0,
+                          source.section_values(name, sub))
             self.section_counts[name] = source.section_counts[name]
         self.n = source.samples
         self.t_written = source.t_reached
+
+    @staticmethod
+    def _put(ds: h5py.Dataset, column: Optional[int], lo: int, values: np.ndarray) -> None:
+        """Write ``values`` at rows ``lo``… of ``ds`` (its ``column``, if stacked), growing it."""
+        hi = lo + values.shape[0]
+        if ds.shape[0] < hi:
+            ds.resize(hi, axis=0)
+        if column is None:
+            ds[lo:hi] = values
+        elif hi > lo:
+            ds[lo:hi, column] = values
 
     def _column(self, kind: str, i: int, name: str, source: str) -> int:
         """The column of Chunk field ``source`` that instance ``i`` (``name``) is written
@@ -332,13 +396,19 @@ class ResultsWriter:
         return derived[t.name, source]
 
     def _dataset(self, f, path, q: L.Quantity, *, name: str = "", dtype=np.float64,
-                 rows=None):
+                 rows=None, width: Optional[int] = None):
         """Create the dataset of quantity ``q`` at ``path``, its first axis growing, and
         attach the dimension scales its ``dims`` name (a dataset that is itself a scale is
-        attached to by the others)."""
-        tail = L.tail(q)
+        attached to by the others). ``width``: a stacked dataset's instances (its second
+        axis, ``q.dims[1]``)."""
+        tail = L.tail(q) if width is None else (width,) + L.tail(L.Quantity(
+            q.units, q.long_name, q.dims[:1] + q.dims[2:]))
+        rows = rows or self._rows
+        chunks = (rows,) + tail
+        if width is not None:
+            chunks = stacked_chunks(min(rows, self._samples), tail)
         ds = f.create_dataset(path, shape=(0,) + tail, maxshape=(None,) + tail, dtype=dtype,
-                              chunks=(rows or self._rows,) + tail)
+                              chunks=chunks)
         ds.attrs["units"] = q.units
         ds.attrs["long_name"] = q.long_name.format(name=name)
         if path.rsplit("/", 1)[-1] in q.dims:  # a scale: the others are attached to it
@@ -347,6 +417,14 @@ class ResultsWriter:
         else:
             _attach_scales(ds, q.dims, self._scales, self._links)
         return ds
+
+    def _names_scale(self, f, group: str, dim: str, names) -> None:
+        """A stacked group's scale of its instances' names (dim ``body`` or ``joint``)."""
+        ds = f.create_dataset(f"{group}/{dim}", data=np.array(list(names),
+                                                              dtype=h5py.string_dtype()))
+        ds.attrs["long_name"] = f"name of the {dim} (model order)"
+        ds.make_scale(dim)
+        self._scales[f"/{group}/{dim}"] = ds
 
     # -- data ----------------------------------------------------------------------------
     @staticmethod
@@ -396,9 +474,15 @@ class ResultsWriter:
                 if not rows.any():
                     continue
                 self._extend(sec["time"], crossings.time[rows])
-                for jn in self.model.sections[s].record:
-                    self._extend(sec[(jn, "angle")], crossings.angle[rows, jidx[jn]])
-                    self._extend(sec[(jn, "rate")], crossings.rate[rows, jidx[jn]])
+                record = self.model.sections[s].record
+                if self.version >= L.STACKED and record:
+                    cols = [jidx[jn] for jn in record]
+                    self._extend(sec["angle"], crossings.angle[rows][:, cols])
+                    self._extend(sec["rate"], crossings.rate[rows][:, cols])
+                elif self.version < L.STACKED:
+                    for jn in record:
+                        self._extend(sec[(jn, "angle")], crossings.angle[rows, jidx[jn]])
+                        self._extend(sec[(jn, "rate")], crossings.rate[rows, jidx[jn]])
                 self.section_counts[self.model.sections[s].name] += int(rows.sum())
         if checkpoint is not None and "checkpoint" in self._file:
             g = self._file["checkpoint"]
