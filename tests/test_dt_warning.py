@@ -100,6 +100,20 @@ def test_tree_frequencies_match_the_reference_ode_linearised():
     assert [m.omega ** 2 for m in T.modes(model)] == pytest.approx(expected, rel=1e-6)
 
 
+def test_the_fastest_mode_alone_is_the_last_of_all_modes():
+    """dt_warnings takes the fastest mode from one eigenpair (timescale.fastest_mode)."""
+    rng = np.random.default_rng(15)
+    for parents in ([-1, 0, 0, 2, 2], [-1, 0, 1, 2, 3, 4, 5, 6]):
+        n = len(parents)
+        model = tree_model(list(rng.uniform(0.1, 3, n)), list(rng.uniform(0.2, 2, n)),
+                           parents, [0.0] * n)
+        every, one = T.modes(model), T.fastest_mode(model)
+        assert one.omega == pytest.approx(every[-1].omega, rel=1e-10)
+        assert (one.joint, one.number) == (every[-1].joint, every[-1].number) == (
+            every[-1].joint, n)
+    assert T.fastest_mode(single_pendulum(gravity=(0.0, 0.0))) is None
+
+
 def test_no_gravity_no_modes_and_the_energy_bound_is_the_rate():
     model = single_pendulum(rate=3.0, gravity=(0.0, 0.0))
     assert T.modes(model) == []

@@ -233,3 +233,29 @@ def test_an_angle_beyond_a_turn_without_unit_warns(tmp_path):
     f.write_text(f.read_text().replace("angle: 120", "angle: 2"))
     result = CliRunner().invoke(cli, ["validate", str(f)])
     assert "warning" not in result.output
+
+
+def test_libyaml_and_the_pure_python_composer_give_the_same_source(monkeypatch):
+    """parse() composes with libyaml when it can (a 1000-link chain: 0.05 s, not 0.25-0.9);
+    the data, every mark and every error are those of the pure-Python composer."""
+    import yaml
+
+    from hostile_corpus import BAD_TEXTS, BOMB, GOOD_TEXTS
+    from mbsim.model.starter import chain_text
+    from mbsim.model.yamlsource import parse
+
+    if not getattr(yaml, "__with_libyaml__", False):
+        pytest.skip("PyYAML without libyaml")
+
+    def parsed(text, fast):
+        monkeypatch.setattr(yaml, "__with_libyaml__", fast)
+        try:
+            s = parse("x.yaml", text)
+            return s.data, s.values, s.keys
+        except MbsimError as exc:
+            return exc.format()
+
+    texts = [p.read_text() for p in MODELS] + [chain_text(40), BOMB, "a: [" * 70 + "]" * 70]
+    texts += [t[2] for t in BAD_TEXTS + GOOD_TEXTS if isinstance(t[2], str)]
+    for text in texts:
+        assert parsed(text, True) == parsed(text, False), text[:80]

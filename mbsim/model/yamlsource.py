@@ -182,15 +182,67 @@ def _decode(file: str, raw: bytes) -> str:
                                  file=file, line=line, column=col))
 
 
-def parse(file: str, text: str) -> Source:
-    """Compose ``text`` safely and build plain data with marks (see the module docstring)."""
-    source = Source(file=file, text=text)
+# libyaml (PyYAML's C composer) is used for a file whose nesting it cannot take too deep:
+# its composer recurses in C, so the file's possible depth, bounded by its flow brackets and
+# its longest line (block nesting needs indentation), must stay below this.
+FAST_DEPTH_BOUND = 20_000
+
+
+def _compose_fast(text: str):
+    """(root node, nodes written) composed by libyaml, or None: no libyaml, a file that
+    could nest too deep for it, any error, nesting past MAX_DEPTH (the pure-Python composer
+    then says what is wrong, with the same messages as always). The nodes are as
+    :class:`_Loader` makes them (a plain scalar's style None), marks included."""
+    if not getattr(yaml, "__with_libyaml__", False):
+        return None
+    bound = text.count("[") + text.count("{") + max(map(len, text.splitlines()), default=0)
+    if bound > FAST_DEPTH_BOUND:
+        return None
     try:
-        loader = _Loader(text)
+        loader = yaml.CSafeLoader(text)
         try:
             root = loader.get_single_node()
         finally:
             loader.dispose()
+    except Exception:  # noqa: BLE001 - the pure-Python composer reports it
+        return None
+    if root is None:
+        return None
+    # depth and count of the nodes written (an alias is the node it names: seen once, at
+    # its anchor, which comes first in document order), iteratively
+    seen = {id(root)}
+    stack = [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            return None
+        if isinstance(node, yaml.ScalarNode):
+            if node.style == "":
+                node.style = None
+            continue
+        children = (node.value if isinstance(node, yaml.SequenceNode) else
+                    [n for pair in node.value for n in pair])
+        for child in reversed(children):
+            if id(child) not in seen:
+                seen.add(id(child))
+                stack.append((child, depth + 1))
+    return root, len(seen)
+
+
+def parse(file: str, text: str) -> Source:
+    """Compose ``text`` safely and build plain data with marks (see the module docstring)."""
+    source = Source(file=file, text=text)
+    fast = _compose_fast(text)
+    try:
+        if fast is not None:
+            root, written = fast
+        else:
+            loader = _Loader(text)
+            try:
+                root = loader.get_single_node()
+            finally:
+                loader.dispose()
+            written = loader.written
     except _TooDeep as exc:
         raise MbsimError(Problem(
             f"values nested more than {MAX_DEPTH} levels deep", "a mechanism file needs 5 "
@@ -207,7 +259,7 @@ def parse(file: str, text: str) -> Source:
         raise MbsimError(Problem("file is empty", "a mechanism needs at least 'mbsim: 1', "
                                  "'name', 'bodies' and 'joints'; `mbsim new` writes a starter",
                                  file=file, line=1, column=1))
-    builder = _Builder(source, node_limit(loader.written))
+    builder = _Builder(source, node_limit(written))
     source.data = builder.build(root, ())
     if builder.problems:
         raise MbsimError(builder.problems)
