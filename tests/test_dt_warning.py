@@ -103,7 +103,8 @@ def test_tree_frequencies_match_the_reference_ode_linearised():
 def test_the_fastest_mode_alone_is_the_last_of_all_modes():
     """dt_warnings takes the fastest mode from one eigenpair (timescale.fastest_mode)."""
     rng = np.random.default_rng(15)
-    for parents in ([-1, 0, 0, 2, 2], [-1, 0, 1, 2, 3, 4, 5, 6]):
+    big = [-1] + [int(rng.integers(0, i)) for i in range(1, 90)]  # past DENSE_UP_TO
+    for parents in ([-1, 0, 0, 2, 2], [-1, 0, 1, 2, 3, 4, 5, 6], big, [-1] + list(range(79))):
         n = len(parents)
         model = tree_model(list(rng.uniform(0.1, 3, n)), list(rng.uniform(0.2, 2, n)),
                            parents, [0.0] * n)

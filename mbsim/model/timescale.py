@@ -113,27 +113,61 @@ def modes(model: Model) -> list[Mode]:
                  i + 1) for i in range(len(w2))]
 
 
+DENSE_UP_TO = 64  # joints: fastest_mode's eigenproblem dense (else sparse, by Lanczos)
+
+
 def fastest_mode(model: Model) -> Optional[Mode]:
     """The fastest of :func:`modes` (its ``number`` is the count of modes), or None without
-    gravity, from one eigenpair instead of all of them: with K = diag(k), k > 0, and
-    D = K^(-1/2), K v = ω² M v is (D M D) u = ω⁻² u, v = D u, so the fastest mode is the
-    smallest eigenvalue of D M D (no factorisation; O(n²) to form, one eigenvalue of a
-    dense symmetric matrix: 0.1 s for a 1000-link chain, where all of them took 0.3-1 s).
-    """
-    from scipy.linalg import eigh
+    gravity, in O(n) for a chain instead of all n modes of the dense M (0.3-4 s for 1000
+    links on a shared 2-core machine: multithreaded LAPACK).
 
-    M, K = hanging_matrices(model)
-    k = np.diag(K)
-    if not np.any(k):
+    ``M = L S L`` with ``L = diag(length)`` and ``S = Pᵀ diag(m) P`` (``m`` the joints'
+    child masses, ``P[i, j]``: j on the path to i, unit lower triangular in parents-first
+    order), and ``P⁻¹ = I − E`` (``E[i, parent(i)] = 1``), so ``S⁻¹ = (I − E) diag(1/m)
+    (I − E)ᵀ`` is sparse (a parent, its children and their siblings). With ``K = diag(k)``
+    and ``W = diag(√k / length)``, ``K v = ω² M v`` is ``(W S⁻¹ W) z = ω² z``, ``v = z/√k``:
+    the fastest mode is the largest eigenpair of the sparse ``W S⁻¹ W``.
+    """
+    joints = model.joints
+    n = len(joints)
+    g = math.hypot(*model.gravity)
+    if not n or g == 0.0:
         return None
-    if np.any(k <= 0):  # not a hanging tree of positive masses and lengths: all of them
+    mass = {b.name: b.mass for b in model.bodies}
+    holder = {jt.child: i for i, jt in enumerate(joints)}
+    parent = np.array([-1 if jt.parent == GROUND else holder[jt.parent] for jt in joints],
+                      dtype=np.int64)
+    if np.any(parent >= np.arange(n)):  # not parents first: the dense form
         return modes(model)[-1]
-    d = 1.0 / np.sqrt(k)
-    lam, u = eigh(M * d[:, None] * d[None, :], subset_by_index=[0, 0])
-    v = d * u[:, 0]
-    names = [jt.name for jt in model.joints]
-    return Mode(math.sqrt(1.0 / float(lam[0])) if lam[0] > 0 else math.inf,
-                names[int(np.argmax(np.abs(v)))], len(names))
+    child = np.array([mass[jt.child] for jt in joints], dtype=float)
+    length = np.array([jt.length for jt in joints], dtype=float)
+    subtree = child.copy()
+    for j in range(n - 1, -1, -1):  # children after their parents
+        if parent[j] >= 0:
+            subtree[parent[j]] += subtree[j]
+    k = g * subtree * length
+    if not (np.all(k > 0) and np.all(child > 0)):
+        return modes(model)[-1]
+    from scipy import sparse
+
+    rows = np.arange(n)
+    held = parent >= 0
+    q = sparse.csr_matrix((np.r_[np.ones(n), -np.ones(int(held.sum()))],
+                           (np.r_[rows, rows[held]], np.r_[rows, parent[held]])), shape=(n, n))
+    w = sparse.diags(np.sqrt(k) / length)
+    t = (w @ q @ sparse.diags(1.0 / child) @ q.T @ w).tocsc()
+    if n <= DENSE_UP_TO:
+        lam, z = np.linalg.eigh(t.toarray())
+        lam, z = lam[-1:], z[:, -1:]
+    else:
+        from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+        try:  # a fixed start: the same answer every run
+            lam, z = eigsh(t, k=1, which="LA", v0=np.random.default_rng(15).random(n))
+        except ArpackNoConvergence:
+            return modes(model)[-1]
+    v = z[:, 0] / np.sqrt(k)
+    return Mode(math.sqrt(max(float(lam[0]), 0.0)), joints[int(np.argmax(np.abs(v)))].name, n)
 
 
 def element_scales(model: Model) -> list[tuple[Scale, tuple]]:
