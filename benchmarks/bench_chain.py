@@ -119,7 +119,7 @@ def main(argv=None):
                 wall, size = cli_run(path, h5)
                 data = stored_bytes(h5)
                 run = (f"{wall:.1f}", f"{size / 1e6:.2f}", f"{data / 1e6:.3f}",
-                       f"{size / data:.0f}×")
+                       f"{size / data:.1f}×")
             else:
                 run = ("—", "—", "—", "—")
             rows.append([f"{n:,}", f"{nz:,}", f"{load:.2f}", f"{a['setup']:.2f}",

@@ -6,7 +6,8 @@ every dataset has an HDF5 dimension scale, named by the dims declared here, so n
 xarray read labelled arrays without mbsim (see :data:`SCALES` for the arrangement). The
 tree (dims in brackets)::
 
-    /                    @format="mbsim-results" @format_version=1 @mbsim_version
+    /                    @format="mbsim-results" @format_version=1 (or 2: below)
+                         @mbsim_version
                          @status = running | complete | interrupted | failed   @message
                          @model (the mechanism file's text) @model_path @created (ISO 8601)
                          @method  @dt @t_start @t_end @tolerance @every, and the scheme's
@@ -40,6 +41,25 @@ tree (dims in brackets)::
                                    samples written so far, two alternating slots (resume)
     /checkpoint/sha256             (2,)  digest of each slot; @settings_sha256 the digest of
                                    the model and settings (mbsim.results.checkpoint)
+
+That is format 1, written for models of up to :data:`STACKED_ABOVE` bodies and joints
+together. A larger model's file is format 2 (``@format_version=2 @layout="stacked"``): a
+group per body and joint made thousands of HDF5 objects (most of a short run's file, and a
+set-up that grew with their square: each dimension scale keeps a list of what is attached
+to it). In format 2 the bodies' and joints' series of one element type are the columns of
+one dataset, along the instance dim (``body``, ``joint``), whose scale holds their names
+(see :func:`places` for where each logical series ``bodies/<body>/<key>`` is stored)::
+
+    /bodies/<type>/body            (n,)   names of the bodies of that type, model order [body]
+    /bodies/<type>/<key>           (N, n, ...)  [time, body, ...]  e.g. position (N, n, 2)
+    /joints/<type>/joint           (n,)   [joint]
+    /joints/<type>/<key>           (N, n, ...)  [time, joint, ...]
+    /sections/<name>/joint         (k,)   the recorded joints [joint]
+    /sections/<name>/angle, /rate  (K, k) [time, joint]
+
+and the rest as in format 1 (drives stay one group each). Its HDF5 chunks hold the run's
+samples when it is short (none empty) and as many instances as fit in 64 kB
+(:func:`mbsim.results.writer.stacked_chunks`).
 
 While a run is going the file is in HDF5's SWMR mode (every flush leaves it consistent); a
 run killed before its end leaves it so, and it opens with ``h5py.File(path, "r", swmr=True)``.
