@@ -307,9 +307,9 @@ class Results:
             top = self._f.get(L.GROUP[kind])
             stored = set(top.keys()) if isinstance(top, h5py.Group) else None
             if stored != want:
-                raise self._problem(
-                    f"/{L.GROUP[kind]} holds {'nothing' if stored is None else _listing(sorted(stored))}"
-                    f", not a group per {kind} type ({_listing(sorted(want))})", DAMAGED)
+                held = "nothing" if stored is None else _listing(sorted(stored))
+                raise self._problem(f"/{L.GROUP[kind]} holds {held}, not a group per {kind} "
+                                    f"type ({_listing(sorted(want))})", DAMAGED)
         for kind, _t, group, names in groups:
             check_names(self._f, f"{group}/{L.INSTANCE_DIM[kind]}", names, file=self.path)
 

@@ -19,8 +19,8 @@ import numpy as np
 from mbsim.errors import MbsimError, Problem
 from mbsim.results import layout as L
 from mbsim.results.checkpoint import SLOT_ARRAYS, settings_digest, slot_digest
-from mbsim.results.reader import (check_names, checked_dataset, open_h5,  # noqa: F401
-                                  section_series, stored_series)
+from mbsim.results.reader import open_h5  # noqa: F401 (open_h5: API)
+from mbsim.results.reader import check_names, section_series, stored_series
 from mbsim.schemes import registry
 
 COPY_BLOCK = 1_000_000  # rows copied at a time: constant memory for any run length

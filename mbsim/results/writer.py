@@ -401,8 +401,7 @@ class ResultsWriter:
         attach the dimension scales its ``dims`` name (a dataset that is itself a scale is
         attached to by the others). ``width``: a stacked dataset's instances (its second
         axis, ``q.dims[1]``)."""
-        tail = L.tail(q) if width is None else (width,) + L.tail(L.Quantity(
-            q.units, q.long_name, q.dims[:1] + q.dims[2:]))
+        tail = L.tail(q) if width is None else (width,) + tuple(L.SIZES[d] for d in q.dims[2:])
         rows = rows or self._rows
         chunks = (rows,) + tail
         if width is not None:
