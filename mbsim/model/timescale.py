@@ -113,6 +113,63 @@ def modes(model: Model) -> list[Mode]:
                  i + 1) for i in range(len(w2))]
 
 
+DENSE_UP_TO = 64  # joints: fastest_mode's eigenproblem dense (else sparse, by Lanczos)
+
+
+def fastest_mode(model: Model) -> Optional[Mode]:
+    """The fastest of :func:`modes` (its ``number`` is the count of modes), or None without
+    gravity, in O(n) for a chain instead of all n modes of the dense M (0.3-4 s for 1000
+    links on a shared 2-core machine: multithreaded LAPACK).
+
+    ``M = L S L`` with ``L = diag(length)`` and ``S = Pᵀ diag(m) P`` (``m`` the joints'
+    child masses, ``P[i, j]``: j on the path to i, unit lower triangular in parents-first
+    order), and ``P⁻¹ = I − E`` (``E[i, parent(i)] = 1``), so ``S⁻¹ = (I − E) diag(1/m)
+    (I − E)ᵀ`` is sparse (a parent, its children and their siblings). With ``K = diag(k)``
+    and ``W = diag(√k / length)``, ``K v = ω² M v`` is ``(W S⁻¹ W) z = ω² z``, ``v = z/√k``:
+    the fastest mode is the largest eigenpair of the sparse ``W S⁻¹ W``.
+    """
+    joints = model.joints
+    n = len(joints)
+    g = math.hypot(*model.gravity)
+    if not n or g == 0.0:
+        return None
+    mass = {b.name: b.mass for b in model.bodies}
+    holder = {jt.child: i for i, jt in enumerate(joints)}
+    parent = np.array([-1 if jt.parent == GROUND else holder[jt.parent] for jt in joints],
+                      dtype=np.int64)
+    if np.any(parent >= np.arange(n)):  # not parents first: the dense form
+        return modes(model)[-1]
+    child = np.array([mass[jt.child] for jt in joints], dtype=float)
+    length = np.array([jt.length for jt in joints], dtype=float)
+    subtree = child.copy()
+    for j in range(n - 1, -1, -1):  # children after their parents
+        if parent[j] >= 0:
+            subtree[parent[j]] += subtree[j]
+    k = g * subtree * length
+    if not (np.all(k > 0) and np.all(child > 0)):
+        return modes(model)[-1]
+    from scipy import sparse
+
+    rows = np.arange(n)
+    held = parent >= 0
+    q = sparse.csr_matrix((np.r_[np.ones(n), -np.ones(int(held.sum()))],
+                           (np.r_[rows, rows[held]], np.r_[rows, parent[held]])), shape=(n, n))
+    w = sparse.diags(np.sqrt(k) / length)
+    t = (w @ q @ sparse.diags(1.0 / child) @ q.T @ w).tocsc()
+    if n <= DENSE_UP_TO:
+        lam, z = np.linalg.eigh(t.toarray())
+        lam, z = lam[-1:], z[:, -1:]
+    else:
+        from scipy.sparse.linalg import ArpackNoConvergence, eigsh
+
+        try:  # a fixed start: the same answer every run
+            lam, z = eigsh(t, k=1, which="LA", v0=np.random.default_rng(15).random(n))
+        except ArpackNoConvergence:
+            return modes(model)[-1]
+    v = z[:, 0] / np.sqrt(k)
+    return Mode(math.sqrt(max(float(lam[0]), 0.0)), joints[int(np.argmax(np.abs(v)))].name, n)
+
+
 def element_scales(model: Model) -> list[tuple[Scale, tuple]]:
     """The time scales every force entry sets (its type's ``timescales``), each with the key
     path it comes from (``("forces", name, key)``), in file order; then those of the other
@@ -234,7 +291,8 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
     # the small-oscillation and energy estimates are of format 1's hinged tree (point
     # masses on rods); format 2 (rigid bodies, hinges at points) has only the rate check
     rods = model.format_version == 1
-    fast = modes(model) if model.joints and rods else []
+    fastest = fastest_mode(model) if model.joints and rods else None
+    fast = [fastest] if fastest is not None else []  # [the fastest]: its number says of how many
     swift = element_estimate(model, "oscillation")
     wrong = (f"below {STEPS_PER_PERIOD} steps per period the motion is wrong although "
              + ("energy and rod lengths stay" if model.joints else "the energy stays")
@@ -248,8 +306,8 @@ def dt_warnings(model: Model, *, dt_from: Optional[str] = None) -> list[Problem]
                               f"use dt ≤ {nice_dt(period / STEPS_PER_PERIOD):g} s"))
     elif fast and fast[-1].omega * dt > per_period:
         mode = fast[-1]
-        which = ("the small oscillation" if len(fast) == 1 else
-                 f"the fastest small oscillation (mode {mode.number} of {len(fast)})")
+        which = ("the small oscillation" if mode.number == 1 else
+                 f"the fastest small oscillation (mode {mode.number} of {mode.number})")
         rows.append(where(("simulation", "dt"),
                           f"warning: {said} gives {mode.period / dt:.2g} steps per period of "
                           f"{which}, mostly joint '{mode.joint}': period {mode.period:.3g} s, "
