@@ -281,3 +281,23 @@ def test_a_step_the_elimination_plan_fails_on_is_retried_with_the_pivoting_lu(co
     assert m.counters["pivoted_steps"] == m.counters["steps"] == 50
     assert m.counters["substepped_steps"] == 0
     np.testing.assert_allclose(h.position, ref.position, rtol=0, atol=1e-12)
+
+
+def test_a_200_link_chain_keeps_its_newton_work_per_step(tmp_path):
+    """Issue 15's measure, kept from growing: the 200-link chain of `mbsim new chain` at
+    dt 0.01 (tension waves at the top near ωΔt ≈ 1, where the polynomial predictor starts
+    ~1e-2 off, derivation §19) takes 5.24 Newton iterations and 1.86 Jacobians a step over its
+    first 50 steps, with the rods at round-off."""
+    from mbsim.model.loader import load_model
+    from mbsim.model.starter import chain_text
+
+    path = tmp_path / "chain200.yaml"
+    path.write_text(chain_text(200))
+    mk = HWPMarcher(load_model(str(path)).with_simulation(dt=0.01, t_end=0.5))
+    mk.initial_sample()
+    _, _, st = mk.advance(1000)
+    c = mk.counters
+    assert st.done and c["steps"] == 50
+    assert c["iterations"] / c["steps"] <= 5.5
+    assert c["jacobians"] / c["steps"] <= 2.0
+    assert c["max_violation"] < 1e-12
