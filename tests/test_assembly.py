@@ -228,21 +228,26 @@ def test_elimination_order_refuses_a_structurally_zero_pivot():
 
 @pytest.mark.parametrize("order", [None, "4"])
 def test_compact_factors_march_bit_for_bit_like_the_array(order):
-    """A large model's plan keeps its factors compact (elimination.COMPACT_MIN); the same
-    plan with compact values forced on a small chain marches to the same bits, at order 2
-    and through a composition's compensated solves."""
+    """A large model's plan keeps its factors compact (elimination.COMPACT_MIN) and its
+    Jacobian is assembled straight into them; the same plan with compact values forced on
+    a small chain marches to the same bits, at order 2 and through a composition's
+    compensated solves, with the terms' write table and without (every entry searched)."""
     from mbsim.solver.hwp import HWPMarcher
 
     model = _chain(12).with_simulation(t_end=0.5, dt=0.01)
     runs = []
-    for compact in (False, True):
+    for variant in ("array", "table", "search"):
         mk = HWPMarcher(model, order=order)
-        if compact:
+        if variant != "array":
             assert mk.plan[12].shape[0] == 0  # (small: the array's path by default)
-            mk.plan = elimination.compacted(elimination.plan(mk.graph)).arrays()
+            p = elimination.plan(mk.graph)
+            mk.plan = elimination.compacted(p, mk.graph if variant == "table" else None
+                                            ).arrays()
             assert mk.plan[12].shape[0] > 0
+            assert (mk.plan[14].shape[0] > 2) == (variant == "table")
         mk.initial_sample()
         chunk, _, status = mk.advance(1000)
         assert status.state == "finished"
         runs.append(chunk.z)
     np.testing.assert_array_equal(runs[0], runs[1])
+    np.testing.assert_array_equal(runs[0], runs[2])

@@ -39,6 +39,7 @@ from numba.extending import register_jitable
 
 from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
+from mbsim.kernels.compact_jacobian import compact_jacobian
 from mbsim.kernels._assembled import (add_jacobian, budget_step, jacobian, kinematics,
                                       n_budget, residual)
 from mbsim.kernels.hermite import hermite, hermite5
@@ -259,7 +260,7 @@ def plan_solve_compact(V, prow, pcol, pslot, lptr, lrow, lslot, uptr, ucol, uslo
 def _solve_plan(J, plan, b, x):
     """Solve with the plan's factors: in ``J`` (small models), or in the plan's compact
     values when it has them (large models, :data:`mbsim.assembly.elimination.COMPACT_MIN`)."""
-    prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc, pslot, lslot, uslot, _fs, V = plan
+    prow, pcol, lptr, lrow, uptr, ucol, _zr, _zc, pslot, lslot, uslot, _fs, V = plan[:13]
     if V.shape[0] > 0:
         plan_solve_compact(V, prow, pcol, pslot, lptr, lrow, lslot, uptr, ucol, uslot, b, x)
     else:
@@ -321,37 +322,27 @@ def _refresh_jacobian(z, zn, t, dt, E, zscale, rscale, J, perm,
 
     With the plan (``pivoting`` False) only the factors' entries are cleared and the matrix
     is factored as it is: a fixed order makes no choices, so scaling would change nothing.
-    A large model's plan carries compact values (its last array, not empty): the entries
-    are then moved there, leaving zeros in ``J``, and factored there (the factors of a
-    1000-link chain use 0.1 % of the 288 MB array, and each entry touched in it was a cache
-    miss).
+    A large model's plan carries compact values (its 13th array, not empty): the terms
+    then write straight into them (:mod:`mbsim.kernels.compact_jacobian`), and ``J`` is
+    not touched (the factors of a 1000-link chain use 0.1 % of the 288 MB array, and each
+    entry touched in it was a cache miss: assembling there and moving the entries out cost
+    0.58 ms, straight into the values 0.07 ms).
     """
-    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol, pslot, lslot, uslot, fslot, V = plan
+    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol, pslot, lslot, uslot, fslot, V, rptr, \
+        wtab, cursor = plan
     if pivoting:
         return _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm)
-    compact = V.shape[0] > 0
-    if not compact:  # (compact: J's entries are zero already, see _clear_pattern)
-        for a in range(zrow.shape[0]):
-            J[zrow[a], zcol[a]] = 0.0
-    add_jacobian(z, zn, t, dt, E, J)  # (one call site: each inlined copy costs compile time)
-    if compact:
-        for a in range(zrow.shape[0]):
-            V[a] = J[zrow[a], zcol[a]]
-            J[zrow[a], zcol[a]] = 0.0
-        return plan_factor_compact(V, prow, pslot, lptr, lslot, uptr, uslot, fslot)
-    return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _clear_pattern(J, plan):
-    """Zero the plan's entries of ``J`` when the plan keeps its factors compact: its steps
-    then assemble in ``J`` without clearing it first (:func:`_refresh_jacobian`), and move
-    the entries out, leaving zeros. Done once a chunk and after a pivoting fallback: O(nnz),
-    where clearing the whole (nz, nz) array would cost 288 MB of writes at 1000 links."""
-    zrow, zcol, V = plan[6], plan[7], plan[12]
     if V.shape[0] > 0:
-        for a in range(zrow.shape[0]):
-            J[zrow[a], zcol[a]] = 0.0
+        for a in range(V.shape[0]):
+            V[a] = 0.0
+        cursor[0] = 0
+        add_jacobian(z, zn, t, dt, E, compact_jacobian(V, rptr, zcol, wtab, cursor,
+                                                       z.shape[0]))
+        return plan_factor_compact(V, prow, pslot, lptr, lslot, uptr, uslot, fslot)
+    for a in range(zrow.shape[0]):
+        J[zrow[a], zcol[a]] = 0.0
+    add_jacobian(z, zn, t, dt, E, J)  # (one call site for J: each inlined copy costs compile time)
+    return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -471,7 +462,6 @@ def _retry_pivoting(code, z, zp, zn, t, h, E,
         z[i] = zp[i]
     code, its, njac, ro = newton(z, zn, t, h, E, zscale, rscale, tols, maxit, R, J, perm, y,
                                  nout, plan, broke_down)
-    _clear_pattern(J, plan)  # (a large model's steps assemble in zeros)
     return code, its, njac, ro, True
 
 
@@ -828,7 +818,6 @@ def march(hist, n_hist, theta, omega, step, n_total, dt, dt_last, t_start, t_end
     nj = theta.shape[0]
     ng = gamma.shape[0]
     R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout, saved = _work_arrays(nz, nj, budget)
-    _clear_pattern(J, plan)
     # a composition's sub-steps: their solutions until the step is accepted, the angles
     # before each, the budget before each (the step's own for one sub-step) and starts
     zsub = np.empty((ng if ng > 1 else 0, nz))
@@ -1179,7 +1168,6 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
     nj = theta.shape[0]
     ng = gamma.shape[0]
     R, J, perm, y, z, zn, zs0, zp, zs1, th1, w1, nout, saved = _work_arrays(nz, nj, budget)
-    _clear_pattern(J, plan)
     zbig = np.empty(nz)
     zmid = np.empty(nz)
     thmid = np.empty(nj)
