@@ -231,12 +231,13 @@ def test_compact_factors_march_bit_for_bit_like_the_array(order):
     """A large model's plan keeps its factors compact (elimination.COMPACT_MIN) and its
     Jacobian is assembled straight into them; the same plan with compact values forced on
     a small chain marches to the same bits, at order 2 and through a composition's
-    compensated solves, with the terms' write table and without (every entry searched)."""
+    compensated solves, with the terms' write table and without (every Jacobian then
+    misses it at its first write and is assembled again in the array)."""
     from mbsim.solver.hwp import HWPMarcher
 
     model = _chain(12).with_simulation(t_end=0.5, dt=0.01)
     runs = []
-    for variant in ("array", "table", "search"):
+    for variant in ("array", "table", "no table"):
         mk = HWPMarcher(model, order=order)
         if variant != "array":
             assert mk.plan[12].shape[0] == 0  # (small: the array's path by default)
@@ -244,7 +245,7 @@ def test_compact_factors_march_bit_for_bit_like_the_array(order):
             mk.plan = elimination.compacted(p, mk.graph if variant == "table" else None
                                             ).arrays()
             assert mk.plan[12].shape[0] > 0
-            assert (mk.plan[14].shape[0] > 2) == (variant == "table")
+            assert (mk.plan[13].shape[0] > 2) == (variant == "table")
         mk.initial_sample()
         chunk, _, status = mk.advance(1000)
         assert status.state == "finished"

@@ -54,14 +54,13 @@ class Plan:
     zcol[a]), listed by row and column, and the factorization and every solve work on those
     contiguous values alone: ``pslot`` (the pivots), ``lslot`` and ``uslot`` (L's and U's
     entries, in lrow's and ucol's order) and ``fslot`` (for each pivot, each L row and each
-    U column, the entry the elimination updates) are positions in them, ``rptr`` where each
-    row's entries start (nz + 1), and ``wtab`` the write table of :func:`writes`: for each
-    entry the element terms write, in their order, its key zrow·nz + zcol and its position,
-    closed by the key −1 (all empty otherwise). In the (nz, nz) array, 288 MB for a
-    1000-link chain of which the factors use 0.1 %, every entry the solves touched was a
-    cache miss: 400 µs a solve there, 126 µs compact; assembling there and moving the
-    entries out cost 0.58 ms a Jacobian, straight into the values 0.07 ms
-    (:mod:`mbsim.kernels.compact_jacobian`).
+    U column, the entry the elimination updates) are positions in them, and ``wtab`` is the
+    write table of :func:`writes`: for each entry the element terms write, in their order,
+    its key zrow·nz + zcol and its position, closed by the key −1 (all empty otherwise). In
+    the (nz, nz) array, 288 MB for a 1000-link chain of which the factors use 0.1 %, every
+    entry the solves touched was a cache miss: 400 µs a solve there, 126 µs compact;
+    assembling there and moving the entries out cost 0.58 ms a Jacobian, straight into the
+    values 0.09 ms (:mod:`mbsim.kernels.compact_jacobian`).
     """
 
     prow: np.ndarray
@@ -76,19 +75,18 @@ class Plan:
     lslot: np.ndarray
     uslot: np.ndarray
     fslot: np.ndarray
-    rptr: np.ndarray
     wtab: np.ndarray
 
     def arrays(self) -> tuple:
         """The arrays in the order the kernels take them, then two workspaces: the compact
         factors' values (and after them a bin for entries outside the plan), empty unless
-        the positions were worked out (:func:`compacted`); then ``rptr``, ``wtab`` and the
-        write table's cursor (one int64)."""
+        the positions were worked out (:func:`compacted`); then ``wtab`` and the write
+        table's cursor (its position, and whether a write missed it)."""
         compact = self.pslot.shape[0] > 0
         return (self.prow, self.pcol, self.lptr, self.lrow, self.uptr, self.ucol,
                 self.zrow, self.zcol, self.pslot, self.lslot, self.uslot, self.fslot,
-                np.zeros(self.zrow.shape[0] + 1 if compact else 0), self.rptr, self.wtab,
-                np.zeros(1, dtype=np.int64))
+                np.zeros(self.zrow.shape[0] + 1 if compact else 0), self.wtab,
+                np.zeros(2, dtype=np.int64))
 
     @property
     def multiply_adds(self) -> int:
@@ -275,7 +273,7 @@ def _int64_plan(prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol) -> Plan:
     i64 = lambda v: np.ascontiguousarray(v, dtype=np.int64)  # noqa: E731
     empty = np.zeros(0, dtype=np.int64)
     return Plan(*map(i64, (prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol)), empty, empty,
-                empty, empty, empty, empty)
+                empty, empty, empty)
 
 
 def compacted(p: Plan, g: Graph | None = None) -> Plan:
@@ -283,8 +281,8 @@ def compacted(p: Plan, g: Graph | None = None) -> Plan:
     with numpy (a 3000-link chain has 700,000 of them): :func:`plan` does so for models of
     COMPACT_MIN unknowns or more, whose Jacobian is then assembled and factored in the
     compact values. With ``g`` (the model of ``p``) also the write table of its terms
-    (:func:`writes`); without, the table is empty and the kernels find every entry in
-    its row instead (the same values, slower)."""
+    (:func:`writes`); without, the table is empty and the kernels assemble every
+    Jacobian in the (nz, nz) array and move its entries (the same values, slower)."""
     prow, pcol, lptr, lrow, uptr, ucol = p.prow, p.pcol, p.lptr, p.lrow, p.uptr, p.ucol
     n = int(max(np.max(p.zrow, initial=-1), np.max(p.zcol, initial=-1))) + 1
     keys = np.unique(p.zrow * n + p.zcol)  # the entries by row, then column
@@ -307,14 +305,13 @@ def compacted(p: Plan, g: Graph | None = None) -> Plan:
         wk = wr * n + wc
     ws = np.searchsorted(keys, wk)
     inside = ws < keys.shape[0]
-    inside[inside] = keys[ws[inside]] == wk[inside]  # (others are left to the search)
+    inside[inside] = keys[ws[inside]] == wk[inside]  # (one outside the plan: never written)
     wtab = np.full(2 * (int(inside.sum()) + 1), -1, dtype=np.int64)  # (closed by key −1)
     wtab[0:2 * int(inside.sum()):2] = wk[inside]
     wtab[1:2 * int(inside.sum()):2] = ws[inside]
     return replace(p, zrow=zrow, zcol=keys % n, pslot=slot(prow, pcol),
                    lslot=slot(lrow, pcol[k_of_l]),
                    uslot=slot(prow[k_of_u], ucol), fslot=slot(lrow[a_of_f], ucol[b_of_f]),
-                   rptr=np.searchsorted(zrow, np.arange(n + 1)).astype(np.int64),
                    wtab=wtab)
 
 
@@ -340,8 +337,9 @@ def writes(g: Graph) -> tuple[np.ndarray, np.ndarray]:
     order, each over its instances), found by running the terms in Python once at the
     model's initial state and step (a 1000-link chain: 54,000 writes in 0.03 s). A term
     whose branches depend on the state may write other entries on another step: the
-    kernels check each write against the table and search for the ones it does not expect
-    (:mod:`mbsim.kernels.compact_jacobian`); a term that fails here leaves the table empty."""
+    kernels check each write against the table, and a Jacobian with a write it does not
+    expect is assembled again in the (nz, nz) array (:mod:`mbsim.kernels.compact_jacobian`);
+    a term that fails here leaves the table empty."""
     rec = _Writes()
     sim = g.model.simulation
     z = np.array(g.z0, dtype=np.float64)
@@ -351,6 +349,6 @@ def writes(g: Graph) -> tuple[np.ndarray, np.ndarray]:
                 if t.jacobian is not None:
                     for e in range(s[0].shape[0]):
                         t.jacobian(e, s, z, z, sim.t_start, sim.dt, rec)
-    except Exception:  # noqa: BLE001  (a term that runs compiled only: no table, searched)
+    except Exception:  # noqa: BLE001  (a term that runs compiled only: no table)
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     return np.array(rec.rows, dtype=np.int64), np.array(rec.cols, dtype=np.int64)

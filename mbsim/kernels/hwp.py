@@ -40,8 +40,9 @@ from numba.extending import register_jitable
 from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
 from mbsim.kernels.compact_jacobian import compact_jacobian
-from mbsim.kernels._assembled import (add_jacobian, budget_step, jacobian, kinematics,
-                                      n_budget, residual)
+from mbsim.kernels._assembled import (add_jacobian, budget_step, kinematics, n_budget,
+                                      residual)
+from mbsim.kernels._assembled import jacobian  # noqa: F401  (K.jacobian: the tests' dense J)
 from mbsim.kernels.hermite import hermite, hermite5
 
 # the after-step kinematics inlined into the step loop (_run, which counts no references):
@@ -291,12 +292,12 @@ def lu_solve(LU, perm, b):
 
 # -- one step ----------------------------------------------------------------------------
 @njit(**NO_REFCOUNT)
-def _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm):
-    """The pivoting LU of the Jacobian at ``z``, scaled by the natural sizes of rows and
+def _dense_lu(J, zscale, rscale, perm):
+    """The pivoting LU of the Jacobian in ``J``, scaled by the natural sizes of rows and
     unknowns (partial pivoting compares entries); False if singular. Not inlined: only the
-    fallback path calls it, and out of line it keeps the plan path's code small."""
-    nz = z.shape[0]
-    jacobian(z, zn, t, dt, E, J)
+    fallback path calls it, and out of line it keeps the plan path's code small (the
+    Jacobian itself comes from :func:`_refresh_jacobian`'s one copy of the terms)."""
+    nz = J.shape[0]
     for i in range(nz):
         inv = 1.0 / rscale[i]
         for k in range(nz):
@@ -306,7 +307,7 @@ def _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm):
 
 @njit(**NO_REFCOUNT)
 def _dense_update(J, perm, R, zscale, rscale, y):
-    """The update ``y`` from the factors of :func:`_dense_factor` (scaled system)."""
+    """The update ``y`` from the factors of :func:`_dense_lu` (scaled system)."""
     nz = R.shape[0]
     for i in range(nz):
         y[i] = -R[i] / rscale[i]
@@ -326,23 +327,42 @@ def _refresh_jacobian(z, zn, t, dt, E, zscale, rscale, J, perm,
     then write straight into them (:mod:`mbsim.kernels.compact_jacobian`), and ``J`` is
     not touched (the factors of a 1000-link chain use 0.1 % of the 288 MB array, and each
     entry touched in it was a cache miss: assembling there and moving the entries out cost
-    0.58 ms, straight into the values 0.07 ms).
+    0.58 ms, straight into the values 0.09 ms); a Jacobian one of whose writes its table
+    did not expect is assembled again in ``J`` and moved, as before. With ``pivoting``
+    the whole of ``J`` is cleared and assembled, then scaled and factored (:func:`_dense_lu`).
     """
-    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol, pslot, lslot, uslot, fslot, V, rptr, \
-        wtab, cursor = plan
+    prow, pcol, lptr, lrow, uptr, ucol, zrow, zcol, pslot, lslot, uslot, fslot, V, wtab, \
+        cursor = plan
+    nz = z.shape[0]
+    compact = V.shape[0] > 0
+    dense = pivoting or not compact
+    while True:
+        if pivoting:
+            for i in range(nz):
+                for k in range(nz):
+                    J[i, k] = 0.0
+        elif dense:
+            for a in range(zrow.shape[0]):
+                J[zrow[a], zcol[a]] = 0.0
+        else:
+            for a in range(V.shape[0]):
+                V[a] = 0.0
+            cursor[0] = 0
+            cursor[1] = 0
+        # the one call site of the terms, one type for every path (each inlined copy of
+        # them cost compile time: a second one, 2–24 s of a cold first run)
+        add_jacobian(z, zn, t, dt, E, compact_jacobian(J, V, wtab, cursor, nz, dense))
+        if dense or cursor[1] == 0:
+            break
+        dense = True  # a term wrote an entry its table did not expect: in the array, once
     if pivoting:
-        return _dense_factor(z, zn, t, dt, E, zscale, rscale, J, perm)
-    if V.shape[0] > 0:
-        for a in range(V.shape[0]):
-            V[a] = 0.0
-        cursor[0] = 0
-        add_jacobian(z, zn, t, dt, E, compact_jacobian(V, rptr, zcol, wtab, cursor,
-                                                       z.shape[0]))
-        return plan_factor_compact(V, prow, pslot, lptr, lslot, uptr, uslot, fslot)
-    for a in range(zrow.shape[0]):
-        J[zrow[a], zcol[a]] = 0.0
-    add_jacobian(z, zn, t, dt, E, J)  # (one call site for J: each inlined copy costs compile time)
-    return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
+        return _dense_lu(J, zscale, rscale, perm)
+    if not compact:
+        return plan_factor(J, prow, pcol, lptr, lrow, uptr, ucol)
+    if dense:
+        for a in range(zrow.shape[0]):
+            V[a] = J[zrow[a], zcol[a]]
+    return plan_factor_compact(V, prow, pslot, lptr, lslot, uptr, uslot, fslot)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
