@@ -267,3 +267,13 @@ def n_budget(E):
     n += E[10][0].shape[0]  # drive
     n += E[11][0].shape[0]  # load
     return n
+
+
+@njit(**_INLINE)
+def join(I, F):
+    """``E`` from its int tables ``I`` and float tables ``F`` (the tuples of each type's
+    struct's two arrays, registry order): numba's parallel loops take a tuple of arrays,
+    not a tuple of tuples (mbsim.kernels.hwp.march_members)."""
+    return (
+            (I[0], F[0]), (I[1], F[1]), (I[2], F[2]), (I[3], F[3]), (I[4], F[4]), (I[5], F[5]),
+            (I[6], F[6]), (I[7], F[7]), (I[8], F[8]), (I[9], F[9]), (I[10], F[10]), (I[11], F[11]),)

@@ -157,6 +157,16 @@ def source() -> str:
         if t.dissipation is not None or t.work is not None:
             body.append(f"    n += E[{i}][0].shape[0]  # {t.name}")
     body.append("    return n")
+    body += ["", "", "@njit(**_INLINE)", "def join(I, F):",
+             '    """``E`` from its int tables ``I`` and float tables ``F`` (the tuples of each '
+             'type\'s',
+             "    struct's two arrays, registry order): numba's parallel loops take a tuple "
+             "of arrays,",
+             '    not a tuple of tuples (mbsim.kernels.hwp.march_members)."""',
+             "    return ("]
+    pairs = [f"(I[{i}], F[{i}])," for i in range(len(TYPES))]
+    body += ["            " + " ".join(pairs[i:i + 6]) for i in range(0, len(pairs), 6)]
+    body[-1] += ")"
     return "\n".join(out + body) + "\n"
 
 

@@ -34,12 +34,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numba.extending import register_jitable
 
 from mbsim.elements.registry import index as _type_index
 from mbsim.kernels import crossing
-from mbsim.kernels._assembled import (add_jacobian, budget_step, jacobian, kinematics,
+from mbsim.kernels._assembled import (add_jacobian, budget_step, jacobian, join, kinematics,
                                       n_budget, residual)
 from mbsim.kernels.hermite import hermite, hermite5
 
@@ -1329,3 +1329,94 @@ def march_adaptive(state, theta, omega, clock, n_samples_done, n_out, t_end, out
                     out_it, out_viol, out_e)
             ns += 1
     return OK, ns, nc
+
+
+# -- many members of one model in one call -----------------------------------------------
+@njit(cache=True, error_model="numpy", parallel=True)
+def march_members(active, parallel, hist, n_hist, theta, omega, step, n_total, dt, dt_last,
+                  t_start, t_end, every, EI, EF, zscale, rscale, tol, maxit, plan,
+                  sec_joint, sec_angle, sec_dir, sec_period, row0,
+                  out_t, out_z, out_th, out_w, out_it, out_viol, out_e,
+                  c_sec, c_t, c_th, c_w, counters, budget, gamma, thm, wm, hm, comp):
+    """:func:`march` for M members of one model (one ``E``, ``plan``, sections and
+    ``gamma``) in one call: each active member advances until its chunk is full, its run
+    ends, its crossing buffer fills or it fails, exactly as its own run would: the same
+    compiled :func:`march` is called on the member's rows, so each member is bit for bit
+    its own run, counters included (but C_JAC, C_PIVOTED and the sub-step counts of a step
+    taken again after a full crossing buffer, which count it twice: as in a single run whose
+    buffer fills, so they match it only when the buffers fill at the same steps).
+
+    Every per-member argument is the stack of what :func:`march` takes, member first:
+    ``hist`` (M, s·k, nz), ``n_hist``, ``step``, ``n_total``, ``dt``, ``dt_last``,
+    ``t_start``, ``t_end``, ``every`` and ``tol`` (M,), ``theta``, ``omega``, ``thm``, ``wm``
+    (M, nt), ``hm`` (M, 1), ``zscale``, ``rscale`` (M, nz), ``comp`` (M, nst or 0),
+    ``counters`` (M, N_COUNTERS), ``budget`` (M, nb); ``maxit`` is shared. The state
+    arrays are updated in place, as :func:`march` updates its own. Member m's samples go to
+    ``out_*[m]`` from row ``row0[m]`` (the rows a chunk already holds: ``out_t`` (M, K),
+    ``out_z`` (M, K, nz), …), its crossings to ``c_*[m]`` from row 0 (``c_sec``, ``c_t``
+    (M, rows), ``c_th``, ``c_w`` (M, rows, nt)): a member stopped by a full buffer
+    (INTERRUPT_BUFFER) is called again once the caller has drained it.
+
+    Each argument :func:`march` receives has the type :class:`mbsim.solver.hwp.HWPMarcher`
+    gives it from Python (a row of a C-contiguous stack, and a slice of one from a row on,
+    are C-contiguous; the scalars come out of int64 and float64 arrays), so the call is
+    to the specialization a single run compiles and caches, not to another compiled from
+    the same source. ``E`` comes as ``EI``, ``EF``: the tuples of each element type's int
+    and float table (``tuple(s[0] for s in E)``, ``tuple(s[1] for s in E)``), joined again
+    per member (:func:`mbsim.kernels._assembled.join`): numba's parallel loop hands tuples
+    of arrays to its threads, not tuples of tuples. ``plan`` is the plan's tuple of arrays;
+    its last, the compact factors' values (a workspace, empty below
+    :data:`mbsim.assembly.elimination.COMPACT_MIN` unknowns), is copied for each member,
+    so that no two threads share it. :func:`march` allocates its other work arrays itself,
+    once a call.
+
+    Members with ``active`` False are skipped. With ``parallel`` the active members are
+    shared among numba's threads (``prange``: static chunks of equal counts of active
+    members), else taken in order on the calling thread. The results do not depend on it:
+    each member's arithmetic is its own.
+
+    Returns ``(codes, samples, crossings)`` (M,) int64: each member's result code (OK for
+    one skipped), the samples it wrote from ``row0`` and the crossings it wrote.
+    """
+    M = hist.shape[0]
+    codes = np.zeros(M, dtype=np.int64)
+    written = np.zeros(M, dtype=np.int64)
+    crossed = np.zeros(M, dtype=np.int64)
+    idx = np.nonzero(active)[0]
+    if parallel:
+        for a in prange(idx.shape[0]):
+            m = idx[a]
+            r = row0[m]
+            own = (plan[0], plan[1], plan[2], plan[3], plan[4], plan[5], plan[6], plan[7],
+                   plan[8], plan[9], plan[10], plan[11], plan[12].copy())
+            code, s, ns, nc, nh = march(
+                hist[m], n_hist[m], theta[m], omega[m], step[m], n_total[m], dt[m],
+                dt_last[m], t_start[m], t_end[m], every[m], join(EI, EF), zscale[m],
+                rscale[m], tol[m], maxit, own, sec_joint, sec_angle, sec_dir, sec_period,
+                out_t[m, r:], out_z[m, r:], out_th[m, r:], out_w[m, r:], out_it[m, r:],
+                out_viol[m, r:], out_e[m, r:], c_sec[m], c_t[m], c_th[m], c_w[m],
+                counters[m], budget[m], gamma, thm[m], wm[m], hm[m], comp[m])
+            step[m] = s
+            n_hist[m] = nh
+            codes[m] = code
+            written[m] = ns
+            crossed[m] = nc
+    else:  # (the same body: a helper with this many arguments cannot be inlined)
+        for a in range(idx.shape[0]):
+            m = idx[a]
+            r = row0[m]
+            own = (plan[0], plan[1], plan[2], plan[3], plan[4], plan[5], plan[6], plan[7],
+                   plan[8], plan[9], plan[10], plan[11], plan[12].copy())
+            code, s, ns, nc, nh = march(
+                hist[m], n_hist[m], theta[m], omega[m], step[m], n_total[m], dt[m],
+                dt_last[m], t_start[m], t_end[m], every[m], join(EI, EF), zscale[m],
+                rscale[m], tol[m], maxit, own, sec_joint, sec_angle, sec_dir, sec_period,
+                out_t[m, r:], out_z[m, r:], out_th[m, r:], out_w[m, r:], out_it[m, r:],
+                out_viol[m, r:], out_e[m, r:], c_sec[m], c_t[m], c_th[m], c_w[m],
+                counters[m], budget[m], gamma, thm[m], wm[m], hm[m], comp[m])
+            step[m] = s
+            n_hist[m] = nh
+            codes[m] = code
+            written[m] = ns
+            crossed[m] = nc
+    return codes, written, crossed
