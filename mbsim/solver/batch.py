@@ -13,7 +13,22 @@ and none per member inside a call.
 Each member is bit for bit the run :class:`mbsim.solver.hwp.HWPMarcher` (``mbsim run``)
 makes of its model: the kernel calls the same compiled :func:`mbsim.kernels.hwp.march` on
 the member's rows, with the same predictor history, counters and energy budget, and a
-chunk boundary changes no arithmetic (tests/test_batch.py compares every sample).
+chunk boundary changes no arithmetic (tests/test_batch.py compares every sample). The one
+exception is a count, not a number: a step that finds a member's crossing buffer full is
+taken again after the drain, and its Jacobians are counted again (C_JAC, as in a single run
+whose buffer fills), so that counter matches the single run only where their buffers fill
+at the same steps (never, for the single run's 4096 rows and a batch's as many).
+
+Measured on the 2-core machine (2,000 double pendulums from random angles, 1,000 steps
+each, dt 0.01, every step stored, ``advance(100)``): 0.78–0.80 million member-steps per
+second of CPU on one thread, 1.45–1.50 million a second of wall time with ``parallel`` on
+two (1.9×), beside 0.84 million steps a second for one ``HWPMarcher`` run of the seed
+model: a member step costs 5–7 % more than a single run's (likely the chunk's output
+arrays, 27 MB a call here, allocated and first touched per call: the first batch in a
+process, on fresh pages, ran at 0.72 million). ``march_members`` compiles cold in 20–27 s:
+the parallel loop's body (compiled as a function of its own) and ``march_members`` each
+optimize again the :func:`~mbsim.kernels.hwp.march` they call, linked in; the kernels it
+calls are the single run's, cached with it.
 
 This is the solver layer: it imports the kernels and the assembly, never the results or the
 command line.
