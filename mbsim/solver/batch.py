@@ -15,9 +15,9 @@ makes of its model: the kernel calls the same compiled :func:`mbsim.kernels.hwp.
 the member's rows, with the same predictor history, counters and energy budget, and a
 chunk boundary changes no arithmetic (tests/test_batch.py compares every sample). The one
 exception is a count, not a number: a step that finds a member's crossing buffer full is
-taken again after the drain, and its Jacobians are counted again (C_JAC, as in a single run
-whose buffer fills), so that counter matches the single run only where their buffers fill
-at the same steps (never, for the single run's 4096 rows and a batch's as many).
+taken again after the drain, and its Jacobians (a pivoting retry, a split) are counted
+again (C_JAC; C_PIVOTED, C_SUBSTEPPED, C_SUBSTEPS), as in a single run whose buffer fills:
+those counters match the single run only where their buffers fill at the same steps (never, for the single run's 4096 rows and a batch's as many).
 
 Measured on the 2-core machine (2,000 double pendulums from random angles, 1,000 steps
 each, dt 0.01, every step stored, ``advance(100)``): 0.78–0.80 million member-steps per
