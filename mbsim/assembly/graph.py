@@ -289,6 +289,18 @@ def build(model: Model) -> Graph:
     arrays, the natural scales and the initial unknowns."""
     layout = Layout(model)
     E = elements(model, layout)
+    return rebuilt(Graph(model, layout, np.empty(0), np.empty(0), (), (), np.empty(0), E),
+                   model)
+
+
+def rebuilt(graph: Graph, model: Model) -> Graph:
+    """:func:`build` of ``model``, a model of ``graph``'s mechanism that differs from it in
+    its initial state only (a sweep's members over ``initial.*`` keys): the layout and the
+    element arrays are reused (no element type's arrays depend on the initial state), the
+    natural scales (the speed of the initial motion) and the initial unknowns recomputed.
+    A tenth of the cost of a build for the double pendulum; tests/test_sweep.py checks it
+    gives what build gives."""
+    layout, E = graph.layout, graph.elements
     zscale = np.empty(layout.nz)
     rscale = np.empty_like(zscale)
     scene = _scene(model, layout, E)

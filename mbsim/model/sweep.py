@@ -119,6 +119,12 @@ class Sweep:
         return int(np.prod(self.shape, dtype=np.int64))
 
     @property
+    def initial_only(self) -> bool:
+        """Whether the members differ in their initial state only (every varied key under
+        ``initial``): then they share one mechanism's element arrays."""
+        return all(a.path[0] == "initial" for a in self.axes)
+
+    @property
     def settles(self) -> bool:
         """Whether a member may stop early: every record is settled once it flipped."""
         return self.stop_early and all(r.kind in SETTLING for r in self.records)
@@ -139,11 +145,9 @@ class Sweep:
     def member_model(self, index: int) -> Model:
         """Member ``index``'s model (raises MbsimError if its combination of values is not a
         valid mechanism, e.g. a start that is not on the rods)."""
-        data = copy.deepcopy(self.template)
-        for path, value in self.fixed:
-            _set(data, path, value)
-        for path, value in self.member_values(index):
-            _set(data, path, value)
+        data = self.template
+        for path, value in list(self.fixed) + self.member_values(index):
+            data = _replaced(data, path, value)
         source = Source(file=self.model.source_path, text=self.model.source_text,
                         data=self.raw, values={}, keys={})
         return resolve_model(source, data)
@@ -166,6 +170,18 @@ def is_sweep_text(text: str) -> bool:
     """Whether a file's text is a sweep file's: a top-level ``mbsim-sweep:`` key (a cheap
     look at the lines, before any parsing)."""
     return any(line.startswith(FORMAT_KEY + ":") for line in text.splitlines())
+
+
+def _replaced(data: dict, path: tuple, value: Any) -> dict:
+    """A copy of ``data`` with ``path`` set to ``value``: the mappings along the path are
+    copied, everything else is shared (the model's checks only read their data)."""
+    out = dict(data)
+    node = out
+    for part in path[:-1]:
+        node[part] = dict(node[part])
+        node = node[part]
+    node[path[-1]] = value
+    return out
 
 
 def _set(data: Any, path: tuple, value: Any) -> None:

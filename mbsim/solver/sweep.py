@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbsim.assembly.graph import build
+from mbsim.assembly.graph import build, rebuilt
 from mbsim.errors import MbsimError
 from mbsim.model.sweep import Sweep
 from mbsim.solver.base import step_count
@@ -28,7 +28,7 @@ from mbsim.solver.base import step_count
 PENDING, FINISHED, SETTLED, FAILED, INVALID = 0, 1, 2, 3, 4
 STATUS_NAMES = {PENDING: "pending", FINISHED: "finished", SETTLED: "stopped early (settled)",
                 FAILED: "failed", INVALID: "invalid"}
-CALL_STEPS = 128  # steps per compiled call of a group: how early a settled member stops
+CALL_STEPS = 64  # steps per compiled call of a group: how early a settled member stops
 BLOCK = 512  # members marched together (memory: BLOCK x CALL_STEPS samples of z)
 
 
@@ -81,6 +81,7 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> Chu
     arrays = {name: np.full((n,) + shape, np.nan) for name, (shape, _u) in
               record_arrays(sweep).items()}
     groups: dict = {}
+    template = None  # members over initial.* keys share the first one's mechanism
     for k, member in enumerate(index):
         try:
             model = sweep.member_model(int(member))
@@ -88,8 +89,12 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> Chu
             status[k] = INVALID
             message[k] = "; ".join(p.message for p in exc.problems)
             continue
-        graph = build(model)
-        key = _elements_key(graph.elements, model)
+        if template is not None:
+            graph, key = rebuilt(template, model), b""
+        else:
+            graph = build(model)
+            key = b"" if sweep.initial_only else _elements_key(graph.elements, model)
+            template = graph if sweep.initial_only else None
         groups.setdefault(key, []).append((k, model, graph))
     steps = 0
     for members in groups.values():
@@ -150,6 +155,10 @@ class Reducer:
         self.sweep, self.graph, self.batch = sweep, graph, batch
         m = len(models)
         self.m = m
+        kinds = {r.kind for r in sweep.records}
+        series = {r.series[0] for r in sweep.records if r.series}
+        self.energy = "energy-error" in kinds or "energy" in series
+        batch.positions = self.energy or "final" in kinds or "bodies" in series
         first = batch.initial()
         self.t_last = first.t[:, 0].copy()
         en = graph.energy(first.position, first.velocity, first.z)
@@ -197,13 +206,14 @@ class Reducer:
         rows = np.nonzero(got)[0]
         at = np.maximum(n - 1, 0)
         self.t_last[got] = s.t[rows, at[got]]
-        en = self.graph.energy(s.position, s.velocity, s.z)
-        bal = en[2] - s.input + s.dissipated
-        dev = np.where(valid, np.abs(bal - self.e0[:, None]), 0.0)
-        self.worst = np.maximum(self.worst, dev.max(axis=1))
-        self.scale = np.maximum(self.scale, np.where(got, np.maximum(
-            np.abs(s.dissipated[rows_all(self.m), at]), np.abs(s.input[rows_all(self.m), at])),
-            0.0))
+        if self.energy:
+            en = self.graph.energy(s.position, s.velocity, s.z)
+            bal = en[2] - s.input + s.dissipated
+            dev = np.where(valid, np.abs(bal - self.e0[:, None]), 0.0)
+            self.worst = np.maximum(self.worst, dev.max(axis=1))
+            ends = np.arange(self.m), at
+            flowed = np.maximum(np.abs(s.dissipated[ends]), np.abs(s.input[ends]))
+            self.scale = np.maximum(self.scale, np.where(got, flowed, 0.0))
         self.viol = np.maximum(self.viol, np.where(valid, s.violation, 0.0).max(axis=1))
         for r in self.sweep.records:
             if r.kind == "flip":
@@ -298,16 +308,14 @@ class Reducer:
         return out
 
 
-def rows_all(m):
-    return np.arange(m)
-
-
 def _last_of(s, last, at, got):
     """Each member's last sample so far (arrays (m, 1, …))."""
     from copy import copy
 
     new = copy(last)
     for name in ("t", "theta", "omega", "position", "velocity", "z"):
+        if getattr(s, name) is None:
+            continue
         cur = getattr(last, name).copy()
         arr = getattr(s, name)
         cur[got, 0] = arr[np.nonzero(got)[0], at[got]]
@@ -349,69 +357,66 @@ class _Samples:
 
 
 class _Block:
-    """A block of members marched together: the reference path, one HWPMarcher per member
-    (Python per member and call)."""
+    """A block of members of one structure, marched together by
+    :class:`mbsim.solver.batch.MemberBatch` (one compiled call a chunk), its samples in the
+    arrays (m, K, …) the :class:`Reducer` takes."""
 
     def __init__(self, graph, models, graphs, *, order=2, parallel=False):
-        from mbsim.solver.hwp import HWPMarcher
+        from mbsim.solver.batch import MemberBatch, member_init
 
         self.graph = graph
-        self.marchers = [HWPMarcher(m, graph=g, order=order) for m, g in zip(models, graphs)]
-        self.active = np.ones(len(models), dtype=bool)
-        self.codes = np.zeros(len(models), dtype=np.int64)
-        self._status = [None] * len(models)
+        inits = [member_init(g) for g in graphs]
+        sims = [m.simulation for m in models]
+        self.batch = MemberBatch(
+            models[0], graph, inits, t_start=[s.t_start for s in sims],
+            t_end=[s.t_end for s in sims], dt=[s.dt for s in sims],
+            tolerance=[s.tolerance for s in sims], every=1, order=order, parallel=parallel)
+        self._inits = inits
+        self._graphs = graphs
         self.nsec = len(models[0].sections)
+        self.positions = True  # bodies' positions and velocities wanted (the Reducer says)
+
+    @property
+    def active(self):
+        b = self.batch
+        return b.active & ~b.finished & ~b.failed
+
+    @property
+    def codes(self):
+        return np.where(self.batch.failed, 1, 0)
 
     def initial(self):
-        return self._stack([mr.initial_sample() for mr in self.marchers], 1,
-                           np.zeros((len(self.marchers), self.nsec)))
+        m = len(self._inits)
+        z = np.array([i[0] for i in self._inits])[:, None, :]
+        pos, vel = self.graph.state(z)
+        return _Samples(t=self.batch.t_start[:, None].copy(),
+                        theta=np.array([i[3] for i in self._inits])[:, None, :],
+                        omega=np.array([i[4] for i in self._inits])[:, None, :],
+                        position=pos, velocity=vel, z=z,
+                        iterations=np.zeros((m, 1)),
+                        violation=np.array([[g.violation(i[0])] for g, i in
+                                            zip(self._graphs, self._inits)]),
+                        dissipated=np.zeros((m, 1)), input=np.zeros((m, 1)),
+                        samples=np.ones(m, dtype=np.int64),
+                        crossings=np.zeros((m, self.nsec)))
 
     def advance(self, k):
-        chunks, counts = [], np.zeros((len(self.marchers), self.nsec))
-        for i, mr in enumerate(self.marchers):
-            if not self.active[i]:
-                chunks.append(None)
-                continue
-            chunk, cr, st = mr.advance(k)
-            chunks.append(chunk)
+        c = self.batch.advance(k)
+        invalid = np.arange(k)[None, :] >= c.n[:, None]  # rows past a member's samples
+        for a in (c.t, c.z, c.theta, c.omega, c.violation, c.budget):
+            a[invalid] = 0.0  # undefined there: zeros keep the vectorised reductions quiet
+        pos, vel = self.graph.state(c.z) if self.positions else (None, None)
+        counts = np.zeros((self.batch.M, self.nsec))
+        for i, cr in enumerate(c.crossings):
             if len(cr.section):
                 counts[i] = np.bincount(cr.section, minlength=self.nsec)[:self.nsec]
-            if st.done:
-                self.active[i] = False
-                if st.state != "finished":
-                    self.codes[i] = 1
-                    self._status[i] = st
-        return self._stack(chunks, k, counts)
-
-    def _stack(self, chunks, k, counts):
-        g = self.graph
-        m = len(chunks)
-        nt, nb, nz = g.n_tracked, g.nb, g.nz
-        out = _Samples(t=np.zeros((m, k)), theta=np.zeros((m, k, nt)),
-                       omega=np.zeros((m, k, nt)), position=np.zeros((m, k, nb, 2)),
-                       velocity=np.zeros((m, k, nb, 2)), z=np.zeros((m, k, nz)),
-                       iterations=np.zeros((m, k)), violation=np.zeros((m, k)),
-                       dissipated=np.zeros((m, k)), input=np.zeros((m, k)),
-                       samples=np.zeros(m, dtype=np.int64), crossings=counts)
-        for i, c in enumerate(chunks):
-            if c is None or not len(c):
-                continue
-            n = len(c)
-            out.samples[i] = n
-            out.t[i, :n] = c.time
-            out.theta[i, :n] = c.tracked
-            out.omega[i, :n] = c.tracked_rate
-            out.position[i, :n] = c.position
-            out.velocity[i, :n] = c.velocity
-            out.z[i, :n] = c.z
-            out.iterations[i, :n] = c.iterations
-            out.violation[i, :n] = c.violation
-            out.dissipated[i, :n] = c.dissipated
-            out.input[i, :n] = c.input
-        return out
+        return _Samples(t=c.t, theta=c.theta, omega=c.omega, position=pos, velocity=vel,
+                        z=c.z, iterations=c.iterations, violation=c.violation,
+                        dissipated=c.budget[:, :, 0], input=c.budget[:, :, 1],
+                        samples=c.n, crossings=counts)
 
     def deactivate(self, mask):
-        self.active &= ~mask
+        self.batch.deactivate(mask)
 
     def status(self, i):
-        return self._status[i]
+        return self.batch.status(i)
