@@ -294,3 +294,65 @@ def test_docs_list_every_key_of_the_sweep_schema():
 def test_the_example_sweep_files_are_valid():
     out = ok("validate", *sorted((MODELS / "sweeps").glob("*.yaml")))
     assert "100,489 members" in out
+
+
+PENDULUM = """\
+mbsim: 1
+name: one
+gravity: [0, -9.807]
+bodies: {bob: {mass: 1}}
+joints: {pivot: {type: hinge, parent: ground, child: bob, length: 1}}
+initial: {pivot: {angle: 180 deg, rate: 0}}
+simulation: {t_end: 4, dt: 0.005, tolerance: 1.0e-12}
+"""
+
+
+def test_lyapunov_exponent_of_the_inverted_pendulum_is_its_closed_form(where):
+    """At the upright rest of a pendulum the twin's separation follows the linearised flow
+    δ'' = (g/l) δ exactly: the same renormalisation (every 64 steps) applied to its closed
+    form Φ(τ) = [[cosh λτ, sinh λτ / λ], [λ sinh λτ, cosh λτ]], λ = √(g/l), gives the
+    estimate the sweep must give (to the scheme's O(dt²)); a pendulum swinging 10° has an
+    exponent near 0 (a regular motion: log-growth only)."""
+    (where / "one.yaml").write_text(PENDULUM)
+    sw = load_sweep(write(where, """\
+mbsim-sweep: 1
+model: one.yaml
+grid: {initial.pivot.angle: {values: [180 deg, 10 deg]}}
+record: {lyap: {kind: lyapunov, perturbation: 1.0e-9}}
+"""))
+    res = run_chunk(sw, np.arange(2))
+    upright, swinging = res.records["lyap"]
+    lam, tau, d0 = np.sqrt(9.807), 64 * 0.005, 1e-9
+    phi = np.array([[np.cosh(lam * tau), np.sinh(lam * tau) / lam],
+                    [lam * np.sinh(lam * tau), np.cosh(lam * tau)]])
+    v, total, t = np.array([d0, 0.0]), 0.0, 0.0
+    n_full, rest = divmod(round(4 / 0.005), 64)
+    for k in range(n_full + (rest > 0)):
+        h = tau if k < n_full else rest * 0.005
+        p = phi if k < n_full else np.array(
+            [[np.cosh(lam * h), np.sinh(lam * h) / lam], [lam * np.sinh(lam * h),
+                                                          np.cosh(lam * h)]])
+        v = p @ v
+        d = np.linalg.norm(v)
+        total += np.log(d / d0)
+        v *= d0 / d
+        t += h
+    expect = total / t
+    assert abs(upright - expect) < 2e-3 * expect, (upright, expect, lam)
+    assert abs(swinging) < 0.1 * upright  # regular: no exponential growth
+
+
+def test_rebuilt_graphs_are_builds():
+    from mbsim.assembly.graph import build, rebuilt
+
+    sw = load_sweep(MODELS / "sweeps" / "flip-map.yaml")
+    assert sw.initial_only
+    g0 = build(sw.member_model(0))
+    for k in (1, 5000, 77777):
+        m = sw.member_model(k)
+        a, b = rebuilt(g0, m), build(m)
+        for name in ("z0", "zscale", "rscale"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        for sa, sb in zip(a.elements, b.elements):
+            assert all(np.array_equal(x, y) for x, y in zip(sa, sb))
+        assert all(np.array_equal(x, y) for x, y in zip(a.tracked0(), b.tracked0()))

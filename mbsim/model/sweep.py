@@ -53,7 +53,7 @@ CHECK_VALUES = 64
 SERIES_UNITS = {"angle": "rad", "rate": "rad/s", "position": "m", "velocity": "m/s",
                 "kinetic": "J", "potential": "J", "total": "J", "iterations": "1",
                 "constraint_violation": "m"}
-RECORD_UNITS = {"flip": "s", "energy-error": "1", "violation": "m", "section-points": "1"}
+RECORD_UNITS = {"lyapunov": "1/s", "flip": "s", "energy-error": "1", "violation": "m", "section-points": "1"}
 SETTLING = ("flip",)  # records that are settled before the end (the member may stop then)
 
 
@@ -90,6 +90,8 @@ class Record:
     section: int = -1
     series: tuple = ()
     of: str = ""
+    joint: str = ""  # lyapunov: the joint whose initial angle the twin changes
+    perturbation: float = 1e-8  # lyapunov: d0 (rad), the twin's distance
 
 
 @dataclass(frozen=True)
@@ -142,12 +144,16 @@ class Sweep:
             return [(a.path, float(a.values[i])) for a, i in zip(self.axes, at)]
         return [(a.path, float(a.values[index])) for a in self.axes]
 
-    def member_model(self, index: int) -> Model:
+    def member_model(self, index: int, twin: Optional[Record] = None) -> Model:
         """Member ``index``'s model (raises MbsimError if its combination of values is not a
-        valid mechanism, e.g. a start that is not on the rods)."""
+        valid mechanism, e.g. a start that is not on the rods). With a lyapunov record
+        ``twin``: the member's twin, its joint's initial angle ``perturbation`` further."""
         data = self.template
         for path, value in list(self.fixed) + self.member_values(index):
             data = _replaced(data, path, value)
+        if twin is not None:
+            path = ("initial", twin.joint, "angle")
+            data = _replaced(data, path, _with_path(data, path) + twin.perturbation)
         source = Source(file=self.model.source_path, text=self.model.source_text,
                         data=self.raw, values={}, keys={})
         return resolve_model(source, data)
@@ -243,9 +249,9 @@ def load_sweep(path: str | os.PathLike, *, text: Optional[str] = None,
     fixed = checker.fixed(data.get("set", {}))
     axes, shape = checker.axes(mode, data[mode], max_members)
     checker.done()
-    template = checker.template()
     records = tuple(checker.record(name, spec) for name, spec in data["record"].items())
     checker.done()
+    template = checker.template()  # (with the keys a record varies: a lyapunov twin's)
     return Sweep(file=file, text=text, name=data.get("name", _stem(file)),
                  description=data.get("description", ""), model_file=model_file,
                  model=model, mode=mode, axes=tuple(axes), shape=tuple(shape),
@@ -267,6 +273,7 @@ class _Checker:
         self.problems: list[Problem] = []
         self.defaulted = sch.apply_defaults(raw)
         self.kinds: dict[tuple, dict] = {}  # path -> its schema node
+        self._lyap_seen = False
 
     def add(self, path, message, hint="", *, key=False):
         self.problems.append(self.source.problem(path, message, hint, key=key))
@@ -582,7 +589,41 @@ class _Checker:
             if series is None:
                 return None
             return Record(name, kind, SERIES_UNITS[series[1]], series=series, of=spec["of"])
+        if kind == "lyapunov":
+            return self._lyapunov(where, name, spec)
         return Record(name, kind, RECORD_UNITS.get(kind, ""))
+
+    def _lyapunov(self, where, name, spec):
+        m = self.model
+        joints = [j.name for j in m.joints]
+        joint = spec.get("joint", joints[0] if joints else "")
+        if joint not in joints:
+            self.add(where + ("joint",), f"the base model has no joint '{joint}'",
+                     suggest(joint, joints) or f"joints: {', '.join(joints)}")
+            return None
+        if m.format_version != 1:
+            self.add(where, "a lyapunov record takes format 1 models (hinges and point "
+                     "masses) for now", "record flip, min, max or final instead")
+        if int(self.source.data.get("order", 2)) != 2:
+            self.add(where, "a lyapunov record takes order 2 for now (its twin restarts "
+                     "the predictor at each renormalisation)", "give order: 2")
+        entry = (self.template_entry(joint) or {})
+        if "position" in entry:
+            self.add(where + ("joint",), f"the base model gives joint '{joint}''s child a "
+                     "position (body form): the twin needs the joint's angle",
+                     f"give initial.{joint} as {{angle, rate}} in the base model")
+        d0 = self._angle(where + ("perturbation",), spec.get("perturbation", 1e-8))
+        if d0 is not None and not 0 < d0 < 1e-2:
+            self.add(where + ("perturbation",), f"{d0:g} rad is not a small perturbation",
+                     "give a value in (0, 0.01) rad, e.g. 1e-8")
+        if self._lyap_seen:
+            self.add(where, "one lyapunov record per sweep", "keep one")
+        self._lyap_seen = True
+        self.kinds.setdefault(("initial", joint, "angle"), {})
+        return Record(name, "lyapunov", "1/s", joint=joint, perturbation=d0 or 1e-8)
+
+    def template_entry(self, joint):
+        return (self.raw.get("initial") or {}).get(joint)
 
     def _angle(self, where, value):
         try:

@@ -100,7 +100,8 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> Chu
     for members in groups.values():
         for start in range(0, len(members), BLOCK):
             block = members[start:start + BLOCK]
-            steps += _march_block(sweep, block, status, message, t_stop, arrays, parallel)
+            steps += _march_block(sweep, block, status, message, t_stop, arrays, parallel,
+                                  index)
     return ChunkResult(index, status, message, t_stop, arrays, steps,
                        time.perf_counter() - t0)
 
@@ -117,21 +118,29 @@ def _elements_key(E, model) -> bytes:
     return b"\0".join(parts)
 
 
-def _march_block(sweep, block, status, message, t_stop, arrays, parallel) -> int:
+def _march_block(sweep, block, status, message, t_stop, arrays, parallel, index) -> int:
     rows = np.array([k for k, _m, _g in block], dtype=np.int64)
     models = [m for _k, m, _g in block]
     graphs = [g for _k, _m, g in block]
+    n = len(block)
+    lyap = next((r for r in sweep.records if r.kind == "lyapunov"), None)
+    if lyap is not None:  # a twin per member, started d0 away (mbsim.model.sweep.twin)
+        twins = [sweep.member_model(int(index[k]), twin=lyap) for k in rows]
+        models = models + twins
+        graphs = graphs + [rebuilt(g, t) for g, t in zip(graphs, twins)]
     batch = _Block(graphs[0], models, graphs, order=sweep.order, parallel=parallel)
-    red = Reducer(sweep, graphs[0], models, batch)
+    red = Reducer(sweep, graphs[0], n, batch)
     steps = 0
     while True:
         out = batch.advance(CALL_STEPS)
-        steps += int(out.samples.sum())
-        red.see(out)
-        settled = red.settled() & batch.active
+        steps += int(out.samples[:n].sum())
+        red.see(_head(out, n))
+        if lyap is not None:
+            red.renormalise(lyap)
+        settled = red.settled() & batch.active[:n]
         if settled.any():
-            batch.deactivate(settled)
-        if not batch.active.any():
+            batch.deactivate(np.concatenate([settled] * (len(models) // n)))
+        if not batch.active[:n].any():
             break
     codes = batch.codes
     for i, k in enumerate(rows):
@@ -147,19 +156,27 @@ def _march_block(sweep, block, status, message, t_stop, arrays, parallel) -> int
     return steps
 
 
+def _head(s, n):
+    """The first ``n`` members' part of a call's samples."""
+    return _Samples(**{k: (v[:n] if isinstance(v, np.ndarray) else v)
+                       for k, v in s.__dict__.items()})
+
+
 class Reducer:
     """The records of a block of members, updated from each call's samples (vectorised over
     members and samples: Python once a call)."""
 
-    def __init__(self, sweep: Sweep, graph, models, batch):
+    def __init__(self, sweep: Sweep, graph, m: int, batch):
+        """The records of the first ``m`` members of ``batch`` (the others are twins)."""
         self.sweep, self.graph, self.batch = sweep, graph, batch
-        m = len(models)
         self.m = m
+        self.t0 = batch.batch.t_start[:m].copy()
+        self.lyap = np.zeros(m)  # sum of log(d / d0) over the renormalisations
         kinds = {r.kind for r in sweep.records}
         series = {r.series[0] for r in sweep.records if r.series}
         self.energy = "energy-error" in kinds or "energy" in series
         batch.positions = self.energy or "final" in kinds or "bodies" in series
-        first = batch.initial()
+        first = _head(batch.initial(), m)
         self.t_last = first.t[:, 0].copy()
         en = graph.energy(first.position, first.velocity, first.z)
         self.e0 = en[2][:, 0]
@@ -270,6 +287,29 @@ class Reducer:
                 best = np.where(crossed, np.minimum(best, frac), best)
         self.flip[r.name][members] = prev_t + np.clip(best, 0.0, 1.0) * h
 
+    def renormalise(self, record) -> None:
+        """Benettin's two close trajectories: each twin (rows m … 2m−1 of the batch)
+        against its member, at the end of a call: the distance d in the tracked angles and
+        rates, log(d / d0) summed, and the twin moved back along the difference to d0 (its
+        unknowns too; its predictor restarts from that state)."""
+        b = self.batch.batch
+        m, d0 = self.m, record.perturbation
+        f, t = slice(0, m), slice(m, 2 * m)
+        live = ~b.failed[f] & ~b.failed[t]
+        dth, dw = b.theta[t] - b.theta[f], b.omega[t] - b.omega[f]
+        d = np.sqrt((dth * dth).sum(axis=1) + (dw * dw).sum(axis=1))
+        ok = live & (d > 0) & np.isfinite(d)
+        self.lyap[ok] += np.log(d[ok] / d0)
+        self.lyap[b.failed[t]] = np.nan  # a twin lost: no estimate
+        scale = np.where(ok, d0 / np.where(ok, d, 1.0), 1.0)[:, None]
+        rows = np.nonzero(ok)[0]
+        b.theta[m + rows] = b.theta[rows] + dth[rows] * scale[rows]
+        b.omega[m + rows] = b.omega[rows] + dw[rows] * scale[rows]
+        zf = b.hist[rows, 0]
+        b.hist[m + rows, 0] = zf + (b.hist[m + rows, 0] - zf) * scale[rows]
+        b.hist[m + rows, 1:] = 0.0
+        b.n_hist[m + rows] = 1
+
     def settled(self) -> np.ndarray:
         """Members every record of which is settled (only when the sweep stops early)."""
         if not self.sweep.settles:
@@ -277,7 +317,7 @@ class Reducer:
         done = np.ones(self.m, dtype=bool)
         for values in self.flip.values():
             done &= ~np.isnan(values)
-        self.stopped |= done & self.batch.active
+        self.stopped |= done & self.batch.active[:self.m]
         return done
 
     def results(self) -> dict:
@@ -297,6 +337,10 @@ class Reducer:
                 out[r.name] = total / count
             elif r.kind in ("min", "max"):
                 out[r.name] = self.stat[r.name]
+            elif r.kind == "lyapunov":
+                span = self.t_last - self.t0
+                out[r.name] = np.where(span > 0, self.lyap / np.where(span > 0, span, 1.0),
+                                       np.nan)
             elif r.kind == "final":
                 s = self.last
                 cols = self.graph.joint_tracked()
