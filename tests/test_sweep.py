@@ -32,6 +32,7 @@ record:
   top: {kind: max, of: joints.elbow.angle}
   pts: {kind: section-points, section: right-to-left}
   end: {kind: final}
+  path: {kind: trajectory, every: 7}
 stop-early: false
 """
 
@@ -81,6 +82,8 @@ def test_members_are_the_runs_of_their_own_files(where):
         assert np.array_equal(res.records["end/rate"][k], w[-1])
         assert res.records["end/time"][k] == t[-1] == 3.0
         assert res.records["top"][k] == th[:, 1].max()
+        assert np.array_equal(res.records["path/angle"][k], th[::7])
+        assert np.array_equal(res.records["path/time"][k], t[::7])
         # the flip: first sample out of [-pi, pi], located on the step's cubic Hermite
         out = np.nonzero((np.abs(th) > np.pi).any(axis=1))[0]
         if out.size == 0 or out[0] == 0:
@@ -113,7 +116,7 @@ def test_a_settled_member_stops_early_and_says_so(where):
     text = FLIP.replace("stop-early: false\n", "").replace(
         "  energy: {kind: energy-error}\n  viol: {kind: violation}\n  top: {kind: max, of: "
         "joints.elbow.angle}\n  pts: {kind: section-points, section: right-to-left}\n  end: "
-        "{kind: final}\n", "")
+        "{kind: final}\n  path: {kind: trajectory, every: 7}\n", "")
     sw = load_sweep(write(where, text))
     assert sw.settles
     res = run_chunk(sw, np.arange(sw.n_members))
@@ -232,6 +235,12 @@ BAD = [
      ["unknown key 'joints'"]),
     ("grid: {bodies.upper.mass: {values: [.nan]}}\nrecord: {e: {kind: violation}}",
      ["not a finite number"]),
+    ("grid: {initial.shoulder.angle: {linspace: [0, 1, 100000]}}\nrecord: {p: {kind: "
+     "trajectory}}", ["GB", "every:"]),
+    ("grid: {initial.shoulder.angle: {values: [1]}}\nrecord: {p: {kind: lyapunov, joint: "
+     "knee}}", ["no joint 'knee'"]),
+    ("grid: {initial.shoulder.angle: {values: [1]}}\norder: 4\nrecord: {p: {kind: "
+     "lyapunov}}", ["order 2"]),
     ("grid: {initial.shoulder.angle: {values: [1]}, initial.shoulder.angle : {values: [2]}}\n"
      "record: {e: {kind: violation}}", ["sweep.yaml:"]),
 ]

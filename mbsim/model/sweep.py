@@ -45,6 +45,8 @@ FORMAT_KEY = "mbsim-sweep"
 # double pendulum over 10 s are about 20 minutes on two cores, and a typo in a count
 # (317000 for 317) should not start a week-long job.
 MAX_MEMBERS = 1_000_000
+# trajectory records are for small sweeps: all of them together at most this many bytes
+MAX_TRAJECTORY_BYTES = 2e9
 # how many of a values list are checked against the model one by one (each a model check);
 # the others are checked against the key's range only
 CHECK_VALUES = 64
@@ -90,6 +92,8 @@ class Record:
     section: int = -1
     series: tuple = ()
     of: str = ""
+    every: int = 1  # trajectory: the stride in steps
+    samples: int = 0  # trajectory: samples kept of the longest member
     joint: str = ""  # lyapunov: the joint whose initial angle the twin changes
     perturbation: float = 1e-8  # lyapunov: d0 (rad), the twin's distance
 
@@ -249,6 +253,7 @@ def load_sweep(path: str | os.PathLike, *, text: Optional[str] = None,
     fixed = checker.fixed(data.get("set", {}))
     axes, shape = checker.axes(mode, data[mode], max_members)
     checker.done()
+    checker._axes, checker._shape = axes, shape
     records = tuple(checker.record(name, spec) for name, spec in data["record"].items())
     checker.done()
     template = checker.template()  # (with the keys a record varies: a lyapunov twin's)
@@ -591,6 +596,8 @@ class _Checker:
             return Record(name, kind, SERIES_UNITS[series[1]], series=series, of=spec["of"])
         if kind == "lyapunov":
             return self._lyapunov(where, name, spec)
+        if kind == "trajectory":
+            return self._trajectory(where, name, spec)
         return Record(name, kind, RECORD_UNITS.get(kind, ""))
 
     def _lyapunov(self, where, name, spec):
@@ -621,6 +628,31 @@ class _Checker:
         self._lyap_seen = True
         self.kinds.setdefault(("initial", joint, "angle"), {})
         return Record(name, "lyapunov", "1/s", joint=joint, perturbation=d0 or 1e-8)
+
+    def _trajectory(self, where, name, spec):
+        """Samples kept: of the member with the most steps (the smallest dt, the longest
+        span among the values given); refused past MAX_TRAJECTORY_BYTES in all."""
+        from mbsim.solver.base import step_count
+
+        every = int(spec.get("every", 1))
+        sim = self.model.simulation
+        span = {"t_start": [sim.t_start], "t_end": [sim.t_end], "dt": [sim.dt]}
+        for path, value in getattr(self, "_fixed", []):
+            if path[0] == "simulation" and path[-1] in span:
+                span[path[-1]] = [value]
+        for axis in self._axes:
+            if axis.path[0] == "simulation" and axis.path[-1] in span:
+                span[axis.path[-1]] = list(axis.values)
+        steps = step_count(min(span["t_start"]), max(span["t_end"]), min(span["dt"]))[0]
+        samples = steps // every + 1
+        members = int(np.prod(self._shape, dtype=np.int64))
+        size = 8.0 * members * samples * (1 + 2 * len(self.model.joints))
+        if size > MAX_TRAJECTORY_BYTES:
+            self.add(where, f"the trajectories would take {size / 1e9:.3g} GB "
+                     f"({members:,} members x {samples:,} samples), more than "
+                     f"{MAX_TRAJECTORY_BYTES / 1e9:g} GB", "keep fewer samples (a larger "
+                     "every:) or sweep fewer members")
+        return Record(name, "trajectory", "", every=every, samples=samples)
 
     def template_entry(self, joint):
         return (self.raw.get("initial") or {}).get(joint)

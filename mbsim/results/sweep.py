@@ -112,7 +112,7 @@ class SweepWriter:
         for name, values in (("joint", [j.name for j in sw.model.joints]),
                              ("body", [b.name for b in sw.model.bodies]),
                              ("component", ["x", "y"])):
-            if any(r.kind == "final" for r in sw.records):
+            if any(r.kind in ("final", "trajectory") for r in sw.records):
                 s = f.create_dataset(name, data=np.array(values, dtype=h5py.string_dtype()))
                 s.make_scale(name)
                 extra[name] = s
@@ -140,6 +140,15 @@ class SweepWriter:
             rec = kinds.get(name.split("/")[0])
             tdims = {"angle": ("joint",), "rate": ("joint",), "position": ("body", "component"),
                      "velocity": ("body", "component")}.get(name.split("/")[-1], ())
+            if rec is not None and rec.kind == "trajectory":
+                key = f"sample_{rec.name}"  # its samples' own scale: the step of each
+                if key not in extra:
+                    sc = f.create_dataset(key, data=np.arange(rec.samples, dtype=np.int64)
+                                          * rec.every)
+                    sc.attrs["long_name"] = f"step of each sample of {rec.name}"
+                    sc.make_scale(key)
+                    extra[key] = sc
+                tdims = (key,) + tdims
             ds = make(name, np.float64, tuple(trailing), tdims if "/" in name else ())
             ds.attrs["units"] = unit
             ds.attrs["kind"] = rec.kind if rec else ""

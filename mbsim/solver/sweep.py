@@ -63,6 +63,11 @@ def record_arrays(sweep: Sweep) -> dict:
                      "velocity": "m/s"}
             for item, shape in final_names(sweep).items():
                 out[f"{r.name}/{item}"] = (shape, units[item])
+        elif r.kind == "trajectory":
+            nj = len(sweep.model.joints)
+            out[f"{r.name}/time"] = ((r.samples,), "s")
+            out[f"{r.name}/angle"] = ((r.samples, nj), "rad")
+            out[f"{r.name}/rate"] = ((r.samples, nj), "rad/s")
         else:
             out[r.name] = ((), r.unit)
     return out
@@ -188,6 +193,13 @@ class Reducer:
         self.count = {r.name: np.zeros(m) for r in sweep.records if r.kind == "section-points"}
         self.stat = {}
         self.last = first
+        self.seen = np.zeros(m, dtype=np.int64)  # samples seen per member (the initial: 0)
+        cols = graph.joint_tracked()
+        self.traj = {r.name: (r, np.full((m, r.samples), np.nan),
+                              np.full((m, r.samples, len(cols)), np.nan),
+                              np.full((m, r.samples, len(cols)), np.nan))
+                     for r in sweep.records if r.kind == "trajectory"}
+        self._keep(first)
         for r in sweep.records:
             if r.kind in ("min", "max", "mean"):
                 v = self._series(r, first)[:, 0]
@@ -249,7 +261,23 @@ class Reducer:
                     acc = self.stat[r.name]
                     acc[0] += np.where(valid, v, 0.0).sum(axis=1)
                     acc[1] += n
+        self._keep(s)
         self.last = _last_of(s, self.last, at, got)
+
+    def _keep(self, s) -> None:
+        """A trajectory record's samples: member sample j (0: the start) at j // every
+        when j is a multiple of every."""
+        K = s.t.shape[1]
+        j = self.seen[:, None] + np.arange(K)[None, :]
+        valid = np.arange(K)[None, :] < s.samples[:, None]
+        cols = self.graph.joint_tracked()
+        for r, t, th, w in self.traj.values():
+            mi, ki = np.nonzero(valid & (j % r.every == 0) & (j // r.every < r.samples))
+            slot = j[mi, ki] // r.every
+            t[mi, slot] = s.t[mi, ki]
+            th[mi, slot] = s.theta[mi, ki][:, cols]
+            w[mi, slot] = s.omega[mi, ki][:, cols]
+        self.seen += s.samples
 
     def _flip(self, r, s, valid):
         """The first time any of the record's joints leaves [low, high]: the first sample
@@ -337,6 +365,9 @@ class Reducer:
                 out[r.name] = total / count
             elif r.kind in ("min", "max"):
                 out[r.name] = self.stat[r.name]
+            elif r.kind == "trajectory":
+                _r, t, th, w = self.traj[r.name]
+                out[f"{r.name}/time"], out[f"{r.name}/angle"], out[f"{r.name}/rate"] = t, th, w
             elif r.kind == "lyapunov":
                 span = self.t_last - self.t0
                 out[r.name] = np.where(span > 0, self.lyap / np.where(span > 0, span, 1.0),
