@@ -111,15 +111,17 @@ def record_map(x, y, values, *, xlabel: str, ylabel: str, label: str, title: str
     finite = values[np.isfinite(values)]
     positive = finite[finite > 0]
     norm = None
-    if log and positive.size:
-        norm = colors.LogNorm(vmin=positive.min(), vmax=positive.max())
+    if log and positive.size:  # from the 1st percentile: a few near-zero values (a start
+        # on the edge of a flip) would squash the rest into one colour
+        norm = colors.LogNorm(vmin=np.percentile(positive, 1), vmax=positive.max(),
+                              clip=False)
     cmap = plt.get_cmap("viridis").with_extremes(bad="white")
     masked = np.ma.masked_invalid(values)
     if scatter:
         art = ax.scatter(x, y, c=masked, s=6, cmap=cmap, norm=norm, linewidths=0)
     else:
         art = ax.pcolormesh(x, y, masked, cmap=cmap, norm=norm, shading="nearest")
-    fig.colorbar(art, ax=ax, label=label, shrink=0.85)
+    fig.colorbar(art, ax=ax, label=label, shrink=0.85, extend="min" if norm else "neither")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize="medium")
