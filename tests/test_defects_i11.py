@@ -149,7 +149,8 @@ def test_no_gravity_key_warns(tmp_path, command):
 def test_explicit_zero_gravity_and_shipped_models_do_not_warn(tmp_path):
     f = tmp_path / "p.yaml"
     f.write_text(PENDULUM.format(gravity="gravity: [0, 0]\n"))
-    paths = [f] + sorted(os.path.join(MODELS, m) for m in os.listdir(MODELS))
+    paths = [f] + sorted(os.path.join(MODELS, m) for m in os.listdir(MODELS)
+                         if m.endswith(".yaml"))
     for path in paths:
         result = invoke("validate", path)
         assert result.exit_code == 0 and "warning" not in result.output, result.output

@@ -441,7 +441,7 @@ def _joint_ends():
     import yaml
 
     out = []
-    for name in sorted(os.listdir(MODEL_DIR)):
+    for name in sorted(n for n in os.listdir(MODEL_DIR) if n.endswith(".yaml")):
         data = yaml.safe_load(open(os.path.join(MODEL_DIR, name), encoding="utf-8"))
         for joint, spec in (data.get("joints") or {}).items():
             for end in ("parent", "child"):

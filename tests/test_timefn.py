@@ -492,7 +492,7 @@ def _close(a, b) -> bool:
     ("angle", "true", "f: expected a number or a string or a mapping or a list, got true/false"),
     ("angle", "table: {times: [0, 1], values: [0, 1], interpolation: quadratic}",
      "f.table.interpolation: 'quadratic' is not allowed here; allowed: cubic, linear"),
-    ("angle", "{sine: {amplitude: 1, period: 1}, ramp: {rate: 1}}", "f: not valid"),
+    ("angle", "{sine: {amplitude: 1, period: 1}, ramp: {rate: 1}}", "f: has 2 entries, at most 1 allowed here"),
     ("angle", "polynomial: {coefficients: [1, 2 m]}",
      "f.polynomial.coefficients[1]: expected a number, got the string '2 m'"),
     ("angle", "[1, {ramp: {rate: 1 m/s}}]", "f[1].ramp.rate: 'm/s' is a unit of velocity"),
