@@ -365,3 +365,21 @@ def test_rebuilt_graphs_are_builds():
         for sa, sb in zip(a.elements, b.elements):
             assert all(np.array_equal(x, y) for x, y in zip(sa, sb))
         assert all(np.array_equal(x, y) for x, y in zip(a.tracked0(), b.tracked0()))
+
+
+def test_a_member_exported_and_run_by_mbsim_run_is_the_sweeps_member(where):
+    """The must-show's check end to end: `mbsim sweep --member` writes a member's file,
+    `mbsim run` runs it, and its results file's last sample is the sweep's record of that
+    member, bit for bit."""
+    sweep = write(where, FLIP)
+    ok("sweep", sweep, "--serial", "-o", where / "flip.h5")
+    out = ok("sweep", sweep, "--member", "3,2", "-o", where / "m.yaml")
+    assert "member 11" in out
+    ok("run", where / "m.yaml", "-o", where / "m.h5", "-q")
+    with h5py.File(where / "m.h5") as run, h5py.File(where / "flip.h5") as sw:
+        for j, name in enumerate(("shoulder", "elbow")):
+            assert run[f"joints/{name}/angle"][-1] == sw["end/angle"][3, 2, j]
+            assert run[f"joints/{name}/rate"][-1] == sw["end/rate"][3, 2, j]
+        assert run["joints/elbow/angle"][...].max() == sw["top"][3, 2]
+    fails("sweep", sweep, "--member", "99", words=["15 members"])
+    fails("sweep", sweep, "--member", "1,2,3", words=["2 axes"])

@@ -44,10 +44,15 @@ def _progress(out, n_total: int, t0: float, done: int, first: int, final=False) 
                    "worker, at most 2000).")
 @click.option("--max-members", type=opts.count(1, 10 ** 12), default=None,
               help="Allow sweeps of up to this many members (default 1,000,000).")
+@click.option("--member", "member", default=None, metavar="INDEX",
+              help="Write member INDEX's own mechanism file (to -o, default "
+                   "NAME-member-INDEX.yaml) instead of running the sweep: `mbsim run` of it "
+                   "marches exactly as the sweep does. INDEX: the member's number (C order "
+                   "over the grid), or one index per axis, comma-separated (3,17).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress line.")
 @opts.reports_errors
 def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk,
-            max_members, quiet):
+            max_members, member, quiet):
     """Run the members of SWEEP_FILE (a base model, the keys varied, the records kept).
 
     Each member is the base model with its values set, marched exactly as `mbsim run` would
@@ -84,6 +89,8 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
         if not sweep_file:
             raise click.UsageError("give a sweep file (or --resume RESULTS)")
         sw = msweep.load_sweep(sweep_file, max_members=limit)
+        if member is not None:
+            return _export(sw, member, output, force, sweep_file)
         path = output or f"{sw.name}.h5"
         opts.check_outputs([(path, "-o")], inputs=[sweep_file, sw.model_file], force=force)
     n_workers = 1 if serial else (workers or dispatch.cores())
@@ -157,3 +164,38 @@ class _Null:
 
     def __exit__(self, *exc):
         return None
+
+
+def _export(sw, member: str, output, force, sweep_file) -> None:
+    """``--member``: member INDEX's mechanism file."""
+    import numpy as np
+
+    parts = [p.strip() for p in member.split(",")]
+    try:
+        idx = [int(p) for p in parts]
+    except ValueError:
+        raise click.BadParameter(f"{member!r}: give a member's number or one index per axis "
+                                 "(3,17)", param_hint="--member") from None
+    if len(idx) == 1:
+        k = idx[0]
+    elif len(idx) == len(sw.shape):
+        if any(not 0 <= i < n for i, n in zip(idx, sw.shape)):
+            raise click.BadParameter(f"{member}: the axes have {sw.shape} values",
+                                     param_hint="--member")
+        k = int(np.ravel_multi_index(idx, sw.shape))
+    else:
+        raise click.BadParameter(f"{member}: the sweep has {len(sw.shape)} axes",
+                                 param_hint="--member")
+    if not 0 <= k < sw.n_members:
+        raise click.BadParameter(f"{k}: the sweep has {sw.n_members:,} members (0 … "
+                                 f"{sw.n_members - 1:,})", param_hint="--member")
+    path = output or f"{sw.name}-member-{k}.yaml"
+    opts.check_outputs([(path, "-o")], inputs=[sweep_file, sw.model_file], force=force)
+    sw.member_model(k)  # an invalid member is refused here, with its problems
+    values = ", ".join(f"{'.'.join(map(str, p))} = {v!r}" for p, v in sw.member_values(k))
+    text = (f"# member {k} of the sweep {sw.name} ({sw.file}): {values}\n"
+            f"# its values are written as plain SI numbers\n" + sw.member_file_text(k))
+    with opts.replacing(path) as tmp:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+    click.echo(f"wrote {path}: member {k} ({values})")
