@@ -96,7 +96,10 @@ def same(a: dict, b: dict) -> None:
 def interrupted(where, sig, out):
     """Start the sweep, send ``sig`` once two chunks are in the file; the exit code."""
     p = subprocess.Popen(MBSIM + ["sweep", "sweep.yaml", "--serial", "-q", "-o", out],
-                         cwd=where, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         cwd=where, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         # Ctrl-C reaches it even when the tests run in a background job
+                         # (which starts its children with SIGINT ignored)
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while chunks_done(where / out) < 2 and p.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)

@@ -1,7 +1,7 @@
 """``mbsim sweep``: run a sweep file's members into one HDF5 file of records over its axes."""
 from __future__ import annotations
 
-import os
+import signal
 import sys
 import time
 
@@ -64,7 +64,7 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
     from mbsim.model import sweep as msweep
     from mbsim.results import sweep as rsweep
     from mbsim.solver import dispatch
-    from mbsim.solver.sweep import record_arrays
+    from mbsim.solver.sweep import Stopped, record_arrays
 
     limit = max_members or msweep.MAX_MEMBERS
     old = None
@@ -99,6 +99,7 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
 
     lock = WriteLock(path)
     lock.acquire()
+    stop: dict = {}
     writer = rsweep.SweepWriter(path, sw, chunk, record_arrays(sw))
     try:
         writer.open(done_from=old)
@@ -120,10 +121,18 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
         last = 0.0
         steps = 0
         counts = {}
-        runner = (dispatch.run_serial(spec, todo) if serial else None)
+        stop = {"signal": None}
+
+        def _on_signal(signum, _frame):  # a flag, polled between compiled calls: no
+            stop["signal"] = signum  # exception is ever raised inside one
+
+        previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)
+                    if signal.getsignal(s) != signal.SIG_IGN}
+        stopping = (lambda: stop["signal"] is not None)
+        runner = (dispatch.run_serial(spec, todo, stopping) if serial else None)
         ctx = dispatch.DaskRunner(scheduler, workers) if not serial else _Null()
         with ctx as dask_runner:
-            results = runner if serial else dask_runner.run(spec, todo)
+            results = runner if serial else dask_runner.run(spec, todo, stopping)
             for k, result in results:
                 writer.write(k, result)
                 n_done += result.index.size
@@ -138,16 +147,20 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
         if not quiet:
             _progress(out, sw.n_members, t0, n_done, first, final=True)
         writer.finish(rsweep.STATUS_COMPLETE, "", {"wall_time": wall, "member_steps": steps})
-    except (KeyboardInterrupt, Exception) as exc:
-        what = (rsweep.STATUS_INTERRUPTED if isinstance(exc, KeyboardInterrupt)
-                else rsweep.STATUS_FAILED)
-        writer.finish(what, f"sweep {what}: {type(exc).__name__}: {exc}; continue it with "
-                            f"`mbsim sweep --resume {path}`")
-        if isinstance(exc, KeyboardInterrupt):
-            sys.stderr.write(f"\nmbsim sweep: interrupted; the chunks done are in {path}: "
-                             f"continue with `mbsim sweep --resume {path}`\n")
+    except (KeyboardInterrupt, Stopped) as exc:
+        name = (signal.Signals(stop["signal"]).name if stop.get("signal") else "SIGINT")
+        writer.finish(rsweep.STATUS_INTERRUPTED, f"sweep interrupted by {name}; continue it "
+                      f"with `mbsim sweep --resume {path}`")
+        sys.stderr.write(f"\nmbsim sweep: interrupted by {name}; the chunks done are in "
+                         f"{path}: continue with `mbsim sweep --resume {path}`\n")
+        sys.exit(143 if stop.get("signal") == signal.SIGTERM else 130)
+    except Exception as exc:
+        writer.finish(rsweep.STATUS_FAILED, f"sweep failed: {type(exc).__name__}: {exc}; "
+                      f"continue it with `mbsim sweep --resume {path}`")
         raise
     finally:
+        for s, handler in locals().get("previous", {}).items():
+            signal.signal(s, handler)
         lock.release()
     from mbsim.solver.sweep import STATUS_NAMES
 

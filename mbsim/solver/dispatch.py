@@ -52,11 +52,11 @@ def _sweep(spec: Spec):
                       model_file=spec.model_file, max_members=spec.max_members)
 
 
-def run_one(spec: Spec, k: int):
+def run_one(spec: Spec, k: int, should_stop=None):
     """Chunk ``k`` of the sweep ``spec`` (what a worker runs)."""
     from mbsim.solver.sweep import run_chunk
 
-    return k, run_chunk(_sweep(spec), spec.indices(k))
+    return k, run_chunk(_sweep(spec), spec.indices(k), should_stop=should_stop)
 
 
 def default_chunk(n_members: int, workers: int) -> int:
@@ -73,9 +73,11 @@ def cores() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def run_serial(spec: Spec, todo) -> Iterator[tuple]:
+def run_serial(spec: Spec, todo, should_stop=None) -> Iterator[tuple]:
+    """The chunks in this process; :class:`mbsim.solver.sweep.Stopped` once
+    ``should_stop()`` (polled between compiled calls)."""
     for k in todo:
-        yield run_one(spec, k)
+        yield run_one(spec, k, should_stop)
 
 
 class DaskRunner:
@@ -110,16 +112,28 @@ class DaskRunner:
     def n_workers(self) -> int:
         return len(self.client.scheduler_info().get("workers", {})) or 1
 
-    def run(self, spec: Spec, todo) -> Iterator[tuple]:
-        from distributed import as_completed
+    def run(self, spec: Spec, todo, should_stop=None) -> Iterator[tuple]:
+        """``(k, ChunkResult)`` as chunks finish; :class:`mbsim.solver.sweep.Stopped` once
+        ``should_stop()`` (polled every 0.2 s while waiting)."""
+        from distributed import wait
+
+        from mbsim.solver.sweep import Stopped
 
         futures = [self.client.submit(run_one, spec, int(k), pure=False,
                                       key=f"mbsim-sweep-{spec_key(spec)}-{int(k)}")
                    for k in todo]
         self._futures = futures
-        for fut in as_completed(futures):
-            yield fut.result()
-            fut.release()
+        pending = set(futures)
+        while pending:
+            if should_stop is not None and should_stop():
+                raise Stopped()
+            try:
+                done, pending = wait(pending, timeout=0.2, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for fut in done:
+                yield fut.result()
+                fut.release()
 
     def __exit__(self, *exc) -> None:
         for fut in getattr(self, "_futures", []):

@@ -73,8 +73,17 @@ def record_arrays(sweep: Sweep) -> dict:
     return out
 
 
-def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> ChunkResult:
-    """March members ``index`` of ``sweep`` to their ends (or until settled) and reduce."""
+class Stopped(Exception):
+    """``should_stop()`` said so between two compiled calls: the chunk is abandoned."""
+
+
+def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False,
+              should_stop=None) -> ChunkResult:
+    """March members ``index`` of ``sweep`` to their ends (or until settled) and reduce.
+
+    ``should_stop`` (polled between compiled calls) abandons the chunk by raising
+    :class:`Stopped`: a signal handler that only sets a flag, so that no exception is ever
+    raised inside a compiled call."""
     import time
 
     t0 = time.perf_counter()
@@ -106,7 +115,7 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> Chu
         for start in range(0, len(members), BLOCK):
             block = members[start:start + BLOCK]
             steps += _march_block(sweep, block, status, message, t_stop, arrays, parallel,
-                                  index)
+                                  index, should_stop)
     return ChunkResult(index, status, message, t_stop, arrays, steps,
                        time.perf_counter() - t0)
 
@@ -123,7 +132,8 @@ def _elements_key(E, model) -> bytes:
     return b"\0".join(parts)
 
 
-def _march_block(sweep, block, status, message, t_stop, arrays, parallel, index) -> int:
+def _march_block(sweep, block, status, message, t_stop, arrays, parallel, index,
+                 should_stop=None) -> int:
     rows = np.array([k for k, _m, _g in block], dtype=np.int64)
     models = [m for _k, m, _g in block]
     graphs = [g for _k, _m, g in block]
@@ -137,6 +147,8 @@ def _march_block(sweep, block, status, message, t_stop, arrays, parallel, index)
     red = Reducer(sweep, graphs[0], n, batch)
     steps = 0
     while True:
+        if should_stop is not None and should_stop():
+            raise Stopped()
         out = batch.advance(CALL_STEPS)
         steps += int(out.samples[:n].sum())
         red.see(_head(out, n))
