@@ -122,8 +122,10 @@ def test_a_settled_member_stops_early_and_says_so(where):
     res = run_chunk(sw, np.arange(sw.n_members))
     flipped = ~np.isnan(res.records["flip"])
     assert flipped.any() and (~flipped).any()
-    assert (res.status[flipped] == SETTLED).all() and (res.status[~flipped] == FINISHED).all()
-    assert (res.t_stop[flipped] < 3.0).all() and (res.t_stop[~flipped] == 3.0).all()
+    ran = ~flipped & (res.status == FINISHED)  # the others: bounded (never marched)
+    assert (res.status[flipped] == SETTLED).all() and ran.any()
+    assert (res.status[~flipped & ~ran] == 5).all()
+    assert (res.t_stop[flipped] < 3.0).all() and (res.t_stop[ran] == 3.0).all()
     assert (res.t_stop[flipped] >= res.records["flip"][flipped]).all()
 
 
@@ -383,3 +385,22 @@ def test_a_member_exported_and_run_by_mbsim_run_is_the_sweeps_member(where):
         assert run["joints/elbow/angle"][...].max() == sw["top"][3, 2]
     fails("sweep", sweep, "--member", "99", words=["15 members"])
     fails("sweep", sweep, "--member", "1,2,3", words=["2 axes"])
+
+
+def test_members_whose_energy_cannot_flip_them_are_not_marched_and_lose_nothing(where):
+    """A flip-only sweep that stops early skips the members whose energy is below the least
+    that takes a watched joint to the range's end (status 5, with the numbers): their
+    records are those of the same sweep marched in full."""
+    text = ("mbsim-sweep: 1\nmodel: double_pendulum.yaml\nset: {simulation.t_end: 3 s}\n"
+            "grid:\n  initial.shoulder.angle: {linspace: [-180 deg, 180 deg, 9]}\n"
+            "  initial.elbow.angle: {linspace: [-180 deg, 180 deg, 9]}\n"
+            "record: {flip: {kind: flip}}\n")
+    pruned = run_chunk(load_sweep(write(where, text)), np.arange(81))
+    full = run_chunk(load_sweep(write(where, text + "stop-early: false\n", "b.yaml")),
+                     np.arange(81))
+    assert (pruned.status == 5).sum() >= 5 and not (full.status == 5).any()
+    assert np.array_equal(pruned.records["flip"], full.records["flip"], equal_nan=True)
+    assert np.isnan(full.records["flip"][pruned.status == 5]).all()
+    k = int(np.argmax(pruned.status == 5))
+    assert "below the least" in pruned.message[k] and pruned.t_stop[k] == 0.0
+    assert pruned.steps < 0.8 * full.steps

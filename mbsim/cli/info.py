@@ -160,7 +160,7 @@ def describe_sweep(path: str) -> dict:
             v = sf.f[key][...]
             axes[key] = dict(count=int(v.size), first=float(v.min()), last=float(v.max()),
                              units=str(sf.f[key].attrs.get("units", "")))
-        bad = np.argwhere(status >= 3)
+        bad = np.argwhere((status == 3) | (status == 4))  # failed, invalid
         msgs = sf.f["message"]
         failures = [dict(member=[int(i) for i in idx], status=names[int(status[tuple(idx)])],
                          message=msgs[tuple(idx)].decode("utf-8", "replace"))

@@ -12,8 +12,9 @@ The tree (dims in brackets)::
     /member            (N,) random or listed members: their index, the one dimension;
                        /<key> (N,) [member] each key's value (a coordinate)
     /status            [axes] int8: 0 pending, 1 finished, 2 stopped early (settled),
-                       3 failed, 4 invalid   @flag_values @flag_meanings (CF)
-    /message           [axes] why a member failed or is invalid (UTF-8, at most
+                       3 failed, 4 invalid, 5 bounded (settled at the start: its energy
+                       cannot flip it; not marched)   @flag_values @flag_meanings (CF)
+    /message           [axes] why a member failed, is invalid or bounded (UTF-8, at most
                        MESSAGE_BYTES bytes; empty otherwise)
     /t_stop            [axes] s, the time each member's march reached
     /<record>          [axes] a record (flip, energy-error, violation, section-points,
@@ -49,7 +50,7 @@ LONG_NAMES = {"flip": "first time a watched joint's angle left the range",
               "violation": "largest constraint violation",
               "section-points": "points of the section", "min": "smallest", "max": "largest",
               "mean": "mean over the samples"}
-STATUS_MEANINGS = "pending finished settled failed invalid"
+STATUS_MEANINGS = "pending finished settled failed invalid bounded"
 
 
 def _now() -> str:
@@ -129,7 +130,7 @@ class SweepWriter:
 
         st = make("status", np.int8, fill=0)
         st.attrs["long_name"] = "member status"
-        st.attrs["flag_values"] = np.arange(5, dtype=np.int8)
+        st.attrs["flag_values"] = np.arange(6, dtype=np.int8)
         st.attrs["flag_meanings"] = STATUS_MEANINGS
         make("message", f"S{MESSAGE_BYTES}", fill=b"",
              compression="gzip").attrs["long_name"] = "why the member failed"

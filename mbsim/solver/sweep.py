@@ -25,9 +25,10 @@ from mbsim.model.sweep import Sweep
 from mbsim.solver.base import step_count
 
 # member status codes (the results file's /status): pending until its chunk is written
-PENDING, FINISHED, SETTLED, FAILED, INVALID = 0, 1, 2, 3, 4
+PENDING, FINISHED, SETTLED, FAILED, INVALID, BOUNDED = 0, 1, 2, 3, 4, 5
 STATUS_NAMES = {PENDING: "pending", FINISHED: "finished", SETTLED: "stopped early (settled)",
-                FAILED: "failed", INVALID: "invalid"}
+                FAILED: "failed", INVALID: "invalid",
+                BOUNDED: "settled at the start (its energy cannot flip it)"}
 CALL_STEPS = 64  # steps per compiled call of a group: how early a settled member stops
 BLOCK = 512  # members marched together (memory: BLOCK x CALL_STEPS samples of z)
 
@@ -111,13 +112,76 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False,
             template = graph if sweep.initial_only else None
         groups.setdefault(key, []).append((k, model, graph))
     steps = 0
+    bound = flip_energy(sweep)
+    if bound is not None:  # members whose energy cannot take a watched joint out: no march
+        for key, members in groups.items():
+            keep = []
+            for k, model, graph in members:
+                e0 = float(graph.energy(*graph.state(graph.z0[None, :]), graph.z0[None, :])[2][0])
+                least = bound(model)
+                if e0 < least * (1.0 - BOUND_MARGIN):
+                    status[k] = BOUNDED
+                    t_stop[k] = model.simulation.t_start
+                    message[k] = (f"energy {e0:.6g} J is below the least, {least:.6g} J, "
+                                  "that takes a watched joint out of its range: it never "
+                                  "flips (energy is conserved to round-off)")
+                else:
+                    keep.append((k, model, graph))
+            groups[key] = keep
     for members in groups.values():
+        if not members:
+            continue
         for start in range(0, len(members), BLOCK):
             block = members[start:start + BLOCK]
             steps += _march_block(sweep, block, status, message, t_stop, arrays, parallel,
                                   index, should_stop)
     return ChunkResult(index, status, message, t_stop, arrays, steps,
                        time.perf_counter() - t0)
+
+
+# a member is bounded only with this margin below the least flipping energy (relative): the
+# scheme keeps the energy to about 1e-13 over the run
+BOUND_MARGIN = 1e-9
+
+
+def flip_energy(sweep: Sweep):
+    """For a sweep whose every record is a flip and whose members may stop early, a
+    function of a member's model giving the least energy (J, the potential zero hanging
+    along gravity, as the Graph's energy) at which a watched joint can reach either end of
+    its record's range; None where no such bound holds.
+
+    Format 1 only (point masses on hinges, a tree) with gravity straight down and no force
+    or drive: a joint's angle is absolute (from straight down), so the potential is
+    V = g Σ_k l_k M_k (1 − cos θ_k), M_k the mass the joint carries, each term free of the
+    others. Holding joint J at angle b, V is least with every other link hanging:
+    g l_J M_J (1 − cos b). Energy is conserved, so a member of less energy than the least
+    such V over the watched joints and both ends never leaves the range (docs/sweep.md)."""
+    if not sweep.settles or not all(r.kind == "flip" for r in sweep.records):
+        return None
+    m = sweep.model
+    if m.format_version != 1 or m.forces or m.drives or m.gravity[0] != 0 or m.gravity[1] >= 0:
+        return None
+    records = [r for r in sweep.records if r.kind == "flip"]
+
+    def least(model) -> float:
+        from mbsim.assembly.graph import Layout
+
+        g = -model.gravity[1]
+        carried = {b.name: b.mass for b in model.bodies}
+        for jt in reversed(model.joints):  # parents first in the model: children summed up
+            if jt.parent in carried:
+                carried[jt.parent] += carried[jt.child]
+        layout = Layout(model)
+        slot_of = {layout.tracked(j.name)[0]: j for j in model.joints if layout.tracked(j.name)}
+        out = np.inf
+        for r in records:
+            for slot in r.joints:
+                jt = slot_of[slot]
+                for b in (r.low, r.high):
+                    out = min(out, g * jt.length * carried[jt.child] * (1.0 - math.cos(b)))
+        return out
+
+    return least
 
 
 def _elements_key(E, model) -> bytes:
@@ -401,7 +465,7 @@ def _last_of(s, last, at, got):
 
     new = copy(last)
     for name in ("t", "theta", "omega", "position", "velocity", "z"):
-        if getattr(s, name) is None:
+        if getattr(s, name) is None or getattr(last, name) is None:
             continue
         cur = getattr(last, name).copy()
         arr = getattr(s, name)
@@ -489,9 +553,10 @@ class _Block:
 
     def advance(self, k):
         c = self.batch.advance(k)
-        invalid = np.arange(k)[None, :] >= c.n[:, None]  # rows past a member's samples
-        for a in (c.t, c.z, c.theta, c.omega, c.violation, c.budget):
-            a[invalid] = 0.0  # undefined there: zeros keep the vectorised reductions quiet
+        if (c.n < k).any():
+            invalid = np.arange(k)[None, :] >= c.n[:, None]  # rows past a member's samples
+            for a in (c.t, c.z, c.theta, c.omega, c.violation, c.budget):
+                a[invalid] = 0.0  # undefined there: zeros keep the reductions quiet
         pos, vel = self.graph.state(c.z) if self.positions else (None, None)
         counts = np.zeros((self.batch.M, self.nsec))
         for i, cr in enumerate(c.crossings):
