@@ -124,3 +124,16 @@ def test_newcomer_mistakes_say_what_to_change(old, new, words):
     with pytest.raises(MbsimError) as info:
         load_model("c.yaml", text=FOUR_LINKS.replace(old, new))
     assert words in info.value.format()
+
+
+@pytest.mark.parametrize("links", [3, 40, 300])
+def test_a_new_chain_has_a_dt_its_own_check_accepts(links):
+    """`mbsim new chain` gives a long chain the dt its dt check asks for (its top rods'
+    transverse waves are fast), not 0.01 s whatever the length."""
+    from mbsim.model.loader import load_model
+    from mbsim.model.starter import chain_text
+    from mbsim.model.timescale import dt_warnings
+
+    model = load_model("chain.yaml", text=chain_text(links))
+    assert not dt_warnings(model)
+    assert model.simulation.dt == (0.01 if links == 3 else 0.005 if links == 40 else 0.002)

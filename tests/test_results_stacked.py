@@ -5,6 +5,7 @@ still read (and resumed, into format 2) for a large model written before it."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -33,7 +34,9 @@ def invoke(*args):
 def _chain(folder, links=LINKS, t_end="0.5") -> str:
     path = os.path.join(folder, f"chain{links}.yaml")
     with open(path, "w") as fh:
-        fh.write(chain_text(links).replace("t_end: 10 ", f"t_end: {t_end} "))
+        text = chain_text(links).replace("t_end: 10 ", f"t_end: {t_end} ")
+        # dt 0.01 (the starter's is shorter for long chains): the sample counts below
+        fh.write(re.sub(r"(?m)^  dt: .*$", "  dt: 0.01", text))
     return path
 
 

@@ -11,6 +11,32 @@ NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
 RECORD_LIST_LINKS = 10
 
 
+DT_LINE = "  dt: 0.01                # s"
+MAX_DT = 0.01  # s: a starter's longest step (a few links' pendulum swings)
+
+
+def _resolved_dt(text: str) -> str:
+    """The chain's text with a dt its own dt check accepts: at most MAX_DT and at least
+    timescale.STEPS_PER_PERIOD steps per period of its fastest small oscillation (the top
+    rods of a long chain carry its weight, so its transverse waves are fast: 0.032 s at 1,000
+    links, where dt 0.01 is 3 steps a period and the motion wrong, however exact the energy).
+    A text the loader refuses (a bad unit given to `mbsim new`) keeps MAX_DT."""
+    from mbsim.errors import MbsimError
+    from mbsim.model.loader import load_model
+    from mbsim.model.timescale import STEPS_PER_PERIOD, fastest_mode, nice_dt
+
+    try:
+        mode = fastest_mode(load_model("chain.yaml", text=text))
+    except MbsimError:
+        return text
+    if mode is None or mode.period / STEPS_PER_PERIOD >= MAX_DT:
+        return text
+    dt = nice_dt(mode.period / STEPS_PER_PERIOD)
+    line = (f"  dt: {dt:g}".ljust(27) + f"# s: ≥ {STEPS_PER_PERIOD} steps per period of the "
+            f"fastest small oscillation ({mode.period:.3g} s)")
+    return text.replace(DT_LINE, line, 1)
+
+
 def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
                angle: str | Sequence[str] = "30 deg", name: str = "") -> str:
     """A planar chain of ``links`` point masses hanging from a ground pivot at [0, 0].
@@ -26,6 +52,8 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
         accepts them (``"500 g"``, ``"30 deg"``).
     name
         The mechanism name; default ``chain-<links>``.
+
+    Its dt is 0.01 s, or shorter for a long chain (:func:`_resolved_dt`).
     """
     angles = [angle] if isinstance(angle, str) else list(angle)
     name, bodies, joints = _names(links, angles, name, "chain")
@@ -65,7 +93,7 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
         "",
         "simulation:",
         "  t_end: 10               # s",
-        "  dt: 0.01                # s",
+        DT_LINE,
         "  tolerance: 1.0e-10      # relative Newton tolerance",
         "",
         "output: {every: 1}        # keep every step",
@@ -81,7 +109,7 @@ def chain_text(links: int, *, mass: str = "1 kg", length: str = "1 m",
     ]
     if 1 < links <= RECORD_LIST_LINKS:
         lines.append(f"    record: [{', '.join(joints[1:])}]")
-    return "\n".join(lines) + "\n"
+    return _resolved_dt("\n".join(lines) + "\n")
 
 
 
