@@ -32,6 +32,7 @@ record:
   top: {kind: max, of: joints.elbow.angle}
   pts: {kind: section-points, section: right-to-left}
   end: {kind: final}
+  path: {kind: trajectory, every: 7}
 stop-early: false
 """
 
@@ -81,6 +82,8 @@ def test_members_are_the_runs_of_their_own_files(where):
         assert np.array_equal(res.records["end/rate"][k], w[-1])
         assert res.records["end/time"][k] == t[-1] == 3.0
         assert res.records["top"][k] == th[:, 1].max()
+        assert np.array_equal(res.records["path/angle"][k], th[::7])
+        assert np.array_equal(res.records["path/time"][k], t[::7])
         # the flip: first sample out of [-pi, pi], located on the step's cubic Hermite
         out = np.nonzero((np.abs(th) > np.pi).any(axis=1))[0]
         if out.size == 0 or out[0] == 0:
@@ -113,14 +116,16 @@ def test_a_settled_member_stops_early_and_says_so(where):
     text = FLIP.replace("stop-early: false\n", "").replace(
         "  energy: {kind: energy-error}\n  viol: {kind: violation}\n  top: {kind: max, of: "
         "joints.elbow.angle}\n  pts: {kind: section-points, section: right-to-left}\n  end: "
-        "{kind: final}\n", "")
+        "{kind: final}\n  path: {kind: trajectory, every: 7}\n", "")
     sw = load_sweep(write(where, text))
     assert sw.settles
     res = run_chunk(sw, np.arange(sw.n_members))
     flipped = ~np.isnan(res.records["flip"])
     assert flipped.any() and (~flipped).any()
-    assert (res.status[flipped] == SETTLED).all() and (res.status[~flipped] == FINISHED).all()
-    assert (res.t_stop[flipped] < 3.0).all() and (res.t_stop[~flipped] == 3.0).all()
+    ran = ~flipped & (res.status == FINISHED)  # the others: bounded (never marched)
+    assert (res.status[flipped] == SETTLED).all() and ran.any()
+    assert (res.status[~flipped & ~ran] == 5).all()
+    assert (res.t_stop[flipped] < 3.0).all() and (res.t_stop[ran] == 3.0).all()
     assert (res.t_stop[flipped] >= res.records["flip"][flipped]).all()
 
 
@@ -232,6 +237,12 @@ BAD = [
      ["unknown key 'joints'"]),
     ("grid: {bodies.upper.mass: {values: [.nan]}}\nrecord: {e: {kind: violation}}",
      ["not a finite number"]),
+    ("grid: {initial.shoulder.angle: {linspace: [0, 1, 100000]}}\nrecord: {p: {kind: "
+     "trajectory}}", ["GB", "every:"]),
+    ("grid: {initial.shoulder.angle: {values: [1]}}\nrecord: {p: {kind: lyapunov, joint: "
+     "knee}}", ["no joint 'knee'"]),
+    ("grid: {initial.shoulder.angle: {values: [1]}}\norder: 4\nrecord: {p: {kind: "
+     "lyapunov}}", ["order 2"]),
     ("grid: {initial.shoulder.angle: {values: [1]}, initial.shoulder.angle : {values: [2]}}\n"
      "record: {e: {kind: violation}}", ["sweep.yaml:"]),
 ]
@@ -294,3 +305,102 @@ def test_docs_list_every_key_of_the_sweep_schema():
 def test_the_example_sweep_files_are_valid():
     out = ok("validate", *sorted((MODELS / "sweeps").glob("*.yaml")))
     assert "100,489 members" in out
+
+
+PENDULUM = """\
+mbsim: 1
+name: one
+gravity: [0, -9.807]
+bodies: {bob: {mass: 1}}
+joints: {pivot: {type: hinge, parent: ground, child: bob, length: 1}}
+initial: {pivot: {angle: 180 deg, rate: 0}}
+simulation: {t_end: 4, dt: 0.005, tolerance: 1.0e-12}
+"""
+
+
+def test_lyapunov_exponent_of_the_inverted_pendulum_is_its_closed_form(where):
+    """At the upright rest of a pendulum the twin's separation follows the linearised flow
+    δ'' = (g/l) δ exactly: the same renormalisation (every 64 steps) applied to its closed
+    form Φ(τ) = [[cosh λτ, sinh λτ / λ], [λ sinh λτ, cosh λτ]], λ = √(g/l), gives the
+    estimate the sweep must give (to the scheme's O(dt²)); a pendulum swinging 10° has an
+    exponent near 0 (a regular motion: log-growth only)."""
+    (where / "one.yaml").write_text(PENDULUM)
+    sw = load_sweep(write(where, """\
+mbsim-sweep: 1
+model: one.yaml
+grid: {initial.pivot.angle: {values: [180 deg, 10 deg]}}
+record: {lyap: {kind: lyapunov, perturbation: 1.0e-9}}
+"""))
+    res = run_chunk(sw, np.arange(2))
+    upright, swinging = res.records["lyap"]
+    lam, tau, d0 = np.sqrt(9.807), 64 * 0.005, 1e-9
+    phi = np.array([[np.cosh(lam * tau), np.sinh(lam * tau) / lam],
+                    [lam * np.sinh(lam * tau), np.cosh(lam * tau)]])
+    v, total, t = np.array([d0, 0.0]), 0.0, 0.0
+    n_full, rest = divmod(round(4 / 0.005), 64)
+    for k in range(n_full + (rest > 0)):
+        h = tau if k < n_full else rest * 0.005
+        p = phi if k < n_full else np.array(
+            [[np.cosh(lam * h), np.sinh(lam * h) / lam], [lam * np.sinh(lam * h),
+                                                          np.cosh(lam * h)]])
+        v = p @ v
+        d = np.linalg.norm(v)
+        total += np.log(d / d0)
+        v *= d0 / d
+        t += h
+    expect = total / t
+    assert abs(upright - expect) < 2e-3 * expect, (upright, expect, lam)
+    assert abs(swinging) < 0.1 * upright  # regular: no exponential growth
+
+
+def test_rebuilt_graphs_are_builds():
+    from mbsim.assembly.graph import build, rebuilt
+
+    sw = load_sweep(MODELS / "sweeps" / "flip-map.yaml")
+    assert sw.initial_only
+    g0 = build(sw.member_model(0))
+    for k in (1, 5000, 77777):
+        m = sw.member_model(k)
+        a, b = rebuilt(g0, m), build(m)
+        for name in ("z0", "zscale", "rscale"):
+            assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        for sa, sb in zip(a.elements, b.elements):
+            assert all(np.array_equal(x, y) for x, y in zip(sa, sb))
+        assert all(np.array_equal(x, y) for x, y in zip(a.tracked0(), b.tracked0()))
+
+
+def test_a_member_exported_and_run_by_mbsim_run_is_the_sweeps_member(where):
+    """The must-show's check end to end: `mbsim sweep --member` writes a member's file,
+    `mbsim run` runs it, and its results file's last sample is the sweep's record of that
+    member, bit for bit."""
+    sweep = write(where, FLIP)
+    ok("sweep", sweep, "--serial", "-o", where / "flip.h5")
+    out = ok("sweep", sweep, "--member", "3,2", "-o", where / "m.yaml")
+    assert "member 11" in out
+    ok("run", where / "m.yaml", "-o", where / "m.h5", "-q")
+    with h5py.File(where / "m.h5") as run, h5py.File(where / "flip.h5") as sw:
+        for j, name in enumerate(("shoulder", "elbow")):
+            assert run[f"joints/{name}/angle"][-1] == sw["end/angle"][3, 2, j]
+            assert run[f"joints/{name}/rate"][-1] == sw["end/rate"][3, 2, j]
+        assert run["joints/elbow/angle"][...].max() == sw["top"][3, 2]
+    fails("sweep", sweep, "--member", "99", words=["15 members"])
+    fails("sweep", sweep, "--member", "1,2,3", words=["2 axes"])
+
+
+def test_members_whose_energy_cannot_flip_them_are_not_marched_and_lose_nothing(where):
+    """A flip-only sweep that stops early skips the members whose energy is below the least
+    that takes a watched joint to the range's end (status 5, with the numbers): their
+    records are those of the same sweep marched in full."""
+    text = ("mbsim-sweep: 1\nmodel: double_pendulum.yaml\nset: {simulation.t_end: 3 s}\n"
+            "grid:\n  initial.shoulder.angle: {linspace: [-180 deg, 180 deg, 9]}\n"
+            "  initial.elbow.angle: {linspace: [-180 deg, 180 deg, 9]}\n"
+            "record: {flip: {kind: flip}}\n")
+    pruned = run_chunk(load_sweep(write(where, text)), np.arange(81))
+    full = run_chunk(load_sweep(write(where, text + "stop-early: false\n", "b.yaml")),
+                     np.arange(81))
+    assert (pruned.status == 5).sum() >= 5 and not (full.status == 5).any()
+    assert np.array_equal(pruned.records["flip"], full.records["flip"], equal_nan=True)
+    assert np.isnan(full.records["flip"][pruned.status == 5]).all()
+    k = int(np.argmax(pruned.status == 5))
+    assert "below the least" in pruned.message[k] and pruned.t_stop[k] == 0.0
+    assert pruned.steps < 0.8 * full.steps

@@ -45,6 +45,8 @@ FORMAT_KEY = "mbsim-sweep"
 # double pendulum over 10 s are about 20 minutes on two cores, and a typo in a count
 # (317000 for 317) should not start a week-long job.
 MAX_MEMBERS = 1_000_000
+# trajectory records are for small sweeps: all of them together at most this many bytes
+MAX_TRAJECTORY_BYTES = 2e9
 # how many of a values list are checked against the model one by one (each a model check);
 # the others are checked against the key's range only
 CHECK_VALUES = 64
@@ -53,7 +55,7 @@ CHECK_VALUES = 64
 SERIES_UNITS = {"angle": "rad", "rate": "rad/s", "position": "m", "velocity": "m/s",
                 "kinetic": "J", "potential": "J", "total": "J", "iterations": "1",
                 "constraint_violation": "m"}
-RECORD_UNITS = {"flip": "s", "energy-error": "1", "violation": "m", "section-points": "1"}
+RECORD_UNITS = {"lyapunov": "1/s", "flip": "s", "energy-error": "1", "violation": "m", "section-points": "1"}
 SETTLING = ("flip",)  # records that are settled before the end (the member may stop then)
 
 
@@ -90,6 +92,10 @@ class Record:
     section: int = -1
     series: tuple = ()
     of: str = ""
+    every: int = 1  # trajectory: the stride in steps
+    samples: int = 0  # trajectory: samples kept of the longest member
+    joint: str = ""  # lyapunov: the joint whose initial angle the twin changes
+    perturbation: float = 1e-8  # lyapunov: d0 (rad), the twin's distance
 
 
 @dataclass(frozen=True)
@@ -119,6 +125,12 @@ class Sweep:
         return int(np.prod(self.shape, dtype=np.int64))
 
     @property
+    def initial_only(self) -> bool:
+        """Whether the members differ in their initial state only (every varied key under
+        ``initial``): then they share one mechanism's element arrays."""
+        return all(a.path[0] == "initial" for a in self.axes)
+
+    @property
     def settles(self) -> bool:
         """Whether a member may stop early: every record is settled once it flipped."""
         return self.stop_early and all(r.kind in SETTLING for r in self.records)
@@ -136,14 +148,16 @@ class Sweep:
             return [(a.path, float(a.values[i])) for a, i in zip(self.axes, at)]
         return [(a.path, float(a.values[index])) for a in self.axes]
 
-    def member_model(self, index: int) -> Model:
+    def member_model(self, index: int, twin: Optional[Record] = None) -> Model:
         """Member ``index``'s model (raises MbsimError if its combination of values is not a
-        valid mechanism, e.g. a start that is not on the rods)."""
-        data = copy.deepcopy(self.template)
-        for path, value in self.fixed:
-            _set(data, path, value)
-        for path, value in self.member_values(index):
-            _set(data, path, value)
+        valid mechanism, e.g. a start that is not on the rods). With a lyapunov record
+        ``twin``: the member's twin, its joint's initial angle ``perturbation`` further."""
+        data = self.template
+        for path, value in list(self.fixed) + self.member_values(index):
+            data = _replaced(data, path, value)
+        if twin is not None:
+            path = ("initial", twin.joint, "angle")
+            data = _replaced(data, path, _with_path(data, path) + twin.perturbation)
         source = Source(file=self.model.source_path, text=self.model.source_text,
                         data=self.raw, values={}, keys={})
         return resolve_model(source, data)
@@ -166,6 +180,18 @@ def is_sweep_text(text: str) -> bool:
     """Whether a file's text is a sweep file's: a top-level ``mbsim-sweep:`` key (a cheap
     look at the lines, before any parsing)."""
     return any(line.startswith(FORMAT_KEY + ":") for line in text.splitlines())
+
+
+def _replaced(data: dict, path: tuple, value: Any) -> dict:
+    """A copy of ``data`` with ``path`` set to ``value``: the mappings along the path are
+    copied, everything else is shared (the model's checks only read their data)."""
+    out = dict(data)
+    node = out
+    for part in path[:-1]:
+        node[part] = dict(node[part])
+        node = node[part]
+    node[path[-1]] = value
+    return out
 
 
 def _set(data: Any, path: tuple, value: Any) -> None:
@@ -227,9 +253,10 @@ def load_sweep(path: str | os.PathLike, *, text: Optional[str] = None,
     fixed = checker.fixed(data.get("set", {}))
     axes, shape = checker.axes(mode, data[mode], max_members)
     checker.done()
-    template = checker.template()
+    checker._axes, checker._shape = axes, shape
     records = tuple(checker.record(name, spec) for name, spec in data["record"].items())
     checker.done()
+    template = checker.template()  # (with the keys a record varies: a lyapunov twin's)
     return Sweep(file=file, text=text, name=data.get("name", _stem(file)),
                  description=data.get("description", ""), model_file=model_file,
                  model=model, mode=mode, axes=tuple(axes), shape=tuple(shape),
@@ -251,6 +278,7 @@ class _Checker:
         self.problems: list[Problem] = []
         self.defaulted = sch.apply_defaults(raw)
         self.kinds: dict[tuple, dict] = {}  # path -> its schema node
+        self._lyap_seen = False
 
     def add(self, path, message, hint="", *, key=False):
         self.problems.append(self.source.problem(path, message, hint, key=key))
@@ -566,7 +594,68 @@ class _Checker:
             if series is None:
                 return None
             return Record(name, kind, SERIES_UNITS[series[1]], series=series, of=spec["of"])
+        if kind == "lyapunov":
+            return self._lyapunov(where, name, spec)
+        if kind == "trajectory":
+            return self._trajectory(where, name, spec)
         return Record(name, kind, RECORD_UNITS.get(kind, ""))
+
+    def _lyapunov(self, where, name, spec):
+        m = self.model
+        joints = [j.name for j in m.joints]
+        joint = spec.get("joint", joints[0] if joints else "")
+        if joint not in joints:
+            self.add(where + ("joint",), f"the base model has no joint '{joint}'",
+                     suggest(joint, joints) or f"joints: {', '.join(joints)}")
+            return None
+        if m.format_version != 1:
+            self.add(where, "a lyapunov record takes format 1 models (hinges and point "
+                     "masses) for now", "record flip, min, max or final instead")
+        if int(self.source.data.get("order", 2)) != 2:
+            self.add(where, "a lyapunov record takes order 2 for now (its twin restarts "
+                     "the predictor at each renormalisation)", "give order: 2")
+        entry = (self.template_entry(joint) or {})
+        if "position" in entry:
+            self.add(where + ("joint",), f"the base model gives joint '{joint}''s child a "
+                     "position (body form): the twin needs the joint's angle",
+                     f"give initial.{joint} as {{angle, rate}} in the base model")
+        d0 = self._angle(where + ("perturbation",), spec.get("perturbation", 1e-8))
+        if d0 is not None and not 0 < d0 < 1e-2:
+            self.add(where + ("perturbation",), f"{d0:g} rad is not a small perturbation",
+                     "give a value in (0, 0.01) rad, e.g. 1e-8")
+        if self._lyap_seen:
+            self.add(where, "one lyapunov record per sweep", "keep one")
+        self._lyap_seen = True
+        self.kinds.setdefault(("initial", joint, "angle"), {})
+        return Record(name, "lyapunov", "1/s", joint=joint, perturbation=d0 or 1e-8)
+
+    def _trajectory(self, where, name, spec):
+        """Samples kept: of the member with the most steps (the smallest dt, the longest
+        span among the values given); refused past MAX_TRAJECTORY_BYTES in all."""
+        from mbsim.solver.base import step_count
+
+        every = int(spec.get("every", 1))
+        sim = self.model.simulation
+        span = {"t_start": [sim.t_start], "t_end": [sim.t_end], "dt": [sim.dt]}
+        for path, value in getattr(self, "_fixed", []):
+            if path[0] == "simulation" and path[-1] in span:
+                span[path[-1]] = [value]
+        for axis in self._axes:
+            if axis.path[0] == "simulation" and axis.path[-1] in span:
+                span[axis.path[-1]] = list(axis.values)
+        steps = step_count(min(span["t_start"]), max(span["t_end"]), min(span["dt"]))[0]
+        samples = steps // every + 1
+        members = int(np.prod(self._shape, dtype=np.int64))
+        size = 8.0 * members * samples * (1 + 2 * len(self.model.joints))
+        if size > MAX_TRAJECTORY_BYTES:
+            self.add(where, f"the trajectories would take {size / 1e9:.3g} GB "
+                     f"({members:,} members x {samples:,} samples), more than "
+                     f"{MAX_TRAJECTORY_BYTES / 1e9:g} GB", "keep fewer samples (a larger "
+                     "every:) or sweep fewer members")
+        return Record(name, "trajectory", "", every=every, samples=samples)
+
+    def template_entry(self, joint):
+        return (self.raw.get("initial") or {}).get(joint)
 
     def _angle(self, where, value):
         try:

@@ -12,8 +12,9 @@ The tree (dims in brackets)::
     /member            (N,) random or listed members: their index, the one dimension;
                        /<key> (N,) [member] each key's value (a coordinate)
     /status            [axes] int8: 0 pending, 1 finished, 2 stopped early (settled),
-                       3 failed, 4 invalid   @flag_values @flag_meanings (CF)
-    /message           [axes] why a member failed or is invalid (UTF-8, at most
+                       3 failed, 4 invalid, 5 bounded (settled at the start: its energy
+                       cannot flip it; not marched)   @flag_values @flag_meanings (CF)
+    /message           [axes] why a member failed, is invalid or bounded (UTF-8, at most
                        MESSAGE_BYTES bytes; empty otherwise)
     /t_stop            [axes] s, the time each member's march reached
     /<record>          [axes] a record (flip, energy-error, violation, section-points,
@@ -49,7 +50,7 @@ LONG_NAMES = {"flip": "first time a watched joint's angle left the range",
               "violation": "largest constraint violation",
               "section-points": "points of the section", "min": "smallest", "max": "largest",
               "mean": "mean over the samples"}
-STATUS_MEANINGS = "pending finished settled failed invalid"
+STATUS_MEANINGS = "pending finished settled failed invalid bounded"
 
 
 def _now() -> str:
@@ -112,7 +113,7 @@ class SweepWriter:
         for name, values in (("joint", [j.name for j in sw.model.joints]),
                              ("body", [b.name for b in sw.model.bodies]),
                              ("component", ["x", "y"])):
-            if any(r.kind == "final" for r in sw.records):
+            if any(r.kind in ("final", "trajectory") for r in sw.records):
                 s = f.create_dataset(name, data=np.array(values, dtype=h5py.string_dtype()))
                 s.make_scale(name)
                 extra[name] = s
@@ -129,7 +130,7 @@ class SweepWriter:
 
         st = make("status", np.int8, fill=0)
         st.attrs["long_name"] = "member status"
-        st.attrs["flag_values"] = np.arange(5, dtype=np.int8)
+        st.attrs["flag_values"] = np.arange(6, dtype=np.int8)
         st.attrs["flag_meanings"] = STATUS_MEANINGS
         make("message", f"S{MESSAGE_BYTES}", fill=b"",
              compression="gzip").attrs["long_name"] = "why the member failed"
@@ -140,6 +141,15 @@ class SweepWriter:
             rec = kinds.get(name.split("/")[0])
             tdims = {"angle": ("joint",), "rate": ("joint",), "position": ("body", "component"),
                      "velocity": ("body", "component")}.get(name.split("/")[-1], ())
+            if rec is not None and rec.kind == "trajectory":
+                key = f"sample_{rec.name}"  # its samples' own scale: the step of each
+                if key not in extra:
+                    sc = f.create_dataset(key, data=np.arange(rec.samples, dtype=np.int64)
+                                          * rec.every)
+                    sc.attrs["long_name"] = f"step of each sample of {rec.name}"
+                    sc.make_scale(key)
+                    extra[key] = sc
+                tdims = (key,) + tdims
             ds = make(name, np.float64, tuple(trailing), tdims if "/" in name else ())
             ds.attrs["units"] = unit
             ds.attrs["kind"] = rec.kind if rec else ""

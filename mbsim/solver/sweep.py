@@ -19,16 +19,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbsim.assembly.graph import build
+from mbsim.assembly.graph import build, rebuilt
 from mbsim.errors import MbsimError
 from mbsim.model.sweep import Sweep
 from mbsim.solver.base import step_count
 
 # member status codes (the results file's /status): pending until its chunk is written
-PENDING, FINISHED, SETTLED, FAILED, INVALID = 0, 1, 2, 3, 4
+PENDING, FINISHED, SETTLED, FAILED, INVALID, BOUNDED = 0, 1, 2, 3, 4, 5
 STATUS_NAMES = {PENDING: "pending", FINISHED: "finished", SETTLED: "stopped early (settled)",
-                FAILED: "failed", INVALID: "invalid"}
-CALL_STEPS = 128  # steps per compiled call of a group: how early a settled member stops
+                FAILED: "failed", INVALID: "invalid",
+                BOUNDED: "settled at the start (its energy cannot flip it)"}
+CALL_STEPS = 64  # steps per compiled call of a group: how early a settled member stops
 BLOCK = 512  # members marched together (memory: BLOCK x CALL_STEPS samples of z)
 
 
@@ -63,13 +64,27 @@ def record_arrays(sweep: Sweep) -> dict:
                      "velocity": "m/s"}
             for item, shape in final_names(sweep).items():
                 out[f"{r.name}/{item}"] = (shape, units[item])
+        elif r.kind == "trajectory":
+            nj = len(sweep.model.joints)
+            out[f"{r.name}/time"] = ((r.samples,), "s")
+            out[f"{r.name}/angle"] = ((r.samples, nj), "rad")
+            out[f"{r.name}/rate"] = ((r.samples, nj), "rad/s")
         else:
             out[r.name] = ((), r.unit)
     return out
 
 
-def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> ChunkResult:
-    """March members ``index`` of ``sweep`` to their ends (or until settled) and reduce."""
+class Stopped(Exception):
+    """``should_stop()`` said so between two compiled calls: the chunk is abandoned."""
+
+
+def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False,
+              should_stop=None) -> ChunkResult:
+    """March members ``index`` of ``sweep`` to their ends (or until settled) and reduce.
+
+    ``should_stop`` (polled between compiled calls) abandons the chunk by raising
+    :class:`Stopped`: a signal handler that only sets a flag, so that no exception is ever
+    raised inside a compiled call."""
     import time
 
     t0 = time.perf_counter()
@@ -81,6 +96,7 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> Chu
     arrays = {name: np.full((n,) + shape, np.nan) for name, (shape, _u) in
               record_arrays(sweep).items()}
     groups: dict = {}
+    template = None  # members over initial.* keys share the first one's mechanism
     for k, member in enumerate(index):
         try:
             model = sweep.member_model(int(member))
@@ -88,16 +104,84 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False) -> Chu
             status[k] = INVALID
             message[k] = "; ".join(p.message for p in exc.problems)
             continue
-        graph = build(model)
-        key = _elements_key(graph.elements, model)
+        if template is not None:
+            graph, key = rebuilt(template, model), b""
+        else:
+            graph = build(model)
+            key = b"" if sweep.initial_only else _elements_key(graph.elements, model)
+            template = graph if sweep.initial_only else None
         groups.setdefault(key, []).append((k, model, graph))
     steps = 0
+    bound = flip_energy(sweep)
+    if bound is not None:  # members whose energy cannot take a watched joint out: no march
+        for key, members in groups.items():
+            keep = []
+            for k, model, graph in members:
+                e0 = float(graph.energy(*graph.state(graph.z0[None, :]), graph.z0[None, :])[2][0])
+                least = bound(model)
+                if e0 < least * (1.0 - BOUND_MARGIN):
+                    status[k] = BOUNDED
+                    t_stop[k] = model.simulation.t_start
+                    message[k] = (f"energy {e0:.6g} J is below the least, {least:.6g} J, "
+                                  "that takes a watched joint out of its range: it never "
+                                  "flips (energy is conserved to round-off)")
+                else:
+                    keep.append((k, model, graph))
+            groups[key] = keep
     for members in groups.values():
+        if not members:
+            continue
         for start in range(0, len(members), BLOCK):
             block = members[start:start + BLOCK]
-            steps += _march_block(sweep, block, status, message, t_stop, arrays, parallel)
+            steps += _march_block(sweep, block, status, message, t_stop, arrays, parallel,
+                                  index, should_stop)
     return ChunkResult(index, status, message, t_stop, arrays, steps,
                        time.perf_counter() - t0)
+
+
+# a member is bounded only with this margin below the least flipping energy (relative): the
+# scheme keeps the energy to about 1e-13 over the run
+BOUND_MARGIN = 1e-9
+
+
+def flip_energy(sweep: Sweep):
+    """For a sweep whose every record is a flip and whose members may stop early, a
+    function of a member's model giving the least energy (J, the potential zero hanging
+    along gravity, as the Graph's energy) at which a watched joint can reach either end of
+    its record's range; None where no such bound holds.
+
+    Format 1 only (point masses on hinges, a tree) with gravity straight down and no force
+    or drive: a joint's angle is absolute (from straight down), so the potential is
+    V = g Σ_k l_k M_k (1 − cos θ_k), M_k the mass the joint carries, each term free of the
+    others. Holding joint J at angle b, V is least with every other link hanging:
+    g l_J M_J (1 − cos b). Energy is conserved, so a member of less energy than the least
+    such V over the watched joints and both ends never leaves the range (docs/sweep.md)."""
+    if not sweep.settles or not all(r.kind == "flip" for r in sweep.records):
+        return None
+    m = sweep.model
+    if m.format_version != 1 or m.forces or m.drives or m.gravity[0] != 0 or m.gravity[1] >= 0:
+        return None
+    records = [r for r in sweep.records if r.kind == "flip"]
+
+    def least(model) -> float:
+        from mbsim.assembly.graph import Layout
+
+        g = -model.gravity[1]
+        carried = {b.name: b.mass for b in model.bodies}
+        for jt in reversed(model.joints):  # parents first in the model: children summed up
+            if jt.parent in carried:
+                carried[jt.parent] += carried[jt.child]
+        layout = Layout(model)
+        slot_of = {layout.tracked(j.name)[0]: j for j in model.joints if layout.tracked(j.name)}
+        out = np.inf
+        for r in records:
+            for slot in r.joints:
+                jt = slot_of[slot]
+                for b in (r.low, r.high):
+                    out = min(out, g * jt.length * carried[jt.child] * (1.0 - math.cos(b)))
+        return out
+
+    return least
 
 
 def _elements_key(E, model) -> bytes:
@@ -112,21 +196,32 @@ def _elements_key(E, model) -> bytes:
     return b"\0".join(parts)
 
 
-def _march_block(sweep, block, status, message, t_stop, arrays, parallel) -> int:
+def _march_block(sweep, block, status, message, t_stop, arrays, parallel, index,
+                 should_stop=None) -> int:
     rows = np.array([k for k, _m, _g in block], dtype=np.int64)
     models = [m for _k, m, _g in block]
     graphs = [g for _k, _m, g in block]
+    n = len(block)
+    lyap = next((r for r in sweep.records if r.kind == "lyapunov"), None)
+    if lyap is not None:  # a twin per member, started d0 away (mbsim.model.sweep.twin)
+        twins = [sweep.member_model(int(index[k]), twin=lyap) for k in rows]
+        models = models + twins
+        graphs = graphs + [rebuilt(g, t) for g, t in zip(graphs, twins)]
     batch = _Block(graphs[0], models, graphs, order=sweep.order, parallel=parallel)
-    red = Reducer(sweep, graphs[0], models, batch)
+    red = Reducer(sweep, graphs[0], n, batch)
     steps = 0
     while True:
+        if should_stop is not None and should_stop():
+            raise Stopped()
         out = batch.advance(CALL_STEPS)
-        steps += int(out.samples.sum())
-        red.see(out)
-        settled = red.settled() & batch.active
+        steps += int(out.samples[:n].sum())
+        red.see(_head(out, n))
+        if lyap is not None:
+            red.renormalise(lyap)
+        settled = red.settled() & batch.active[:n]
         if settled.any():
-            batch.deactivate(settled)
-        if not batch.active.any():
+            batch.deactivate(np.concatenate([settled] * (len(models) // n)))
+        if not batch.active[:n].any():
             break
     codes = batch.codes
     for i, k in enumerate(rows):
@@ -142,15 +237,27 @@ def _march_block(sweep, block, status, message, t_stop, arrays, parallel) -> int
     return steps
 
 
+def _head(s, n):
+    """The first ``n`` members' part of a call's samples."""
+    return _Samples(**{k: (v[:n] if isinstance(v, np.ndarray) else v)
+                       for k, v in s.__dict__.items()})
+
+
 class Reducer:
     """The records of a block of members, updated from each call's samples (vectorised over
     members and samples: Python once a call)."""
 
-    def __init__(self, sweep: Sweep, graph, models, batch):
+    def __init__(self, sweep: Sweep, graph, m: int, batch):
+        """The records of the first ``m`` members of ``batch`` (the others are twins)."""
         self.sweep, self.graph, self.batch = sweep, graph, batch
-        m = len(models)
         self.m = m
-        first = batch.initial()
+        self.t0 = batch.batch.t_start[:m].copy()
+        self.lyap = np.zeros(m)  # sum of log(d / d0) over the renormalisations
+        kinds = {r.kind for r in sweep.records}
+        series = {r.series[0] for r in sweep.records if r.series}
+        self.energy = "energy-error" in kinds or "energy" in series
+        batch.positions = self.energy or "final" in kinds or "bodies" in series
+        first = _head(batch.initial(), m)
         self.t_last = first.t[:, 0].copy()
         en = graph.energy(first.position, first.velocity, first.z)
         self.e0 = en[2][:, 0]
@@ -162,6 +269,13 @@ class Reducer:
         self.count = {r.name: np.zeros(m) for r in sweep.records if r.kind == "section-points"}
         self.stat = {}
         self.last = first
+        self.seen = np.zeros(m, dtype=np.int64)  # samples seen per member (the initial: 0)
+        cols = graph.joint_tracked()
+        self.traj = {r.name: (r, np.full((m, r.samples), np.nan),
+                              np.full((m, r.samples, len(cols)), np.nan),
+                              np.full((m, r.samples, len(cols)), np.nan))
+                     for r in sweep.records if r.kind == "trajectory"}
+        self._keep(first)
         for r in sweep.records:
             if r.kind in ("min", "max", "mean"):
                 v = self._series(r, first)[:, 0]
@@ -197,13 +311,14 @@ class Reducer:
         rows = np.nonzero(got)[0]
         at = np.maximum(n - 1, 0)
         self.t_last[got] = s.t[rows, at[got]]
-        en = self.graph.energy(s.position, s.velocity, s.z)
-        bal = en[2] - s.input + s.dissipated
-        dev = np.where(valid, np.abs(bal - self.e0[:, None]), 0.0)
-        self.worst = np.maximum(self.worst, dev.max(axis=1))
-        self.scale = np.maximum(self.scale, np.where(got, np.maximum(
-            np.abs(s.dissipated[rows_all(self.m), at]), np.abs(s.input[rows_all(self.m), at])),
-            0.0))
+        if self.energy:
+            en = self.graph.energy(s.position, s.velocity, s.z)
+            bal = en[2] - s.input + s.dissipated
+            dev = np.where(valid, np.abs(bal - self.e0[:, None]), 0.0)
+            self.worst = np.maximum(self.worst, dev.max(axis=1))
+            ends = np.arange(self.m), at
+            flowed = np.maximum(np.abs(s.dissipated[ends]), np.abs(s.input[ends]))
+            self.scale = np.maximum(self.scale, np.where(got, flowed, 0.0))
         self.viol = np.maximum(self.viol, np.where(valid, s.violation, 0.0).max(axis=1))
         for r in self.sweep.records:
             if r.kind == "flip":
@@ -222,7 +337,23 @@ class Reducer:
                     acc = self.stat[r.name]
                     acc[0] += np.where(valid, v, 0.0).sum(axis=1)
                     acc[1] += n
+        self._keep(s)
         self.last = _last_of(s, self.last, at, got)
+
+    def _keep(self, s) -> None:
+        """A trajectory record's samples: member sample j (0: the start) at j // every
+        when j is a multiple of every."""
+        K = s.t.shape[1]
+        j = self.seen[:, None] + np.arange(K)[None, :]
+        valid = np.arange(K)[None, :] < s.samples[:, None]
+        cols = self.graph.joint_tracked()
+        for r, t, th, w in self.traj.values():
+            mi, ki = np.nonzero(valid & (j % r.every == 0) & (j // r.every < r.samples))
+            slot = j[mi, ki] // r.every
+            t[mi, slot] = s.t[mi, ki]
+            th[mi, slot] = s.theta[mi, ki][:, cols]
+            w[mi, slot] = s.omega[mi, ki][:, cols]
+        self.seen += s.samples
 
     def _flip(self, r, s, valid):
         """The first time any of the record's joints leaves [low, high]: the first sample
@@ -260,6 +391,29 @@ class Reducer:
                 best = np.where(crossed, np.minimum(best, frac), best)
         self.flip[r.name][members] = prev_t + np.clip(best, 0.0, 1.0) * h
 
+    def renormalise(self, record) -> None:
+        """Benettin's two close trajectories: each twin (rows m … 2m−1 of the batch)
+        against its member, at the end of a call: the distance d in the tracked angles and
+        rates, log(d / d0) summed, and the twin moved back along the difference to d0 (its
+        unknowns too; its predictor restarts from that state)."""
+        b = self.batch.batch
+        m, d0 = self.m, record.perturbation
+        f, t = slice(0, m), slice(m, 2 * m)
+        live = ~b.failed[f] & ~b.failed[t]
+        dth, dw = b.theta[t] - b.theta[f], b.omega[t] - b.omega[f]
+        d = np.sqrt((dth * dth).sum(axis=1) + (dw * dw).sum(axis=1))
+        ok = live & (d > 0) & np.isfinite(d)
+        self.lyap[ok] += np.log(d[ok] / d0)
+        self.lyap[b.failed[t]] = np.nan  # a twin lost: no estimate
+        scale = np.where(ok, d0 / np.where(ok, d, 1.0), 1.0)[:, None]
+        rows = np.nonzero(ok)[0]
+        b.theta[m + rows] = b.theta[rows] + dth[rows] * scale[rows]
+        b.omega[m + rows] = b.omega[rows] + dw[rows] * scale[rows]
+        zf = b.hist[rows, 0]
+        b.hist[m + rows, 0] = zf + (b.hist[m + rows, 0] - zf) * scale[rows]
+        b.hist[m + rows, 1:] = 0.0
+        b.n_hist[m + rows] = 1
+
     def settled(self) -> np.ndarray:
         """Members every record of which is settled (only when the sweep stops early)."""
         if not self.sweep.settles:
@@ -267,7 +421,7 @@ class Reducer:
         done = np.ones(self.m, dtype=bool)
         for values in self.flip.values():
             done &= ~np.isnan(values)
-        self.stopped |= done & self.batch.active
+        self.stopped |= done & self.batch.active[:self.m]
         return done
 
     def results(self) -> dict:
@@ -287,6 +441,13 @@ class Reducer:
                 out[r.name] = total / count
             elif r.kind in ("min", "max"):
                 out[r.name] = self.stat[r.name]
+            elif r.kind == "trajectory":
+                _r, t, th, w = self.traj[r.name]
+                out[f"{r.name}/time"], out[f"{r.name}/angle"], out[f"{r.name}/rate"] = t, th, w
+            elif r.kind == "lyapunov":
+                span = self.t_last - self.t0
+                out[r.name] = np.where(span > 0, self.lyap / np.where(span > 0, span, 1.0),
+                                       np.nan)
             elif r.kind == "final":
                 s = self.last
                 cols = self.graph.joint_tracked()
@@ -298,16 +459,14 @@ class Reducer:
         return out
 
 
-def rows_all(m):
-    return np.arange(m)
-
-
 def _last_of(s, last, at, got):
     """Each member's last sample so far (arrays (m, 1, …))."""
     from copy import copy
 
     new = copy(last)
     for name in ("t", "theta", "omega", "position", "velocity", "z"):
+        if getattr(s, name) is None or getattr(last, name) is None:
+            continue
         cur = getattr(last, name).copy()
         arr = getattr(s, name)
         cur[got, 0] = arr[np.nonzero(got)[0], at[got]]
@@ -349,69 +508,67 @@ class _Samples:
 
 
 class _Block:
-    """A block of members marched together: the reference path, one HWPMarcher per member
-    (Python per member and call)."""
+    """A block of members of one structure, marched together by
+    :class:`mbsim.solver.batch.MemberBatch` (one compiled call a chunk), its samples in the
+    arrays (m, K, …) the :class:`Reducer` takes."""
 
     def __init__(self, graph, models, graphs, *, order=2, parallel=False):
-        from mbsim.solver.hwp import HWPMarcher
+        from mbsim.solver.batch import MemberBatch, member_init
 
         self.graph = graph
-        self.marchers = [HWPMarcher(m, graph=g, order=order) for m, g in zip(models, graphs)]
-        self.active = np.ones(len(models), dtype=bool)
-        self.codes = np.zeros(len(models), dtype=np.int64)
-        self._status = [None] * len(models)
+        inits = [member_init(g) for g in graphs]
+        sims = [m.simulation for m in models]
+        self.batch = MemberBatch(
+            models[0], graph, inits, t_start=[s.t_start for s in sims],
+            t_end=[s.t_end for s in sims], dt=[s.dt for s in sims],
+            tolerance=[s.tolerance for s in sims], every=1, order=order, parallel=parallel)
+        self._inits = inits
+        self._graphs = graphs
         self.nsec = len(models[0].sections)
+        self.positions = True  # bodies' positions and velocities wanted (the Reducer says)
+
+    @property
+    def active(self):
+        b = self.batch
+        return b.active & ~b.finished & ~b.failed
+
+    @property
+    def codes(self):
+        return np.where(self.batch.failed, 1, 0)
 
     def initial(self):
-        return self._stack([mr.initial_sample() for mr in self.marchers], 1,
-                           np.zeros((len(self.marchers), self.nsec)))
+        m = len(self._inits)
+        z = np.array([i[0] for i in self._inits])[:, None, :]
+        pos, vel = self.graph.state(z)
+        return _Samples(t=self.batch.t_start[:, None].copy(),
+                        theta=np.array([i[3] for i in self._inits])[:, None, :],
+                        omega=np.array([i[4] for i in self._inits])[:, None, :],
+                        position=pos, velocity=vel, z=z,
+                        iterations=np.zeros((m, 1)),
+                        violation=np.array([[g.violation(i[0])] for g, i in
+                                            zip(self._graphs, self._inits)]),
+                        dissipated=np.zeros((m, 1)), input=np.zeros((m, 1)),
+                        samples=np.ones(m, dtype=np.int64),
+                        crossings=np.zeros((m, self.nsec)))
 
     def advance(self, k):
-        chunks, counts = [], np.zeros((len(self.marchers), self.nsec))
-        for i, mr in enumerate(self.marchers):
-            if not self.active[i]:
-                chunks.append(None)
-                continue
-            chunk, cr, st = mr.advance(k)
-            chunks.append(chunk)
+        c = self.batch.advance(k)
+        if (c.n < k).any():
+            invalid = np.arange(k)[None, :] >= c.n[:, None]  # rows past a member's samples
+            for a in (c.t, c.z, c.theta, c.omega, c.violation, c.budget):
+                a[invalid] = 0.0  # undefined there: zeros keep the reductions quiet
+        pos, vel = self.graph.state(c.z) if self.positions else (None, None)
+        counts = np.zeros((self.batch.M, self.nsec))
+        for i, cr in enumerate(c.crossings):
             if len(cr.section):
                 counts[i] = np.bincount(cr.section, minlength=self.nsec)[:self.nsec]
-            if st.done:
-                self.active[i] = False
-                if st.state != "finished":
-                    self.codes[i] = 1
-                    self._status[i] = st
-        return self._stack(chunks, k, counts)
-
-    def _stack(self, chunks, k, counts):
-        g = self.graph
-        m = len(chunks)
-        nt, nb, nz = g.n_tracked, g.nb, g.nz
-        out = _Samples(t=np.zeros((m, k)), theta=np.zeros((m, k, nt)),
-                       omega=np.zeros((m, k, nt)), position=np.zeros((m, k, nb, 2)),
-                       velocity=np.zeros((m, k, nb, 2)), z=np.zeros((m, k, nz)),
-                       iterations=np.zeros((m, k)), violation=np.zeros((m, k)),
-                       dissipated=np.zeros((m, k)), input=np.zeros((m, k)),
-                       samples=np.zeros(m, dtype=np.int64), crossings=counts)
-        for i, c in enumerate(chunks):
-            if c is None or not len(c):
-                continue
-            n = len(c)
-            out.samples[i] = n
-            out.t[i, :n] = c.time
-            out.theta[i, :n] = c.tracked
-            out.omega[i, :n] = c.tracked_rate
-            out.position[i, :n] = c.position
-            out.velocity[i, :n] = c.velocity
-            out.z[i, :n] = c.z
-            out.iterations[i, :n] = c.iterations
-            out.violation[i, :n] = c.violation
-            out.dissipated[i, :n] = c.dissipated
-            out.input[i, :n] = c.input
-        return out
+        return _Samples(t=c.t, theta=c.theta, omega=c.omega, position=pos, velocity=vel,
+                        z=c.z, iterations=c.iterations, violation=c.violation,
+                        dissipated=c.budget[:, :, 0], input=c.budget[:, :, 1],
+                        samples=c.n, crossings=counts)
 
     def deactivate(self, mask):
-        self.active &= ~mask
+        self.batch.deactivate(mask)
 
     def status(self, i):
-        return self._status[i]
+        return self.batch.status(i)
