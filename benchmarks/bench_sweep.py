@@ -91,7 +91,8 @@ def sweep_wall(path: str, out: str) -> tuple[float, int, str]:
         steps = int(f.attrs["summary_member_steps"])
         status = f["status"][...]
     counts = ", ".join(f"{int((status == c).sum()):,} {n}" for c, n in
-                       ((1, "finished"), (2, "settled"), (3, "failed"), (4, "invalid"))
+                       ((1, "finished"), (2, "settled"), (5, "bounded"), (3, "failed"),
+                        (4, "invalid"))
                        if (status == c).any())
     return wall, steps, counts
 
@@ -129,7 +130,8 @@ def main(argv=None):
              *C.machine_lines(C.machine(), C.command_line()), "",
              *C.md_table(["what", "cores", "steps / s per core", "wall (s)", "members"],
                          rows), "",
-             f"The sweep took {steps:,} member-steps (members stop once they flip); "
+             f"The sweep took {steps:,} member-steps (members stop once they flip, and "
+             "those whose energy cannot flip them, *bounded*, are not marched); "
              f"steps / s per core is that over the wall time (start-up, Dask's cluster, "
              f"building members and writing included) and {cores} cores. Issue 15's "
              "target: the whole map in ≤ 90 s on this machine."]
