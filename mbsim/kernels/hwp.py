@@ -1382,7 +1382,9 @@ def march_members(active, parallel, hist, n_hist, theta, omega, step, n_total, d
     Members with ``active`` False are skipped. With ``parallel`` the active members are
     shared among numba's threads (``prange``: static chunks of equal counts of active
     members), else taken in order on the calling thread. The results do not depend on it:
-    each member's arithmetic is its own.
+    each member's arithmetic is its own. (The two loops' bodies are the same lines: a helper
+    taking this many arguments is not inlined by numba, and a call from a parallel loop
+    costs its own compilation of ``march``.)
 
     Returns ``(codes, samples, crossings)`` (M,) int64: each member's result code (OK for
     one skipped), the samples it wrote from ``row0`` and the crossings it wrote.

@@ -44,11 +44,10 @@ from mbsim.assembly.elimination import plan as elimination_plan
 from mbsim.assembly.graph import Graph, build
 from mbsim.elements.registry import TYPES
 from mbsim.kernels import hwp as K
-from mbsim.kernels.crossing import DIRECTION
 from mbsim.model.types import Model
 from mbsim.schemes import composition as compositions
 from mbsim.solver.base import FINISHED, RUNNING, Crossings, Status, step_count
-from mbsim.solver.hwp import COMPOSED_TOL, MAX_POINTS_PER_STEP, HWPMarcher
+from mbsim.solver.hwp import COMPOSED_TOL, MAX_POINTS_PER_STEP, HWPMarcher, section_arrays
 
 # Crossing-buffer rows per member (a single run keeps 4096): a member whose buffer fills
 # stops for that call and is called again once it is drained, so this bounds memory only
@@ -186,13 +185,8 @@ class MemberBatch:
         self.budget = np.zeros((M, 2 + 2 * n_work))
         # the sections, as HWPMarcher encodes them
         secs = model.sections
-        self.sec_joint = np.array([-1 if s.is_time else g.tracked_slot(s.joint) for s in secs],
-                                  dtype=np.int64)
-        self.sec_angle = np.array([s.phase if s.is_time else s.angle for s in secs],
-                                  dtype=np.float64)
-        self.sec_dir = np.array([0 if s.is_time else DIRECTION[s.direction] for s in secs],
-                                dtype=np.int64)
-        self.sec_period = np.array([s.every for s in secs], dtype=np.float64)
+        self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period = section_arrays(
+            model, g)
         per_step = max(sum(math.ceil(d / s.every) + 1 for s in secs if s.is_time)
                        for d in self.dt)
         if per_step > MAX_POINTS_PER_STEP:

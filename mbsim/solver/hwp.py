@@ -33,6 +33,19 @@ MAX_POINTS_PER_STEP = 100_000
 COMPOSED_TOL = 1e-14
 
 
+def section_arrays(model: Model, g: Graph) -> tuple:
+    """The sections as the compiled loop takes them (:func:`mbsim.kernels.hwp.
+    find_crossings`): an angle section by its joint's tracked slot, level and direction
+    code, period 0; a time section by joint −1, its phase as the level, its period."""
+    secs = model.sections
+    return (np.array([-1 if s.is_time else g.tracked_slot(s.joint) for s in secs],
+                     dtype=np.int64),
+            np.array([s.phase if s.is_time else s.angle for s in secs], dtype=np.float64),
+            np.array([0 if s.is_time else DIRECTION[s.direction] for s in secs],
+                     dtype=np.int64),
+            np.array([s.every for s in secs], dtype=np.float64))
+
+
 class HWPMarcher(Marcher):
     """March a model with the HWP scheme (constant states, linear variations per element)."""
 
@@ -80,13 +93,8 @@ class HWPMarcher(Marcher):
         # tracked slot, level and direction code, period 0; a time section by joint −1, its
         # phase in sec_angle, its period in sec_period
         secs = model.sections
-        self.sec_joint = np.array([-1 if s.is_time else g.tracked_slot(s.joint) for s in secs],
-                                  dtype=np.int64)
-        self.sec_angle = np.array([s.phase if s.is_time else s.angle for s in secs],
-                                  dtype=np.float64)
-        self.sec_dir = np.array([0 if s.is_time else DIRECTION[s.direction] for s in secs],
-                                dtype=np.int64)
-        self.sec_period = np.array([s.every for s in secs], dtype=np.float64)
+        self.sec_joint, self.sec_angle, self.sec_dir, self.sec_period = section_arrays(
+            model, g)
         # a time section shorter than dt puts several points in one step: the buffer holds
         # at least one step's worth (and room to spare), so a chunk always advances
         per_step = sum(math.ceil(sim.dt / s.every) + 1 for s in secs if s.is_time)
