@@ -38,7 +38,8 @@ def _progress(out, n_total: int, t0: float, done: int, first: int, final=False) 
 @click.option("--workers", type=opts.count(1, 1024), default=None,
               help="Worker processes of the local cluster (default: one per core).")
 @click.option("--serial", is_flag=True,
-              help="Run every chunk in this process, one after the other (no Dask).")
+              help="Run every chunk in this process, one after the other (no Dask), its "
+                   "members over the cores by numba's threads.")
 @click.option("--chunk", type=opts.count(1, 1_000_000), default=None,
               help="Members per chunk (default: the sweep file's, else about 16 chunks per "
                    "worker, at most 2000).")

@@ -9,8 +9,9 @@ worker lost mid-chunk is survived: the scheduler gives its task to another (Dask
 ``distributed.scheduler.allowed-failures`` times, 3 by default). Chunks are independent and
 deterministic, so where and in which order they run does not change a member's result.
 
-``serial`` runs the chunks in this process, one after the other (no Dask): for debugging
-and small sweeps.
+``serial`` runs the chunks in this process, one after the other (no Dask), each chunk's
+members spread over the cores by the batched kernel's ``prange``: for debugging and small
+sweeps.
 """
 from __future__ import annotations
 
@@ -52,11 +53,13 @@ def _sweep(spec: Spec):
                       model_file=spec.model_file, max_members=spec.max_members)
 
 
-def run_one(spec: Spec, k: int, should_stop=None):
-    """Chunk ``k`` of the sweep ``spec`` (what a worker runs)."""
+def run_one(spec: Spec, k: int, should_stop=None, parallel: bool = False):
+    """Chunk ``k`` of the sweep ``spec`` (what a worker runs: one thread, a worker per
+    core; ``parallel`` spreads its members over numba's threads instead)."""
     from mbsim.solver.sweep import run_chunk
 
-    return k, run_chunk(_sweep(spec), spec.indices(k), should_stop=should_stop)
+    return k, run_chunk(_sweep(spec), spec.indices(k), should_stop=should_stop,
+                        parallel=parallel)
 
 
 def default_chunk(n_members: int, workers: int) -> int:
@@ -74,10 +77,11 @@ def cores() -> int:
 
 
 def run_serial(spec: Spec, todo, should_stop=None) -> Iterator[tuple]:
-    """The chunks in this process; :class:`mbsim.solver.sweep.Stopped` once
-    ``should_stop()`` (polled between compiled calls)."""
+    """The chunks in this process, one after the other, each chunk's members over the cores
+    (numba's prange: the same results, bit for bit); :class:`mbsim.solver.sweep.Stopped`
+    once ``should_stop()`` (polled between compiled calls)."""
     for k in todo:
-        yield run_one(spec, k, should_stop)
+        yield run_one(spec, k, should_stop, parallel=cores() > 1)
 
 
 class DaskRunner:
