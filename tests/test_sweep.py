@@ -92,7 +92,7 @@ def test_members_are_the_runs_of_their_own_files(where):
             i = out[0]
             h = t[i] - t[i - 1]
             fr = [_first_crossing(np.array([th[i - 1, j]]), np.array([th[i, j]]),
-                                  np.array([w[i - 1, j] * h]), np.array([w[i, j] * h]),
+                                  np.array([w[i - 1, j]]), np.array([w[i, j]]), h,
                                   np.pi if th[i, j] > np.pi else -np.pi, th[i, j] > np.pi)[0]
                   for j in range(2) if abs(th[i, j]) > np.pi]
             expect = t[i - 1] + min(fr) * h
@@ -108,7 +108,7 @@ def test_members_are_the_runs_of_their_own_files(where):
 def test_flip_time_against_bisection_of_a_known_cubic():
     # y = s^3 crosses 0.125 at s = 0.5 (Hermite of y0=0, y1=1, d0=0, d1=3)
     s = _first_crossing(np.array([0.0]), np.array([1.0]), np.array([0.0]), np.array([3.0]),
-                        0.125, True)
+                        1.0, 0.125, True)
     assert abs(s[0] - 0.5) < 1e-15
 
 

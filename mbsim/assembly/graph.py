@@ -313,13 +313,22 @@ def rebuilt(graph: Graph, model: Model) -> Graph:
     return Graph(model, layout, zscale, rscale, layout.unknowns, layout.rows, z0, E)
 
 
+def carried_masses(model: Model) -> np.ndarray:
+    """The mass hanging from each body, itself included (kg, model order): what the rod to
+    it carries."""
+    index = {b.name: i for i, b in enumerate(model.bodies)}
+    carried = np.array([b.mass for b in model.bodies], dtype=np.float64)
+    for jt in reversed(model.joints):
+        if jt.parent != GROUND:
+            carried[index[jt.parent]] += carried[index[jt.child]]
+    return carried
+
+
 def _scene(model: Model, layout: Layout, E: tuple) -> Scene:
     """Natural scales: lengths from the chain, a speed from gravity and the initial motion,
     masses carried by each rod. They make the Newton tolerance relative and equilibrate the
     Jacobian for extreme mass and length ratios."""
-    index = {b.name: i for i, b in enumerate(model.bodies)}
     nb = len(model.bodies)
-    mass = np.array([b.mass for b in model.bodies], dtype=np.float64)
     gravity = np.array(model.gravity, dtype=np.float64)
     # a free body's length scale: the longest a force element declares (a spring's length)
     lforce = max([float(t.length(s)) for t, s in zip(TYPES, E) if t.length is not None],
@@ -335,10 +344,7 @@ def _scene(model: Model, layout: Layout, E: tuple) -> Scene:
 
             rates = [sc.rate for sc, _path in element_scales(model)]
             vref = max(vref, lref * max(rates, default=0.0))
-    carried = mass.copy()  # mass hanging from each body, itself included
-    for jt in reversed(model.joints):
-        if jt.parent != GROUND:
-            carried[index[jt.parent]] += carried[index[jt.child]]
+    carried = carried_masses(model)
     by_xi = np.zeros(layout.n_xi, dtype=np.int64)
     for b in range(nb):
         by_xi[list(layout.xi(b))] = b

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from mbsim.assembly.graph import build, rebuilt
+from mbsim.assembly.graph import build, carried_masses, rebuilt
 from mbsim.errors import MbsimError
+from mbsim.kernels.hermite import hermite
 from mbsim.model.sweep import Sweep
-from mbsim.solver.base import step_count
 
 # member status codes (the results file's /status): pending until its chunk is written
 PENDING, FINISHED, SETTLED, FAILED, INVALID, BOUNDED = 0, 1, 2, 3, 4, 5
@@ -116,9 +116,10 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False,
     if bound is not None:  # members whose energy cannot take a watched joint out: no march
         for key, members in groups.items():
             keep = []
+            # a group's members share their element arrays: masses, lengths and gravity
+            least = bound(members[0][1], members[0][2]) if members else 0.0
             for k, model, graph in members:
                 e0 = float(graph.energy(*graph.state(graph.z0[None, :]), graph.z0[None, :])[2][0])
-                least = bound(model)
                 if e0 < least * (1.0 - BOUND_MARGIN):
                     status[k] = BOUNDED
                     t_stop[k] = model.simulation.t_start
@@ -146,7 +147,7 @@ BOUND_MARGIN = 1e-9
 
 def flip_energy(sweep: Sweep):
     """For a sweep whose every record is a flip and whose members may stop early, a
-    function of a member's model giving the least energy (J, the potential zero hanging
+    function of a member's model and Graph giving the least energy (J, the potential zero hanging
     along gravity, as the Graph's energy) at which a watched joint can reach either end of
     its record's range; None where no such bound holds.
 
@@ -163,22 +164,17 @@ def flip_energy(sweep: Sweep):
         return None
     records = [r for r in sweep.records if r.kind == "flip"]
 
-    def least(model) -> float:
-        from mbsim.assembly.graph import Layout
-
+    def least(model, graph) -> float:
         g = -model.gravity[1]
-        carried = {b.name: b.mass for b in model.bodies}
-        for jt in reversed(model.joints):  # parents first in the model: children summed up
-            if jt.parent in carried:
-                carried[jt.parent] += carried[jt.child]
-        layout = Layout(model)
-        slot_of = {layout.tracked(j.name)[0]: j for j in model.joints if layout.tracked(j.name)}
+        carried = carried_masses(model)
+        body = {b.name: i for i, b in enumerate(model.bodies)}
+        joint_of = dict(zip(graph.joint_tracked(), model.joints))  # tracked slot -> joint
         out = np.inf
         for r in records:
             for slot in r.joints:
-                jt = slot_of[slot]
+                jt = joint_of[slot]
                 for b in (r.low, r.high):
-                    out = min(out, g * jt.length * carried[jt.child] * (1.0 - math.cos(b)))
+                    out = min(out, g * jt.length * carried[body[jt.child]] * (1.0 - math.cos(b)))
         return out
 
     return least
@@ -259,8 +255,7 @@ class Reducer:
         batch.positions = self.energy or "final" in kinds or "bodies" in series
         first = _head(batch.initial(), m)
         self.t_last = first.t[:, 0].copy()
-        en = graph.energy(first.position, first.velocity, first.z)
-        self.e0 = en[2][:, 0]
+        self.e0 = self._energy(first)[2][:, 0]
         self.scale = np.abs(self.e0)
         self.worst = np.zeros(m)
         self.viol = first.violation[:, 0].copy()
@@ -287,6 +282,12 @@ class Reducer:
             if r.kind == "section-points":
                 self.count[r.name] += first.crossings[:, r.section]
 
+    def _energy(self, s):
+        """(kinetic, potential, total) of a call's samples, computed once per call."""
+        if getattr(s, "energy", None) is None:
+            s.energy = self.graph.energy(s.position, s.velocity, s.z)
+        return s.energy
+
     def _series(self, r, s):
         group, item, i, c = r.series
         if group == "joints":
@@ -295,7 +296,7 @@ class Reducer:
         if group == "bodies":
             return (s.position if item == "position" else s.velocity)[:, :, i, c]
         if group == "energy":
-            k, p, tot = self.graph.energy(s.position, s.velocity, s.z)
+            k, p, tot = self._energy(s)
             return {"kinetic": k, "potential": p, "total": tot}[item]
         return s.iterations if item == "iterations" else s.violation
 
@@ -312,8 +313,7 @@ class Reducer:
         at = np.maximum(n - 1, 0)
         self.t_last[got] = s.t[rows, at[got]]
         if self.energy:
-            en = self.graph.energy(s.position, s.velocity, s.z)
-            bal = en[2] - s.input + s.dissipated
+            bal = self._energy(s)[2] - s.input + s.dissipated
             dev = np.where(valid, np.abs(bal - self.e0[:, None]), 0.0)
             self.worst = np.maximum(self.worst, dev.max(axis=1))
             ends = np.arange(self.m), at
@@ -386,8 +386,8 @@ class Reducer:
                 crossed = (th1[:, j] > level) if above else (th1[:, j] < level)
                 if not crossed.any():
                     continue
-                frac = _first_crossing(prev_th[:, j], th1[:, j], prev_w[:, j] * h,
-                                       w1[:, j] * h, level, above)
+                frac = _first_crossing(prev_th[:, j], th1[:, j], prev_w[:, j], w1[:, j], h,
+                                       level, above)
                 best = np.where(crossed, np.minimum(best, frac), best)
         self.flip[r.name][members] = prev_t + np.clip(best, 0.0, 1.0) * h
 
@@ -474,30 +474,21 @@ def _last_of(s, last, at, got):
     return new
 
 
-def _first_crossing(y0, y1, d0, d1, level, above, iterations=60):
-    """The fraction in [0, 1] of the step where the cubic Hermite through (y0, d0) and
-    (y1, d1) (d: slopes times the step) first reaches ``level`` (y0 on the inside, y1
-    past it): bisection on its sign, which changes there."""
-    def value(s):
-        s2, s3 = s * s, s * s * s
-        return ((2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * d0
-                + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * d1) - level
-
+def _first_crossing(y0, y1, w0, w1, h, level, above, iterations=60):
+    """The fraction in [0, 1] of the step of length ``h`` where the cubic Hermite through
+    (y0, slope w0) and (y1, slope w1) — :func:`mbsim.kernels.hermite.hermite`, the
+    interpolant the marcher's sections use — reaches ``level`` (y0 on the inside, y1 past
+    it): bisection on its sign, vectorised over members (the sections' scalar
+    :func:`mbsim.kernels.crossing.locate` would be a Python loop per flip)."""
     lo = np.zeros_like(y0)
     hi = np.ones_like(y0)
     sign = 1.0 if above else -1.0
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        past = sign * value(mid) > 0
+        past = sign * (hermite(y0, y1, w0, w1, h, mid * h)[0] - level) > 0
         hi = np.where(past, mid, hi)
         lo = np.where(past, lo, mid)
     return hi
-
-
-def member_steps(sweep: Sweep) -> int:
-    """Steps of one member run to its end (the base model's)."""
-    sim = sweep.model.simulation
-    return step_count(sim.t_start, sim.t_end, sim.dt)[0]
 
 
 class _Samples:
