@@ -37,6 +37,15 @@ def load_model(path: str | os.PathLike, *, text: Optional[str] = None) -> Model:
     """
     file = os.fspath(path)
     source = parse(file, read_text(file, text))
+    model = model_of(source)
+    notes = plain_angle_warnings(source) + gravity_warnings(source) + \
+        time_section_warnings(source, model)
+    return replace(model, warnings=tuple(notes)) if notes else model
+
+
+def model_of(source) -> Model:
+    """The model of a parsed mechanism file (its data as written): schema, defaults, SI,
+    semantics; :class:`MbsimError` with every problem of the first stage that has any."""
     problems = schema_problems(source)
     if problems:
         raise MbsimError(problems)
@@ -45,10 +54,7 @@ def load_model(path: str | os.PathLike, *, text: Optional[str] = None) -> Model:
     data = sch.to_si(data, lambda p, msg, hint: problems.append(source.problem(p, msg, hint)))
     if problems:
         raise MbsimError(problems)
-    model = resolve_model(source, data)
-    notes = plain_angle_warnings(source) + gravity_warnings(source) + \
-        time_section_warnings(source, model)
-    return replace(model, warnings=tuple(notes)) if notes else model
+    return resolve_model(source, data)
 
 
 def time_section_warnings(source, model) -> list:

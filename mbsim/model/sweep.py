@@ -33,7 +33,7 @@ import numpy as np
 
 from mbsim.errors import MbsimError, Problem
 from mbsim.model import schema as sch
-from mbsim.model.loader import load_model
+from mbsim.model.loader import load_model, model_of
 from mbsim.model.semantics import resolve_model
 from mbsim.model.types import Model
 from mbsim.model.validation import schema_problems, suggest
@@ -194,12 +194,6 @@ def _replaced(data: dict, path: tuple, value: Any) -> dict:
     return out
 
 
-def _set(data: Any, path: tuple, value: Any) -> None:
-    for part in path[:-1]:
-        data = data[part]
-    data[path[-1]] = value
-
-
 def _set_creating(data: Any, path: tuple, value: Any) -> None:
     for part in path[:-1]:
         data = data.setdefault(part, {})
@@ -279,6 +273,11 @@ class _Checker:
         self.defaulted = sch.apply_defaults(raw)
         self.kinds: dict[tuple, dict] = {}  # path -> its schema node
         self._lyap_seen = False
+        # what the checks so far gave: the set keys, the axes and the members' shape (the
+        # value checks apply the set keys; a trajectory's size needs all three)
+        self._fixed: list = []
+        self._axes: list = []
+        self._shape: list = []
 
     def add(self, path, message, hint="", *, key=False):
         self.problems.append(self.source.problem(path, message, hint, key=key))
@@ -527,7 +526,7 @@ class _Checker:
         """The base model with ``path`` = ``value`` (and the ``set`` keys) checked as a file
         would be: its range, and the model's semantic checks; problems placed at ``where``."""
         raw = copy.deepcopy(self.raw)
-        for p, v in getattr(self, "_fixed", []):
+        for p, v in self._fixed:
             _set_creating(raw, p, v)
         _set_creating(raw, path, value)
         problems = _model_problems(self.model, raw)
@@ -637,7 +636,7 @@ class _Checker:
         every = int(spec.get("every", 1))
         sim = self.model.simulation
         span = {"t_start": [sim.t_start], "t_end": [sim.t_end], "dt": [sim.dt]}
-        for path, value in getattr(self, "_fixed", []):
+        for path, value in self._fixed:
             if path[0] == "simulation" and path[-1] in span:
                 span[path[-1]] = [value]
         for axis in self._axes:
@@ -694,18 +693,10 @@ class _Checker:
 
 
 def _model_problems(model: Model, raw: dict) -> list[Problem]:
-    """Every problem of the base model's file with ``raw`` as its data (schema, units,
-    semantics), or []."""
-    source = Source(file=model.source_path, text=model.source_text, data=raw)
-    problems = schema_problems(source)
-    if problems:
-        return problems
-    data = sch.apply_defaults(raw)
-    data = sch.to_si(data, lambda p, msg, hint: problems.append(source.problem(p, msg, hint)))
-    if problems:
-        return problems
+    """Every problem of the base model's file with ``raw`` as its data (the loader's
+    stages: schema, units, semantics), or []."""
     try:
-        resolve_model(source, data)
+        model_of(Source(file=model.source_path, text=model.source_text, data=raw))
     except MbsimError as exc:
         return exc.problems
     return []
