@@ -151,12 +151,7 @@ def describe_sweep(path: str) -> dict:
         counts = {names[c]: int((status == c).sum()) for c in range(len(names))}
         mode = a["mode"]
         axes = {}
-        keys = (sf.dims("status") if mode == "grid" else
-                [k for k in sf.f if isinstance(sf.f[k], type(sf.f["status"])) and
-                 sf.f[k].dims[0] and k not in ("status", "message", "t_stop", "member")
-                 and k not in sf.records() and sf.f[k].ndim == 1
-                 and sf.f[k].shape[0] == status.size and sf.f[k].dtype.kind == "f"])
-        for key in keys:
+        for key in sf.keys():
             v = sf.f[key][...]
             axes[key] = dict(count=int(v.size), first=float(v.min()), last=float(v.max()),
                              units=str(sf.f[key].attrs.get("units", "")))

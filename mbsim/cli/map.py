@@ -106,7 +106,7 @@ def command(file, record, x_key, y_key, at, log, degrees, output, size, force):
             y, yu = scaled(y_key, sf.axis(y_key))
             scatter = False
         else:
-            keys = [k for k in sf.f if k in [a for a in _member_keys(sf)]]
+            keys = sf.keys()
             if len(keys) < 2 and not (x_key and y_key):
                 raise MbsimError(Problem("the members vary one key: a map needs two",
                                          "plot it with xarray", file=file))
@@ -133,9 +133,3 @@ def command(file, record, x_key, y_key, at, log, degrees, output, size, force):
         with options.replacing(path) as tmp:
             figures.save(fig, tmp)
     click.echo(f"wrote {path}")
-
-
-def _member_keys(sf):
-    return [k for k in sf.f if k not in ("member", "status", "message", "t_stop", "chunks",
-                                          "joint", "body", "component")
-            and k not in sf.records() and not any(r.startswith(k + "/") for r in sf.records())]

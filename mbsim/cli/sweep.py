@@ -108,10 +108,9 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
             old.close()
             old = None
         todo = [k for k, d in enumerate(writer.done()) if not d]
-        n_done = sw.n_members - sum(len(range(k * chunk, min((k + 1) * chunk,
-                                                             sw.n_members))) for k in todo)
-        first = n_done
         spec = dispatch.spec_of(sw, chunk, limit)
+        n_done = sw.n_members - sum(spec.indices(k).size for k in todo)
+        first = n_done
         t0 = time.perf_counter()
         out = sys.stderr
         if not quiet:

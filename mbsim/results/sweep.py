@@ -7,6 +7,7 @@ The tree (dims in brackets)::
                        @sweep (the sweep file's text) @sweep_path @model (the base model's
                        text) @model_path @digest (sha256 of both) @mode (grid | random |
                        members) @members @chunk (members per chunk) @order @records
+                       @keys (the varied keys: the axes, or the member coordinates)
     /<key>             (n_i,) a grid axis's values, SI, its own dimension scale, named by
                        its key path (initial.shoulder.angle)   @units @long_name
     /member            (N,) random or listed members: their index, the one dimension;
@@ -57,11 +58,6 @@ def _now() -> str:
     return _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
 
 
-def dims_of(sweep) -> list[str]:
-    """The dimension names of a per-member array: the grid's keys, or ``member``."""
-    return [a.key for a in sweep.axes] if sweep.mode == "grid" else ["member"]
-
-
 class SweepWriter:
     """Create a sweep's file and write chunks into it (SWMR: a reader never blocks it and a
     kill leaves every written chunk readable)."""
@@ -91,8 +87,8 @@ class SweepWriter:
         a["chunk"], a["order"], a["name"] = self.chunk, sw.order, sw.name
         a["description"] = sw.description
         a["records"] = [r.name for r in sw.records]
+        a["keys"] = [axis.key for axis in sw.axes]
         shape = tuple(sw.shape)
-        dims = dims_of(sw)
         scales = []
         if sw.mode == "grid":
             for axis in sw.axes:
@@ -110,10 +106,10 @@ class SweepWriter:
                 c.attrs["units"], c.attrs["long_name"] = axis.unit, axis.key
                 c.dims[0].attach_scale(ds)
         extra = {}
-        for name, values in (("joint", [j.name for j in sw.model.joints]),
-                             ("body", [b.name for b in sw.model.bodies]),
-                             ("component", ["x", "y"])):
-            if any(r.kind in ("final", "trajectory") for r in sw.records):
+        if any(r.kind in ("final", "trajectory") for r in sw.records):
+            for name, values in (("joint", [j.name for j in sw.model.joints]),
+                                 ("body", [b.name for b in sw.model.bodies]),
+                                 ("component", ["x", "y"])):
                 s = f.create_dataset(name, data=np.array(values, dtype=h5py.string_dtype()))
                 s.make_scale(name)
                 extra[name] = s
@@ -122,7 +118,7 @@ class SweepWriter:
         def make(name, dtype, trailing=(), tdims=(), fill=np.nan, **kw):
             ds = f.create_dataset(name, shape=shape + trailing, dtype=dtype,
                                   chunks=chunks + trailing, fillvalue=fill, **kw)
-            for i, s in enumerate(scales if sw.mode == "grid" else scales[:1]):
+            for i, s in enumerate(scales):
                 ds.dims[i].attach_scale(s)
             for j, d in enumerate(tdims):
                 ds.dims[len(shape) + j].attach_scale(extra[d])
@@ -160,7 +156,6 @@ class SweepWriter:
             ds.attrs["long_name"] = long or name
         f.create_dataset("chunks/done", shape=(self.n_chunks,), dtype=np.int8, fillvalue=0,
                          chunks=(min(self.n_chunks, 4096),))
-        del dims
         if done_from is not None:
             done_from.copy_into(self)
         f.flush()
@@ -293,6 +288,9 @@ class SweepFile:
             if status.size != n or self.f["message"].shape != status.shape \
                     or self.f["t_stop"].shape != status.shape:
                 bad = "/status"
+            for key in a["keys"]:
+                if self.f[key].ndim != 1 or self.f[key].shape[0] not in status.shape:
+                    bad = f"/{key}"
             done = self.f["chunks/done"]
             if done.shape != (-(-n // int(a["chunk"])),):
                 bad = "/chunks/done"
@@ -322,6 +320,11 @@ class SweepFile:
 
     def dims(self, name: str) -> list[str]:
         return [d.label or (d[0].name.lstrip("/") if len(d) else "") for d in self.f[name].dims]
+
+    def keys(self) -> list[str]:
+        """The keys the sweep varies (a grid's axes, or random or listed members' keys, each
+        a dataset over ``member``)."""
+        return [str(k) for k in self.f.attrs["keys"]]
 
     def axis(self, name: str) -> np.ndarray:
         return self.f[name][:]
