@@ -164,6 +164,10 @@ def test_the_file_opens_in_xarray_with_labelled_axes(where):
         assert ds["angle"].dims[-1] == "joint"
     out = ok("map", where / "flip.h5", "flip", "--log", "--degrees", "-o", where / "m.png")
     assert (where / "m.png").stat().st_size > 1000 and "wrote" in out
+    for bad in (["--x", "bodies.upper.mass"], ["--x", "initial.elbow.angle", "--y",
+                                               "initial.elbow.angle"]):
+        fails("map", where / "flip.h5", "flip", *bad, "-o", where / "n.png",
+              words=["--"])
     assert "initial.shoulder.angle" in ok("info", where / "flip.h5")
 
 
@@ -199,6 +203,10 @@ members:
 record: {e: {kind: final}}
 """, "list.yaml")
     ok("sweep", where / "list.yaml", "--serial", "-o", where / "list.h5")
+    fails("map", where / "list.h5", "e/angle", words=["not one number per member"])
+    ok("sweep", where / "sweep.yaml", "--serial", "-o", where / "r.h5")
+    fails("map", where / "r.h5", "e", "--x", "nope", words=["not a key the sweep varies"])
+    ok("map", where / "r.h5", "e", "-o", where / "r.png")
     with h5py.File(where / "list.h5") as f:
         assert list(f["initial.elbow.rate"][...]) == [0.0, 1.0]
         assert f["e/angle"].shape == (2, 2)

@@ -78,16 +78,15 @@ def command(file, record, x_key, y_key, at, log, degrees, output, size, force):
                                          file=file))
             y_key = y_key or axes[0]
             x_key = x_key or (axes[1] if y_key != axes[1] else axes[0])
-            for key, opt in ((x_key, "--x"), (y_key, "--y")):
-                if key not in axes:
-                    raise MbsimError(Problem(f"{opt} {key}: not an axis of the sweep",
-                                             f"axes: {', '.join(axes)}", file=file))
+            _two_keys(x_key, y_key, axes, file)
             chosen = {}
             for item in at:
                 key, _, idx = item.partition("=")
-                if key not in axes or not idx.strip().lstrip("-").isdigit():
+                if key not in axes or not idx.strip().isdigit() or \
+                        not int(idx) < values.shape[axes.index(key)]:
                     raise MbsimError(Problem(f"--at {item}: give KEY=INDEX with KEY one of "
-                                             f"{', '.join(axes)}", "", file=file))
+                                             f"{', '.join(axes)} and INDEX from 0 to its "
+                                             "values' count less one", "", file=file))
                 chosen[key] = int(idx)
             sel = []
             for i, key in enumerate(axes):
@@ -111,7 +110,8 @@ def command(file, record, x_key, y_key, at, log, degrees, output, size, force):
                 raise MbsimError(Problem("the members vary one key: a map needs two",
                                          "plot it with xarray", file=file))
             x_key = x_key or keys[0]
-            y_key = y_key or keys[1]
+            y_key = y_key or (keys[1] if x_key != keys[1] else keys[0])
+            _two_keys(x_key, y_key, keys, file)
             x, xu = scaled(x_key, sf.f[x_key][...])
             y, yu = scaled(y_key, sf.f[y_key][...])
             grid = values
@@ -133,3 +133,15 @@ def command(file, record, x_key, y_key, at, log, degrees, output, size, force):
         with options.replacing(path) as tmp:
             figures.save(fig, tmp)
     click.echo(f"wrote {path}")
+
+
+def _two_keys(x_key, y_key, keys, file) -> None:
+    """--x and --y: two different keys the sweep varies."""
+    from mbsim.errors import MbsimError, Problem
+
+    for key, opt in ((x_key, "--x"), (y_key, "--y")):
+        if key not in keys:
+            raise MbsimError(Problem(f"{opt} {key}: not a key the sweep varies",
+                                     f"keys: {', '.join(keys)}", file=file))
+    if x_key == y_key:
+        raise MbsimError(Problem(f"--x and --y are both {x_key}", "give two keys", file=file))
