@@ -34,6 +34,7 @@ class Spec:
     max_members: int
     chunk: int
     n_members: int
+    digest: str  # Sweep.digest(): names the sweep's tasks on a shared scheduler
 
     def indices(self, k: int) -> np.ndarray:
         return np.arange(k * self.chunk, min((k + 1) * self.chunk, self.n_members),
@@ -42,7 +43,7 @@ class Spec:
 
 def spec_of(sweep, chunk: int, max_members: int) -> Spec:
     return Spec(sweep.file, sweep.text, sweep.model_file, sweep.model.source_text,
-                max_members, int(chunk), sweep.n_members)
+                max_members, int(chunk), sweep.n_members, sweep.digest())
 
 
 @functools.lru_cache(maxsize=4)
@@ -94,6 +95,7 @@ class DaskRunner:
         self.workers = workers
         self.cluster = None
         self.client = None
+        self._futures: list = []
 
     def __enter__(self) -> "DaskRunner":
         import logging
@@ -113,9 +115,6 @@ class DaskRunner:
             self.client = Client(self.cluster)
         return self
 
-    def n_workers(self) -> int:
-        return len(self.client.scheduler_info().get("workers", {})) or 1
-
     def run(self, spec: Spec, todo, should_stop=None) -> Iterator[tuple]:
         """``(k, ChunkResult)`` as chunks finish; :class:`mbsim.solver.sweep.Stopped` once
         ``should_stop()`` (polled every 0.2 s while waiting)."""
@@ -124,7 +123,7 @@ class DaskRunner:
         from mbsim.solver.sweep import Stopped
 
         futures = [self.client.submit(run_one, spec, int(k), pure=False,
-                                      key=f"mbsim-sweep-{spec_key(spec)}-{int(k)}")
+                                      key=f"mbsim-sweep-{spec.digest[:12]}-{int(k)}")
                    for k in todo]
         self._futures = futures
         pending = set(futures)
@@ -140,15 +139,9 @@ class DaskRunner:
                 fut.release()
 
     def __exit__(self, *exc) -> None:
-        for fut in getattr(self, "_futures", []):
+        for fut in self._futures:
             fut.cancel()
         if self.client is not None:
             self.client.close(timeout=10)
         if self.cluster is not None:
             self.cluster.close(timeout=10)
-
-
-def spec_key(spec: Spec) -> str:
-    import hashlib
-
-    return hashlib.sha256((spec.text + "\0" + spec.model_text).encode()).hexdigest()[:12]
