@@ -1,6 +1,7 @@
 """``mbsim sweep``: run a sweep file's members into one HDF5 file of records over its axes."""
 from __future__ import annotations
 
+import contextlib
 import signal
 import sys
 import time
@@ -100,7 +101,12 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
 
     lock = WriteLock(path)
     lock.acquire()
-    stop: dict = {}
+    stop = {"signal": None}
+
+    def _on_signal(signum, _frame):  # a flag, polled between compiled calls: no
+        stop["signal"] = signum  # exception is ever raised inside one
+
+    previous: dict = {}
     writer = rsweep.SweepWriter(path, sw, chunk, record_arrays(sw))
     try:
         writer.open(done_from=old)
@@ -121,18 +127,13 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
         last = 0.0
         steps = 0
         counts = {}
-        stop = {"signal": None}
-
-        def _on_signal(signum, _frame):  # a flag, polled between compiled calls: no
-            stop["signal"] = signum  # exception is ever raised inside one
-
         previous = {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)
                     if signal.getsignal(s) != signal.SIG_IGN}
         stopping = (lambda: stop["signal"] is not None)
-        runner = (dispatch.run_serial(spec, todo, stopping) if serial else None)
-        ctx = dispatch.DaskRunner(scheduler, workers) if not serial else _Null()
+        ctx = dispatch.DaskRunner(scheduler, workers) if not serial else contextlib.nullcontext()
         with ctx as dask_runner:
-            results = runner if serial else dask_runner.run(spec, todo, stopping)
+            results = (dispatch.run_serial(spec, todo, stopping) if serial
+                       else dask_runner.run(spec, todo, stopping))
             for k, result in results:
                 writer.write(k, result)
                 n_done += result.index.size
@@ -148,35 +149,27 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
             _progress(out, sw.n_members, t0, n_done, first, final=True)
         writer.finish(rsweep.STATUS_COMPLETE, "", {"wall_time": wall, "member_steps": steps})
     except (KeyboardInterrupt, Stopped) as exc:
-        name = (signal.Signals(stop["signal"]).name if stop.get("signal") else "SIGINT")
+        name = signal.Signals(stop["signal"]).name if stop["signal"] else "SIGINT"
         writer.finish(rsweep.STATUS_INTERRUPTED, f"sweep interrupted by {name}; continue it "
                       f"with `mbsim sweep --resume {path}`")
         sys.stderr.write(f"\nmbsim sweep: interrupted by {name}; the chunks done are in "
                          f"{path}: continue with `mbsim sweep --resume {path}`\n")
-        sys.exit(143 if stop.get("signal") == signal.SIGTERM else 130)
+        sys.exit(143 if stop["signal"] == signal.SIGTERM else 130)
     except Exception as exc:
         writer.finish(rsweep.STATUS_FAILED, f"sweep failed: {type(exc).__name__}: {exc}; "
                       f"continue it with `mbsim sweep --resume {path}`")
         raise
     finally:
-        for s, handler in locals().get("previous", {}).items():
+        for s, handler in previous.items():
             signal.signal(s, handler)
         lock.release()
-    from mbsim.solver.sweep import STATUS_NAMES
+    from mbsim.solver.sweep import FAILED, INVALID, STATUS_NAMES
 
     summary = ", ".join(f"{counts[c]:,} {STATUS_NAMES[c]}" for c in sorted(counts))
     click.echo(f"{path}: {summary or 'nothing run'}")
-    if counts.get(3) or counts.get(4):
+    if counts.get(FAILED) or counts.get(INVALID):
         click.echo(f"  members that failed or are invalid: `mbsim info {path}` lists them",
                    err=True)
-
-
-class _Null:
-    def __enter__(self):
-        return None
-
-    def __exit__(self, *exc):
-        return None
 
 
 def _export(sw, member: str, output, force, sweep_file) -> None:
