@@ -148,7 +148,7 @@ def command(sweep_file, output, force, resume, scheduler, workers, serial, chunk
         if not quiet:
             _progress(out, sw.n_members, t0, n_done, first, final=True)
         writer.finish(rsweep.STATUS_COMPLETE, "", {"wall_time": wall, "member_steps": steps})
-    except (KeyboardInterrupt, Stopped) as exc:
+    except (KeyboardInterrupt, Stopped):
         name = signal.Signals(stop["signal"]).name if stop["signal"] else "SIGINT"
         writer.finish(rsweep.STATUS_INTERRUPTED, f"sweep interrupted by {name}; continue it "
                       f"with `mbsim sweep --resume {path}`")
