@@ -64,6 +64,19 @@ def member_init(graph: Graph) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nd
             graph.rscale.astype(np.float64).copy(), theta, omega)
 
 
+def structure_key(graph: Graph, model: Model) -> bytes:
+    """Equal for members that can share one batch (:func:`same_structure`'s rule as a key,
+    to group many members at once): the unknowns, every element array bit for bit, and the
+    one ``max_iterations`` a batch takes."""
+    parts = [repr((graph.unknowns, graph.rows, model.simulation.max_iterations)).encode()]
+    for s in graph.elements:
+        for a in s:
+            a = np.ascontiguousarray(a)
+            parts.append(repr((a.dtype.str, a.shape)).encode())
+            parts.append(a.tobytes())
+    return b"\0".join(parts)
+
+
 def same_structure(a: Graph, b: Graph) -> str:
     """Why the members of ``a`` and ``b`` cannot share one batch ("" when they can): the
     layout's unknowns and every element array must be the same, bit for bit (the plan, the
@@ -74,7 +87,8 @@ def same_structure(a: Graph, b: Graph) -> str:
         return "the element types differ"
     for t, sa, sb in zip(TYPES, a.elements, b.elements):
         for i, (x, y) in enumerate(zip(sa, sb)):
-            if x.shape != y.shape or x.dtype != y.dtype or not np.array_equal(x, y):
+            if x is not y and (x.shape != y.shape or x.dtype != y.dtype
+                               or not np.array_equal(x, y)):
                 return f"the {t.name} elements' array {i} differs"
     return ""
 
@@ -198,18 +212,20 @@ class MemberBatch:
         self.code = np.full(M, K.OK, dtype=np.int64)  # each member's last result code
 
     @classmethod
-    def from_models(cls, models, *, graph: Graph | None = None, **options) -> "MemberBatch":
+    def from_models(cls, models, *, graph: Graph | None = None, graphs=None,
+                    **options) -> "MemberBatch":
         """A batch of ``models`` (one per member, the first the template; ``graph`` its
-        Graph if built already), each member's initial data from a Graph built for its model
-        and its time settings and output stride from its model. They must share the
-        structure (:func:`same_structure`), the sections and ``max_iterations``; ``options``
-        go to the constructor (``order``, ``parallel``, ...)."""
+        Graph if built already, or ``graphs`` every member's), each member's initial data
+        from a Graph built for its model and its time settings and output stride from its
+        model. They must share the structure (:func:`same_structure`), the sections and
+        ``max_iterations``; ``options`` go to the constructor (``order``, ``parallel``,
+        ...)."""
         models = list(models)
         template = models[0]
-        g0 = graph if graph is not None else build(template)
+        g0 = graphs[0] if graphs is not None else graph if graph is not None else build(template)
         members = []
         for i, m in enumerate(models):
-            g = g0 if i == 0 else build(m)
+            g = graphs[i] if graphs is not None else g0 if i == 0 else build(m)
             why = same_structure(g0, g)
             if not why and m.sections != template.sections:
                 why = "the sections differ"

@@ -23,6 +23,7 @@ from mbsim.assembly.graph import build, carried_masses, rebuilt
 from mbsim.errors import MbsimError
 from mbsim.kernels.hermite import hermite
 from mbsim.model.sweep import Sweep
+from mbsim.solver.batch import MemberBatch, structure_key
 
 # member status codes (the results file's /status): pending until its chunk is written
 PENDING, FINISHED, SETTLED, FAILED, INVALID, BOUNDED = 0, 1, 2, 3, 4, 5
@@ -108,7 +109,7 @@ def run_chunk(sweep: Sweep, index: np.ndarray, *, parallel: bool = False,
             graph, key = rebuilt(template, model), b""
         else:
             graph = build(model)
-            key = b"" if sweep.initial_only else _elements_key(graph.elements, model)
+            key = b"" if sweep.initial_only else structure_key(graph, model)
             template = graph if sweep.initial_only else None
         groups.setdefault(key, []).append((k, model, graph))
     steps = 0
@@ -178,18 +179,6 @@ def flip_energy(sweep: Sweep):
         return out
 
     return least
-
-
-def _elements_key(E, model) -> bytes:
-    """Members with equal keys share one compiled call: their element arrays and the
-    settings the kernel takes once per call."""
-    parts = [repr((model.simulation.max_iterations,)).encode()]
-    for s in E:
-        for a in s:
-            a = np.ascontiguousarray(a)
-            parts.append(repr((a.dtype.str, a.shape)).encode())
-            parts.append(a.tobytes())
-    return b"\0".join(parts)
 
 
 def _march_block(sweep, block, status, message, t_stop, arrays, parallel, index,
@@ -504,16 +493,12 @@ class _Block:
     arrays (m, K, …) the :class:`Reducer` takes."""
 
     def __init__(self, graph, models, graphs, *, order=2, parallel=False):
-        from mbsim.solver.batch import MemberBatch, member_init
-
         self.graph = graph
-        inits = [member_init(g) for g in graphs]
-        sims = [m.simulation for m in models]
-        self.batch = MemberBatch(
-            models[0], graph, inits, t_start=[s.t_start for s in sims],
-            t_end=[s.t_end for s in sims], dt=[s.dt for s in sims],
-            tolerance=[s.tolerance for s in sims], every=1, order=order, parallel=parallel)
-        self._inits = inits
+        # every step sampled: the members' models say output.every 1 (Sweep.template)
+        self.batch = MemberBatch.from_models(models, graphs=graphs, order=order,
+                                             parallel=parallel)
+        b = self.batch  # the members' start, before any advance
+        self._z0, self._theta0, self._omega0 = b.hist[:, 0].copy(), b.theta.copy(), b.omega.copy()
         self._graphs = graphs
         self.nsec = len(models[0].sections)
         self.positions = True  # bodies' positions and velocities wanted (the Reducer says)
@@ -528,16 +513,15 @@ class _Block:
         return np.where(self.batch.failed, 1, 0)
 
     def initial(self):
-        m = len(self._inits)
-        z = np.array([i[0] for i in self._inits])[:, None, :]
+        m = self.batch.M
+        z = self._z0[:, None, :]
         pos, vel = self.graph.state(z)
         return _Samples(t=self.batch.t_start[:, None].copy(),
-                        theta=np.array([i[3] for i in self._inits])[:, None, :],
-                        omega=np.array([i[4] for i in self._inits])[:, None, :],
+                        theta=self._theta0[:, None, :], omega=self._omega0[:, None, :],
                         position=pos, velocity=vel, z=z,
                         iterations=np.zeros((m, 1)),
-                        violation=np.array([[g.violation(i[0])] for g, i in
-                                            zip(self._graphs, self._inits)]),
+                        violation=np.array([[g.violation(z0)] for g, z0 in
+                                            zip(self._graphs, self._z0)]),
                         dissipated=np.zeros((m, 1)), input=np.zeros((m, 1)),
                         samples=np.ones(m, dtype=np.int64),
                         crossings=np.zeros((m, self.nsec)))
