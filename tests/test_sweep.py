@@ -412,3 +412,19 @@ def test_members_whose_energy_cannot_flip_them_are_not_marched_and_lose_nothing(
     k = int(np.argmax(pruned.status == 5))
     assert "below the least" in pruned.message[k] and pruned.t_stop[k] == 0.0
     assert pruned.steps < 0.8 * full.steps
+
+
+def test_section_points_count_as_a_run_stores_them(where):
+    """A time section's count includes its point at t_start, as `mbsim run`'s file does
+    (mbsim.solver.base.initial_points), besides the points inside the steps."""
+    shutil.copy(MODELS / "driven_pendulum.yaml", where / "driven_pendulum.yaml")
+    sw = load_sweep(write(where, "mbsim-sweep: 1\nmodel: driven_pendulum.yaml\n"
+                          "set: {simulation.t_end: 10 s}\n"
+                          "grid: {initial.pivot.angle: {values: [0, 10 deg]}}\n"
+                          "record: {n: {kind: section-points, section: strobe}}\n"))
+    res = run_chunk(sw, np.arange(2))
+    for k in range(2):
+        (where / "m.yaml").write_text(sw.member_file_text(k))
+        ok("run", where / "m.yaml", "-o", where / "m.h5", "-q", "--force")
+        with h5py.File(where / "m.h5") as f:
+            assert res.records["n"][k] == f["sections/strobe/time"].shape[0] >= 4

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from mbsim.assembly.graph import build, carried_masses, rebuilt
 from mbsim.errors import MbsimError
 from mbsim.kernels.hermite import hermite
 from mbsim.model.sweep import Sweep
+from mbsim.solver.base import initial_points
 from mbsim.solver.batch import MemberBatch, structure_key
 
 # member status codes (the results file's /status): pending until its chunk is written
@@ -500,6 +502,7 @@ class _Block:
         b = self.batch  # the members' start, before any advance
         self._z0, self._theta0, self._omega0 = b.hist[:, 0].copy(), b.theta.copy(), b.omega.copy()
         self._graphs = graphs
+        self._models = models
         self.nsec = len(models[0].sections)
         self.positions = True  # bodies' positions and velocities wanted (the Reducer says)
 
@@ -524,7 +527,22 @@ class _Block:
                                             zip(self._graphs, self._z0)]),
                         dissipated=np.zeros((m, 1)), input=np.zeros((m, 1)),
                         samples=np.ones(m, dtype=np.int64),
-                        crossings=np.zeros((m, self.nsec)))
+                        crossings=self._initial_points())
+
+    def _initial_points(self) -> np.ndarray:
+        """Each member's section points at t_start, per section (m, n_sections): a time
+        section's point there, by :func:`mbsim.solver.base.initial_points` (the rule a
+        run's first sample follows), so a count is the run's."""
+        counts = np.zeros((self.batch.M, self.nsec))
+        if not any(s.is_time for s in self._models[0].sections):
+            return counts
+        nt = self.graph.n_tracked
+        for i, (model, t0) in enumerate(zip(self._models, self.batch.t_start)):
+            first = SimpleNamespace(time=np.array([t0]), angle=np.zeros((1, nt)),
+                                    rate=np.zeros((1, nt)))
+            counts[i] = np.bincount(initial_points(model, first).section,
+                                    minlength=self.nsec)[:self.nsec]
+        return counts
 
     def advance(self, k):
         c = self.batch.advance(k)
